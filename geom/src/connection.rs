@@ -1,0 +1,338 @@
+//! The Levi-Civita connection of a metric: Christoffel symbols, covariant derivatives, geodesics,
+//! the exponential map and parallel transport.
+//!
+//! Index order (see the notation page): `first[k][(i, j)] = Γₖᵢⱼ` (first kind) and
+//! `second[k][(i, j)] = Γᵏᵢⱼ` (second kind), with
+//!
+//! ```text
+//! Γₖᵢⱼ = ½ (∂ᵢ gₖⱼ + ∂ⱼ gₖᵢ − ∂ₖ gᵢⱼ),      Γᵏᵢⱼ = gᵏˡ Γₗᵢⱼ,
+//! ∇_X Y = (X(Yᵏ) + Γᵏᵢⱼ Xⁱ Yʲ) ∂ₖ.
+//! ```
+//!
+//! Everything here starts from the first jet of the metric at a point, `(G, ∂₁G, …, ∂_N G)`,
+//! obtained by `N` directional dual-number evaluations of the user's metric
+//! ([`LeviCivita::at`]). The contraction `Γ(v, w)` is computed from that jet directly, without
+//! building the `N³` tensor:
+//!
+//! ```text
+//! Γ(v, w) = G⁻¹ · ½ [ (D_v G) w + (D_w G) v − ∇_q (vᵀ G w) ].
+//! ```
+
+use crate::chart::SmoothMap;
+use crate::error::GeomError;
+use crate::integrate::{self, IntegrateError, Method, SecondOrderSystem, Trajectory};
+use crate::metric::{Metric, check_spd};
+use crate::scalar::{cholesky, cholesky_solve, directional};
+use nalgebra::{SMatrix, SVector};
+use num_dual::Dual64;
+
+/// The Christoffel symbols at a point, both kinds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Christoffel<const N: usize> {
+    /// First kind: `first[k][(i, j)] = Γₖᵢⱼ`.
+    pub first: [SMatrix<f64, N, N>; N],
+    /// Second kind: `second[k][(i, j)] = Γᵏᵢⱼ`.
+    pub second: [SMatrix<f64, N, N>; N],
+}
+
+impl<const N: usize> Christoffel<N> {
+    /// The contraction `Γ(v, w)ᵏ = Γᵏᵢⱼ vⁱ wʲ` from the stored tensor.
+    pub fn contract(&self, v: &SVector<f64, N>, w: &SVector<f64, N>) -> SVector<f64, N> {
+        SVector::from_fn(|k, _| (self.second[k] * w).dot(v))
+    }
+}
+
+/// The Levi-Civita connection of a metric at one point `q`: the metric matrix, its coordinate
+/// partial derivatives and its Cholesky factor.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{LeviCivita, spaces::SphereSpherical};
+/// use nalgebra::Vector2;
+/// // Unit sphere in (θ, φ): Γᶿ_φφ = −sin θ cos θ, Γᵠ_θφ = cot θ.
+/// let q = Vector2::new(0.8, 0.0);
+/// let lc = LeviCivita::at(&SphereSpherical::unit(), &q).unwrap();
+/// let gamma = lc.christoffel();
+/// assert!((gamma.second[0][(1, 1)] + 0.8f64.sin() * 0.8f64.cos()).abs() < 1e-14);
+/// assert!((gamma.second[1][(0, 1)] - 1.0 / 0.8f64.tan()).abs() < 1e-14);
+/// ```
+#[derive(Clone, Debug)]
+pub struct LeviCivita<const N: usize> {
+    q: SVector<f64, N>,
+    g: SMatrix<f64, N, N>,
+    dg: [SMatrix<f64, N, N>; N],
+    chol: SMatrix<f64, N, N>,
+}
+
+/// `G(q)` and its partials `∂ₗG(q)` by `N` directional passes of first-order duals.
+#[inline]
+pub fn metric_partials<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
+    let mut g = SMatrix::zeros();
+    let dg = std::array::from_fn(|l| {
+        let e = SVector::<f64, N>::from_fn(|i, _| if i == l { 1.0 } else { 0.0 });
+        let m = metric.matrix(&directional(q, &e));
+        if l == 0 {
+            g = m.map(|d: Dual64| d.re);
+        }
+        m.map(|d: Dual64| d.eps)
+    });
+    if N == 0 {
+        g = metric.matrix(q);
+    }
+    (g, dg)
+}
+
+impl<const N: usize> LeviCivita<N> {
+    /// Evaluates the metric and its first derivatives at `q` and factors it.
+    ///
+    /// # Errors
+    /// [`GeomError::NotPositiveDefinite`] or [`GeomError::NonFinite`] naming `q` if the metric is
+    /// not a valid metric there.
+    pub fn at<G: Metric<N> + ?Sized>(metric: &G, q: &SVector<f64, N>) -> Result<Self, GeomError> {
+        let (g, dg) = metric_partials(metric, q);
+        if !dg.iter().all(|m| m.iter().all(|x| x.is_finite())) {
+            return Err(GeomError::NonFinite { what: "metric derivative", q: q.iter().copied().collect() });
+        }
+        check_spd(&g, q)?;
+        let chol = cholesky(&g).map_err(|k| GeomError::NotPositiveDefinite {
+            q: q.iter().copied().collect(),
+            pivot: Some(k),
+        })?;
+        Ok(LeviCivita { q: *q, g, dg, chol })
+    }
+
+    /// The point.
+    pub fn point(&self) -> &SVector<f64, N> {
+        &self.q
+    }
+
+    /// The metric matrix `G(q)`.
+    pub fn metric(&self) -> &SMatrix<f64, N, N> {
+        &self.g
+    }
+
+    /// The partial derivatives: `partials()[l] = ∂ₗG(q)`.
+    pub fn partials(&self) -> &[SMatrix<f64, N, N>; N] {
+        &self.dg
+    }
+
+    /// The lower Cholesky factor `L` of `G(q) = L Lᵀ`.
+    pub fn cholesky(&self) -> &SMatrix<f64, N, N> {
+        &self.chol
+    }
+
+    /// The sharp map `ω ↦ ω♯ = G⁻¹ ω`: the vector (acceleration) of a covector (force, torque).
+    pub fn sharp(&self, omega: &SVector<f64, N>) -> SVector<f64, N> {
+        cholesky_solve(&self.chol, omega)
+    }
+
+    /// The flat map `v ↦ v♭ = G v`: the covector of a vector.
+    pub fn flat(&self, v: &SVector<f64, N>) -> SVector<f64, N> {
+        self.g * v
+    }
+
+    /// The first-kind contraction `Γₖ(v, w) = Γₖᵢⱼ vⁱ wʲ`, computed from the jet without the
+    /// tensor: `½ [(D_v G) w + (D_w G) v − ∇(vᵀ G w)]`.
+    pub fn gamma_first(&self, v: &SVector<f64, N>, w: &SVector<f64, N>) -> SVector<f64, N> {
+        let mut dvg = SMatrix::<f64, N, N>::zeros();
+        let mut dwg = SMatrix::<f64, N, N>::zeros();
+        let mut grad = SVector::<f64, N>::zeros();
+        for l in 0..N {
+            dvg += self.dg[l] * v[l];
+            dwg += self.dg[l] * w[l];
+            grad[l] = (self.dg[l] * w).dot(v);
+        }
+        (dvg * w + dwg * v - grad) * 0.5
+    }
+
+    /// The contraction `Γ(v, w)ᵏ = Γᵏᵢⱼ vⁱ wʲ` (second kind), tensor-free.
+    pub fn gamma(&self, v: &SVector<f64, N>, w: &SVector<f64, N>) -> SVector<f64, N> {
+        self.sharp(&self.gamma_first(v, w))
+    }
+
+    /// `Γ(v, v)`, the quadratic term of the geodesic equation: `G⁻¹[(D_v G) v − ½ ∇(vᵀ G v)]`.
+    pub fn gamma_vv(&self, v: &SVector<f64, N>) -> SVector<f64, N> {
+        let mut dvg = SMatrix::<f64, N, N>::zeros();
+        let mut half_grad = SVector::<f64, N>::zeros();
+        for l in 0..N {
+            dvg += self.dg[l] * v[l];
+            half_grad[l] = 0.5 * (self.dg[l] * v).dot(v);
+        }
+        self.sharp(&(dvg * v - half_grad))
+    }
+
+    /// The Christoffel symbols of the first kind, `first[k][(i, j)] = Γₖᵢⱼ`.
+    pub fn christoffel_first(&self) -> [SMatrix<f64, N, N>; N] {
+        std::array::from_fn(|k| {
+            SMatrix::from_fn(|i, j| {
+                0.5 * (self.dg[i][(k, j)] + self.dg[j][(k, i)] - self.dg[k][(i, j)])
+            })
+        })
+    }
+
+    /// Both kinds of Christoffel symbols.
+    pub fn christoffel(&self) -> Christoffel<N> {
+        let first = self.christoffel_first();
+        let mut second = [SMatrix::<f64, N, N>::zeros(); N];
+        // Γᵏᵢⱼ = gᵏˡ Γₗᵢⱼ: solve G x = (Γ₁ᵢⱼ, …, Γ_Nᵢⱼ) for every (i, j) with i ≤ j.
+        for i in 0..N {
+            for j in i..N {
+                let rhs = SVector::<f64, N>::from_fn(|l, _| first[l][(i, j)]);
+                let x = self.sharp(&rhs);
+                for k in 0..N {
+                    second[k][(i, j)] = x[k];
+                    second[k][(j, i)] = x[k];
+                }
+            }
+        }
+        Christoffel { first, second }
+    }
+}
+
+/// The Christoffel symbols of `metric` at `q` (both kinds).
+///
+/// # Errors
+/// If the metric is not positive definite or not finite at `q`.
+pub fn christoffel<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+) -> Result<Christoffel<N>, GeomError> {
+    Ok(LeviCivita::at(metric, q)?.christoffel())
+}
+
+/// The covariant derivative of a vector field `W(t)` along a curve `c(t)`:
+/// `D W / dt = W' + Γ(c', W)`, given `c(t) = q`, `c'(t) = dq`, `W(t) = w`, `W'(t) = dw`.
+///
+/// # Errors
+/// If the metric is invalid at `q`.
+pub fn covariant_derivative_along<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    dq: &SVector<f64, N>,
+    w: &SVector<f64, N>,
+    dw: &SVector<f64, N>,
+) -> Result<SVector<f64, N>, GeomError> {
+    Ok(dw + LeviCivita::at(metric, q)?.gamma(dq, w))
+}
+
+/// The covariant derivative `∇_X Y` of the vector field `Y` along the vector field `X` at `q`:
+/// `DY(q) X(q) + Γ(X, Y)` (the derivative of `Y` by one directional AD pass).
+///
+/// # Errors
+/// If the metric is invalid at `q`.
+pub fn covariant_derivative<G, X, Y, const N: usize>(
+    metric: &G,
+    x: &X,
+    y: &Y,
+    q: &SVector<f64, N>,
+) -> Result<SVector<f64, N>, GeomError>
+where
+    G: Metric<N> + ?Sized,
+    X: SmoothMap<N, N> + ?Sized,
+    Y: SmoothMap<N, N> + ?Sized,
+{
+    let xv = x.value(q);
+    let (yv, dy_x) = y.push_forward(q, &xv);
+    Ok(dy_x + LeviCivita::at(metric, q)?.gamma(&xv, &yv))
+}
+
+/// The geodesic equation `q'' = −Γ(q', q')` of a metric as a [`SecondOrderSystem`].
+#[derive(Clone, Copy, Debug)]
+pub struct Geodesic<'a, G: ?Sized>(pub &'a G);
+
+impl<G: Metric<N> + ?Sized, const N: usize> SecondOrderSystem<N> for Geodesic<'_, G> {
+    type Error = GeomError;
+    #[inline]
+    fn acceleration(
+        &self,
+        _t: f64,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, GeomError> {
+        Ok(-LeviCivita::at(self.0, q)?.gamma_vv(v))
+    }
+}
+
+/// The geodesic with `c(0) = q`, `c'(0) = v` over `t ∈ [0, t1]`, sampled every `sample_dt`.
+///
+/// # Errors
+/// If the integration fails (see [`IntegrateError`]).
+pub fn geodesic<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+    t1: f64,
+    method: &Method,
+    sample_dt: Option<f64>,
+) -> Result<Trajectory<N>, IntegrateError<GeomError>> {
+    integrate::integrate(&Geodesic(metric), method, 0.0, q, v, t1, sample_dt, None)
+}
+
+/// The exponential map `exp_q(v) = c(1)` for the geodesic with `c(0) = q`, `c'(0) = v`,
+/// integrated by Dormand-Prince 5(4) at relative tolerance `rtol`.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{connection::exp, spaces::SphereSpherical};
+/// use nalgebra::Vector2;
+/// use std::f64::consts::FRAC_PI_2;
+/// // From the equator, the geodesic heading north reaches the pole after π/2.
+/// let p = exp(&SphereSpherical::unit(), &Vector2::new(FRAC_PI_2, 0.0), &Vector2::new(-1.0, 0.0), 1e-10).unwrap();
+/// assert!((p[0] - (FRAC_PI_2 - 1.0)).abs() < 1e-9);
+/// ```
+///
+/// # Errors
+/// If the integration fails (see [`IntegrateError`]).
+pub fn exp<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+    rtol: f64,
+) -> Result<SVector<f64, N>, IntegrateError<GeomError>> {
+    let mut end = *q;
+    integrate::integrate_with(&Geodesic(metric), &Method::dopri5(rtol), 0.0, q, v, 1.0, None, &mut |s| {
+        end = *s.q1;
+    })?;
+    Ok(end)
+}
+
+/// Parallel transport of `w0` along a curve `t ↦ (c(t), c'(t))` from `t0` to `t1`: solves
+/// `W' = −Γ(c', W)` with classical RK4 in `steps` steps. The curve can be a closure or a sampled
+/// [`Trajectory`] (through [`Trajectory::at`]).
+///
+/// # Errors
+/// If the metric is invalid somewhere on the curve, or `steps == 0`.
+pub fn parallel_transport<G, C, const N: usize>(
+    metric: &G,
+    curve: C,
+    t0: f64,
+    t1: f64,
+    w0: &SVector<f64, N>,
+    steps: usize,
+) -> Result<SVector<f64, N>, GeomError>
+where
+    G: Metric<N> + ?Sized,
+    C: Fn(f64) -> (SVector<f64, N>, SVector<f64, N>),
+{
+    if steps == 0 {
+        return Err(GeomError::InvalidArgument { name: "steps", reason: "must be positive".into() });
+    }
+    let rhs = |t: f64, w: &SVector<f64, N>| -> Result<SVector<f64, N>, GeomError> {
+        let (q, dq) = curve(t);
+        Ok(-LeviCivita::at(metric, &q)?.gamma(&dq, w))
+    };
+    let h = (t1 - t0) / steps as f64;
+    let mut w = *w0;
+    for k in 0..steps {
+        let t = t0 + h * k as f64;
+        let k1 = rhs(t, &w)?;
+        let k2 = rhs(t + 0.5 * h, &(w + k1 * (0.5 * h)))?;
+        let k3 = rhs(t + 0.5 * h, &(w + k2 * (0.5 * h)))?;
+        let k4 = rhs(t + h, &(w + k3 * h))?;
+        w += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+    }
+    Ok(w)
+}

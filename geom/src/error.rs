@@ -1,0 +1,117 @@
+//! The error type of the geometry layer.
+
+use std::fmt;
+
+/// What can go wrong when evaluating geometry at a point.
+///
+/// Points are carried as plain `Vec<f64>` so that the error is independent of the dimension;
+/// errors are cold paths and may allocate.
+#[derive(Clone, Debug, PartialEq)]
+pub enum GeomError {
+    /// The metric matrix at `q` is not symmetric positive definite (pivot `pivot` of its
+    /// Cholesky factorization was not positive), or it is not symmetric.
+    NotPositiveDefinite {
+        /// The point in the chart.
+        q: Vec<f64>,
+        /// Index of the failing Cholesky pivot, or `None` if the matrix was not symmetric.
+        pivot: Option<usize>,
+    },
+    /// A value that must be finite was not.
+    NonFinite {
+        /// What was being evaluated.
+        what: &'static str,
+        /// The point in the chart.
+        q: Vec<f64>,
+    },
+    /// A point lies outside the domain of a chart.
+    OutsideDomain {
+        /// The chart's name.
+        chart: &'static str,
+        /// Which coordinate is out of range.
+        coordinate: usize,
+        /// The point.
+        q: Vec<f64>,
+    },
+    /// The differential of a constraint `Ψ: M → Rᶜ` does not have full rank `c` at `q`, so the
+    /// level set is not a submanifold there (the normal space degenerates).
+    RankDeficient {
+        /// The point in the chart.
+        q: Vec<f64>,
+        /// Index of the first constraint that is (numerically) dependent on the previous ones.
+        constraint: usize,
+    },
+    /// An iterative method did not converge; `estimate` is its best answer.
+    NotConverged {
+        /// What was being solved.
+        what: &'static str,
+        /// Iterations performed.
+        iterations: usize,
+        /// Residual norm at the estimate.
+        residual: f64,
+        /// The best estimate found.
+        estimate: Vec<f64>,
+    },
+    /// Inconsistent sizes were combined (for example a product metric whose factor dimensions
+    /// do not add up).
+    DimensionMismatch {
+        /// Expected dimension.
+        expected: usize,
+        /// Dimension found.
+        found: usize,
+    },
+    /// An argument was invalid for a reason described in `reason`.
+    InvalidArgument {
+        /// The offending argument.
+        name: &'static str,
+        /// Why it is invalid.
+        reason: String,
+    },
+}
+
+fn fmt_point(q: &[f64]) -> String {
+    let parts: Vec<String> = q.iter().map(|x| format!("{x:.6}")).collect();
+    format!("({})", parts.join(", "))
+}
+
+impl fmt::Display for GeomError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            GeomError::NotPositiveDefinite { q, pivot: Some(k) } => write!(
+                f,
+                "metric is not positive definite at q = {} (Cholesky pivot {k} is not positive)",
+                fmt_point(q)
+            ),
+            GeomError::NotPositiveDefinite { q, pivot: None } => {
+                write!(f, "metric is not symmetric at q = {}", fmt_point(q))
+            }
+            GeomError::NonFinite { what, q } => {
+                write!(f, "{what} is not finite at q = {}", fmt_point(q))
+            }
+            GeomError::OutsideDomain { chart, coordinate, q } => write!(
+                f,
+                "q = {} is outside the domain of chart `{chart}` (coordinate {coordinate})",
+                fmt_point(q)
+            ),
+            GeomError::RankDeficient { q, constraint } => write!(
+                f,
+                "constraint differential loses rank at q = {} (constraint {constraint} is dependent): \
+                 the level set is not a submanifold there",
+                fmt_point(q)
+            ),
+            GeomError::NotConverged { what, iterations, residual, estimate } => write!(
+                f,
+                "{what} did not converge after {iterations} iterations (residual {residual:.3e}, \
+                 estimate {})",
+                fmt_point(estimate)
+            ),
+            GeomError::DimensionMismatch { expected, found } => {
+                write!(f, "dimension mismatch: expected {expected}, found {found}")
+            }
+            GeomError::InvalidArgument { name, reason } => {
+                write!(f, "invalid argument `{name}`: {reason}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for GeomError {}

@@ -1,0 +1,58 @@
+//! # covariant-geom
+//!
+//! Riemannian geometry in charts, with every derivative by forward-mode automatic
+//! differentiation. Write the metric matrix `G(q)` once, generic over the scalar
+//! ([`Real`]); get from it the Levi-Civita connection (Christoffel symbols, covariant derivatives,
+//! geodesics, the exponential map, parallel transport), gradients and covariant Hessians,
+//! curvature (Riemann, Ricci, scalar, sectional, Gaussian), level-set submanifolds (normal spaces,
+//! g-orthogonal projections, the second fundamental form) and integrators for second-order
+//! systems on a chart.
+//!
+//! Dimensions are const generics, so fixed-size problems live on the stack.
+//!
+//! ```
+//! use covariant_geom::{Curvature, LeviCivita, Metric, Real};
+//! use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
+//!
+//! /// The hyperbolic plane: G = I / y² on y > 0.
+//! struct HalfPlane;
+//! impl Metric<2> for HalfPlane {
+//!     fn matrix<T: Real>(&self, q: &SVector<T, 2>) -> SMatrix<T, 2, 2> {
+//!         let w = (q[1] * q[1]).recip();
+//!         Matrix2::new(w, T::zero(), T::zero(), w)
+//!     }
+//! }
+//!
+//! let q = Vector2::new(0.3, 2.0);
+//! let gamma = LeviCivita::at(&HalfPlane, &q).unwrap().christoffel();
+//! assert!((gamma.second[1][(0, 0)] - 1.0 / q[1]).abs() < 1e-14); // Γʸₓₓ = 1/y
+//! let k = Curvature::at(&HalfPlane, &q).unwrap().gaussian();
+//! assert!((k + 1.0).abs() < 1e-12); // constant curvature −1
+//! ```
+//!
+//! See [`notation`] for index orders and sign conventions.
+
+#![warn(missing_docs)]
+
+pub mod calculus;
+pub mod chart;
+pub mod connection;
+pub mod curvature;
+pub mod error;
+pub mod integrate;
+pub mod metric;
+pub mod scalar;
+pub mod spaces;
+pub mod submanifold;
+pub mod testing;
+
+#[doc = include_str!("notation.md")]
+pub mod notation {}
+
+pub use chart::{Chart, Coordinate, ScalarField, SmoothMap, Transition};
+pub use connection::{Christoffel, LeviCivita};
+pub use curvature::Curvature;
+pub use error::GeomError;
+pub use metric::Metric;
+pub use scalar::Real;
+pub use submanifold::LevelSet;

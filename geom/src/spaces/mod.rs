@@ -1,0 +1,13 @@
+//! Built-in manifolds: each type is a chart, its metric in that chart and, where it has one, its
+//! standard embedding (a [`SmoothMap`](crate::SmoothMap) into R³ whose pullback metric equals
+//! the closed-form metric, which the tests check).
+
+mod euclidean;
+mod hyperbolic;
+mod sphere;
+mod torus;
+
+pub use euclidean::{Euclidean, Polar, PolarToCartesian};
+pub use hyperbolic::PoincareHalfPlane;
+pub use sphere::{SphereSpherical, SphereStereographic, SphericalToStereographic};
+pub use torus::{Circle, EmbeddedTorus, FlatTorus};

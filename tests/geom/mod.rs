@@ -1,0 +1,3 @@
+//! Tests of the geometry layer against closed forms, identities and convergence orders.
+
+mod strategies;

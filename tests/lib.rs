@@ -1,0 +1,3 @@
+//! Integration tests of the `covariant` workspace: one test binary, one module per layer.
+
+mod geom;
