@@ -1,9 +1,33 @@
 //! # covariant-control
 //!
-//! Geometric control of a robot's tool: the Riemannian PD regulator, the normal contact force
-//! and constrained regulation of the paper. This crate is being built; it currently re-exports
-//! nothing beyond its dependencies.
+//! Geometric control of a robot's tool, after *Geometric Control of a Robot's Tool* (Bousclet &
+//! Belhadjoudja): the tool function and its singularities ([`tool`]) and the Riemannian PD
+//! regulator of Theorem 3.2 ([`regulator`]), for any serial chain.
+//!
+//! ```
+//! use covariant_control::{Tool, ToolRegulator};
+//! use covariant_geom::integrate::{Method, integrate};
+//! use covariant_geom::SmoothMap;
+//! use covariant_mechanics::{Lagrangian, sample_models::paper_arm};
+//! use nalgebra::{Vector2, Vector3};
+//!
+//! let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
+//! let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+//! // Simulation 1 of the paper: x_d = (0, 0.6), k₁ = 200, k = 30, from rest at θ = (0, 0).
+//! let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 200.0, 30.0).unwrap();
+//! let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v));
+//! let traj = integrate(&closed, &Method::dopri5(1e-9), 0.0, &Vector2::zeros(), &Vector2::zeros(), 10.0, None, None).unwrap();
+//! let (_, q, _) = traj.last();
+//! assert!((reg.tool.value(&q) - reg.target).norm() < 1e-3);
+//! ```
 
 #![warn(missing_docs)]
 
+pub mod error;
+pub mod regulator;
+pub mod tool;
+
 pub use covariant_mechanics as mechanics;
+pub use error::ControlError;
+pub use regulator::ToolRegulator;
+pub use tool::Tool;

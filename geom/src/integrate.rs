@@ -6,7 +6,7 @@
 //!   standard step-size controller of Hairer, Nørsett & Wanner, *Solving ODEs I*, II.4).
 //!
 //! Output is sampled either at every step or on a uniform grid, by Hermite interpolation of
-//! position (quintic, from `q, q', q''` at both ends of a step) and velocity (cubic). An optional
+//! position (quintic, from `q, q', q''` at both ends of a step) and velocity (its derivative). An optional
 //! [`Projection`] is applied after each step (for example onto a level set, to remove the drift
 //! of a constrained motion). A state that goes non-finite, a step size that collapses, or an error
 //! from the system itself ends the integration with an [`IntegrateError`] that carries the time.
@@ -230,7 +230,7 @@ impl<const N: usize> Trajectory<N> {
     }
 
     /// Position and velocity at any `t` in the sampled range, by Hermite interpolation between
-    /// neighbouring samples (quintic in position, cubic in velocity). Outside the range the end
+    /// neighbouring samples (quintic in position, its derivative in velocity). Outside the range the end
     /// samples are returned.
     pub fn at(&self, t: f64) -> (SVector<f64, N>, SVector<f64, N>) {
         let n = self.t.len();
@@ -255,7 +255,7 @@ impl<const N: usize> Trajectory<N> {
 }
 
 /// Hermite interpolation on one step of length `h` at fraction `s ∈ [0, 1]`: quintic position
-/// from `(q, v, a)` at both ends, cubic velocity from `(v, a)`.
+/// from `(q, v, a)` at both ends, and its derivative for the velocity.
 fn hermite<const N: usize>(
     (q0, v0, a0): (&SVector<f64, N>, &SVector<f64, N>, &SVector<f64, N>),
     (q1, v1, a1): (&SVector<f64, N>, &SVector<f64, N>, &SVector<f64, N>),
@@ -275,12 +275,13 @@ fn hermite<const N: usize>(
     let h21 = 0.5 * s3 - s4 + 0.5 * s5;
     let q = q0 * h00 + v0 * (h * h10) + a0 * (h * h * h20) + q1 * h01 + v1 * (h * h11)
         + a1 * (h * h * h21);
-    // cubic Hermite basis for the velocity
-    let c00 = 2.0 * s3 - 3.0 * s2 + 1.0;
-    let c10 = s3 - 2.0 * s2 + s;
-    let c01 = -2.0 * s3 + 3.0 * s2;
-    let c11 = s3 - s2;
-    let v = v0 * c00 + a0 * (h * c10) + v1 * c01 + a1 * (h * c11);
+    // velocity: the derivative of the quintic (one order more accurate than a cubic in v)
+    let d00 = -30.0 * s2 + 60.0 * s3 - 30.0 * s4;
+    let d10 = 1.0 - 18.0 * s2 + 32.0 * s3 - 15.0 * s4;
+    let d20 = s - 4.5 * s2 + 6.0 * s3 - 2.5 * s4;
+    let d11 = -12.0 * s2 + 28.0 * s3 - 15.0 * s4;
+    let d21 = 1.5 * s2 - 4.0 * s3 + 2.5 * s4;
+    let v = (q1 - q0) * (-d00 / h) + v0 * d10 + a0 * (h * d20) + v1 * d11 + a1 * (h * d21);
     (q, v)
 }
 

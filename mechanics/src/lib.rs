@@ -1,10 +1,47 @@
 //! # covariant-mechanics
 //!
-//! Lagrangian mechanics of rigid-body serial chains, where the kinetic energy is the Riemannian
-//! metric of the configuration space and the equations of motion are the forced geodesic
-//! equation. This crate is being built; it currently re-exports nothing beyond its dependency on
-//! `covariant-geom`.
+//! Lagrangian mechanics of rigid-body serial chains. The configuration space of a robot is a
+//! Riemannian manifold whose metric is the kinetic energy ([`KineticMetric`]); the equations of
+//! motion are the forced geodesic equation `D q'/dt = −grad_g U + u` ([`Lagrangian`]). Every
+//! algorithm (forward kinematics, composite-rigid-body mass matrix, recursive Newton-Euler) is
+//! generic over the scalar, so the Levi-Civita connection and curvature of the configuration
+//! space come from `covariant-geom` by automatic differentiation with no new code.
+//!
+//! ```
+//! use covariant_geom::{LeviCivita, Metric};
+//! use covariant_mechanics::{Lagrangian, sample_models::paper_arm};
+//! use nalgebra::{Vector2, Vector3};
+//!
+//! let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
+//! let (q, v) = (Vector2::new(0.2, 0.9), Vector2::new(1.0, -0.5));
+//! // C(q, v) v = G Γ(v, v): Newton-Euler agrees with the AD Christoffel symbols.
+//! let lc = LeviCivita::at(arm.metric(), &q).unwrap();
+//! let cv = lc.metric() * lc.gamma_vv(&v);
+//! assert!((arm.coriolis_torque(&q, &v) - cv).norm() < 1e-12);
+//! ```
 
 #![warn(missing_docs)]
 
+pub mod body;
+pub mod chain;
+pub mod charts;
+pub mod dynamic;
+pub mod error;
+pub mod joint;
+pub mod kinetic;
+pub mod lagrangian;
+pub mod potential;
+pub mod sample_models;
+pub mod spatial;
+pub mod urdf;
+
+pub use body::RigidBody;
+pub use chain::{Chain, Link, LinkState};
+pub use charts::{AbsoluteFromRelative, RelativeFromAbsolute};
 pub use covariant_geom as geom;
+pub use dynamic::DynamicLagrangian;
+pub use error::MechanicsError;
+pub use joint::{Joint, JointKind};
+pub use kinetic::KineticMetric;
+pub use lagrangian::{Driven, Lagrangian};
+pub use potential::{GravityPotential, NoPotential};

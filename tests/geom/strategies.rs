@@ -24,7 +24,7 @@ impl<const N: usize> Metric<N> for RandomMetric<N> {
             }
             phase.sin() * self.b[(i, j)] + self.a[(i, j)]
         });
-        l * l.transpose() + SMatrix::<T, N, N>::identity() * self.eps
+        l * l.transpose() + SMatrix::<T, N, N>::identity() * T::from(self.eps)
     }
 }
 

@@ -1,0 +1,131 @@
+//! The tool function `x: M → R^D` of a chain (the paper's Section 2.B) and its singularities.
+//!
+//! The tool is a point fixed on one link. For planar arms (`D = 2`) its first two world
+//! coordinates are used; for spatial chains (`D = 3`) all three. A configuration `q` is a
+//! *singular point* when `dx_q` is not onto (rank < D).
+
+use crate::error::ControlError;
+use covariant_geom::{Real, SmoothMap};
+use covariant_mechanics::{Chain, KineticMetric, MechanicsError};
+use nalgebra::{SMatrix, SVector, Vector3};
+
+/// A point fixed on a link of a chain with `N` joints, seen in `D` world coordinates.
+///
+/// # Example
+/// ```
+/// use covariant_control::Tool;
+/// use covariant_geom::SmoothMap;
+/// use covariant_mechanics::sample_models::paper_arm;
+/// use nalgebra::Vector2;
+/// // The far end of the paper's arm: x(θ) = l₁ (cos θ₁, sin θ₁) + l₂ (cos θ₂, sin θ₂).
+/// let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+/// let x = tool.value(&Vector2::new(0.0, std::f64::consts::FRAC_PI_2));
+/// assert!((x - Vector2::new(0.5, 0.5)).norm() < 1e-15);
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tool<const N: usize, const D: usize> {
+    metric: KineticMetric<N>,
+    link: usize,
+    offset: Vector3<f64>,
+}
+
+impl<const N: usize, const D: usize> Tool<N, D> {
+    /// The point `offset` (in the frame of link `link`, by index from the base).
+    ///
+    /// # Errors
+    /// If the chain does not have `N` joints, `link` is out of range, the offset is not finite,
+    /// or `D` is not 2 or 3.
+    pub fn new(chain: Chain, link: usize, offset: Vector3<f64>) -> Result<Self, ControlError> {
+        if !(D == 2 || D == 3) {
+            return Err(ControlError::InvalidParameter {
+                name: "D",
+                reason: format!("tool dimension must be 2 (planar) or 3, got {D}"),
+            });
+        }
+        if link >= chain.dof() {
+            return Err(MechanicsError::UnknownLink(format!("index {link}")).into());
+        }
+        if !offset.iter().all(|x| x.is_finite()) {
+            return Err(ControlError::InvalidParameter { name: "offset", reason: "not finite".into() });
+        }
+        Ok(Tool { metric: KineticMetric::new(chain)?, link, offset })
+    }
+
+    /// The far end of the last rod of a planar arm built by
+    /// [`planar_rods`](covariant_mechanics::sample_models::planar_rods): the point at
+    /// `(l_N, 0, 0)` of the last link, where `l_N` is twice the last centre-of-mass offset.
+    ///
+    /// # Errors
+    /// As [`Tool::new`].
+    pub fn end_of_planar_arm(chain: Chain) -> Result<Self, ControlError> {
+        let last = chain.dof().checked_sub(1).ok_or(ControlError::InvalidParameter {
+            name: "chain",
+            reason: "empty chain".into(),
+        })?;
+        let l = 2.0 * chain.links()[last].body.com[0];
+        Tool::new(chain, last, Vector3::new(l, 0.0, 0.0))
+    }
+
+    /// The chain.
+    pub fn chain(&self) -> &Chain {
+        self.metric.chain()
+    }
+
+    /// Value and Jacobian `dx_q` (D × N) by the chain's analytic point Jacobian.
+    pub fn value_and_jacobian(&self, q: &SVector<f64, N>) -> (SVector<f64, D>, SMatrix<f64, D, N>) {
+        let links = self.metric.links(q);
+        let chain = self.metric.chain();
+        let p = chain.point_position(&links, self.link, &self.offset);
+        let mut jac = [0.0; 3 * 64];
+        let mut j = SMatrix::<f64, D, N>::zeros();
+        if N <= 64 {
+            chain.point_jacobian(&links, self.link, &self.offset, &mut jac[..3 * N]);
+            for r in 0..D {
+                for c in 0..N {
+                    j[(r, c)] = jac[r * N + c];
+                }
+            }
+        } else {
+            j = self.jacobian(q).1;
+        }
+        (SVector::from_fn(|r, _| p[r]), j)
+    }
+
+    /// The singular values of `dx_q`, largest first.
+    pub fn singular_values(&self, q: &SVector<f64, N>) -> SVector<f64, D> {
+        let (_, j) = self.value_and_jacobian(q);
+        // singular values are the square roots of the eigenvalues of J Jᵀ (D × D)
+        let jjt = j * j.transpose();
+        let e = nalgebra::DMatrix::from_column_slice(D, D, jjt.as_slice()).symmetric_eigen().eigenvalues;
+        let mut s: Vec<f64> = e.iter().map(|x| x.max(0.0).sqrt()).collect();
+        s.sort_by(|a, b| b.total_cmp(a));
+        SVector::from_vec(s)
+    }
+
+    /// Yoshikawa's manipulability `sqrt(det(J Jᵀ))` (for the two-link arm `l₁ l₂ |sin(θ₂ − θ₁)|`).
+    pub fn manipulability(&self, q: &SVector<f64, N>) -> f64 {
+        let (_, j) = self.value_and_jacobian(q);
+        let jjt = j * j.transpose();
+        nalgebra::DMatrix::from_column_slice(D, D, jjt.as_slice()).determinant().max(0.0).sqrt()
+    }
+
+    /// The rank of `dx_q`: the number of singular values above `tol` times the largest.
+    pub fn rank(&self, q: &SVector<f64, N>, tol: f64) -> usize {
+        let s = self.singular_values(q);
+        let smax = s[0];
+        s.iter().filter(|&&x| x > tol * smax.max(f64::MIN_POSITIVE)).count()
+    }
+
+    /// Whether `q` is a singular point (`rank dx_q < D`, relative tolerance `tol`).
+    pub fn is_singular(&self, q: &SVector<f64, N>, tol: f64) -> bool {
+        self.rank(q, tol) < D
+    }
+}
+
+impl<const N: usize, const D: usize> SmoothMap<N, D> for Tool<N, D> {
+    fn eval<T: Real>(&self, q: &SVector<T, N>) -> SVector<T, D> {
+        let links = self.metric.links(q);
+        let p = self.metric.chain().point_position(&links, self.link, &self.offset);
+        SVector::from_fn(|r, _| p[r])
+    }
+}

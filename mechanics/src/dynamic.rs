@@ -1,0 +1,355 @@
+//! Run-time-sized dynamics of a chain, for callers that learn the number of degrees of freedom
+//! only at run time (the command line, a URDF chosen by the user).
+//!
+//! [`DynamicLagrangian`] mirrors [`crate::Lagrangian`] on slices and `nalgebra` dynamic matrices:
+//! the same generic recursions of [`Chain`] (forward kinematics, composite-rigid-body mass matrix,
+//! recursive Newton-Euler) run on `Vec` scratch, the forward dynamics solve uses `nalgebra`'s
+//! dynamic Cholesky factorization, and the partial derivatives of the mass matrix (hence the
+//! Christoffel symbols) come from `n` directional passes of first-order dual numbers
+//! ([`num_dual::Dual64`]) through the kinematics and the composite-rigid-body algorithm, exactly
+//! as [`covariant_geom::LeviCivita::at`] does for a fixed size.
+//!
+//! # Example
+//! ```
+//! use covariant_mechanics::{dynamic::DynamicLagrangian, sample_models::paper_arm, Lagrangian};
+//! use nalgebra::{Vector2, Vector3};
+//! let gravity = Vector3::new(0.0, -9.81, 0.0);
+//! let dynamic = DynamicLagrangian::new(paper_arm(), gravity).unwrap();
+//! let fixed = Lagrangian::<2>::new(paper_arm(), gravity).unwrap();
+//! let (q, v, tau) = ([0.3, -0.2], [0.5, 1.0], [0.1, 0.0]);
+//! let a = dynamic.forward_dynamics(&q, &v, &tau).unwrap();
+//! let b = fixed.forward_dynamics(&Vector2::from(q), &Vector2::from(v), &Vector2::from(tau)).unwrap();
+//! assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
+//! // Christoffel symbols of the second kind: second[k][(i, j)] = Γᵏᵢⱼ
+//! let gamma = dynamic.christoffel(&q).unwrap();
+//! assert_eq!(gamma.second.len(), 2);
+//! ```
+
+use crate::chain::{Chain, LinkState};
+use crate::error::MechanicsError;
+use crate::spatial::{Force, SpatialInertia};
+use covariant_geom::{GeomError, Real};
+use nalgebra::{DMatrix, DVector, Vector3};
+use num_dual::Dual64;
+
+/// The Christoffel symbols at a point, both kinds, with the same index order as
+/// [`covariant_geom::Christoffel`]: `first[k][(i, j)] = Γₖᵢⱼ`, `second[k][(i, j)] = Γᵏᵢⱼ`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DynamicChristoffel {
+    /// First kind: `first[k][(i, j)] = Γₖᵢⱼ = ½ (∂ᵢ Mₖⱼ + ∂ⱼ Mₖᵢ − ∂ₖ Mᵢⱼ)`.
+    pub first: Vec<DMatrix<f64>>,
+    /// Second kind: `second[k][(i, j)] = Γᵏᵢⱼ = Σₗ (M⁻¹)ₖₗ Γₗᵢⱼ`.
+    pub second: Vec<DMatrix<f64>>,
+}
+
+/// A chain under uniform gravity with run-time-sized states: the equations of motion
+/// `M(q) q'' + C(q, v) v + g(q) = τ` on slices. Every method checks that its slices have `dof`
+/// finite entries.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DynamicLagrangian {
+    chain: Chain,
+    /// Uniform gravity in world coordinates, m/s².
+    pub gravity: Vector3<f64>,
+}
+
+impl DynamicLagrangian {
+    /// The chain under uniform gravity `gravity` (use zero for none).
+    ///
+    /// # Errors
+    /// [`MechanicsError::NonFinite`] if `gravity` is not finite.
+    pub fn new(chain: Chain, gravity: Vector3<f64>) -> Result<Self, MechanicsError> {
+        if !gravity.iter().all(|x| x.is_finite()) {
+            return Err(MechanicsError::NonFinite { what: "gravity" });
+        }
+        Ok(DynamicLagrangian { chain, gravity })
+    }
+
+    /// The chain.
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// The number of degrees of freedom.
+    pub fn dof(&self) -> usize {
+        self.chain.dof()
+    }
+
+    fn links<T: Real>(&self, q: &[T]) -> Vec<LinkState<T>> {
+        let mut links = vec![LinkState::zero(); self.dof()];
+        self.chain.forward_kinematics(q, &mut links);
+        links
+    }
+
+    fn mass_matrix_from<T: Real>(&self, links: &[LinkState<T>]) -> DMatrix<T> {
+        let n = self.dof();
+        let mut comp = vec![SpatialInertia::zero(); n];
+        let mut m = DMatrix::from_element(n, n, T::zero());
+        self.chain.crba(links, &mut comp, m.as_mut_slice());
+        m
+    }
+
+    fn rnea(
+        &self,
+        links: &[LinkState<f64>],
+        v: &[f64],
+        a: Option<&[f64]>,
+        gravity: &Vector3<f64>,
+    ) -> DVector<f64> {
+        let n = self.dof();
+        let mut forces = vec![Force::zero(); n];
+        let mut tau = DVector::zeros(n);
+        self.chain
+            .rnea(links, v, a, gravity, &mut forces, tau.as_mut_slice());
+        tau
+    }
+
+    /// The mass matrix `M(q)` (the kinetic-energy metric).
+    ///
+    /// # Errors
+    /// If `q` does not have `dof` finite entries.
+    pub fn mass_matrix(&self, q: &[f64]) -> Result<DMatrix<f64>, MechanicsError> {
+        self.chain.check_state("q", q)?;
+        Ok(self.mass_matrix_from(&self.links(q)))
+    }
+
+    /// The mass matrix and its partial derivatives, `partials[k] = ∂M/∂qₖ`, by `dof` directional
+    /// passes of [`Dual64`] through the kinematics and the composite-rigid-body algorithm.
+    ///
+    /// # Errors
+    /// If `q` does not have `dof` finite entries.
+    pub fn mass_matrix_partials(
+        &self,
+        q: &[f64],
+    ) -> Result<(DMatrix<f64>, Vec<DMatrix<f64>>), MechanicsError> {
+        self.chain.check_state("q", q)?;
+        let n = self.dof();
+        let mut m = DMatrix::zeros(n, n);
+        let mut partials = Vec::with_capacity(n);
+        if n == 0 {
+            return Ok((m, partials));
+        }
+        for k in 0..n {
+            let qd: Vec<Dual64> = (0..n)
+                .map(|i| Dual64::new(q[i], if i == k { 1.0 } else { 0.0 }))
+                .collect();
+            let md = self.mass_matrix_from(&self.links(&qd));
+            if k == 0 {
+                m = md.map(|d| d.re);
+            }
+            partials.push(md.map(|d| d.eps));
+        }
+        Ok((m, partials))
+    }
+
+    /// The Christoffel symbols of both kinds at `q`.
+    ///
+    /// # Errors
+    /// If `q` does not have `dof` finite entries or `M(q)` is not positive definite.
+    pub fn christoffel(&self, q: &[f64]) -> Result<DynamicChristoffel, MechanicsError> {
+        let (m, dm) = self.mass_matrix_partials(q)?;
+        let n = self.dof();
+        let first: Vec<DMatrix<f64>> = (0..n)
+            .map(|k| {
+                DMatrix::from_fn(n, n, |i, j| {
+                    0.5 * (dm[i][(k, j)] + dm[j][(k, i)] - dm[k][(i, j)])
+                })
+            })
+            .collect();
+        let chol = factor(m, q)?;
+        let mut second = vec![DMatrix::zeros(n, n); n];
+        for i in 0..n {
+            for j in i..n {
+                let rhs = DVector::from_fn(n, |l, _| first[l][(i, j)]);
+                let x = chol.solve(&rhs);
+                for k in 0..n {
+                    second[k][(i, j)] = x[k];
+                    second[k][(j, i)] = x[k];
+                }
+            }
+        }
+        Ok(DynamicChristoffel { first, second })
+    }
+
+    /// The generalized gravity `g(q) = dU(q)`: the joint torque that holds the chain still.
+    ///
+    /// # Errors
+    /// If `q` does not have `dof` finite entries.
+    pub fn gravity_torque(&self, q: &[f64]) -> Result<DVector<f64>, MechanicsError> {
+        self.chain.check_state("q", q)?;
+        let zero = vec![0.0; self.dof()];
+        Ok(self.rnea(&self.links(q), &zero, None, &self.gravity))
+    }
+
+    /// The Coriolis and centrifugal torque `C(q, v) v`.
+    ///
+    /// # Errors
+    /// If `q` or `v` does not have `dof` finite entries.
+    pub fn coriolis_torque(&self, q: &[f64], v: &[f64]) -> Result<DVector<f64>, MechanicsError> {
+        self.chain.check_state("q", q)?;
+        self.chain.check_state("v", v)?;
+        Ok(self.rnea(&self.links(q), v, None, &Vector3::zeros()))
+    }
+
+    /// Inverse dynamics `τ = M(q) a + C(q, v) v + g(q)` by recursive Newton-Euler.
+    ///
+    /// # Errors
+    /// If `q`, `v` or `a` does not have `dof` finite entries.
+    pub fn inverse_dynamics(
+        &self,
+        q: &[f64],
+        v: &[f64],
+        a: &[f64],
+    ) -> Result<DVector<f64>, MechanicsError> {
+        self.chain.check_state("q", q)?;
+        self.chain.check_state("v", v)?;
+        self.chain.check_state("a", a)?;
+        Ok(self.rnea(&self.links(q), v, Some(a), &self.gravity))
+    }
+
+    /// Forward dynamics `q'' = M(q)⁻¹ (τ − C(q, v) v − g(q))`: one kinematics pass shared by the
+    /// composite-rigid-body and Newton-Euler recursions, then a Cholesky solve.
+    ///
+    /// # Errors
+    /// If `q`, `v` or `tau` does not have `dof` finite entries; a geometric error if the mass
+    /// matrix is not positive definite.
+    pub fn forward_dynamics(
+        &self,
+        q: &[f64],
+        v: &[f64],
+        tau: &[f64],
+    ) -> Result<DVector<f64>, MechanicsError> {
+        self.chain.check_state("q", q)?;
+        self.chain.check_state("v", v)?;
+        self.chain.check_state("tau", tau)?;
+        let links = self.links(q);
+        let m = self.mass_matrix_from(&links);
+        let bias = self.rnea(&links, v, None, &self.gravity);
+        let rhs = DVector::from_column_slice(tau) - bias;
+        Ok(factor(m, q)?.solve(&rhs))
+    }
+
+    /// The potential energy of gravity `U(q) = −Σₖ mₖ gravity · cₖ(q)` (zero with every centre
+    /// of mass at the base origin).
+    ///
+    /// # Errors
+    /// If `q` does not have `dof` finite entries.
+    pub fn potential(&self, q: &[f64]) -> Result<f64, MechanicsError> {
+        self.chain.check_state("q", q)?;
+        Ok(self.chain.gravity_potential(&self.links(q), &self.gravity))
+    }
+
+    /// The kinetic energy `½ vᵀ M(q) v`.
+    ///
+    /// # Errors
+    /// If `q` or `v` does not have `dof` finite entries.
+    pub fn kinetic_energy(&self, q: &[f64], v: &[f64]) -> Result<f64, MechanicsError> {
+        self.chain.check_state("v", v)?;
+        let m = self.mass_matrix(q)?;
+        let v = DVector::from_column_slice(v);
+        Ok(0.5 * (&m * &v).dot(&v))
+    }
+
+    /// The world position of the point with coordinates `offset` in the frame of chain link
+    /// `link`.
+    ///
+    /// # Errors
+    /// If `q` does not have `dof` finite entries; [`MechanicsError::UnknownLink`] if
+    /// `link >= dof`.
+    pub fn point_position(
+        &self,
+        q: &[f64],
+        link: usize,
+        offset: &Vector3<f64>,
+    ) -> Result<Vector3<f64>, MechanicsError> {
+        self.check_link(q, link)?;
+        Ok(self.chain.point_position(&self.links(q), link, offset))
+    }
+
+    /// The world position and the `3 × dof` translational Jacobian (world axes) of the point
+    /// with coordinates `offset` in the frame of chain link `link`.
+    ///
+    /// # Errors
+    /// As [`DynamicLagrangian::point_position`].
+    pub fn point_jacobian(
+        &self,
+        q: &[f64],
+        link: usize,
+        offset: &Vector3<f64>,
+    ) -> Result<(Vector3<f64>, DMatrix<f64>), MechanicsError> {
+        self.check_link(q, link)?;
+        let n = self.dof();
+        let links = self.links(q);
+        let mut jac = vec![0.0; 3 * n];
+        self.chain.point_jacobian(&links, link, offset, &mut jac);
+        Ok((
+            self.chain.point_position(&links, link, offset),
+            DMatrix::from_row_slice(3, n, &jac),
+        ))
+    }
+
+    fn check_link(&self, q: &[f64], link: usize) -> Result<(), MechanicsError> {
+        self.chain.check_state("q", q)?;
+        if link >= self.dof() {
+            return Err(MechanicsError::UnknownLink(format!(
+                "#{link} (the chain has {} links)",
+                self.dof()
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The Cholesky factorization of a mass matrix, or the geometric error naming `q` and the first
+/// failing pivot.
+fn factor(m: DMatrix<f64>, q: &[f64]) -> Result<nalgebra::Cholesky<f64, nalgebra::Dyn>, GeomError> {
+    let n = m.nrows();
+    let copy = m.clone();
+    nalgebra::Cholesky::new(m).ok_or_else(|| GeomError::NotPositiveDefinite {
+        q: q.to_vec(),
+        pivot: Some(failing_pivot(&copy).unwrap_or(n.saturating_sub(1))),
+    })
+}
+
+/// The index of the first non-positive pivot of the Cholesky factorization of `m`.
+fn failing_pivot(m: &DMatrix<f64>) -> Option<usize> {
+    let n = m.nrows();
+    let mut l = DMatrix::<f64>::zeros(n, n);
+    for j in 0..n {
+        let d = m[(j, j)] - (0..j).map(|k| l[(j, k)] * l[(j, k)]).sum::<f64>();
+        if d.is_nan() || d <= 0.0 {
+            return Some(j);
+        }
+        l[(j, j)] = d.sqrt();
+        for i in j + 1..n {
+            l[(i, j)] =
+                (m[(i, j)] - (0..j).map(|k| l[(i, k)] * l[(j, k)]).sum::<f64>()) / l[(j, j)];
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failing_pivot_finds_the_first_bad_pivot() {
+        assert_eq!(
+            failing_pivot(&DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0])),
+            None
+        );
+        assert_eq!(
+            failing_pivot(&DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0])),
+            Some(1)
+        );
+        assert_eq!(
+            failing_pivot(&DMatrix::from_row_slice(1, 1, &[-1.0])),
+            Some(0)
+        );
+        let q = [0.0, 0.0];
+        match factor(DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]), &q) {
+            Err(GeomError::NotPositiveDefinite { pivot, .. }) => assert_eq!(pivot, Some(1)),
+            other => panic!("{other:?}"),
+        }
+    }
+}

@@ -1,0 +1,89 @@
+//! The error type of the mechanics layer.
+
+use covariant_geom::GeomError;
+use std::fmt;
+
+/// What can go wrong when building or evaluating a mechanical system.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MechanicsError {
+    /// A rigid body's mass is not positive and finite.
+    NonPositiveMass {
+        /// The body (link) name.
+        body: String,
+        /// The mass given.
+        mass: f64,
+    },
+    /// A rigid body's inertia tensor is not physical: not symmetric, not positive definite, or its
+    /// principal moments break the triangle inequality `I₁ + I₂ ≥ I₃`.
+    InvalidInertia {
+        /// The body (link) name.
+        body: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A joint is malformed (zero axis, non-finite placement).
+    InvalidJoint {
+        /// The joint name.
+        joint: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A state or argument has the wrong number of entries.
+    Dimension {
+        /// What was being passed.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Length found.
+        found: usize,
+    },
+    /// A state contains a non-finite number.
+    NonFinite {
+        /// What was being passed.
+        what: &'static str,
+    },
+    /// A link name does not exist in the chain.
+    UnknownLink(String),
+    /// The URDF could not be read or describes something this crate does not model.
+    Urdf(String),
+    /// A geometric computation failed.
+    Geom(GeomError),
+}
+
+impl fmt::Display for MechanicsError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            MechanicsError::NonPositiveMass { body, mass } => {
+                write!(f, "body `{body}`: mass must be positive and finite, got {mass}")
+            }
+            MechanicsError::InvalidInertia { body, reason } => {
+                write!(f, "body `{body}`: invalid inertia tensor: {reason}")
+            }
+            MechanicsError::InvalidJoint { joint, reason } => {
+                write!(f, "joint `{joint}`: {reason}")
+            }
+            MechanicsError::Dimension { what, expected, found } => {
+                write!(f, "{what}: expected {expected} entries, got {found}")
+            }
+            MechanicsError::NonFinite { what } => write!(f, "{what} contains a non-finite value"),
+            MechanicsError::UnknownLink(name) => write!(f, "no link named `{name}` in the chain"),
+            MechanicsError::Urdf(msg) => write!(f, "URDF: {msg}"),
+            MechanicsError::Geom(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for MechanicsError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            MechanicsError::Geom(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<GeomError> for MechanicsError {
+    fn from(e: GeomError) -> Self {
+        MechanicsError::Geom(e)
+    }
+}

@@ -1,0 +1,83 @@
+//! The kinetic-energy metric of a chain: the configuration space as a Riemannian manifold.
+//!
+//! The paper's metric (Section 2.C),
+//!
+//! ```text
+//! g(v, v) = Σⱼ mⱼ |x_Gj'|² + Ωⱼᵀ I_Gj Ωⱼ,
+//! ```
+//!
+//! is twice the kinetic energy, `g(v, v) = vᵀ M(q) v`, with `M` the mass matrix. It is assembled
+//! by the composite-rigid-body algorithm, generic over the scalar, so the Levi-Civita connection,
+//! geodesics and curvature of the configuration space come from `covariant-geom` unchanged.
+
+use crate::chain::{Chain, LinkState};
+use crate::error::MechanicsError;
+use crate::spatial::SpatialInertia;
+use covariant_geom::{Metric, Real};
+use nalgebra::{SMatrix, SVector};
+
+/// The kinetic-energy metric `M(q)` of a chain with `N` degrees of freedom.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{LeviCivita, Metric};
+/// use covariant_mechanics::{KineticMetric, sample_models::paper_arm};
+/// use nalgebra::Vector2;
+/// let g = KineticMetric::<2>::new(paper_arm()).unwrap();
+/// let q = Vector2::new(0.3, 0.4);
+/// let m = g.at(&q).unwrap();
+/// assert!((m - m.transpose()).amax() == 0.0);
+/// // Christoffel symbols by AD through the composite-rigid-body algorithm:
+/// let gamma = LeviCivita::at(&g, &q).unwrap().christoffel();
+/// assert!(gamma.second[0][(1, 1)].is_finite());
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct KineticMetric<const N: usize> {
+    chain: Chain,
+}
+
+impl<const N: usize> KineticMetric<N> {
+    /// The metric of `chain`, which must have `N` degrees of freedom.
+    ///
+    /// # Errors
+    /// [`MechanicsError::Dimension`] if `chain.dof() != N`.
+    pub fn new(chain: Chain) -> Result<Self, MechanicsError> {
+        if chain.dof() != N {
+            return Err(MechanicsError::Dimension {
+                what: "chain degrees of freedom",
+                expected: N,
+                found: chain.dof(),
+            });
+        }
+        Ok(KineticMetric { chain })
+    }
+
+    /// The chain.
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// Forward kinematics into a stack array.
+    #[inline]
+    pub fn links<T: Real>(&self, q: &SVector<T, N>) -> [LinkState<T>; N] {
+        let mut links = [LinkState::zero(); N];
+        self.chain.forward_kinematics(q.as_slice(), &mut links);
+        links
+    }
+
+    /// The mass matrix from precomputed link states.
+    #[inline]
+    pub fn mass_matrix_from<T: Real>(&self, links: &[LinkState<T>; N]) -> SMatrix<T, N, N> {
+        let mut comp = [SpatialInertia::zero(); N];
+        let mut m = SMatrix::<T, N, N>::zeros();
+        self.chain.crba(links, &mut comp, m.as_mut_slice());
+        m
+    }
+}
+
+impl<const N: usize> Metric<N> for KineticMetric<N> {
+    #[inline]
+    fn matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, N> {
+        self.mass_matrix_from(&self.links(q))
+    }
+}

@@ -1,0 +1,253 @@
+//! Lagrangian systems `L(q, v) = ½ vᵀ M(q) v − U(q)` of chains, in the paper's two forms:
+//!
+//! ```text
+//! acceleration form (the paper's eq. (5)):  D q'/dt = −grad_g U + u,      u ∈ T_q M (a vector),
+//! torque form:                              M(q) q'' + C(q, q') q' + dU = τ,   τ ∈ T*_q M (a covector),
+//! ```
+//!
+//! related by `u = G⁻¹ τ` (the paper's sharp map) and `D q'/dt = q'' + Γ(q', q')`, so that
+//! `C(q, v) v = G Γ(v, v)`. With `u = 0` the motion is a forced geodesic; the total energy
+//! `E = ½ |v|²_g + U` obeys the power identity `dE/dt = g(u, q') = τ · q'` (the paper's
+//! Theorem 3.1).
+
+use crate::chain::LinkState;
+use crate::error::MechanicsError;
+use crate::kinetic::KineticMetric;
+use crate::potential::NoPotential;
+use crate::spatial::Force;
+use covariant_geom::integrate::SecondOrderSystem;
+use covariant_geom::scalar::{cholesky, cholesky_solve};
+use covariant_geom::{GeomError, LeviCivita, ScalarField};
+use nalgebra::{SMatrix, SVector, Vector3};
+
+/// A chain with uniform gravity and an optional extra potential `P`.
+///
+/// # Example
+/// ```
+/// use covariant_mechanics::{Lagrangian, sample_models::paper_arm};
+/// use nalgebra::{Vector2, Vector3};
+/// let sys = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
+/// let (q, v, tau) = (Vector2::new(0.3, -0.2), Vector2::new(0.5, 1.0), Vector2::new(0.1, 0.0));
+/// let a = sys.forward_dynamics(&q, &v, &tau).unwrap();
+/// // inverse dynamics undoes forward dynamics
+/// assert!((sys.inverse_dynamics(&q, &v, &a) - tau).norm() < 1e-12);
+/// ```
+#[derive(Clone, Debug)]
+pub struct Lagrangian<const N: usize, P = NoPotential> {
+    metric: KineticMetric<N>,
+    /// Uniform gravity in world coordinates, m/s².
+    pub gravity: Vector3<f64>,
+    /// An extra potential added to gravity's.
+    pub extra: P,
+}
+
+impl<const N: usize> Lagrangian<N, NoPotential> {
+    /// The chain under uniform gravity `gravity` (use zero for none).
+    ///
+    /// # Errors
+    /// If `chain.dof() != N` or `gravity` is not finite.
+    pub fn new(chain: crate::Chain, gravity: Vector3<f64>) -> Result<Self, MechanicsError> {
+        if !gravity.iter().all(|x| x.is_finite()) {
+            return Err(MechanicsError::NonFinite { what: "gravity" });
+        }
+        Ok(Lagrangian { metric: KineticMetric::new(chain)?, gravity, extra: NoPotential })
+    }
+}
+
+impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
+    /// Adds a user potential (a scalar field generic over the scalar) to gravity's.
+    pub fn with_potential<Q: ScalarField<N>>(self, extra: Q) -> Lagrangian<N, Q> {
+        Lagrangian { metric: self.metric, gravity: self.gravity, extra }
+    }
+
+    /// The kinetic-energy metric.
+    pub fn metric(&self) -> &KineticMetric<N> {
+        &self.metric
+    }
+
+    /// The chain.
+    pub fn chain(&self) -> &crate::Chain {
+        self.metric.chain()
+    }
+
+    /// The mass matrix `M(q)`.
+    pub fn mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        self.metric.mass_matrix_from(&self.metric.links(q))
+    }
+
+    fn rnea(
+        &self,
+        links: &[LinkState<f64>; N],
+        v: &SVector<f64, N>,
+        a: Option<&SVector<f64, N>>,
+        gravity: &Vector3<f64>,
+    ) -> SVector<f64, N> {
+        let mut forces = [Force::zero(); N];
+        let mut tau = SVector::<f64, N>::zeros();
+        self.chain().rnea(
+            links,
+            v.as_slice(),
+            a.map(|a| a.as_slice()),
+            gravity,
+            &mut forces,
+            tau.as_mut_slice(),
+        );
+        tau
+    }
+
+    /// The potential energy `U(q)`: gravity's plus the extra potential.
+    pub fn potential(&self, q: &SVector<f64, N>) -> f64 {
+        let links = self.metric.links(q);
+        self.chain().gravity_potential(&links, &self.gravity) + self.extra.value(q)
+    }
+
+    /// The differential `dU(q)`: the joint torque that holds the chain still (Pinocchio's `g`).
+    pub fn gravity_torque(&self, q: &SVector<f64, N>) -> SVector<f64, N> {
+        let links = self.metric.links(q);
+        self.rnea(&links, &SVector::zeros(), None, &self.gravity) + self.extra.differential(q).1
+    }
+
+    /// The Coriolis and centrifugal torque `C(q, v) v = G Γ(v, v)`.
+    pub fn coriolis_torque(&self, q: &SVector<f64, N>, v: &SVector<f64, N>) -> SVector<f64, N> {
+        let links = self.metric.links(q);
+        self.rnea(&links, v, None, &Vector3::zeros())
+    }
+
+    /// The Coriolis matrix `C(q, v)ᵢⱼ = Σₖ Γᵢⱼₖ vᵏ` (first-kind Christoffel symbols), for which
+    /// `Ṁ − 2C` is skew-symmetric.
+    ///
+    /// # Errors
+    /// If the metric is invalid at `q`.
+    pub fn coriolis_matrix(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SMatrix<f64, N, N>, GeomError> {
+        let first = LeviCivita::at(&self.metric, q)?.christoffel_first();
+        Ok(SMatrix::from_fn(|i, j| (0..N).map(|k| first[i][(j, k)] * v[k]).sum()))
+    }
+
+    /// Inverse dynamics `τ = M(q) a + C(q, v) v + dU(q)` by recursive Newton-Euler (plus the extra
+    /// potential's differential).
+    pub fn inverse_dynamics(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+        a: &SVector<f64, N>,
+    ) -> SVector<f64, N> {
+        let links = self.metric.links(q);
+        self.rnea(&links, v, Some(a), &self.gravity) + self.extra.differential(q).1
+    }
+
+    /// Forward dynamics `q'' = M(q)⁻¹ (τ − C(q, v) v − dU(q))`: one kinematics pass shared by
+    /// the composite-rigid-body and Newton-Euler recursions, then a Cholesky solve.
+    ///
+    /// # Errors
+    /// [`MechanicsError::NonFinite`] for a non-finite state or torque; a geometric error if the
+    /// mass matrix is not positive definite.
+    pub fn forward_dynamics(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+        tau: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, MechanicsError> {
+        self.check(q, v)?;
+        if !tau.iter().all(|x| x.is_finite()) {
+            return Err(MechanicsError::NonFinite { what: "tau" });
+        }
+        let links = self.metric.links(q);
+        let m = self.metric.mass_matrix_from(&links);
+        let bias = self.rnea(&links, v, None, &self.gravity) + self.extra.differential(q).1;
+        let l = cholesky(&m).map_err(|k| GeomError::NotPositiveDefinite {
+            q: q.iter().copied().collect(),
+            pivot: Some(k),
+        })?;
+        Ok(cholesky_solve(&l, &(tau - bias)))
+    }
+
+    /// The acceleration form: `q'' = −Γ(v, v) − grad_g U + u` for a control acceleration `u`
+    /// (a vector). Equals [`Lagrangian::forward_dynamics`] with `τ = G u`.
+    ///
+    /// # Errors
+    /// As [`Lagrangian::forward_dynamics`].
+    pub fn acceleration(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+        u: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, MechanicsError> {
+        self.check(q, v)?;
+        let links = self.metric.links(q);
+        let m = self.metric.mass_matrix_from(&links);
+        let bias = self.rnea(&links, v, None, &self.gravity) + self.extra.differential(q).1;
+        let l = cholesky(&m).map_err(|k| GeomError::NotPositiveDefinite {
+            q: q.iter().copied().collect(),
+            pivot: Some(k),
+        })?;
+        Ok(u - cholesky_solve(&l, &bias))
+    }
+
+    /// The sharp map `τ ↦ G⁻¹ τ`: the acceleration of a joint torque.
+    ///
+    /// # Errors
+    /// If the mass matrix is not positive definite.
+    pub fn sharp(&self, q: &SVector<f64, N>, tau: &SVector<f64, N>) -> Result<SVector<f64, N>, GeomError> {
+        covariant_geom::calculus::sharp(&self.metric, q, tau)
+    }
+
+    /// The flat map `u ↦ G u`: the joint torque of an acceleration.
+    pub fn flat(&self, q: &SVector<f64, N>, u: &SVector<f64, N>) -> SVector<f64, N> {
+        self.mass_matrix(q) * u
+    }
+
+    /// Kinetic energy `½ vᵀ M(q) v`.
+    pub fn kinetic_energy(&self, q: &SVector<f64, N>, v: &SVector<f64, N>) -> f64 {
+        0.5 * (self.mass_matrix(q) * v).dot(v)
+    }
+
+    /// Total energy `E = ½ vᵀ M(q) v + U(q)`.
+    pub fn total_energy(&self, q: &SVector<f64, N>, v: &SVector<f64, N>) -> f64 {
+        self.kinetic_energy(q, v) + self.potential(q)
+    }
+
+    fn check(&self, q: &SVector<f64, N>, v: &SVector<f64, N>) -> Result<(), MechanicsError> {
+        if !q.iter().all(|x| x.is_finite()) {
+            return Err(MechanicsError::NonFinite { what: "q" });
+        }
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(MechanicsError::NonFinite { what: "v" });
+        }
+        Ok(())
+    }
+
+    /// The equations of motion under a joint-torque feedback `τ(t, q, v)` as a
+    /// [`SecondOrderSystem`] for the integrators of `covariant-geom`.
+    pub fn with_torque<F>(&self, torque: F) -> Driven<'_, N, P, F>
+    where
+        F: Fn(f64, &SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
+    {
+        Driven { system: self, torque }
+    }
+}
+
+/// A [`Lagrangian`] driven by a joint-torque feedback, as a second-order system.
+pub struct Driven<'a, const N: usize, P, F> {
+    system: &'a Lagrangian<N, P>,
+    torque: F,
+}
+
+impl<const N: usize, P, F> SecondOrderSystem<N> for Driven<'_, N, P, F>
+where
+    P: ScalarField<N>,
+    F: Fn(f64, &SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
+{
+    type Error = MechanicsError;
+    fn acceleration(
+        &self,
+        t: f64,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, MechanicsError> {
+        self.system.forward_dynamics(q, v, &(self.torque)(t, q, v))
+    }
+}

@@ -1,0 +1,457 @@
+//! Serial chains from URDF robot descriptions (parsed by the `urdf-rs` crate).
+//!
+//! Supported: a kinematic chain (every link has at most one child joint) with `revolute`,
+//! `continuous` (treated as revolute), `prismatic` and `fixed` joints. Joint `<origin xyz rpy>`
+//! follows URDF (`R = Rz(yaw) Ry(pitch) Rx(roll)`, see [`crate::spatial::rpy`]), and so does each
+//! link's `<inertial>` with its own `<origin>`: the centre of mass is the origin's `xyz` and the
+//! inertia tensor about it, given in the rotated inertial frame, is turned into link axes as
+//! `R I Rᵀ`. Joint limits, dynamics (damping, friction), mimic tags and the geometry elements
+//! (`visual`, `collision`) are ignored.
+//!
+//! # Fixed joints
+//! A fixed joint does not add a degree of freedom. Its child link is merged into the link it is
+//! rigidly attached to (the nearest moving link towards the root): the masses add, the centre of
+//! mass is the mass-weighted mean and the inertia tensors are combined by the parallel-axis
+//! theorem, all in the moving link's frame. The fixed placement is composed into the placement of
+//! the next moving joint. Links rigidly attached to the root (fixed joints before the first moving
+//! joint) are part of the world: their placements compose into the first moving joint's placement
+//! and their mass is irrelevant to the dynamics and is dropped.
+//!
+//! Every URDF link stays addressable by name through [`UrdfModel::frame`], which says on which
+//! chain link (or on the base) it sits and where: that is how a tool frame such as `tool0` or
+//! `tip`, merged away by a fixed joint, is found again.
+//!
+//! # Example
+//! ```
+//! use covariant_mechanics::urdf::UrdfModel;
+//! use nalgebra::Vector3;
+//! let xml = r#"<robot name="pendulum">
+//!   <link name="base"/>
+//!   <joint name="hinge" type="continuous">
+//!     <parent link="base"/><child link="arm"/>
+//!     <origin xyz="0 0 1" rpy="0 0 0"/><axis xyz="0 1 0"/>
+//!   </joint>
+//!   <link name="arm">
+//!     <inertial>
+//!       <origin xyz="0 0 -0.5"/><mass value="2"/>
+//!       <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.01"/>
+//!     </inertial>
+//!   </link>
+//!   <joint name="tool_mount" type="fixed">
+//!     <parent link="arm"/><child link="tool"/><origin xyz="0 0 -1"/>
+//!   </joint>
+//!   <link name="tool"/>
+//! </robot>"#;
+//! let model = UrdfModel::from_urdf_str(xml).unwrap();
+//! assert_eq!(model.chain.dof(), 1);
+//! assert_eq!(model.chain.base, "base");
+//! let tool = model.frame("tool").unwrap();
+//! assert_eq!(tool.link, Some(0));
+//! // the tool's origin in the arm's frame
+//! assert_eq!(tool.point_in_link(&Vector3::zeros()), Vector3::new(0.0, 0.0, -1.0));
+//! ```
+
+use crate::body::RigidBody;
+use crate::chain::Chain;
+use crate::error::MechanicsError;
+use crate::joint::{Joint, JointKind};
+use crate::spatial::rpy;
+use nalgebra::{Matrix3, Vector3};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Where a URDF link's frame sits after fixed joints are merged: on which body, and its
+/// placement (`body_from_frame`) in that body's frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UrdfFrame {
+    /// The URDF link name.
+    pub name: String,
+    /// The chain link (index into [`Chain::links`]) the frame is rigidly attached to, or `None`
+    /// for the base (the root link and links fixed to it, which do not move).
+    pub link: Option<usize>,
+    /// Rotation of the frame in the body's frame.
+    pub rotation: Matrix3<f64>,
+    /// Origin of the frame in the body's frame, m.
+    pub translation: Vector3<f64>,
+}
+
+impl UrdfFrame {
+    /// The coordinates, in the frame of the body it is attached to (chain link
+    /// [`UrdfFrame::link`], or the base), of the point with coordinates `offset` in this frame:
+    /// `translation + rotation · offset`. With the chain link index this is what
+    /// [`Chain::point_position`] and [`Chain::point_jacobian`] take.
+    pub fn point_in_link(&self, offset: &Vector3<f64>) -> Vector3<f64> {
+        self.translation + self.rotation * offset
+    }
+}
+
+/// A chain imported from URDF, with every URDF link's frame (see the [module docs](self)).
+#[derive(Clone, Debug, PartialEq)]
+pub struct UrdfModel {
+    /// The serial chain of the moving joints. [`Chain::base`] is the root link's name and the
+    /// chain's links carry the names of the URDF links moved by the joints.
+    pub chain: Chain,
+    /// Every URDF link's frame, in chain order from the root: moving links at the identity of
+    /// their own chain link, merged links (children of fixed joints) at their composed placement.
+    pub frames: Vec<UrdfFrame>,
+}
+
+impl UrdfModel {
+    /// Imports a chain from URDF text.
+    ///
+    /// # Errors
+    /// [`MechanicsError::Urdf`], naming the offending element, for malformed XML, a link with
+    /// two child joints (a branching tree), a link with two parent joints or a loop, more than
+    /// one root link, a joint referring to an undefined link, an unsupported joint type
+    /// (`floating`, `planar`, `spherical`), or a moving link without mass (no `<inertial>` on it
+    /// or on links fixed to it). [`MechanicsError::InvalidJoint`] or
+    /// [`MechanicsError::InvalidInertia`] / [`MechanicsError::NonPositiveMass`] for a zero
+    /// joint axis or a non-physical inertial.
+    pub fn from_urdf_str(xml: &str) -> Result<Self, MechanicsError> {
+        let robot = urdf_rs::read_from_string(xml)
+            .map_err(|e| MechanicsError::Urdf(format!("malformed URDF XML: {e}")))?;
+        build(&robot)
+    }
+
+    /// Imports a chain from a URDF file.
+    ///
+    /// # Errors
+    /// [`MechanicsError::Urdf`] naming the file if it cannot be read; otherwise as
+    /// [`UrdfModel::from_urdf_str`], with the file named in URDF errors.
+    pub fn from_urdf_file(path: &Path) -> Result<Self, MechanicsError> {
+        let xml = std::fs::read_to_string(path)
+            .map_err(|e| MechanicsError::Urdf(format!("cannot read `{}`: {e}", path.display())))?;
+        UrdfModel::from_urdf_str(&xml).map_err(|e| match e {
+            MechanicsError::Urdf(msg) => {
+                MechanicsError::Urdf(format!("`{}`: {msg}", path.display()))
+            }
+            other => other,
+        })
+    }
+
+    /// The frame of the URDF link called `name` (moving, merged or base).
+    pub fn frame(&self, name: &str) -> Option<&UrdfFrame> {
+        self.frames.iter().find(|f| f.name == name)
+    }
+}
+
+/// Imports the serial chain of a URDF robot; see [`UrdfModel::from_urdf_str`] (which also keeps
+/// the frames of links merged by fixed joints).
+///
+/// # Errors
+/// As [`UrdfModel::from_urdf_str`].
+pub fn chain_from_urdf_str(xml: &str) -> Result<Chain, MechanicsError> {
+    Ok(UrdfModel::from_urdf_str(xml)?.chain)
+}
+
+/// Imports the serial chain of a URDF file; see [`UrdfModel::from_urdf_file`].
+///
+/// # Errors
+/// As [`UrdfModel::from_urdf_file`].
+pub fn chain_from_urdf_file(path: &Path) -> Result<Chain, MechanicsError> {
+    Ok(UrdfModel::from_urdf_file(path)?.chain)
+}
+
+fn err(msg: String) -> MechanicsError {
+    MechanicsError::Urdf(msg)
+}
+
+/// Inertial parameters in some body frame: mass, centre of mass, inertia about it.
+#[derive(Clone, Copy, Debug)]
+struct MassProps {
+    mass: f64,
+    com: Vector3<f64>,
+    inertia: Matrix3<f64>,
+}
+
+impl MassProps {
+    /// The link's own `<inertial>` in its link frame.
+    fn of_link(link: &urdf_rs::Link) -> MassProps {
+        let i = &link.inertial;
+        let t = &i.inertia;
+        let local = Matrix3::new(
+            t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+        );
+        let (o, r) = (&i.origin.xyz, &i.origin.rpy);
+        let rot = rpy(r[0], r[1], r[2]);
+        let inertia = if rot == Matrix3::identity() {
+            local
+        } else {
+            rot * local * rot.transpose()
+        };
+        MassProps {
+            mass: i.mass.value,
+            com: Vector3::new(o[0], o[1], o[2]),
+            inertia,
+        }
+    }
+
+    /// The same body seen from a frame in which this one is placed at `(rot, trans)`.
+    fn transformed(&self, rot: &Matrix3<f64>, trans: &Vector3<f64>) -> MassProps {
+        MassProps {
+            mass: self.mass,
+            com: trans + rot * self.com,
+            inertia: rot * self.inertia * rot.transpose(),
+        }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.mass == 0.0 && self.inertia == Matrix3::zeros()
+    }
+
+    /// The composite body (parallel-axis theorem about the combined centre of mass).
+    fn merged(&self, o: &MassProps) -> MassProps {
+        if o.is_empty() {
+            return *self;
+        }
+        if self.is_empty() {
+            return *o;
+        }
+        let mass = self.mass + o.mass;
+        let com = if mass != 0.0 {
+            (self.com * self.mass + o.com * o.mass) / mass
+        } else {
+            self.com
+        };
+        let shift =
+            |m: f64, d: Vector3<f64>| (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * m;
+        let inertia = self.inertia
+            + shift(self.mass, self.com - com)
+            + o.inertia
+            + shift(o.mass, o.com - com);
+        MassProps { mass, com, inertia }
+    }
+}
+
+fn build(robot: &urdf_rs::Robot) -> Result<UrdfModel, MechanicsError> {
+    let mut link_index = HashMap::new();
+    for (i, l) in robot.links.iter().enumerate() {
+        if link_index.insert(l.name.as_str(), i).is_some() {
+            return Err(err(format!("link `{}` is defined twice", l.name)));
+        }
+    }
+    if robot.links.is_empty() {
+        return Err(err(format!("robot `{}` has no <link>", robot.name)));
+    }
+    let mut joint_names = HashMap::new();
+    // parent_joint[link] and child_joint[link]: indices into robot.joints.
+    let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
+    let mut child_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
+    for (j, joint) in robot.joints.iter().enumerate() {
+        if joint_names.insert(joint.name.as_str(), j).is_some() {
+            return Err(err(format!("joint `{}` is defined twice", joint.name)));
+        }
+        let find = |role: &str, name: &str| {
+            link_index.get(name).copied().ok_or_else(|| {
+                err(format!(
+                    "joint `{}`: {role} link `{name}` is not defined",
+                    joint.name
+                ))
+            })
+        };
+        let parent = find("parent", &joint.parent.link)?;
+        let child = find("child", &joint.child.link)?;
+        if parent == child {
+            return Err(err(format!(
+                "joint `{}` connects link `{}` to itself (a loop)",
+                joint.name, joint.parent.link
+            )));
+        }
+        if let Some(other) = parent_joint[child] {
+            return Err(err(format!(
+                "link `{}` is the child of two joints, `{}` and `{}` (a loop or closed chain)",
+                joint.child.link, robot.joints[other].name, joint.name
+            )));
+        }
+        parent_joint[child] = Some(j);
+        if let Some(other) = child_joint[parent] {
+            return Err(err(format!(
+                "link `{}` has two child joints, `{}` and `{}`: the tree branches, only serial \
+                 chains are supported",
+                joint.parent.link, robot.joints[other].name, joint.name
+            )));
+        }
+        child_joint[parent] = Some(j);
+    }
+    let roots: Vec<usize> = (0..robot.links.len())
+        .filter(|&l| parent_joint[l].is_none())
+        .collect();
+    let root = match roots.as_slice() {
+        [r] => *r,
+        [] => {
+            return Err(err(format!(
+                "robot `{}` has no root link: the joints form a loop",
+                robot.name
+            )));
+        }
+        many => {
+            let names: Vec<String> = many
+                .iter()
+                .map(|&l| format!("`{}`", robot.links[l].name))
+                .collect();
+            return Err(err(format!(
+                "robot `{}` has more than one root link: {}",
+                robot.name,
+                names.join(", ")
+            )));
+        }
+    };
+
+    // Walk the chain from the root. `attached` is the chain link the current URDF link is rigidly
+    // fixed to (None: the base), `(rot, trans)` the current link's placement in it.
+    let mut chain = Chain::new(&robot.links[root].name);
+    let mut frames = Vec::with_capacity(robot.links.len());
+    let mut visited = vec![false; robot.links.len()];
+    let mut pending: Option<(String, String, Joint, MassProps)> = None; // (link, joint, joint, mass)
+    let mut attached: Option<usize> = None;
+    let (mut rot, mut trans) = (Matrix3::identity(), Vector3::zeros());
+    let mut current = root;
+    visited[root] = true;
+    frames.push(UrdfFrame {
+        name: robot.links[root].name.clone(),
+        link: None,
+        rotation: rot,
+        translation: trans,
+    });
+    let finish = |chain: &mut Chain,
+                  p: (String, String, Joint, MassProps)|
+     -> Result<(), MechanicsError> {
+        let (name, joint_name, joint, props) = p;
+        if props.mass == 0.0 {
+            return Err(err(format!(
+                "link `{name}` (moved by joint `{joint_name}`) has no mass: it has no <inertial> and \
+                 no link fixed to it supplies one"
+            )));
+        }
+        let body = RigidBody::new(&name, props.mass, props.com, props.inertia)?;
+        chain.push(&name, joint, body);
+        Ok(())
+    };
+    while let Some(j) = child_joint[current] {
+        let joint = &robot.joints[j];
+        let child = link_index[joint.child.link.as_str()];
+        if visited[child] {
+            return Err(err(format!(
+                "joint `{}` closes a loop at link `{}`",
+                joint.name, joint.child.link
+            )));
+        }
+        visited[child] = true;
+        let (x, r) = (&joint.origin.xyz, &joint.origin.rpy);
+        let origin_rot = rpy(r[0], r[1], r[2]);
+        let origin_trans = Vector3::new(x[0], x[1], x[2]);
+        let kind = match joint.joint_type {
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                Some(JointKind::Revolute)
+            }
+            urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
+            urdf_rs::JointType::Fixed => None,
+            ref other => {
+                return Err(err(format!(
+                    "joint `{}` has unsupported type `{}` (supported: revolute, continuous, \
+                     prismatic, fixed)",
+                    joint.name,
+                    format!("{other:?}").to_lowercase()
+                )));
+            }
+        };
+        let child_link = &robot.links[child];
+        // placement of the child's frame (for a moving joint: of the joint frame) in `attached`
+        let new_rot = rot * origin_rot;
+        let new_trans = trans + rot * origin_trans;
+        match kind {
+            None => {
+                rot = new_rot;
+                trans = new_trans;
+                if let Some(p) = pending.as_mut() {
+                    p.3 =
+                        p.3.merged(&MassProps::of_link(child_link).transformed(&rot, &trans));
+                }
+            }
+            Some(kind) => {
+                let a = &joint.axis.xyz;
+                let jt = Joint::new(
+                    &joint.name,
+                    kind,
+                    new_rot,
+                    new_trans,
+                    Vector3::new(a[0], a[1], a[2]),
+                )?;
+                if let Some(p) = pending.take() {
+                    finish(&mut chain, p)?;
+                }
+                attached = Some(attached.map_or(0, |k| k + 1));
+                pending = Some((
+                    child_link.name.clone(),
+                    joint.name.clone(),
+                    jt,
+                    MassProps::of_link(child_link),
+                ));
+                rot = Matrix3::identity();
+                trans = Vector3::zeros();
+            }
+        }
+        frames.push(UrdfFrame {
+            name: child_link.name.clone(),
+            link: attached,
+            rotation: rot,
+            translation: trans,
+        });
+        current = child;
+    }
+    if let Some(p) = pending.take() {
+        finish(&mut chain, p)?;
+    }
+    if let Some(l) = visited.iter().position(|v| !v) {
+        return Err(err(format!(
+            "link `{}` is not connected to the root `{}` (its joints form a loop)",
+            robot.links[l].name, robot.links[root].name
+        )));
+    }
+    Ok(UrdfModel { chain, frames })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn merging_uses_the_parallel_axis_theorem() {
+        let a = MassProps {
+            mass: 1.0,
+            com: Vector3::new(1.0, 0.0, 0.0),
+            inertia: Matrix3::identity(),
+        };
+        let b = MassProps {
+            mass: 3.0,
+            com: Vector3::new(-1.0, 0.0, 0.0),
+            inertia: Matrix3::identity() * 2.0,
+        };
+        let c = a.merged(&b);
+        assert_eq!(c.mass, 4.0);
+        assert_eq!(c.com, Vector3::new(-0.5, 0.0, 0.0));
+        // offsets 1.5 and 0.5 along x: m d² = 2.25 + 0.75 about y and z
+        let want = Matrix3::from_diagonal(&Vector3::new(3.0, 6.0, 6.0));
+        assert!((c.inertia - want).amax() < 1e-15);
+        let empty = MassProps {
+            mass: 0.0,
+            com: Vector3::zeros(),
+            inertia: Matrix3::zeros(),
+        };
+        assert_eq!(a.merged(&empty).com, a.com);
+        assert_eq!(empty.merged(&a).inertia, a.inertia);
+    }
+
+    #[test]
+    fn transforming_rotates_and_shifts() {
+        let a = MassProps {
+            mass: 2.0,
+            com: Vector3::new(1.0, 0.0, 0.0),
+            inertia: Matrix3::from_diagonal(&Vector3::new(1.0, 2.0, 3.0)),
+        };
+        let r = rpy(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let b = a.transformed(&r, &Vector3::new(0.0, 0.0, 1.0));
+        assert!((b.com - Vector3::new(0.0, 1.0, 1.0)).amax() < 1e-15);
+        assert!((b.inertia - Matrix3::from_diagonal(&Vector3::new(2.0, 1.0, 3.0))).amax() < 1e-15);
+    }
+}

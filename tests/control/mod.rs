@@ -1,0 +1,3 @@
+//! Tests of the control layer.
+
+mod regulator;

@@ -1,0 +1,878 @@
+//! The integrators: convergence orders against exact solutions, tolerance proportionality,
+//! sampling and interpolation, conservation of energy along geodesics, error reporting and
+//! per-step projection onto a level set.
+
+use super::strategies::{point, random_metric};
+use covariant::geom::connection::geodesic;
+use covariant::geom::integrate::{
+    Adaptive, FnSystem, IntegrateError, Method, SecondOrderSystem, Trajectory, integrate,
+    integrate_with,
+};
+use covariant::geom::metric::Flat;
+use covariant::geom::submanifold::LevelSet;
+use covariant::geom::{Metric, Real, SmoothMap};
+use nalgebra::{SVector, Vector1, Vector2};
+use proptest::prelude::*;
+use std::fmt;
+
+type V1 = Vector1<f64>;
+type V2 = Vector2<f64>;
+
+/// The harmonic oscillator `q'' = −q`; from `(1, 0)` the solution is `q = cos t`.
+fn oscillator() -> FnSystem<impl Fn(f64, &V1, &V1) -> V1> {
+    FnSystem(|_t: f64, q: &V1, _v: &V1| -q)
+}
+
+/// The Kepler problem `q'' = −q / |q|³`; from `((1, 0), (0, 1))` the orbit is the unit circle
+/// `q = (cos t, sin t)`.
+fn kepler() -> FnSystem<impl Fn(f64, &V2, &V2) -> V2> {
+    FnSystem(|_t: f64, q: &V2, _v: &V2| -q / q.norm().powi(3))
+}
+
+/// Final state of an integration, through the allocation-free observer interface. Also checks
+/// that consecutive steps are contiguous and that the last one ends exactly at `t1`.
+fn final_state<S: SecondOrderSystem<N>, const N: usize>(
+    system: &S,
+    method: &Method,
+    t0: f64,
+    q0: &SVector<f64, N>,
+    v0: &SVector<f64, N>,
+    t1: f64,
+) -> (SVector<f64, N>, SVector<f64, N>, usize)
+where
+    S::Error: fmt::Debug,
+{
+    let mut end = (*q0, *v0);
+    let mut t_prev = t0;
+    let mut steps = 0;
+    integrate_with(system, method, t0, q0, v0, t1, None, &mut |s| {
+        assert_eq!(s.t0, t_prev, "steps are not contiguous");
+        assert!(s.t1 > s.t0);
+        t_prev = s.t1;
+        end = (*s.q1, *s.v1);
+        steps += 1;
+    })
+    .unwrap();
+    assert_eq!(t_prev, t1, "the last step must end at t1");
+    (end.0, end.1, steps)
+}
+
+/// Observed orders `log₂(e(h) / e(h/2))` for a sequence of halved steps.
+fn orders(errors: &[f64]) -> Vec<f64> {
+    errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect()
+}
+
+/// Fixed-step Dormand-Prince: every step accepted (huge tolerances) with `h0 = h_max = h`.
+fn dopri5_fixed(h: f64) -> Method {
+    Method::Dopri5(Adaptive {
+        rtol: 1e10,
+        atol: 1e10,
+        h0: Some(h),
+        h_max: h,
+        h_min: 1e-6 * h,
+        max_steps: 1_000_000,
+    })
+}
+
+#[test]
+fn rk4_converges_at_order_four() {
+    let t1 = 5.0;
+    let mut errors = Vec::new();
+    for n in [40, 80, 160, 320] {
+        let h = t1 / n as f64;
+        let (q, v, steps) = final_state(
+            &oscillator(),
+            &Method::Rk4 { step: h },
+            0.0,
+            &V1::new(1.0),
+            &V1::new(0.0),
+            t1,
+        );
+        assert_eq!(steps, n);
+        errors.push(((q[0] - t1.cos()).powi(2) + (v[0] + t1.sin()).powi(2)).sqrt());
+    }
+    for p in orders(&errors) {
+        assert!(
+            (3.8..=4.2).contains(&p),
+            "RK4 orders {:?} from errors {errors:?}",
+            orders(&errors)
+        );
+    }
+}
+
+/// `q'' = q⁻³` (the Ermakov-Pinney equation) from `q(0) = 1, v(0) = 0` has the solution
+/// `q = sqrt(1 + t²)`.
+fn pinney() -> FnSystem<impl Fn(f64, &V1, &V1) -> V1> {
+    FnSystem(|_t: f64, q: &V1, _v: &V1| V1::new(q[0].powi(-3)))
+}
+
+fn pinney_error(t: f64, q: &V1, v: &V1) -> f64 {
+    let exact = (1.0 + t * t).sqrt();
+    ((q[0] - exact).powi(2) + (v[0] - t / exact).powi(2)).sqrt()
+}
+
+/// Dormand-Prince forced to fixed steps: global order 5 on the harmonic oscillator and on the
+/// nonlinear Pinney equation, local (one-step) order 6 on the latter.
+///
+/// (Dormand-Prince's principal error coefficients are small, so on some nonlinear problems, e.g.
+/// the circular Kepler orbit, the observed order is far from 5 until the error nears roundoff;
+/// the step ranges below are in the asymptotic regime.)
+#[test]
+fn dopri5_converges_at_order_five_with_fixed_steps() {
+    let t1 = 5.0;
+    let run = |sys: &dyn SecondOrderSystem<1, Error = std::convert::Infallible>,
+               n: usize,
+               q0: f64,
+               v0: f64| {
+        let h = t1 / n as f64;
+        let traj = integrate(
+            sys,
+            &dopri5_fixed(h),
+            0.0,
+            &V1::new(q0),
+            &V1::new(v0),
+            t1,
+            None,
+            None,
+        )
+        .unwrap();
+        assert_eq!(traj.stats.rejected, 0);
+        assert!(
+            traj.stats.accepted == n || traj.stats.accepted == n + 1,
+            "{:?} for {n} steps",
+            traj.stats
+        );
+        let (t, q, v) = traj.last();
+        assert_eq!(t, t1);
+        (q, v)
+    };
+    let osc: Vec<f64> = [20, 40, 80, 160]
+        .iter()
+        .map(|&n| {
+            let (q, v) = run(&oscillator(), n, 1.0, 0.0);
+            ((q[0] - t1.cos()).powi(2) + (v[0] + t1.sin()).powi(2)).sqrt()
+        })
+        .collect();
+    let nonlinear: Vec<f64> = [60, 120, 240, 480]
+        .iter()
+        .map(|&n| {
+            let (q, v) = run(&pinney(), n, 1.0, 0.0);
+            pinney_error(t1, &q, &v)
+        })
+        .collect();
+    for errors in [&osc, &nonlinear] {
+        for p in orders(errors) {
+            assert!(
+                (4.6..=5.4).contains(&p),
+                "Dopri5 orders {:?} from errors {errors:?}",
+                orders(errors)
+            );
+        }
+    }
+    // one step from the exact initial state: local error O(h⁶)
+    let local: Vec<f64> = [0.2, 0.1, 0.05, 0.025]
+        .iter()
+        .map(|&h| {
+            let traj = integrate(
+                &pinney(),
+                &dopri5_fixed(h),
+                0.0,
+                &V1::new(1.0),
+                &V1::new(0.0),
+                h,
+                None,
+                None,
+            )
+            .unwrap();
+            assert_eq!(traj.stats.accepted, 1);
+            let (t, q, v) = traj.last();
+            pinney_error(t, &q, &v)
+        })
+        .collect();
+    for p in orders(&local) {
+        assert!(
+            (5.7..=6.3).contains(&p),
+            "local orders {:?} from errors {local:?}",
+            orders(&local)
+        );
+    }
+}
+
+/// The global error of adaptive Dormand-Prince follows the tolerance: it is within a modest
+/// multiple of `rtol`, and going from `rtol = 1e-6` to `1e-10` improves it by at least 10³.
+#[test]
+fn dopri5_error_follows_tolerance() {
+    let t1 = 10.0;
+    let err = |rtol: f64| {
+        let (q, v, _) = final_state(
+            &kepler(),
+            &Method::dopri5(rtol),
+            0.0,
+            &V2::new(1.0, 0.0),
+            &V2::new(0.0, 1.0),
+            t1,
+        );
+        ((q - V2::new(t1.cos(), t1.sin())).norm_squared()
+            + (v - V2::new(-t1.sin(), t1.cos())).norm_squared())
+        .sqrt()
+    };
+    let errors: Vec<f64> = [1e-6, 1e-8, 1e-10].iter().map(|&r| err(r)).collect();
+    for (e, rtol) in errors.iter().zip([1e-6, 1e-8, 1e-10]) {
+        assert!(*e <= 100.0 * rtol, "error {e:e} at rtol {rtol:e}");
+    }
+    assert!(errors[0] >= 1e3 * errors[2], "errors {errors:?}");
+    assert!(
+        errors[0] > errors[1] && errors[1] > errors[2],
+        "errors {errors:?}"
+    );
+    // the oscillator too
+    let (q, v, _) = final_state(
+        &oscillator(),
+        &Method::dopri5(1e-10),
+        0.0,
+        &V1::new(1.0),
+        &V1::new(0.0),
+        t1,
+    );
+    assert!((q[0] - t1.cos()).abs() <= 1e-8 && (v[0] + t1.sin()).abs() <= 1e-8);
+}
+
+/// Interpolation error bounds on a step of length `h` for a solution whose derivatives are
+/// bounded by 1 (`cos`, `sin`): the quintic Hermite bound `h⁶/6! · max s³(1−s)³` for the
+/// position, and for the velocity the cubic Hermite bound `h⁴/4! · max s²(1−s)²`, which any
+/// velocity interpolant at least as accurate as the cubic one (e.g. the derivative of the
+/// quintic) meets.
+fn hermite_bounds(h: f64) -> (f64, f64) {
+    (h.powi(6) / 720.0 / 64.0, h.powi(4) / 24.0 / 16.0)
+}
+
+/// The largest error in position or velocity at the recorded samples of a solution of the
+/// oscillator, `q = cos t`.
+fn max_error_at_steps(traj: &Trajectory<1>) -> f64 {
+    traj.t
+        .iter()
+        .zip(traj.q.iter().zip(&traj.v))
+        .map(|(t, (q, v))| (q[0] - t.cos()).abs().max((v[0] + t.sin()).abs()))
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn sampled_output_is_on_the_grid_and_accurate() {
+    let (t0, t1, dt): (f64, f64, f64) = (0.5, 3.0, 0.3);
+    let rtol = 1e-10;
+    let q0 = V1::new(t0.cos());
+    let v0 = V1::new(-t0.sin());
+    let traj = integrate(
+        &oscillator(),
+        &Method::dopri5(rtol),
+        t0,
+        &q0,
+        &v0,
+        t1,
+        Some(dt),
+        None,
+    )
+    .unwrap();
+    // t0, t0 + dt, …, t0 + 8 dt = 2.9, then t1
+    assert_eq!(traj.len(), 10, "{:?}", traj.t);
+    for (k, &t) in traj.t[..9].iter().enumerate() {
+        assert!(
+            (t - (t0 + dt * k as f64)).abs() <= 1e-12,
+            "sample {k} at {t}"
+        );
+    }
+    assert_eq!(traj.t[0], t0);
+    assert_eq!(*traj.t.last().unwrap(), t1);
+    assert_eq!((traj.q.len(), traj.v.len(), traj.a.len()), (10, 10, 10));
+    // the largest step taken, for the interpolation error bound
+    let steps = integrate(
+        &oscillator(),
+        &Method::dopri5(rtol),
+        t0,
+        &q0,
+        &v0,
+        t1,
+        None,
+        None,
+    )
+    .unwrap();
+    let h_max = steps.t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+    let global = max_error_at_steps(&steps);
+    assert!(global <= 1e3 * rtol, "global error {global:e}");
+    // Interpolation of exact data is within the bounds; the data errors (at most `global` in
+    // q, v and a = −q, and smooth in t) add at most about 2 `global`.
+    let (bq, bv) = hermite_bounds(h_max);
+    for ((t, q), v) in traj.t.iter().zip(&traj.q).zip(&traj.v) {
+        assert!(
+            (q[0] - t.cos()).abs() <= 2.0 * global + bq + 1e-12,
+            "q({t}) = {} vs {}",
+            q[0],
+            t.cos()
+        );
+        assert!(
+            (v[0] + t.sin()).abs() <= 2.0 * global + bv + 1e-12,
+            "v({t}) = {} vs {}",
+            v[0],
+            -t.sin()
+        );
+    }
+
+    // a grid that divides the horizon: no duplicate final sample
+    let traj = integrate(
+        &oscillator(),
+        &Method::dopri5(1e-8),
+        0.0,
+        &V1::new(1.0),
+        &V1::new(0.0),
+        0.7,
+        Some(0.1),
+        None,
+    )
+    .unwrap();
+    assert_eq!(traj.len(), 8, "{:?}", traj.t);
+    assert_eq!(*traj.t.last().unwrap(), 0.7);
+    assert!(
+        traj.t.windows(2).all(|w| w[1] - w[0] > 0.099),
+        "{:?}",
+        traj.t
+    );
+
+    // RK4 with a step that does not divide the sample interval
+    let traj = integrate(
+        &oscillator(),
+        &Method::Rk4 { step: 0.07 },
+        0.0,
+        &V1::new(1.0),
+        &V1::new(0.0),
+        1.0,
+        Some(0.25),
+        None,
+    )
+    .unwrap();
+    assert_eq!(traj.t, vec![0.0, 0.25, 0.5, 0.75, 1.0]);
+    for (t, q) in traj.t.iter().zip(&traj.q) {
+        assert!((q[0] - t.cos()).abs() <= 1e-6, "q({t}) = {}", q[0]);
+    }
+}
+
+/// `Trajectory::at` interpolates between steps within the Hermite bounds, reproduces the samples
+/// and clamps outside the range.
+#[test]
+fn trajectory_at_interpolates() {
+    let rtol = 1e-11;
+    let t1 = 4.0;
+    let traj: Trajectory<1> = integrate(
+        &oscillator(),
+        &Method::dopri5(rtol),
+        0.0,
+        &V1::new(1.0),
+        &V1::new(0.0),
+        t1,
+        None,
+        None,
+    )
+    .unwrap();
+    assert!(traj.len() > 5);
+    let h_max = traj.t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+    let global = max_error_at_steps(&traj);
+    let (bq, bv) = hermite_bounds(h_max);
+    for i in 0..traj.len() {
+        let (q, v) = traj.at(traj.t[i]);
+        assert_eq!((q, v), (traj.q[i], traj.v[i]));
+    }
+    for w in traj.t.windows(2) {
+        for s in [0.25, 0.5, 0.8] {
+            let t = w[0] + s * (w[1] - w[0]);
+            let (q, v) = traj.at(t);
+            assert!(
+                (q[0] - t.cos()).abs() <= 2.0 * global + bq + 1e-12,
+                "q({t})"
+            );
+            assert!(
+                (v[0] + t.sin()).abs() <= 2.0 * global + bv + 1e-12,
+                "v({t})"
+            );
+        }
+    }
+    // the interpolant is not merely linear: a linear one is off by ~h²/8 in the middle
+    assert!(h_max * h_max / 8.0 > 100.0 * (bq + global));
+    assert_eq!(traj.at(-1.0), (traj.q[0], traj.v[0]));
+    let (_, q_end, v_end) = traj.last();
+    assert_eq!(traj.at(t1 + 1.0), (q_end, v_end));
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// Along a geodesic of a random metric the energy `½ |v|²_g` is conserved.
+    #[test]
+    fn geodesic_conserves_energy(
+        g in random_metric::<3>(),
+        q in point::<3>(1.0),
+        v in point::<3>(1.0),
+    ) {
+        prop_assume!(v.norm() > 0.1);
+        let energy = |q: &SVector<f64, 3>, v: &SVector<f64, 3>| 0.5 * g.inner(q, v, v);
+        let e0 = energy(&q, &v);
+        let rtol = 1e-10;
+        let traj = geodesic(&g, &q, &v, 3.0, &Method::dopri5(rtol), None).unwrap();
+        prop_assert!(traj.len() > 3);
+        for (t, (q, v)) in traj.t.iter().zip(traj.q.iter().zip(&traj.v)) {
+            let e = energy(q, v);
+            prop_assert!((e - e0).abs() <= 1e3 * rtol * e0, "energy {e} at t = {t}, initially {e0}");
+        }
+        // RK4 conserves it to its own accuracy
+        let traj = geodesic(&g, &q, &v, 3.0, &Method::Rk4 { step: 0.01 }, None).unwrap();
+        let (_, q1, v1) = traj.last();
+        prop_assert!((energy(&q1, &v1) - e0).abs() <= 1e-6 * e0);
+    }
+}
+
+#[test]
+fn nan_after_t1_is_reported_near_t1() {
+    let sys = FnSystem(|t: f64, q: &V1, _v: &V1| if t > 1.0 { V1::new(f64::NAN) } else { -q });
+    match integrate(
+        &sys,
+        &Method::dopri5(1e-8),
+        0.0,
+        &V1::new(1.0),
+        &V1::new(0.0),
+        3.0,
+        None,
+        None,
+    ) {
+        Err(IntegrateError::NonFinite { t }) | Err(IntegrateError::StepSizeCollapsed { t, .. }) => {
+            assert!((1.0 - 1e-6..=1.0).contains(&t), "stopped at {t}");
+        }
+        other => panic!("expected NonFinite, got {other:?}"),
+    }
+    match integrate(
+        &sys,
+        &Method::Rk4 { step: 0.1 },
+        0.0,
+        &V1::new(1.0),
+        &V1::new(0.0),
+        3.0,
+        None,
+        None,
+    ) {
+        Err(IntegrateError::NonFinite { t }) => {
+            assert!((0.9..=1.0 + 1e-12).contains(&t), "stopped at {t}")
+        }
+        other => panic!("expected NonFinite, got {other:?}"),
+    }
+}
+
+/// `q'' = q²` from `q(0) = 1, v(0) = 1` has energy `½v² − q³/3 = 1/6` and blows up at
+/// `T = ∫₁^∞ dq / sqrt((2q³ + 1)/3) = 2√3 ∫₀¹ du / sqrt(2 + u⁶)` (with `q = u⁻²`).
+#[test]
+fn finite_time_blowup_stops_before_the_blowup_time() {
+    let n = 2000;
+    let f = |u: f64| 1.0 / (2.0 + u.powi(6)).sqrt();
+    let h = 1.0 / n as f64;
+    let simpson: f64 = (0..=n)
+        .map(|i| {
+            let w = if i == 0 || i == n {
+                1.0
+            } else if i % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            w * f(i as f64 * h)
+        })
+        .sum::<f64>()
+        * h
+        / 3.0;
+    let blowup = 2.0 * 3f64.sqrt() * simpson;
+    assert!((2.0..3.0).contains(&blowup));
+    let sys = FnSystem(|_t: f64, q: &V1, _v: &V1| V1::new(q[0] * q[0]));
+    let method = Method::Dopri5(Adaptive {
+        max_steps: 100_000,
+        ..match Method::dopri5(1e-10) {
+            Method::Dopri5(a) => a,
+            Method::Rk4 { .. } => unreachable!(),
+        }
+    });
+    let mut last_t = 0.0;
+    let result = integrate_with(
+        &sys,
+        &method,
+        0.0,
+        &V1::new(1.0),
+        &V1::new(1.0),
+        5.0,
+        None,
+        &mut |s| {
+            // the energy is conserved while the solution is resolved
+            if s.q1[0] < 1e3 {
+                let e = 0.5 * s.v1[0] * s.v1[0] - s.q1[0].powi(3) / 3.0;
+                assert!(
+                    (e - 1.0 / 6.0).abs() <= 1e-6 * s.q1[0].powi(3),
+                    "energy {e} at t = {}",
+                    s.t1
+                );
+            }
+            last_t = s.t1;
+        },
+    );
+    let t = match result {
+        Err(IntegrateError::NonFinite { t })
+        | Err(IntegrateError::StepSizeCollapsed { t, .. })
+        | Err(IntegrateError::TooManySteps { t, .. }) => t,
+        other => panic!("expected a blow-up error, got {other:?}"),
+    };
+    assert!(
+        t < blowup,
+        "stopped at {t}, after the blow-up time {blowup}"
+    );
+    assert!(
+        t > blowup - 1e-3,
+        "stopped at {t}, long before the blow-up time {blowup}"
+    );
+    assert!(last_t <= t);
+}
+
+#[test]
+fn invalid_arguments_are_rejected() {
+    let q = V1::new(1.0);
+    let v = V1::new(0.0);
+    let sys = oscillator();
+    let invalid = |r: Result<Trajectory<1>, IntegrateError<std::convert::Infallible>>| {
+        matches!(r, Err(IntegrateError::InvalidArgument(_)))
+    };
+    let m = Method::dopri5(1e-8);
+    assert!(
+        invalid(integrate(&sys, &m, 1.0, &q, &v, 1.0, None, None)),
+        "t1 = t0"
+    );
+    assert!(
+        invalid(integrate(&sys, &m, 1.0, &q, &v, 0.5, None, None)),
+        "t1 < t0"
+    );
+    assert!(
+        invalid(integrate(&sys, &m, 0.0, &q, &v, f64::INFINITY, None, None)),
+        "infinite t1"
+    );
+    assert!(
+        invalid(integrate(&sys, &m, f64::NAN, &q, &v, 1.0, None, None)),
+        "NaN t0"
+    );
+    assert!(
+        invalid(integrate(
+            &sys,
+            &m,
+            0.0,
+            &V1::new(f64::NAN),
+            &v,
+            1.0,
+            None,
+            None
+        )),
+        "NaN q0"
+    );
+    assert!(
+        invalid(integrate(
+            &sys,
+            &m,
+            0.0,
+            &q,
+            &V1::new(f64::INFINITY),
+            1.0,
+            None,
+            None
+        )),
+        "infinite v0"
+    );
+    assert!(
+        invalid(integrate(
+            &sys,
+            &Method::Rk4 { step: 0.0 },
+            0.0,
+            &q,
+            &v,
+            1.0,
+            None,
+            None
+        )),
+        "RK4 step 0"
+    );
+    assert!(
+        invalid(integrate(
+            &sys,
+            &Method::Rk4 { step: -0.1 },
+            0.0,
+            &q,
+            &v,
+            1.0,
+            None,
+            None
+        )),
+        "RK4 step < 0"
+    );
+    assert!(
+        invalid(integrate(
+            &sys,
+            &Method::Rk4 { step: f64::NAN },
+            0.0,
+            &q,
+            &v,
+            1.0,
+            None,
+            None
+        )),
+        "RK4 NaN"
+    );
+    assert!(
+        invalid(integrate(&sys, &m, 0.0, &q, &v, 1.0, Some(0.0), None)),
+        "sample_dt 0"
+    );
+    assert!(
+        invalid(integrate(&sys, &m, 0.0, &q, &v, 1.0, Some(-1.0), None)),
+        "sample_dt < 0"
+    );
+    let Method::Dopri5(base) = m else {
+        unreachable!()
+    };
+    for bad in [
+        Adaptive { rtol: 0.0, ..base },
+        Adaptive {
+            rtol: -1e-6,
+            ..base
+        },
+        Adaptive { atol: -1.0, ..base },
+        Adaptive { h_min: 0.0, ..base },
+        Adaptive {
+            h_min: 1.0,
+            h_max: 0.5,
+            ..base
+        },
+    ] {
+        assert!(
+            invalid(integrate(
+                &sys,
+                &Method::Dopri5(bad),
+                0.0,
+                &q,
+                &v,
+                1.0,
+                None,
+                None
+            )),
+            "{bad:?}"
+        );
+    }
+    // a valid call with the same system succeeds
+    assert!(integrate(&sys, &m, 0.0, &q, &v, 1.0, None, None).is_ok());
+}
+
+/// The error of a failing right-hand side, carrying the time at which it failed.
+#[derive(Debug, Clone, PartialEq)]
+struct Broken {
+    at: f64,
+}
+
+impl fmt::Display for Broken {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "broken at {}", self.at)
+    }
+}
+
+impl std::error::Error for Broken {}
+
+/// `q'' = −q` until `t = 1.5`, then an error.
+struct Fragile;
+
+impl SecondOrderSystem<1> for Fragile {
+    type Error = Broken;
+    fn acceleration(&self, t: f64, q: &V1, _v: &V1) -> Result<V1, Broken> {
+        if t > 1.5 {
+            Err(Broken { at: t })
+        } else {
+            Ok(-q)
+        }
+    }
+}
+
+#[test]
+fn system_errors_propagate_with_their_time() {
+    for method in [Method::dopri5(1e-8), Method::Rk4 { step: 0.1 }] {
+        let mut last_t = 0.0;
+        let result = integrate_with(
+            &Fragile,
+            &method,
+            0.0,
+            &V1::new(1.0),
+            &V1::new(0.0),
+            3.0,
+            None,
+            &mut |s| {
+                last_t = s.t1;
+            },
+        );
+        match result {
+            Err(IntegrateError::System { t, source }) => {
+                assert_eq!(source, Broken { at: t }, "{method:?}");
+                assert!(
+                    t > 1.5 && t > last_t,
+                    "{method:?}: failed at {t}, last step ended at {last_t}"
+                );
+                assert!(
+                    last_t <= 1.5 && last_t > 1.0,
+                    "{method:?}: last step ended at {last_t}"
+                );
+                if let Method::Rk4 { step } = method {
+                    assert!(t <= last_t + step + 1e-12);
+                }
+            }
+            other => panic!("{method:?}: expected a System error, got {other:?}"),
+        }
+    }
+    // through `integrate` too, and its Display names the time
+    let err = integrate(
+        &Fragile,
+        &Method::Rk4 { step: 0.1 },
+        0.0,
+        &V1::new(1.0),
+        &V1::new(0.0),
+        3.0,
+        None,
+        None,
+    )
+    .unwrap_err();
+    assert!(matches!(err, IntegrateError::System { .. }));
+    assert!(std::error::Error::source(&err).is_some());
+}
+
+/// `x² + y² − 1`.
+struct UnitCircle;
+
+impl SmoothMap<2, 1> for UnitCircle {
+    fn eval<T: Real>(&self, q: &SVector<T, 2>) -> SVector<T, 1> {
+        Vector1::new(q[0] * q[0] + q[1] * q[1] - T::one())
+    }
+}
+
+/// Free motion `q'' = 0` projected onto the unit circle after every RK4 step. RK4 is exact for
+/// free motion, so each step moves `h s` along the tangent, the projection brings the point back
+/// radially (angle advances by `atan(h s)`) and the velocity loses its radial part
+/// (`s ↦ s / sqrt(1 + h² s²)`): the closed-form recursion the trajectory must follow.
+#[test]
+fn projection_keeps_free_motion_on_the_circle() {
+    let n = LevelSet::new(&Flat, &UnitCircle);
+    let free = FnSystem(|_t: f64, _q: &V2, _v: &V2| V2::zeros());
+    let h = 0.01;
+    let traj = integrate(
+        &free,
+        &Method::Rk4 { step: h },
+        0.0,
+        &V2::new(1.0, 0.0),
+        &V2::new(0.0, 1.0),
+        5.0,
+        None,
+        Some(&n),
+    )
+    .unwrap();
+    assert_eq!(traj.len(), 501);
+    let (mut theta, mut s) = (0.0f64, 1.0f64);
+    for (k, (q, v)) in traj.q.iter().zip(&traj.v).enumerate() {
+        assert!(
+            (q.norm() - 1.0).abs() <= 1e-12,
+            "|q| = {} at step {k}",
+            q.norm()
+        );
+        assert!(
+            q.dot(v).abs() <= 1e-12,
+            "radial velocity {} at step {k}",
+            q.dot(v)
+        );
+        let (sn, cs) = theta.sin_cos();
+        assert!(
+            (q - V2::new(cs, sn)).norm() <= 1e-10,
+            "step {k}: q = {q}, expected angle {theta}"
+        );
+        assert!(
+            (v - V2::new(-sn, cs) * s).norm() <= 1e-10,
+            "step {k}: v = {v}, expected speed {s}"
+        );
+        theta += (h * s).atan();
+        s /= (1.0 + h * h * s * s).sqrt();
+    }
+}
+
+/// Uniform circular motion `q'' = −|v|² q / |q|²` (the constrained free particle) with Dopri5
+/// and the projection: `|q| = 1` at every step and the phase follows `(cos t, sin t)`.
+#[test]
+fn projection_with_dopri5_tracks_circular_motion() {
+    let n = LevelSet::new(&Flat, &UnitCircle);
+    let sys = FnSystem(|_t: f64, q: &V2, v: &V2| -q * (v.norm_squared() / q.norm_squared()));
+    let traj = integrate(
+        &sys,
+        &Method::dopri5(1e-10),
+        0.0,
+        &V2::new(1.0, 0.0),
+        &V2::new(0.0, 1.0),
+        6.0,
+        None,
+        Some(&n),
+    )
+    .unwrap();
+    assert!(traj.len() > 10);
+    for (t, (q, v)) in traj.t.iter().zip(traj.q.iter().zip(&traj.v)) {
+        assert!(
+            (q.norm() - 1.0).abs() <= 1e-12,
+            "|q| = {} at t = {t}",
+            q.norm()
+        );
+        assert!(q.dot(v).abs() <= 1e-12);
+        assert!(
+            (q - V2::new(t.cos(), t.sin())).norm() <= 1e-7,
+            "q({t}) = {q}"
+        );
+    }
+    // the projection is also applied to the initial state
+    let traj = integrate(
+        &sys,
+        &Method::dopri5(1e-10),
+        0.0,
+        &V2::new(2.0, 0.0),
+        &V2::new(0.5, 1.0),
+        1.0,
+        None,
+        Some(&n),
+    )
+    .unwrap();
+    assert!((traj.q[0] - V2::new(1.0, 0.0)).norm() <= 1e-12);
+    assert!((traj.v[0] - V2::new(0.0, 1.0)).norm() <= 1e-12);
+    // and a projection that fails is reported with its time
+    let bad = LevelSet::new(&Flat, &UnitCircle);
+    let r = integrate(
+        &sys,
+        &Method::dopri5(1e-10),
+        0.0,
+        &V2::zeros(),
+        &V2::new(0.0, 1.0),
+        1.0,
+        None,
+        Some(&bad),
+    );
+    assert!(
+        matches!(r, Err(IntegrateError::Projection { t, .. }) if t == 0.0),
+        "{r:?}"
+    );
+}
+
+/// Metric energy of a sampled geodesic on a fixed metric, checked at the interpolated samples
+/// too (the grid output of `geodesic`).
+#[test]
+fn geodesic_sampling_on_the_grid() {
+    let g = Flat;
+    let q = Vector2::new(0.0, 0.0);
+    let v = Vector2::new(1.0, 2.0);
+    let traj = geodesic(&g, &q, &v, 1.0, &Method::dopri5(1e-10), Some(0.125)).unwrap();
+    assert_eq!(traj.len(), 9);
+    for (t, qi) in traj.t.iter().zip(&traj.q) {
+        assert!((qi - v * *t).norm() <= 1e-12, "straight line at {t}: {qi}");
+        assert!((Metric::<2>::norm(&g, qi, &v) - v.norm()).abs() <= 1e-12);
+    }
+}
