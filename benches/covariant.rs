@@ -27,18 +27,24 @@ fn state<const N: usize>(seed: u64) -> (SVector<f64, N>, SVector<f64, N>, SVecto
 fn bench_chain<const N: usize>(c: &mut Criterion, name: &str, chain: Chain, gravity: Vector3<f64>) {
     let sys = Lagrangian::<N>::new(chain, gravity).expect("valid chain");
     let (q, v, tau) = state::<N>(42);
-    c.benchmark_group("metric").bench_function(BenchmarkId::from_parameter(name), |b| {
-        b.iter(|| sys.metric().matrix(black_box(&q)))
-    });
-    c.benchmark_group("gamma_vv").bench_function(BenchmarkId::from_parameter(name), |b| {
-        b.iter(|| LeviCivita::at(sys.metric(), black_box(&q)).map(|lc| lc.gamma_vv(black_box(&v))))
-    });
-    c.benchmark_group("christoffel").bench_function(BenchmarkId::from_parameter(name), |b| {
-        b.iter(|| LeviCivita::at(sys.metric(), black_box(&q)).map(|lc| lc.christoffel()))
-    });
-    c.benchmark_group("forward_dynamics").bench_function(BenchmarkId::from_parameter(name), |b| {
-        b.iter(|| sys.forward_dynamics(black_box(&q), black_box(&v), black_box(&tau)))
-    });
+    c.benchmark_group("metric")
+        .bench_function(BenchmarkId::from_parameter(name), |b| {
+            b.iter(|| sys.metric().matrix(black_box(&q)))
+        });
+    c.benchmark_group("gamma_vv")
+        .bench_function(BenchmarkId::from_parameter(name), |b| {
+            b.iter(|| {
+                LeviCivita::at(sys.metric(), black_box(&q)).map(|lc| lc.gamma_vv(black_box(&v)))
+            })
+        });
+    c.benchmark_group("christoffel")
+        .bench_function(BenchmarkId::from_parameter(name), |b| {
+            b.iter(|| LeviCivita::at(sys.metric(), black_box(&q)).map(|lc| lc.christoffel()))
+        });
+    c.benchmark_group("forward_dynamics")
+        .bench_function(BenchmarkId::from_parameter(name), |b| {
+            b.iter(|| sys.forward_dynamics(black_box(&q), black_box(&v), black_box(&tau)))
+        });
 }
 
 fn chains(c: &mut Criterion) {

@@ -63,8 +63,15 @@ fn torus_geodesic_invariants() -> Result<(), Box<dyn std::error::Error>> {
         dc = dc.max((clairaut(q, v) - c0).abs());
     }
     println!("  speed |c'|_g = {s0:.12}: max drift {ds:.2e} (closed form: constant)");
-    println!("  Clairaut (R + r cos v)^2 u' = {c0:.12}: max drift {dc:.2e} (closed form: constant)");
-    println!("  {} samples, {} steps, {} evaluations", traj.len(), traj.stats.accepted, traj.stats.evaluations);
+    println!(
+        "  Clairaut (R + r cos v)^2 u' = {c0:.12}: max drift {dc:.2e} (closed form: constant)"
+    );
+    println!(
+        "  {} samples, {} steps, {} evaluations",
+        traj.len(),
+        traj.stats.accepted,
+        traj.stats.evaluations
+    );
     Ok(())
 }
 
@@ -72,7 +79,10 @@ fn torus_geodesic_invariants() -> Result<(), Box<dyn std::error::Error>> {
 /// rotated by 2π (1 − cos a) (mod 2π), the enclosed area.
 fn sphere_holonomy() -> Result<(), GeomError> {
     println!("\n== Sphere: holonomy around the circle of colatitude a");
-    println!("  {:>6}  {:>12}  {:>12}  {:>9}", "a", "measured", "2pi(1-cos a)", "|err|");
+    println!(
+        "  {:>6}  {:>12}  {:>12}  {:>9}",
+        "a", "measured", "2pi(1-cos a)", "|err|"
+    );
     let sphere = SphereSpherical::unit();
     for a in [0.3, FRAC_PI_2 / 2.0, 1.0, FRAC_PI_2, 2.5] {
         let curve = |t: f64| (Vector2::new(a, t), Vector2::new(0.0, 1.0));
@@ -96,7 +106,10 @@ fn sphere_holonomy() -> Result<(), GeomError> {
 /// The outer and inner equators (v0 = 0, π) are geodesics: no rotation.
 fn torus_holonomy() -> Result<(), GeomError> {
     println!("\n== Torus (R = 2, r = 1): holonomy around the parallel v = v0");
-    println!("  {:>6}  {:>12}  {:>12}  {:>9}", "v0", "measured", "-2pi sin v0", "|err|");
+    println!(
+        "  {:>6}  {:>12}  {:>12}  {:>9}",
+        "v0", "measured", "-2pi sin v0", "|err|"
+    );
     let torus = EmbeddedTorus::new(2.0, 1.0);
     for v0 in [0.0, 0.5, FRAC_PI_2, 2.0, PI] {
         let curve = |t: f64| (Vector2::new(t, v0), Vector2::new(1.0, 0.0));
@@ -123,10 +136,16 @@ fn curvature_table() -> Result<(), GeomError> {
         let q = torus.wrap(&Vector2::new(0.7, v));
         let k = Curvature::at(&torus, &q)?.gaussian();
         let exact = q[1].cos() / (1.0 * (2.0 + q[1].cos()));
-        println!("  torus  v = {:>6.3}: K = {k:+.12}  closed form {exact:+.12}", q[1]);
+        println!(
+            "  torus  v = {:>6.3}: K = {k:+.12}  closed form {exact:+.12}",
+            q[1]
+        );
     }
     let sphere = SphereSpherical::new(3.0);
     let k = Curvature::at(&sphere, &Vector2::new(1.2, 0.0))?.gaussian();
-    println!("  sphere r = 3       : K = {k:+.12}  closed form {:+.12}", 1.0 / 9.0);
+    println!(
+        "  sphere r = 3       : K = {k:+.12}  closed form {:+.12}",
+        1.0 / 9.0
+    );
     Ok(())
 }

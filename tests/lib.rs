@@ -1,5 +1,5 @@
 //! Integration tests of the `covariant` workspace: one test binary, one module per layer.
 
+mod control;
 mod geom;
 mod mechanics;
-mod control;

@@ -42,16 +42,32 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
     /// # Errors
     /// [`ControlError::InvalidParameter`] for non-positive or non-finite gains or a non-finite
     /// target.
-    pub fn new(tool: Tool<N, D>, target: SVector<f64, D>, k1: f64, k: f64) -> Result<Self, ControlError> {
+    pub fn new(
+        tool: Tool<N, D>,
+        target: SVector<f64, D>,
+        k1: f64,
+        k: f64,
+    ) -> Result<Self, ControlError> {
         for (name, g) in [("k1", k1), ("k", k)] {
             if !(g.is_finite() && g > 0.0) {
-                return Err(ControlError::InvalidParameter { name, reason: format!("must be positive, got {g}") });
+                return Err(ControlError::InvalidParameter {
+                    name,
+                    reason: format!("must be positive, got {g}"),
+                });
             }
         }
         if !target.iter().all(|x| x.is_finite()) {
-            return Err(ControlError::InvalidParameter { name: "target", reason: "not finite".into() });
+            return Err(ControlError::InvalidParameter {
+                name: "target",
+                reason: "not finite".into(),
+            });
         }
-        Ok(ToolRegulator { tool, target, k1, k })
+        Ok(ToolRegulator {
+            tool,
+            target,
+            k1,
+            k,
+        })
     }
 
     /// The artificial potential `V(q) = k₁/2 |x(q) − x_d|²`.
@@ -73,7 +89,9 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> SVector<f64, N> {
-        system.gravity_torque(q) - system.mass_matrix(q) * v * self.k - self.potential_differential(q)
+        system.gravity_torque(q)
+            - system.mass_matrix(q) * v * self.k
+            - self.potential_differential(q)
     }
 
     /// The control acceleration `u = grad_g U − k v − grad_g V` (a vector), the paper's form.
@@ -86,7 +104,10 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, ControlError> {
-        let grad = system.sharp(q, &(system.gravity_torque(q) - self.potential_differential(q)))?;
+        let grad = system.sharp(
+            q,
+            &(system.gravity_torque(q) - self.potential_differential(q)),
+        )?;
         Ok(grad - v * self.k)
     }
 

@@ -46,9 +46,16 @@ impl<const N: usize, const D: usize> Tool<N, D> {
             return Err(MechanicsError::UnknownLink(format!("index {link}")).into());
         }
         if !offset.iter().all(|x| x.is_finite()) {
-            return Err(ControlError::InvalidParameter { name: "offset", reason: "not finite".into() });
+            return Err(ControlError::InvalidParameter {
+                name: "offset",
+                reason: "not finite".into(),
+            });
         }
-        Ok(Tool { metric: KineticMetric::new(chain)?, link, offset })
+        Ok(Tool {
+            metric: KineticMetric::new(chain)?,
+            link,
+            offset,
+        })
     }
 
     /// The far end of the last rod of a planar arm built by
@@ -58,10 +65,13 @@ impl<const N: usize, const D: usize> Tool<N, D> {
     /// # Errors
     /// As [`Tool::new`].
     pub fn end_of_planar_arm(chain: Chain) -> Result<Self, ControlError> {
-        let last = chain.dof().checked_sub(1).ok_or(ControlError::InvalidParameter {
-            name: "chain",
-            reason: "empty chain".into(),
-        })?;
+        let last = chain
+            .dof()
+            .checked_sub(1)
+            .ok_or(ControlError::InvalidParameter {
+                name: "chain",
+                reason: "empty chain".into(),
+            })?;
         let l = 2.0 * chain.links()[last].body.com[0];
         Tool::new(chain, last, Vector3::new(l, 0.0, 0.0))
     }
@@ -96,7 +106,9 @@ impl<const N: usize, const D: usize> Tool<N, D> {
         let (_, j) = self.value_and_jacobian(q);
         // singular values are the square roots of the eigenvalues of J Jᵀ (D × D)
         let jjt = j * j.transpose();
-        let e = nalgebra::DMatrix::from_column_slice(D, D, jjt.as_slice()).symmetric_eigen().eigenvalues;
+        let e = nalgebra::DMatrix::from_column_slice(D, D, jjt.as_slice())
+            .symmetric_eigen()
+            .eigenvalues;
         let mut s: Vec<f64> = e.iter().map(|x| x.max(0.0).sqrt()).collect();
         s.sort_by(|a, b| b.total_cmp(a));
         SVector::from_vec(s)
@@ -106,14 +118,19 @@ impl<const N: usize, const D: usize> Tool<N, D> {
     pub fn manipulability(&self, q: &SVector<f64, N>) -> f64 {
         let (_, j) = self.value_and_jacobian(q);
         let jjt = j * j.transpose();
-        nalgebra::DMatrix::from_column_slice(D, D, jjt.as_slice()).determinant().max(0.0).sqrt()
+        nalgebra::DMatrix::from_column_slice(D, D, jjt.as_slice())
+            .determinant()
+            .max(0.0)
+            .sqrt()
     }
 
     /// The rank of `dx_q`: the number of singular values above `tol` times the largest.
     pub fn rank(&self, q: &SVector<f64, N>, tol: f64) -> usize {
         let s = self.singular_values(q);
         let smax = s[0];
-        s.iter().filter(|&&x| x > tol * smax.max(f64::MIN_POSITIVE)).count()
+        s.iter()
+            .filter(|&&x| x > tol * smax.max(f64::MIN_POSITIVE))
+            .count()
     }
 
     /// Whether `q` is a singular point (`rank dx_q < D`, relative tolerance `tol`).
@@ -125,7 +142,10 @@ impl<const N: usize, const D: usize> Tool<N, D> {
 impl<const N: usize, const D: usize> SmoothMap<N, D> for Tool<N, D> {
     fn eval<T: Real>(&self, q: &SVector<T, N>) -> SVector<T, D> {
         let links = self.metric.links(q);
-        let p = self.metric.chain().point_position(&links, self.link, &self.offset);
+        let p = self
+            .metric
+            .chain()
+            .point_position(&links, self.link, &self.offset);
         SVector::from_fn(|r, _| p[r])
     }
 }

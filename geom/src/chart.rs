@@ -33,7 +33,10 @@ pub enum Coordinate {
 
 impl Coordinate {
     /// The open half-line `(0, ∞)` (radii, heights).
-    pub const POSITIVE: Coordinate = Coordinate::Interval { lo: 0.0, hi: f64::INFINITY };
+    pub const POSITIVE: Coordinate = Coordinate::Interval {
+        lo: 0.0,
+        hi: f64::INFINITY,
+    };
 
     /// Whether `x` is a valid value of this coordinate.
     pub fn contains(&self, x: f64) -> bool {
@@ -69,7 +72,10 @@ pub trait Chart<const N: usize> {
 
     /// Whether `q` lies in the chart's domain.
     fn contains(&self, q: &SVector<f64, N>) -> bool {
-        self.coordinates().iter().zip(q.iter()).all(|(c, &x)| c.contains(x))
+        self.coordinates()
+            .iter()
+            .zip(q.iter())
+            .all(|(c, &x)| c.contains(x))
     }
 
     /// `Ok` if `q` lies in the domain, otherwise an error naming the first bad coordinate.
@@ -249,7 +255,7 @@ where
     let val = y.map(|d| d.re);
     let mut jac = SMatrix::<f64, M, N>::zeros();
     let hess = std::array::from_fn(|a| {
-        let d = y[a].clone();
+        let d = y[a];
         jac.set_row(a, &d.v1.unwrap_generic(U1, Const::<N>));
         d.v2.unwrap_generic(Const::<N>, Const::<N>)
     });

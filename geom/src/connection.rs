@@ -94,7 +94,10 @@ impl<const N: usize> LeviCivita<N> {
     pub fn at<G: Metric<N> + ?Sized>(metric: &G, q: &SVector<f64, N>) -> Result<Self, GeomError> {
         let (g, dg) = metric_partials(metric, q);
         if !dg.iter().all(|m| m.iter().all(|x| x.is_finite())) {
-            return Err(GeomError::NonFinite { what: "metric derivative", q: q.iter().copied().collect() });
+            return Err(GeomError::NonFinite {
+                what: "metric derivative",
+                q: q.iter().copied().collect(),
+            });
         }
         check_spd(&g, q)?;
         let chol = cholesky(&g).map_err(|k| GeomError::NotPositiveDefinite {
@@ -293,9 +296,18 @@ pub fn exp<G: Metric<N> + ?Sized, const N: usize>(
     rtol: f64,
 ) -> Result<SVector<f64, N>, IntegrateError<GeomError>> {
     let mut end = *q;
-    integrate::integrate_with(&Geodesic(metric), &Method::dopri5(rtol), 0.0, q, v, 1.0, None, &mut |s| {
-        end = *s.q1;
-    })?;
+    integrate::integrate_with(
+        &Geodesic(metric),
+        &Method::dopri5(rtol),
+        0.0,
+        q,
+        v,
+        1.0,
+        None,
+        &mut |s| {
+            end = *s.q1;
+        },
+    )?;
     Ok(end)
 }
 
@@ -318,7 +330,10 @@ where
     C: Fn(f64) -> (SVector<f64, N>, SVector<f64, N>),
 {
     if steps == 0 {
-        return Err(GeomError::InvalidArgument { name: "steps", reason: "must be positive".into() });
+        return Err(GeomError::InvalidArgument {
+            name: "steps",
+            reason: "must be positive".into(),
+        });
     }
     let rhs = |t: f64, w: &SVector<f64, N>| -> Result<SVector<f64, N>, GeomError> {
         let (q, dq) = curve(t);

@@ -56,9 +56,9 @@ impl<const N: usize> Curvature<N> {
         let mut ddg = vec![SMatrix::<f64, N, N>::zeros(); N * N];
         for i in 0..N {
             for j in 0..N {
-                let e = &m[(i, j)];
-                let grad = e.v1.clone().unwrap_generic(U1, Const::<N>);
-                let hess = e.v2.clone().unwrap_generic(Const::<N>, Const::<N>);
+                let e = m[(i, j)];
+                let grad = e.v1.unwrap_generic(U1, Const::<N>);
+                let hess = e.v2.unwrap_generic(Const::<N>, Const::<N>);
                 for l in 0..N {
                     dg[l][(i, j)] = grad[l];
                     for mm in 0..N {
@@ -67,7 +67,11 @@ impl<const N: usize> Curvature<N> {
                 }
             }
         }
-        if !(dg.iter().chain(ddg.iter()).all(|mat| mat.iter().all(|v| v.is_finite()))) {
+        if !(dg
+            .iter()
+            .chain(ddg.iter())
+            .all(|mat| mat.iter().all(|v| v.is_finite())))
+        {
             return Err(GeomError::NonFinite {
                 what: "metric derivatives",
                 q: q.iter().copied().collect(),
@@ -95,7 +99,9 @@ impl<const N: usize> Curvature<N> {
                 for k in 0..N {
                     for ll in 0..N {
                         let mut r = 0.5
-                            * (d2(k, j, i, ll) + d2(ll, i, k, j) - d2(k, i, ll, j) - d2(ll, j, i, k));
+                            * (d2(k, j, i, ll) + d2(ll, i, k, j)
+                                - d2(k, i, ll, j)
+                                - d2(ll, j, i, k));
                         for a in 0..N {
                             r += first[a][(ll, i)] * second[a][(k, j)]
                                 - first[a][(k, i)] * second[a][(ll, j)];
@@ -105,7 +111,12 @@ impl<const N: usize> Curvature<N> {
                 }
             }
         }
-        Ok(Curvature { g, g_inv, christoffel: Christoffel { first, second }, lowered })
+        Ok(Curvature {
+            g,
+            g_inv,
+            christoffel: Christoffel { first, second },
+            lowered,
+        })
     }
 
     /// The metric matrix at the point.
@@ -125,7 +136,9 @@ impl<const N: usize> Curvature<N> {
 
     /// The Riemann tensor `Rⁱⱼₖₗ`: `R(∂ₖ, ∂ₗ)∂ⱼ = Rⁱⱼₖₗ ∂ᵢ`.
     pub fn riemann(&self, i: usize, j: usize, k: usize, l: usize) -> f64 {
-        (0..N).map(|a| self.g_inv[(i, a)] * self.lowered(a, j, k, l)).sum()
+        (0..N)
+            .map(|a| self.g_inv[(i, a)] * self.lowered(a, j, k, l))
+            .sum()
     }
 
     /// `R(u, v)w`, the curvature endomorphism applied to vectors.
@@ -164,9 +177,13 @@ impl<const N: usize> Curvature<N> {
     /// # Errors
     /// [`GeomError::InvalidArgument`] if `u` and `v` are (numerically) parallel.
     pub fn sectional(&self, u: &SVector<f64, N>, v: &SVector<f64, N>) -> Result<f64, GeomError> {
-        let (uu, vv, uv) = ((self.g * u).dot(u), (self.g * v).dot(v), (self.g * v).dot(u));
+        let (uu, vv, uv) = (
+            (self.g * u).dot(u),
+            (self.g * v).dot(v),
+            (self.g * v).dot(u),
+        );
         let area2 = uu * vv - uv * uv;
-        if !(area2 > 1e-14 * uu * vv) {
+        if area2.is_nan() || area2 <= 1e-14 * uu * vv {
             return Err(GeomError::InvalidArgument {
                 name: "u, v",
                 reason: "sectional curvature needs two linearly independent vectors".into(),

@@ -87,7 +87,11 @@ impl fmt::Display for GeomError {
             GeomError::NonFinite { what, q } => {
                 write!(f, "{what} is not finite at q = {}", fmt_point(q))
             }
-            GeomError::OutsideDomain { chart, coordinate, q } => write!(
+            GeomError::OutsideDomain {
+                chart,
+                coordinate,
+                q,
+            } => write!(
                 f,
                 "q = {} is outside the domain of chart `{chart}` (coordinate {coordinate})",
                 fmt_point(q)
@@ -98,7 +102,12 @@ impl fmt::Display for GeomError {
                  the level set is not a submanifold there",
                 fmt_point(q)
             ),
-            GeomError::NotConverged { what, iterations, residual, estimate } => write!(
+            GeomError::NotConverged {
+                what,
+                iterations,
+                residual,
+                estimate,
+            } => write!(
                 f,
                 "{what} did not converge after {iterations} iterations (residual {residual:.3e}, \
                  estimate {})",

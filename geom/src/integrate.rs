@@ -273,7 +273,11 @@ fn hermite<const N: usize>(
     let h01 = 10.0 * s3 - 15.0 * s4 + 6.0 * s5;
     let h11 = -4.0 * s3 + 7.0 * s4 - 3.0 * s5;
     let h21 = 0.5 * s3 - s4 + 0.5 * s5;
-    let q = q0 * h00 + v0 * (h * h10) + a0 * (h * h * h20) + q1 * h01 + v1 * (h * h11)
+    let q = q0 * h00
+        + v0 * (h * h10)
+        + a0 * (h * h * h20)
+        + q1 * h01
+        + v1 * (h * h11)
         + a1 * (h * h * h21);
     // velocity: the derivative of the quintic (one order more accurate than a cubic in v)
     let d00 = -30.0 * s2 + 60.0 * s3 - 30.0 * s4;
@@ -308,12 +312,12 @@ pub fn integrate<S, const N: usize>(
 where
     S: SecondOrderSystem<N> + ?Sized,
 {
-    if let Some(dt) = sample_dt {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(IntegrateError::InvalidArgument(format!(
-                "sample interval must be positive, got {dt}"
-            )));
-        }
+    if let Some(dt) = sample_dt
+        && !(dt.is_finite() && dt > 0.0)
+    {
+        return Err(IntegrateError::InvalidArgument(format!(
+            "sample interval must be positive, got {dt}"
+        )));
     }
     let mut out = Trajectory::<N>::default();
     let mut k = 0usize;
@@ -386,7 +390,12 @@ impl<const N: usize> Step<'_, N> {
     /// Position and velocity at `t ∈ [t0, t1]` by Hermite interpolation.
     pub fn interpolate(&self, t: f64) -> (SVector<f64, N>, SVector<f64, N>) {
         let h = self.t1 - self.t0;
-        hermite((self.q0, self.v0, self.a0), (self.q1, self.v1, self.a1), h, (t - self.t0) / h)
+        hermite(
+            (self.q0, self.v0, self.a0),
+            (self.q1, self.v1, self.a1),
+            h,
+            (t - self.t0) / h,
+        )
     }
 }
 
@@ -419,17 +428,22 @@ where
         )));
     }
     if !(finite(q0) && finite(v0)) {
-        return Err(IntegrateError::InvalidArgument("initial state is not finite".into()));
+        return Err(IntegrateError::InvalidArgument(
+            "initial state is not finite".into(),
+        ));
     }
     let mut q = *q0;
     let mut v = *v0;
     if let Some(p) = projection {
-        p.project(&mut q, &mut v).map_err(|source| IntegrateError::Projection { t: t0, source })?;
+        p.project(&mut q, &mut v)
+            .map_err(|source| IntegrateError::Projection { t: t0, source })?;
     }
     let mut stats = Stats::default();
     let eval = |t: f64, q: &SVector<f64, N>, v: &SVector<f64, N>, stats: &mut Stats| {
         stats.evaluations += 1;
-        system.acceleration(t, q, v).map_err(|source| IntegrateError::System { t, source })
+        system
+            .acceleration(t, q, v)
+            .map_err(|source| IntegrateError::System { t, source })
     };
     let mut a = eval(t0, &q, &v, &mut stats)?;
     if !finite(&a) {
@@ -445,7 +459,11 @@ where
             let n_steps = ((t1 - t0) / step).ceil().max(1.0) as usize;
             let mut t = t0;
             for k in 0..n_steps {
-                let tn = if k + 1 == n_steps { t1 } else { t0 + step * (k + 1) as f64 };
+                let tn = if k + 1 == n_steps {
+                    t1
+                } else {
+                    t0 + step * (k + 1) as f64
+                };
                 let h = tn - t;
                 let (k1q, k1v) = (v, a);
                 let (q2, v2) = (q + k1q * (0.5 * h), v + k1v * (0.5 * h));
@@ -471,7 +489,16 @@ where
                     return Err(IntegrateError::NonFinite { t });
                 }
                 stats.accepted += 1;
-                observer(Step { t0: t, q0: &q, v0: &v, a0: &a, t1: tn, q1: &qn, v1: &vn, a1: &an });
+                observer(Step {
+                    t0: t,
+                    q0: &q,
+                    v0: &v,
+                    a0: &a,
+                    t1: tn,
+                    q1: &qn,
+                    v1: &vn,
+                    a1: &an,
+                });
                 (t, q, v, a) = (tn, qn, vn, an);
             }
             Ok(stats)
@@ -513,14 +540,18 @@ const E5: f64 = -17253.0 / 339200.0;
 const E6: f64 = 22.0 / 525.0;
 const E7: f64 = -1.0 / 40.0;
 
-#[allow(clippy::too_many_arguments)]
-fn dopri5<E, const N: usize>(
-    eval: &dyn Fn(
+/// The counted, error-mapped acceleration used by the steppers.
+type Eval<'a, E, const N: usize> = dyn Fn(
         f64,
         &SVector<f64, N>,
         &SVector<f64, N>,
         &mut Stats,
-    ) -> Result<SVector<f64, N>, IntegrateError<E>>,
+    ) -> Result<SVector<f64, N>, IntegrateError<E>>
+    + 'a;
+
+#[allow(clippy::too_many_arguments)]
+fn dopri5<E, const N: usize>(
+    eval: &Eval<'_, E, N>,
     opts: &Adaptive,
     t0: f64,
     mut q: SVector<f64, N>,
@@ -550,7 +581,11 @@ fn dopri5<E, const N: usize>(
                 d0 += (q[i] / sq).powi(2) + (v[i] / sv).powi(2);
                 d1 += (v[i] / sq).powi(2) + (a[i] / sv).powi(2);
             }
-            let h0 = if d0 < 1e-10 || d1 < 1e-10 { 1e-6 } else { 0.01 * (d0 / d1).sqrt() };
+            let h0 = if d0 < 1e-10 || d1 < 1e-10 {
+                1e-6
+            } else {
+                0.01 * (d0 / d1).sqrt()
+            };
             h0.min(span)
         }
     };
@@ -621,7 +656,16 @@ fn dopri5<E, const N: usize>(
                 return Err(IntegrateError::NonFinite { t });
             }
             stats.accepted += 1;
-            observer(Step { t0: t, q0: &q, v0: &v, a0: &a, t1: tn, q1: &qn, v1: &vn, a1: &an });
+            observer(Step {
+                t0: t,
+                q0: &q,
+                v0: &v,
+                a0: &a,
+                t1: tn,
+                q1: &qn,
+                v1: &vn,
+                a1: &an,
+            });
             (t, q, v, a) = (tn, qn, vn, an);
             let mut fac = 0.9 * err.max(1e-10).powf(-0.2);
             fac = fac.clamp(0.2, 10.0);

@@ -61,17 +61,26 @@ pub fn check_spd<const N: usize>(
 ) -> Result<(), GeomError> {
     let point = || q.iter().copied().collect::<Vec<_>>();
     if !g.iter().all(|x| x.is_finite()) {
-        return Err(GeomError::NonFinite { what: "metric matrix", q: point() });
+        return Err(GeomError::NonFinite {
+            what: "metric matrix",
+            q: point(),
+        });
     }
     let scale = g.amax().max(f64::MIN_POSITIVE);
     for i in 0..N {
         for j in 0..i {
             if (g[(i, j)] - g[(j, i)]).abs() > 1e-10 * scale {
-                return Err(GeomError::NotPositiveDefinite { q: point(), pivot: None });
+                return Err(GeomError::NotPositiveDefinite {
+                    q: point(),
+                    pivot: None,
+                });
             }
         }
     }
-    cholesky(g).map_err(|k| GeomError::NotPositiveDefinite { q: point(), pivot: Some(k) })?;
+    cholesky(g).map_err(|k| GeomError::NotPositiveDefinite {
+        q: point(),
+        pivot: Some(k),
+    })?;
     Ok(())
 }
 

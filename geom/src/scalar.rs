@@ -63,7 +63,10 @@ pub fn directional<const N: usize>(q: &SVector<f64, N>, v: &SVector<f64, N>) -> 
 #[inline]
 pub fn seeded<T: Real, const N: usize>(q: &SVector<T, N>) -> SVector<DualSVec<T, N>, N> {
     SVector::from_fn(|i, _| {
-        DualSVec::new(q[i], Derivative::derivative_generic(Const::<N>, nalgebra::U1, i))
+        DualSVec::new(
+            q[i],
+            Derivative::derivative_generic(Const::<N>, nalgebra::U1, i),
+        )
     })
 }
 

@@ -151,7 +151,11 @@ where
         value: SVector<f64, C>,
         differential: SMatrix<f64, C, N>,
     ) -> Result<NormalSpace<N, C>, GeomError> {
-        if !(value.iter().chain(differential.iter()).all(|x| x.is_finite())) {
+        if !(value
+            .iter()
+            .chain(differential.iter())
+            .all(|x| x.is_finite()))
+        {
             return Err(GeomError::NonFinite {
                 what: "constraint or its differential",
                 q: q.iter().copied().collect(),
@@ -159,9 +163,12 @@ where
         }
         let gradients = cholesky_solve(metric_chol, &differential.transpose());
         let gram = differential * gradients;
-        let rank_err = |a| GeomError::RankDeficient { q: q.iter().copied().collect(), constraint: a };
+        let rank_err = |a| GeomError::RankDeficient {
+            q: q.iter().copied().collect(),
+            constraint: a,
+        };
         for a in 0..C {
-            if !(gram[(a, a)] > self.gradient_tol * self.gradient_tol) {
+            if gram[(a, a)].is_nan() || gram[(a, a)] <= self.gradient_tol * self.gradient_tol {
                 return Err(rank_err(a));
             }
         }
@@ -172,7 +179,7 @@ where
             for k in 0..j {
                 d -= lg[(j, k)] * lg[(j, k)];
             }
-            if !(d > self.rank_tol * gram[(j, j)]) {
+            if d.is_nan() || d <= self.rank_tol * gram[(j, j)] {
                 return Err(rank_err(j));
             }
             lg[(j, j)] = d.sqrt();
@@ -184,7 +191,12 @@ where
                 lg[(i, j)] = s / lg[(j, j)];
             }
         }
-        Ok(NormalSpace { value, differential, gradients, gram_chol: lg })
+        Ok(NormalSpace {
+            value,
+            differential,
+            gradients,
+            gram_chol: lg,
+        })
     }
 
     /// The g-orthogonal projector `P` onto `T_q N`.
@@ -240,7 +252,9 @@ where
         let (value, differential, hess) = second_jet(self.constraint, q);
         let ns = self.normal_space_from(q, lc.cholesky(), value, differential)?;
         let gxy = lc.gamma(x, y);
-        let h = SVector::<f64, C>::from_fn(|b, _| (hess[b] * y).dot(x) - (differential.row(b) * gxy)[0]);
+        let h = SVector::<f64, C>::from_fn(|b, _| {
+            (hess[b] * y).dot(x) - (differential.row(b) * gxy)[0]
+        });
         Ok(-(ns.gradients * ns.solve_gram(&h)))
     }
 

@@ -73,17 +73,18 @@ pub fn check_metric<G: Metric<N> + ?Sized, const N: usize>(
     for (l, dgl) in dg.iter().enumerate() {
         let mut e = SVector::<f64, N>::zeros();
         e[l] = step;
-        let fd: SMatrix<f64, N, N> = (metric.matrix(&(q + e)) - metric.matrix(&(q - e))) / (2.0 * step);
+        let fd: SMatrix<f64, N, N> =
+            (metric.matrix(&(q + e)) - metric.matrix(&(q - e))) / (2.0 * step);
         derivative_error = derivative_error.max((fd - dgl).amax());
     }
     let gamma = lc.christoffel();
     let mut torsion = 0.0f64;
     let mut compatibility = 0.0f64;
-    for k in 0..N {
+    for (k, dgk) in dg.iter().enumerate() {
         torsion = torsion.max((gamma.second[k] - gamma.second[k].transpose()).amax());
         for i in 0..N {
             for j in 0..N {
-                let lhs = dg[k][(i, j)];
+                let lhs = dgk[(i, j)];
                 let rhs = gamma.first[i][(k, j)] + gamma.first[j][(k, i)];
                 compatibility = compatibility.max((lhs - rhs).abs());
             }

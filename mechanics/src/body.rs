@@ -41,9 +41,15 @@ impl RigidBody {
         inertia: Matrix3<f64>,
     ) -> Result<Self, MechanicsError> {
         if !(mass.is_finite() && mass > 0.0) {
-            return Err(MechanicsError::NonPositiveMass { body: name.into(), mass });
+            return Err(MechanicsError::NonPositiveMass {
+                body: name.into(),
+                mass,
+            });
         }
-        let bad = |reason: String| MechanicsError::InvalidInertia { body: name.into(), reason };
+        let bad = |reason: String| MechanicsError::InvalidInertia {
+            body: name.into(),
+            reason,
+        };
         if !(com.iter().all(|x| x.is_finite()) && inertia.iter().all(|x| x.is_finite())) {
             return Err(bad("centre of mass or inertia is not finite".into()));
         }

@@ -79,12 +79,19 @@ fn lift3<T: Real>(m: &Matrix3<f64>) -> Matrix3<T> {
 impl Chain {
     /// An empty chain on the base frame `base`.
     pub fn new(base: &str) -> Self {
-        Chain { links: Vec::new(), base: base.into() }
+        Chain {
+            links: Vec::new(),
+            base: base.into(),
+        }
     }
 
     /// Appends a link moved by `joint`.
     pub fn push(&mut self, name: &str, joint: Joint, body: RigidBody) -> &mut Self {
-        self.links.push(Link { name: name.into(), joint, body });
+        self.links.push(Link {
+            name: name.into(),
+            joint,
+            body,
+        });
         self
     }
 
@@ -121,7 +128,11 @@ impl Chain {
     /// [`MechanicsError::Dimension`] or [`MechanicsError::NonFinite`].
     pub fn check_state(&self, what: &'static str, x: &[f64]) -> Result<(), MechanicsError> {
         if x.len() != self.dof() {
-            return Err(MechanicsError::Dimension { what, expected: self.dof(), found: x.len() });
+            return Err(MechanicsError::Dimension {
+                what,
+                expected: self.dof(),
+                found: x.len(),
+            });
         }
         if !x.iter().all(|v| v.is_finite()) {
             return Err(MechanicsError::NonFinite { what });
@@ -145,11 +156,19 @@ impl Chain {
                 JointKind::Revolute => (
                     r_joint * axis_rotation(&j.axis_skew, &j.axis_skew2, q[k]),
                     p_joint,
-                    Motion { w: z, v: p_joint.cross(&z) },
+                    Motion {
+                        w: z,
+                        v: p_joint.cross(&z),
+                    },
                 ),
-                JointKind::Prismatic => {
-                    (r_joint, p_joint + z * q[k], Motion { w: Vector3::zeros(), v: z })
-                }
+                JointKind::Prismatic => (
+                    r_joint,
+                    p_joint + z * q[k],
+                    Motion {
+                        w: Vector3::zeros(),
+                        v: z,
+                    },
+                ),
             };
             let b = &link.body;
             let com = p_link + r_link * b.com.map(T::from);
@@ -207,17 +226,29 @@ impl Chain {
         let n = self.dof();
         debug_assert!(links.len() == n && v.len() == n && forces.len() == n && tau.len() == n);
         let mut vel = Motion::<T>::zero();
-        let mut acc = Motion { w: Vector3::zeros(), v: -gravity.map(T::from) };
+        let mut acc = Motion {
+            w: Vector3::zeros(),
+            v: -gravity.map(T::from),
+        };
         for k in 0..n {
             let s = &links[k].subspace;
-            let sv = Motion { w: s.w * v[k], v: s.v * v[k] };
-            vel = Motion { w: vel.w + sv.w, v: vel.v + sv.v };
+            let sv = Motion {
+                w: s.w * v[k],
+                v: s.v * v[k],
+            };
+            vel = Motion {
+                w: vel.w + sv.w,
+                v: vel.v + sv.v,
+            };
             let mut a_k = Motion { w: acc.w, v: acc.v };
             if let Some(a) = a {
                 a_k = a_k.add_scaled(s, a[k]);
             }
             let c = vel.cross(&sv);
-            acc = Motion { w: a_k.w + c.w, v: a_k.v + c.v };
+            acc = Motion {
+                w: a_k.w + c.w,
+                v: a_k.v + c.v,
+            };
             let inertia = &links[k].inertia;
             let h = inertia.apply(&vel);
             forces[k] = inertia.apply(&acc).add(&vel.cross_force(&h));
@@ -277,7 +308,12 @@ impl Chain {
     }
 
     /// The angular velocity of link `link` in world axes: `Σ_{i ≤ link} Sᵢ.ω vᵢ`.
-    pub fn angular_velocity<T: Real>(&self, links: &[LinkState<T>], link: usize, v: &[T]) -> Vector3<T> {
+    pub fn angular_velocity<T: Real>(
+        &self,
+        links: &[LinkState<T>],
+        link: usize,
+        v: &[T],
+    ) -> Vector3<T> {
         let mut w = Vector3::zeros();
         for i in 0..=link {
             w += links[i].subspace.w * v[i];

@@ -54,7 +54,10 @@ impl fmt::Display for MechanicsError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             MechanicsError::NonPositiveMass { body, mass } => {
-                write!(f, "body `{body}`: mass must be positive and finite, got {mass}")
+                write!(
+                    f,
+                    "body `{body}`: mass must be positive and finite, got {mass}"
+                )
             }
             MechanicsError::InvalidInertia { body, reason } => {
                 write!(f, "body `{body}`: invalid inertia tensor: {reason}")
@@ -62,7 +65,11 @@ impl fmt::Display for MechanicsError {
             MechanicsError::InvalidJoint { joint, reason } => {
                 write!(f, "joint `{joint}`: {reason}")
             }
-            MechanicsError::Dimension { what, expected, found } => {
+            MechanicsError::Dimension {
+                what,
+                expected,
+                found,
+            } => {
                 write!(f, "{what}: expected {expected} entries, got {found}")
             }
             MechanicsError::NonFinite { what } => write!(f, "{what} contains a non-finite value"),

@@ -46,8 +46,15 @@ impl Joint {
         translation: Vector3<f64>,
         axis: Vector3<f64>,
     ) -> Result<Self, MechanicsError> {
-        let bad = |reason: &str| MechanicsError::InvalidJoint { joint: name.into(), reason: reason.into() };
-        if !(rotation.iter().chain(translation.iter()).all(|x| x.is_finite())) {
+        let bad = |reason: &str| MechanicsError::InvalidJoint {
+            joint: name.into(),
+            reason: reason.into(),
+        };
+        if !(rotation
+            .iter()
+            .chain(translation.iter())
+            .all(|x| x.is_finite()))
+        {
             return Err(bad("placement is not finite"));
         }
         if (rotation.transpose() * rotation - Matrix3::identity()).amax() > 1e-9
@@ -75,7 +82,13 @@ impl Joint {
     /// A revolute joint about the `z` axis of its frame, placed at `translation` with no rotation
     /// (the joints of a planar arm in the x-y plane).
     pub fn revolute_z(name: &str, translation: Vector3<f64>) -> Self {
-        Joint::new(name, JointKind::Revolute, Matrix3::identity(), translation, Vector3::z())
-            .expect("a z-axis joint at a finite translation is valid")
+        Joint::new(
+            name,
+            JointKind::Revolute,
+            Matrix3::identity(),
+            translation,
+            Vector3::z(),
+        )
+        .expect("a z-axis joint at a finite translation is valid")
     }
 }

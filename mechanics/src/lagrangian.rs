@@ -50,14 +50,22 @@ impl<const N: usize> Lagrangian<N, NoPotential> {
         if !gravity.iter().all(|x| x.is_finite()) {
             return Err(MechanicsError::NonFinite { what: "gravity" });
         }
-        Ok(Lagrangian { metric: KineticMetric::new(chain)?, gravity, extra: NoPotential })
+        Ok(Lagrangian {
+            metric: KineticMetric::new(chain)?,
+            gravity,
+            extra: NoPotential,
+        })
     }
 }
 
 impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
     /// Adds a user potential (a scalar field generic over the scalar) to gravity's.
     pub fn with_potential<Q: ScalarField<N>>(self, extra: Q) -> Lagrangian<N, Q> {
-        Lagrangian { metric: self.metric, gravity: self.gravity, extra }
+        Lagrangian {
+            metric: self.metric,
+            gravity: self.gravity,
+            extra,
+        }
     }
 
     /// The kinetic-energy metric.
@@ -124,7 +132,9 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
         v: &SVector<f64, N>,
     ) -> Result<SMatrix<f64, N, N>, GeomError> {
         let first = LeviCivita::at(&self.metric, q)?.christoffel_first();
-        Ok(SMatrix::from_fn(|i, j| (0..N).map(|k| first[i][(j, k)] * v[k]).sum()))
+        Ok(SMatrix::from_fn(|i, j| {
+            (0..N).map(|k| first[i][(j, k)] * v[k]).sum()
+        }))
     }
 
     /// Inverse dynamics `τ = M(q) a + C(q, v) v + dU(q)` by recursive Newton-Euler (plus the extra
@@ -191,7 +201,11 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
     ///
     /// # Errors
     /// If the mass matrix is not positive definite.
-    pub fn sharp(&self, q: &SVector<f64, N>, tau: &SVector<f64, N>) -> Result<SVector<f64, N>, GeomError> {
+    pub fn sharp(
+        &self,
+        q: &SVector<f64, N>,
+        tau: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, GeomError> {
         covariant_geom::calculus::sharp(&self.metric, q, tau)
     }
 
@@ -226,7 +240,10 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
     where
         F: Fn(f64, &SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
     {
-        Driven { system: self, torque }
+        Driven {
+            system: self,
+            torque,
+        }
     }
 }
 

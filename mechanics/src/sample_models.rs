@@ -43,9 +43,13 @@ pub fn paper_arm() -> Chain {
 /// A reproducible random spatial chain of `n` revolute joints with general axes, random
 /// placements, masses, centre-of-mass offsets and full inertia tensors (deterministic in `seed`).
 pub fn random_spatial(n: usize, seed: u64) -> Chain {
-    let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut state = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     let mut uniform = move || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((state >> 11) as f64) / ((1u64 << 53) as f64)
     };
     let mut chain = Chain::new("base_link");
@@ -54,8 +58,14 @@ pub fn random_spatial(n: usize, seed: u64) -> Chain {
         let rot = rpy(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
         let t = Vector3::new(u(-0.1, 0.1), u(-0.1, 0.1), u(0.1, 0.25));
         let axis = Vector3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0) + 1.5);
-        let joint = Joint::new(&format!("joint{}", k + 1), JointKind::Revolute, rot, t, axis)
-            .expect("random joint is valid");
+        let joint = Joint::new(
+            &format!("joint{}", k + 1),
+            JointKind::Revolute,
+            rot,
+            t,
+            axis,
+        )
+        .expect("random joint is valid");
         let mass = u(0.5, 3.0);
         let com = Vector3::new(u(-0.08, 0.08), u(-0.08, 0.08), u(0.0, 0.1));
         let r = rpy(u(-3.0, 3.0), u(-1.5, 1.5), u(-3.0, 3.0));

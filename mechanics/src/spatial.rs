@@ -39,17 +39,26 @@ impl<T: Real> Motion<T> {
     /// The zero motion.
     #[inline]
     pub fn zero() -> Self {
-        Motion { w: Vector3::zeros(), v: Vector3::zeros() }
+        Motion {
+            w: Vector3::zeros(),
+            v: Vector3::zeros(),
+        }
     }
     /// `self × m` (motion cross motion).
     #[inline]
     pub fn cross(&self, m: &Motion<T>) -> Motion<T> {
-        Motion { w: self.w.cross(&m.w), v: self.w.cross(&m.v) + self.v.cross(&m.w) }
+        Motion {
+            w: self.w.cross(&m.w),
+            v: self.w.cross(&m.v) + self.v.cross(&m.w),
+        }
     }
     /// `self ×* f` (motion cross force).
     #[inline]
     pub fn cross_force(&self, f: &Force<T>) -> Force<T> {
-        Force { n: self.w.cross(&f.n) + self.v.cross(&f.f), f: self.w.cross(&f.f) }
+        Force {
+            n: self.w.cross(&f.n) + self.v.cross(&f.f),
+            f: self.w.cross(&f.f),
+        }
     }
     /// The pairing `⟨m, f⟩ = ω·n + v·f` (power).
     #[inline]
@@ -59,7 +68,10 @@ impl<T: Real> Motion<T> {
     /// `self + s m`.
     #[inline]
     pub fn add_scaled(&self, m: &Motion<T>, s: T) -> Motion<T> {
-        Motion { w: self.w + m.w * s, v: self.v + m.v * s }
+        Motion {
+            w: self.w + m.w * s,
+            v: self.v + m.v * s,
+        }
     }
 }
 
@@ -67,12 +79,18 @@ impl<T: Real> Force<T> {
     /// The zero force.
     #[inline]
     pub fn zero() -> Self {
-        Force { n: Vector3::zeros(), f: Vector3::zeros() }
+        Force {
+            n: Vector3::zeros(),
+            f: Vector3::zeros(),
+        }
     }
     /// Sum of two forces.
     #[inline]
     pub fn add(&self, o: &Force<T>) -> Force<T> {
-        Force { n: self.n + o.n, f: self.f + o.f }
+        Force {
+            n: self.n + o.n,
+            f: self.f + o.f,
+        }
     }
 }
 
@@ -80,7 +98,11 @@ impl<T: Real> SpatialInertia<T> {
     /// The zero inertia.
     #[inline]
     pub fn zero() -> Self {
-        SpatialInertia { m: T::zero(), h: Vector3::zeros(), i: Matrix3::zeros() }
+        SpatialInertia {
+            m: T::zero(),
+            h: Vector3::zeros(),
+            i: Matrix3::zeros(),
+        }
     }
     /// The inertia of a body of mass `m` with centre of mass `c` (world) and rotational inertia
     /// `i_c` about it (world axes).
@@ -96,12 +118,19 @@ impl<T: Real> SpatialInertia<T> {
     /// The momentum `I x` of a motion.
     #[inline]
     pub fn apply(&self, x: &Motion<T>) -> Force<T> {
-        Force { n: self.i * x.w + self.h.cross(&x.v), f: x.v * self.m - self.h.cross(&x.w) }
+        Force {
+            n: self.i * x.w + self.h.cross(&x.v),
+            f: x.v * self.m - self.h.cross(&x.w),
+        }
     }
     /// Sum of two inertias (composite body).
     #[inline]
     pub fn add(&self, o: &SpatialInertia<T>) -> SpatialInertia<T> {
-        SpatialInertia { m: self.m + o.m, h: self.h + o.h, i: self.i + o.i }
+        SpatialInertia {
+            m: self.m + o.m,
+            h: self.h + o.h,
+            i: self.i + o.i,
+        }
     }
 }
 

@@ -45,18 +45,47 @@ fn simulation_1_converges_with_the_energy_identity() {
     let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v));
     // fine enough for Simpson's rule through the fast initial transient
     let dt = 1e-4;
-    let traj = integrate(&closed, &Method::dopri5(1e-11), 0.0, &Vector2::zeros(), &Vector2::zeros(), 4.0, Some(dt), None)
-        .unwrap();
-    let energy: Vec<f64> = traj.q.iter().zip(&traj.v).map(|(q, v)| reg.energy(&arm, q, v)).collect();
+    let traj = integrate(
+        &closed,
+        &Method::dopri5(1e-11),
+        0.0,
+        &Vector2::zeros(),
+        &Vector2::zeros(),
+        4.0,
+        Some(dt),
+        None,
+    )
+    .unwrap();
+    let energy: Vec<f64> = traj
+        .q
+        .iter()
+        .zip(&traj.v)
+        .map(|(q, v)| reg.energy(&arm, q, v))
+        .collect();
     for w in energy.windows(2) {
-        assert!(w[1] <= w[0] + 1e-10, "energy rose from {} to {}", w[0], w[1]);
+        assert!(
+            w[1] <= w[0] + 1e-10,
+            "energy rose from {} to {}",
+            w[0],
+            w[1]
+        );
     }
-    let dissipation: Vec<f64> = traj.q.iter().zip(&traj.v).map(|(q, v)| reg.k * 2.0 * arm.kinetic_energy(q, v)).collect();
+    let dissipation: Vec<f64> = traj
+        .q
+        .iter()
+        .zip(&traj.v)
+        .map(|(q, v)| reg.k * 2.0 * arm.kinetic_energy(q, v))
+        .collect();
     let mut integral = 0.0;
     for i in (0..dissipation.len() - 2).step_by(2) {
         integral += dt / 3.0 * (dissipation[i] + 4.0 * dissipation[i + 1] + dissipation[i + 2]);
         let e_change = energy[i + 2] - energy[0];
-        assert!((e_change + integral).abs() < 1e-7, "at t = {}: dE = {e_change}, -k int |v|^2 = {}", traj.t[i + 2], -integral);
+        assert!(
+            (e_change + integral).abs() < 1e-7,
+            "at t = {}: dE = {e_change}, -k int |v|^2 = {}",
+            traj.t[i + 2],
+            -integral
+        );
     }
     let (_, q, v) = traj.last();
     assert!((reg.tool.value(&q) - reg.target).norm() < 1e-4);
@@ -73,13 +102,28 @@ fn simulation_2_as_printed_starts_on_a_spurious_equilibrium() {
     let q0 = Vector2::zeros();
     assert!(reg.tool.is_singular(&q0, 1e-12));
     assert!(reg.potential_differential(&q0).norm() < 1e-12);
-    let a0 = arm.forward_dynamics(&q0, &Vector2::zeros(), &reg.torque(&arm, &q0, &Vector2::zeros())).unwrap();
+    let a0 = arm
+        .forward_dynamics(
+            &q0,
+            &Vector2::zeros(),
+            &reg.torque(&arm, &q0, &Vector2::zeros()),
+        )
+        .unwrap();
     assert!(a0.norm() < 1e-12);
     assert!((reg.tool.value(&q0) - reg.target).norm() > 1.5);
     // A tiny perturbation leaves it (it is unstable) and reaches the target.
     let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v));
-    let traj = integrate(&closed, &Method::dopri5(1e-10), 0.0, &Vector2::new(1e-3, 0.0), &Vector2::zeros(), 10.0, None, None)
-        .unwrap();
+    let traj = integrate(
+        &closed,
+        &Method::dopri5(1e-10),
+        0.0,
+        &Vector2::new(1e-3, 0.0),
+        &Vector2::zeros(),
+        10.0,
+        None,
+        None,
+    )
+    .unwrap();
     let (_, q, _) = traj.last();
     assert!((reg.tool.value(&q) - reg.target).norm() < 1e-3);
 }
@@ -94,8 +138,23 @@ fn redundant_three_link_arm_reaches_a_target() {
     let reg = ToolRegulator::new(tool, Vector2::new(-0.3, 0.7), 100.0, 20.0).unwrap();
     let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v));
     let q0 = SVector::<f64, 3>::new(0.2, 0.3, -0.4);
-    let traj = integrate(&closed, &Method::dopri5(1e-10), 0.0, &q0, &SVector::zeros(), 10.0, Some(0.01), None).unwrap();
-    let energy: Vec<f64> = traj.q.iter().zip(&traj.v).map(|(q, v)| reg.energy(&arm, q, v)).collect();
+    let traj = integrate(
+        &closed,
+        &Method::dopri5(1e-10),
+        0.0,
+        &q0,
+        &SVector::zeros(),
+        10.0,
+        Some(0.01),
+        None,
+    )
+    .unwrap();
+    let energy: Vec<f64> = traj
+        .q
+        .iter()
+        .zip(&traj.v)
+        .map(|(q, v)| reg.energy(&arm, q, v))
+        .collect();
     assert!(energy.windows(2).all(|w| w[1] <= w[0] + 1e-9));
     let (_, q, _) = traj.last();
     assert!((reg.tool.value(&q) - reg.target).norm() < 1e-3);

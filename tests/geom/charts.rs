@@ -78,7 +78,11 @@ fn circle_and_torus_wrap_and_difference() {
     assert!(!Circle.contains(&Vector1::new(f64::INFINITY)));
     assert!(matches!(
         Circle.check_point(&Vector1::new(f64::NAN)),
-        Err(GeomError::OutsideDomain { chart: "circle", coordinate: 0, .. })
+        Err(GeomError::OutsideDomain {
+            chart: "circle",
+            coordinate: 0,
+            ..
+        })
     ));
     // Torus: every coordinate wraps independently.
     let q = Vector3::new(4.0, -4.0, PI);
@@ -101,10 +105,17 @@ fn circle_and_torus_wrap_and_difference() {
 fn sphere_domain_errors_name_the_coordinate() {
     let s = SphereSpherical::new(1.5);
     assert!(s.check_point(&Vector2::new(1.0, 0.3)).is_ok());
-    assert!(s.check_point(&Vector2::new(1.0, 10.0)).is_ok(), "longitude is an angle");
+    assert!(
+        s.check_point(&Vector2::new(1.0, 10.0)).is_ok(),
+        "longitude is an angle"
+    );
     for th in [0.0, 4.0, -0.1, PI] {
         match s.check_point(&Vector2::new(th, 0.3)) {
-            Err(GeomError::OutsideDomain { chart, coordinate, q }) => {
+            Err(GeomError::OutsideDomain {
+                chart,
+                coordinate,
+                q,
+            }) => {
                 assert_eq!(chart, "sphere (spherical)");
                 assert_eq!(coordinate, 0);
                 assert_eq!(q, vec![th, 0.3]);
@@ -131,7 +142,10 @@ fn invalid_metrics_give_typed_errors() {
     let pole = Vector2::new(0.0, 0.4);
     assert_eq!(
         SphereSpherical::new(2.0).at(&pole),
-        Err(GeomError::NotPositiveDefinite { q: vec![0.0, 0.4], pivot: Some(1) })
+        Err(GeomError::NotPositiveDefinite {
+            q: vec![0.0, 0.4],
+            pivot: Some(1)
+        })
     );
     assert!(matches!(
         LeviCivita::at(&SphereSpherical::unit(), &pole),
@@ -143,18 +157,36 @@ fn invalid_metrics_give_typed_errors() {
     ));
     // Not symmetric: pivot None.
     let q = Vector2::new(0.1, 0.2);
-    assert_eq!(Skewed.at(&q), Err(GeomError::NotPositiveDefinite { q: vec![0.1, 0.2], pivot: None }));
+    assert_eq!(
+        Skewed.at(&q),
+        Err(GeomError::NotPositiveDefinite {
+            q: vec![0.1, 0.2],
+            pivot: None
+        })
+    );
     assert!(matches!(
         LeviCivita::at(&Skewed, &q),
         Err(GeomError::NotPositiveDefinite { pivot: None, .. })
     ));
-    assert!(matches!(Curvature::at(&Skewed, &q), Err(GeomError::NotPositiveDefinite { pivot: None, .. })));
-    assert!(Skewed.at(&q).unwrap_err().to_string().contains("not symmetric"));
+    assert!(matches!(
+        Curvature::at(&Skewed, &q),
+        Err(GeomError::NotPositiveDefinite { pivot: None, .. })
+    ));
+    assert!(
+        Skewed
+            .at(&q)
+            .unwrap_err()
+            .to_string()
+            .contains("not symmetric")
+    );
     // Symmetric, indefinite for |x| > 1: pivot 1 (1 − x² < 0).
     assert!(Indefinite.at(&Vector2::new(0.5, 0.0)).is_ok());
     assert_eq!(
         Indefinite.at(&Vector2::new(1.5, 0.0)),
-        Err(GeomError::NotPositiveDefinite { q: vec![1.5, 0.0], pivot: Some(1) })
+        Err(GeomError::NotPositiveDefinite {
+            q: vec![1.5, 0.0],
+            pivot: Some(1)
+        })
     );
     // Non-finite.
     assert!(matches!(

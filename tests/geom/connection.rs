@@ -40,7 +40,9 @@ fn transformed_christoffel(
     jac: &Matrix2<f64>,
     hess: &[Matrix2<f64>; 2],
 ) -> [Matrix2<f64>; 2] {
-    let jinv = jac.try_inverse().expect("chart change must be a local diffeomorphism");
+    let jinv = jac
+        .try_inverse()
+        .expect("chart change must be a local diffeomorphism");
     std::array::from_fn(|k| {
         Matrix2::from_fn(|i, j| {
             (0..2)
@@ -62,9 +64,18 @@ fn transformed_christoffel(
 /// g-speed `speed`, heading `alpha` from the southward meridian direction `e_θ`. By Clairaut,
 /// `sin θ_min = sin θ₀ |sin α|`, so with `θ₀ ∈ [1, 2.1]`, `|sin α| ≥ 0.71` we get
 /// `θ ∈ [0.63, π − 0.63]` along the whole circle.
-fn sphere_initial(radius: f64, th0: f64, ph0: f64, alpha: f64, speed: f64) -> (Vector2<f64>, Vector2<f64>) {
+fn sphere_initial(
+    radius: f64,
+    th0: f64,
+    ph0: f64,
+    alpha: f64,
+    speed: f64,
+) -> (Vector2<f64>, Vector2<f64>) {
     let q0 = Vector2::new(th0, ph0);
-    let v0 = Vector2::new(speed * alpha.cos() / radius, speed * alpha.sin() / (radius * th0.sin()));
+    let v0 = Vector2::new(
+        speed * alpha.cos() / radius,
+        speed * alpha.sin() / (radius * th0.sin()),
+    );
     (q0, v0)
 }
 
@@ -265,7 +276,12 @@ proptest! {
     }
 }
 
-fn check_geodesic_transport(m: &RandomMetric<3>, q0: &SVector<f64, 3>, v0: &SVector<f64, 3>, w: &SVector<f64, 3>) -> Result<(), TestCaseError> {
+fn check_geodesic_transport(
+    m: &RandomMetric<3>,
+    q0: &SVector<f64, 3>,
+    v0: &SVector<f64, 3>,
+    w: &SVector<f64, 3>,
+) -> Result<(), TestCaseError> {
     let t1 = 1.5;
     let traj: Trajectory<3> = geodesic(m, q0, v0, t1, &dense_dopri5(1e-12, 0.01), None).unwrap();
     let curve = |t: f64| traj.at(t);
@@ -276,7 +292,10 @@ fn check_geodesic_transport(m: &RandomMetric<3>, q0: &SVector<f64, 3>, v0: &SVec
     let speed = m.norm(q0, v0);
     let wn = m.norm(q0, w);
     // The velocity of a geodesic is parallel along it.
-    prop_assert!(m.norm(&q1, &(s - v1)) <= 1e-7 * speed, "transported c'(0) = {s}, c'(t1) = {v1}");
+    prop_assert!(
+        m.norm(&q1, &(s - v1)) <= 1e-7 * speed,
+        "transported c'(0) = {s}, c'(t1) = {v1}"
+    );
     // Angles with the velocity and lengths are preserved.
     prop_assert!((m.inner(&q1, &u, &v1) - m.inner(q0, w, v0)).abs() <= 1e-7 * speed * wn);
     prop_assert!((m.norm(&q1, &u) - wn).abs() <= 1e-7 * wn);
@@ -428,9 +447,15 @@ fn sphere_exp_reaches_the_known_points() {
             let q = Vector2::new(FRAC_PI_2, ph0);
             for &s in &[-1.4, -0.5, 0.3, 1.2] {
                 let p = exp(&sphere, &q, &Vector2::new(s, 0.0), 1e-11).unwrap();
-                assert!((p - Vector2::new(FRAC_PI_2 + s, ph0)).norm() < 1e-8, "meridian: {p}");
+                assert!(
+                    (p - Vector2::new(FRAC_PI_2 + s, ph0)).norm() < 1e-8,
+                    "meridian: {p}"
+                );
                 let p = exp(&sphere, &q, &Vector2::new(0.0, 2.0 * s), 1e-11).unwrap();
-                assert!((p - Vector2::new(FRAC_PI_2, ph0 + 2.0 * s)).norm() < 1e-8, "equator: {p}");
+                assert!(
+                    (p - Vector2::new(FRAC_PI_2, ph0 + 2.0 * s)).norm() < 1e-8,
+                    "equator: {p}"
+                );
             }
             // A general direction: the endpoint is x₀ cos ω + x'₀ sin(ω) / ω, ω = |v|_g / r.
             for &(alpha, speed) in &[(0.9, 1.0), (2.2, 2.0), (-1.3, 0.6)] {
@@ -439,7 +464,11 @@ fn sphere_exp_reaches_the_known_points() {
                 let (x0, dx0) = sphere.push_forward(&q0, &v0);
                 let angle = dx0.norm() / radius;
                 let closed = x0 * angle.cos() + dx0 * (angle.sin() / angle);
-                assert!((sphere.value(&p) - closed).norm() < 1e-8 * radius, "{} vs {closed}", sphere.value(&p));
+                assert!(
+                    (sphere.value(&p) - closed).norm() < 1e-8 * radius,
+                    "{} vs {closed}",
+                    sphere.value(&p)
+                );
             }
         }
     }

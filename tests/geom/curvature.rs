@@ -35,7 +35,11 @@ fn orthonormal_frame<const N: usize>(g: &SMatrix<f64, N, N>) -> SMatrix<f64, N, 
 
 /// Whether `u`, `v` span a plane well enough for a sectional curvature to be accurate:
 /// `(|u|²|v|² − g(u, v)²) / (|u|²|v|²) > 1e-4`.
-fn spans_plane<const N: usize>(g: &SMatrix<f64, N, N>, u: &SVector<f64, N>, v: &SVector<f64, N>) -> bool {
+fn spans_plane<const N: usize>(
+    g: &SMatrix<f64, N, N>,
+    u: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+) -> bool {
     let (uu, vv, uv) = ((g * u).dot(u), (g * v).dot(v), (g * v).dot(u));
     uu * vv - uv * uv > 1e-4 * uu * vv
 }
@@ -73,16 +77,30 @@ fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
 /// the first coordinate, or (for `n0 = None`, a periodic first coordinate on `[-π, π]`) the
 /// periodic trapezoidal rule with `n1` nodes; periodic trapezoidal rule with `n1` nodes in the
 /// second coordinate. Returns the total curvature and the area.
-fn total_curvature<G: Metric<2>>(metric: &G, a0: f64, a1: f64, n0: Option<usize>, n1: usize) -> (f64, f64) {
+fn total_curvature<G: Metric<2>>(
+    metric: &G,
+    a0: f64,
+    a1: f64,
+    n0: Option<usize>,
+    n1: usize,
+) -> (f64, f64) {
     let first: Vec<(f64, f64)> = match n0 {
         Some(n) => gauss_legendre(n)
             .into_iter()
             .map(|(x, w)| (0.5 * (a0 + a1) + 0.5 * (a1 - a0) * x, 0.5 * (a1 - a0) * w))
             .collect(),
-        None => (0..n1).map(|i| (-PI + 2.0 * PI * i as f64 / n1 as f64, 2.0 * PI / n1 as f64)).collect(),
+        None => (0..n1)
+            .map(|i| (-PI + 2.0 * PI * i as f64 / n1 as f64, 2.0 * PI / n1 as f64))
+            .collect(),
     };
-    let second: Vec<(f64, f64)> =
-        (0..n1).map(|i| (-PI + 2.0 * PI * (i as f64 + 0.5) / n1 as f64, 2.0 * PI / n1 as f64)).collect();
+    let second: Vec<(f64, f64)> = (0..n1)
+        .map(|i| {
+            (
+                -PI + 2.0 * PI * (i as f64 + 0.5) / n1 as f64,
+                2.0 * PI / n1 as f64,
+            )
+        })
+        .collect();
     let (mut total, mut area) = (0.0, 0.0);
     for &(u, wu) in &first {
         for &(v, wv) in &second {
@@ -114,7 +132,9 @@ impl Ellipsoid {
     /// Closed-form Gaussian curvature at the embedded point `x`:
     /// `K = 1 / (a²b²c² (x²/a⁴ + y²/b⁴ + z²/c⁴)²)`.
     fn gaussian(&self, x: &Vector3<f64>) -> f64 {
-        let s = x[0].powi(2) / self.a.powi(4) + x[1].powi(2) / self.b.powi(4) + x[2].powi(2) / self.c.powi(4);
+        let s = x[0].powi(2) / self.a.powi(4)
+            + x[1].powi(2) / self.b.powi(4)
+            + x[2].powi(2) / self.c.powi(4);
         1.0 / ((self.a * self.b * self.c).powi(2) * s * s)
     }
 }
@@ -434,25 +454,44 @@ proptest! {
 fn gauss_bonnet_by_quadrature() {
     // the quadrature itself: ∫₀^π sin θ dθ = 2
     let gl = gauss_legendre(24);
-    let s: f64 = gl.iter().map(|&(x, w)| (0.5 * PI * (x + 1.0)).sin() * w * 0.5 * PI).sum();
+    let s: f64 = gl
+        .iter()
+        .map(|&(x, w)| (0.5 * PI * (x + 1.0)).sin() * w * 0.5 * PI)
+        .sum();
     assert!((s - 2.0).abs() < 1e-14, "Gauss–Legendre ∫ sin = {s}");
 
     for &radius in &[1.0, 0.6, 2.3] {
         let (total, area) = total_curvature(&SphereSpherical::new(radius), 0.0, PI, Some(24), 8);
-        assert!((total - 4.0 * PI).abs() < 1e-11, "sphere r = {radius}: ∫K dA = {total}");
+        assert!(
+            (total - 4.0 * PI).abs() < 1e-11,
+            "sphere r = {radius}: ∫K dA = {total}"
+        );
         let exact = 4.0 * PI * radius * radius;
-        assert!((area - exact).abs() < 1e-11 * exact, "sphere area {area} vs {exact}");
+        assert!(
+            (area - exact).abs() < 1e-11 * exact,
+            "sphere area {area} vs {exact}"
+        );
     }
 
-    let e = Pullback::induced(Ellipsoid { a: 1.0, b: 1.6, c: 0.7 });
+    let e = Pullback::induced(Ellipsoid {
+        a: 1.0,
+        b: 1.6,
+        c: 0.7,
+    });
     let (total, _) = total_curvature(&e, 0.0, PI, Some(48), 48);
-    assert!((total - 4.0 * PI).abs() < 1e-8, "ellipsoid: ∫K dA = {total}");
+    assert!(
+        (total - 4.0 * PI).abs() < 1e-8,
+        "ellipsoid: ∫K dA = {total}"
+    );
 
     for &(big_r, r) in &[(2.0, 0.5), (3.0, 1.2)] {
         let (total, area) = total_curvature(&EmbeddedTorus::new(big_r, r), -PI, PI, None, 32);
         assert!(total.abs() < 1e-11, "torus: ∫K dA = {total}");
         let exact = 4.0 * PI * PI * big_r * r;
-        assert!((area - exact).abs() < 1e-11 * exact, "torus area {area} vs {exact}");
+        assert!(
+            (area - exact).abs() < 1e-11 * exact,
+            "torus area {area} vs {exact}"
+        );
     }
     let bumpy = Pullback::induced(BumpyTorus { big_r: 2.0, r: 0.6 });
     let (total, _) = total_curvature(&bumpy, -PI, PI, None, 64);

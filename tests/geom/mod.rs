@@ -1,9 +1,9 @@
 //! Tests of the geometry layer against closed forms, identities and convergence orders.
 
-mod strategies;
+mod calculus;
 mod charts;
 mod connection;
 mod curvature;
-mod calculus;
-mod submanifold;
 mod integrate;
+mod strategies;
+mod submanifold;

@@ -35,9 +35,9 @@ pub fn random_metric<const N: usize>() -> impl Strategy<Value = RandomMetric<N>>
     (m(), m(), cs, m(), 0.2f64..1.0).prop_map(|(a, b, c, d, eps)| RandomMetric {
         a: SMatrix::from_iterator(a) + SMatrix::identity() * 1.5,
         b: SMatrix::from_iterator(b) * 0.5,
-        c: std::array::from_fn(|i| std::array::from_fn(|j| {
-            SVector::from_fn(|k, _| c[(i * N + j) * N + k])
-        })),
+        c: std::array::from_fn(|i| {
+            std::array::from_fn(|j| SVector::from_fn(|k, _| c[(i * N + j) * N + k]))
+        }),
         d: SMatrix::from_iterator(d),
         eps,
     })
@@ -45,5 +45,5 @@ pub fn random_metric<const N: usize>() -> impl Strategy<Value = RandomMetric<N>>
 
 /// Strategy for a point of Rᴺ in a box of half-width `r`.
 pub fn point<const N: usize>(r: f64) -> impl Strategy<Value = SVector<f64, N>> {
-    proptest::collection::vec(-r..r, N).prop_map(|v| SVector::from_iterator(v))
+    proptest::collection::vec(-r..r, N).prop_map(SVector::from_iterator)
 }

@@ -41,7 +41,11 @@ impl Params {
             .unwrap()
         };
         Chain::new("base")
-            .with("link1", Joint::revolute_z("joint1", Vector3::zeros()), body("link1", self.m1, self.l1, self.j1))
+            .with(
+                "link1",
+                Joint::revolute_z("joint1", Vector3::zeros()),
+                body("link1", self.m1, self.l1, self.j1),
+            )
             .with(
                 "link2",
                 Joint::revolute_z("joint2", Vector3::new(self.l1, 0.0, 0.0)),
@@ -60,8 +64,22 @@ impl Params {
 }
 
 fn params() -> impl Strategy<Value = Params> {
-    (0.2f64..3.0, 0.2f64..3.0, 0.2f64..1.5, 0.2f64..1.5, 0.001f64..0.3, 0.001f64..0.3)
-        .prop_map(|(m1, m2, l1, l2, j1, j2)| Params { m1, m2, l1, l2, j1, j2 })
+    (
+        0.2f64..3.0,
+        0.2f64..3.0,
+        0.2f64..1.5,
+        0.2f64..1.5,
+        0.001f64..0.3,
+        0.001f64..0.3,
+    )
+        .prop_map(|(m1, m2, l1, l2, j1, j2)| Params {
+            m1,
+            m2,
+            l1,
+            l2,
+            j1,
+            j2,
+        })
 }
 
 fn angles() -> impl Strategy<Value = Vector2<f64>> {
@@ -71,7 +89,10 @@ fn angles() -> impl Strategy<Value = Vector2<f64>> {
 /// The kinetic-energy metric in the paper's absolute angles θ, pulled back from the relative
 /// joint angles of the chain.
 fn absolute_metric(p: &Params) -> Pullback<RelativeFromAbsolute<2>, 2, KineticMetric<2>> {
-    Pullback::new(RelativeFromAbsolute::<2>, KineticMetric::<2>::new(p.chain()).unwrap())
+    Pullback::new(
+        RelativeFromAbsolute::<2>,
+        KineticMetric::<2>::new(p.chain()).unwrap(),
+    )
 }
 
 proptest! {
@@ -196,26 +217,60 @@ fn energy_is_conserved_without_control() {
     let q0 = SVector::<f64, 3>::new(0.3, -0.5, 1.0);
     let v0 = SVector::<f64, 3>::new(1.0, 0.0, -2.0);
     let free = sys.with_torque(|_, _, _| SVector::zeros());
-    let traj = integrate(&free, &Method::dopri5(1e-11), 0.0, &q0, &v0, 5.0, Some(0.01), None).unwrap();
+    let traj = integrate(
+        &free,
+        &Method::dopri5(1e-11),
+        0.0,
+        &q0,
+        &v0,
+        5.0,
+        Some(0.01),
+        None,
+    )
+    .unwrap();
     let e0 = sys.total_energy(&q0, &v0);
-    let drift = traj.q.iter().zip(&traj.v).map(|(q, v)| (sys.total_energy(q, v) - e0).abs()).fold(0.0, f64::max);
-    assert!(drift < 1e-8 * (1.0 + e0.abs()), "energy drift {drift:e} from {e0}");
+    let drift = traj
+        .q
+        .iter()
+        .zip(&traj.v)
+        .map(|(q, v)| (sys.total_energy(q, v) - e0).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        drift < 1e-8 * (1.0 + e0.abs()),
+        "energy drift {drift:e} from {e0}"
+    );
 }
 
 /// With a joint torque τ(t), dE/dt = τ · q' (the paper's Theorem 3.1, in torque form): the
 /// change of energy equals the work done, integrated by Simpson's rule on a fine grid.
 #[test]
 fn energy_balance_with_control() {
-    let sys = Lagrangian::<2>::new(planar_rods(&[1.0, 1.0], &[0.5, 0.5]).unwrap(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
+    let sys = Lagrangian::<2>::new(
+        planar_rods(&[1.0, 1.0], &[0.5, 0.5]).unwrap(),
+        Vector3::new(0.0, -9.81, 0.0),
+    )
+    .unwrap();
     let torque = |t: f64, _q: &SVector<f64, 2>, v: &SVector<f64, 2>| {
         SVector::<f64, 2>::new(0.8 * (2.0 * t).sin(), -0.3 * v[1] + 0.2)
     };
     let driven = sys.with_torque(torque);
     let (q0, v0) = (Vector2::new(0.1, 0.2), Vector2::new(0.0, 0.5));
     let dt = 1e-3;
-    let traj = integrate(&driven, &Method::dopri5(1e-12), 0.0, &q0, &v0, 2.0, Some(dt), None).unwrap();
+    let traj = integrate(
+        &driven,
+        &Method::dopri5(1e-12),
+        0.0,
+        &q0,
+        &v0,
+        2.0,
+        Some(dt),
+        None,
+    )
+    .unwrap();
     assert_eq!(traj.len(), 2001);
-    let power: Vec<f64> = (0..traj.len()).map(|i| torque(traj.t[i], &traj.q[i], &traj.v[i]).dot(&traj.v[i])).collect();
+    let power: Vec<f64> = (0..traj.len())
+        .map(|i| torque(traj.t[i], &traj.q[i], &traj.v[i]).dot(&traj.v[i]))
+        .collect();
     let mut work = 0.0;
     for i in (0..power.len() - 2).step_by(2) {
         work += dt / 3.0 * (power[i] + 4.0 * power[i + 1] + power[i + 2]);

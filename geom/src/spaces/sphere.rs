@@ -28,7 +28,13 @@ impl Chart<2> for SphereSpherical {
         "sphere (spherical)"
     }
     fn coordinates(&self) -> [Coordinate; 2] {
-        [Coordinate::Interval { lo: 0.0, hi: std::f64::consts::PI }, Coordinate::Angle]
+        [
+            Coordinate::Interval {
+                lo: 0.0,
+                hi: std::f64::consts::PI,
+            },
+            Coordinate::Angle,
+        ]
     }
 }
 
@@ -87,7 +93,11 @@ impl SmoothMap<2, 3> for SphereStereographic {
         let r = self.radius;
         let s = q[0] * q[0] + q[1] * q[1];
         let d = (s + r * r).recip();
-        Vector3::new(q[0] * (2.0 * r * r) * d, q[1] * (2.0 * r * r) * d, (s - r * r) * r * d)
+        Vector3::new(
+            q[0] * (2.0 * r * r) * d,
+            q[1] * (2.0 * r * r) * d,
+            (s - r * r) * r * d,
+        )
     }
 }
 

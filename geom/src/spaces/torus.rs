@@ -73,7 +73,12 @@ impl Chart<2> for EmbeddedTorus {
 impl Metric<2> for EmbeddedTorus {
     fn matrix<T: Real>(&self, q: &SVector<T, 2>) -> SMatrix<T, 2, 2> {
         let w = q[1].cos() * self.minor + self.major;
-        Matrix2::new(w * w, T::zero(), T::zero(), T::from(self.minor * self.minor))
+        Matrix2::new(
+            w * w,
+            T::zero(),
+            T::zero(),
+            T::from(self.minor * self.minor),
+        )
     }
 }
 
