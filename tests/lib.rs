@@ -1,5 +1,6 @@
 //! Integration tests of the `covariant` workspace: one test binary, one module per layer.
 
+mod alloc;
 mod control;
 mod geom;
 mod mechanics;

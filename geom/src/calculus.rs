@@ -39,12 +39,8 @@ where
     G: Metric<N> + ?Sized,
     F: ScalarField<N> + ?Sized,
 {
-    let g = metric.at(q)?;
+    let (_, l) = metric.factor(q)?;
     let (_, df) = f.differential(q);
-    let l = cholesky(&g).map_err(|k| GeomError::NotPositiveDefinite {
-        q: q.iter().copied().collect(),
-        pivot: Some(k),
-    })?;
     Ok(cholesky_solve(&l, &df))
 }
 
@@ -84,11 +80,7 @@ pub fn sharp<G: Metric<N> + ?Sized, const N: usize>(
     q: &SVector<f64, N>,
     omega: &SVector<f64, N>,
 ) -> Result<SVector<f64, N>, GeomError> {
-    let g = metric.at(q)?;
-    let l = cholesky(&g).map_err(|k| GeomError::NotPositiveDefinite {
-        q: q.iter().copied().collect(),
-        pivot: Some(k),
-    })?;
+    let (_, l) = metric.factor(q)?;
     Ok(cholesky_solve(&l, omega))
 }
 

@@ -22,7 +22,7 @@ use crate::chart::SmoothMap;
 use crate::error::GeomError;
 use crate::integrate::{self, IntegrateError, Method, SecondOrderSystem, Trajectory};
 use crate::metric::{Metric, check_spd};
-use crate::scalar::{cholesky, cholesky_solve, directional};
+use crate::scalar::{cholesky_solve, directional};
 use nalgebra::{SMatrix, SVector};
 use num_dual::Dual64;
 
@@ -99,11 +99,7 @@ impl<const N: usize> LeviCivita<N> {
                 q: q.iter().copied().collect(),
             });
         }
-        check_spd(&g, q)?;
-        let chol = cholesky(&g).map_err(|k| GeomError::NotPositiveDefinite {
-            q: q.iter().copied().collect(),
-            pivot: Some(k),
-        })?;
+        let chol = check_spd(&g, q)?;
         Ok(LeviCivita { q: *q, g, dg, chol })
     }
 

@@ -17,7 +17,7 @@
 use crate::connection::Christoffel;
 use crate::error::GeomError;
 use crate::metric::{Metric, check_spd};
-use crate::scalar::{cholesky, cholesky_inverse};
+use crate::scalar::cholesky_inverse;
 use nalgebra::{Const, SMatrix, SVector, U1};
 use num_dual::Dual2SVec64;
 
@@ -50,7 +50,7 @@ impl<const N: usize> Curvature<N> {
             SVector::from_fn(|i, _| Dual2SVec64::from_re(q[i]).derivative(i));
         let m = metric.matrix(&x);
         let g = m.map(|d| d.re);
-        check_spd(&g, q)?;
+        let l = check_spd(&g, q)?;
         // dg[l][(i, j)] = ∂ₗ gᵢⱼ ; ddg[(l, m)][(i, j)] = ∂ₗ∂ₘ gᵢⱼ
         let mut dg = [SMatrix::<f64, N, N>::zeros(); N];
         let mut ddg = vec![SMatrix::<f64, N, N>::zeros(); N * N];
@@ -77,10 +77,6 @@ impl<const N: usize> Curvature<N> {
                 q: q.iter().copied().collect(),
             });
         }
-        let l = cholesky(&g).map_err(|k| GeomError::NotPositiveDefinite {
-            q: q.iter().copied().collect(),
-            pivot: Some(k),
-        })?;
         let g_inv = cholesky_inverse(&l);
         let first: [SMatrix<f64, N, N>; N] = std::array::from_fn(|k| {
             SMatrix::from_fn(|i, j| 0.5 * (dg[i][(k, j)] + dg[j][(k, i)] - dg[k][(i, j)]))

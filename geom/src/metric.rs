@@ -43,6 +43,16 @@ pub trait Metric<const N: usize> {
         Ok(g)
     }
 
+    /// `G(q)` and its lower Cholesky factor `L` (`G = L Lᵀ`), checked as [`Metric::at`].
+    fn factor(
+        &self,
+        q: &SVector<f64, N>,
+    ) -> Result<(SMatrix<f64, N, N>, SMatrix<f64, N, N>), GeomError> {
+        let g = self.matrix(q);
+        let l = check_spd(&g, q)?;
+        Ok((g, l))
+    }
+
     /// The inner product `g_q(u, w) = uᵀ G(q) w`.
     fn inner(&self, q: &SVector<f64, N>, u: &SVector<f64, N>, w: &SVector<f64, N>) -> f64 {
         (self.matrix(q) * w).dot(u)
@@ -54,11 +64,12 @@ pub trait Metric<const N: usize> {
     }
 }
 
-/// Checks that `g` (the metric at `q`) is finite, symmetric and positive definite.
+/// Checks that `g` (the metric at `q`) is finite, symmetric and positive definite, and returns
+/// its lower Cholesky factor `L` (`g = L Lᵀ`).
 pub fn check_spd<const N: usize>(
     g: &SMatrix<f64, N, N>,
     q: &SVector<f64, N>,
-) -> Result<(), GeomError> {
+) -> Result<SMatrix<f64, N, N>, GeomError> {
     let point = || q.iter().copied().collect::<Vec<_>>();
     if !g.iter().all(|x| x.is_finite()) {
         return Err(GeomError::NonFinite {
@@ -80,8 +91,7 @@ pub fn check_spd<const N: usize>(
     cholesky(g).map_err(|k| GeomError::NotPositiveDefinite {
         q: point(),
         pivot: Some(k),
-    })?;
-    Ok(())
+    })
 }
 
 /// The flat metric `G = I` of Euclidean space in Cartesian coordinates.

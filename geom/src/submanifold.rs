@@ -20,7 +20,7 @@ use crate::connection::LeviCivita;
 use crate::error::GeomError;
 use crate::integrate::Projection;
 use crate::metric::Metric;
-use crate::scalar::{cholesky, cholesky_solve};
+use crate::scalar::cholesky_solve;
 use nalgebra::{SMatrix, SVector};
 
 /// The normal frame of a level set at one point: `DΨ`, the normal gradients and the factored
@@ -135,11 +135,7 @@ where
     /// # Errors
     /// [`GeomError::RankDeficient`] where `DΨ` loses rank; metric errors.
     pub fn normal_space(&self, q: &SVector<f64, N>) -> Result<NormalSpace<N, C>, GeomError> {
-        let g = self.metric.at(q)?;
-        let l = cholesky(&g).map_err(|k| GeomError::NotPositiveDefinite {
-            q: q.iter().copied().collect(),
-            pivot: Some(k),
-        })?;
+        let (_, l) = self.metric.factor(q)?;
         let (value, differential) = self.constraint.jacobian(q);
         self.normal_space_from(q, &l, value, differential)
     }

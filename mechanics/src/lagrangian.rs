@@ -16,7 +16,7 @@ use crate::kinetic::KineticMetric;
 use crate::potential::NoPotential;
 use crate::spatial::Force;
 use covariant_geom::integrate::SecondOrderSystem;
-use covariant_geom::scalar::{cholesky, cholesky_solve};
+use covariant_geom::scalar::cholesky_solve;
 use covariant_geom::{GeomError, LeviCivita, ScalarField};
 use nalgebra::{SMatrix, SVector, Vector3};
 
@@ -165,13 +165,7 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
         if !tau.iter().all(|x| x.is_finite()) {
             return Err(MechanicsError::NonFinite { what: "tau" });
         }
-        let links = self.metric.links(q);
-        let m = self.metric.mass_matrix_from(&links);
-        let bias = self.rnea(&links, v, None, &self.gravity) + self.extra.differential(q).1;
-        let l = cholesky(&m).map_err(|k| GeomError::NotPositiveDefinite {
-            q: q.iter().copied().collect(),
-            pivot: Some(k),
-        })?;
+        let (l, bias) = self.factor_and_bias(q, v)?;
         Ok(cholesky_solve(&l, &(tau - bias)))
     }
 
@@ -187,13 +181,7 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
         u: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, MechanicsError> {
         self.check(q, v)?;
-        let links = self.metric.links(q);
-        let m = self.metric.mass_matrix_from(&links);
-        let bias = self.rnea(&links, v, None, &self.gravity) + self.extra.differential(q).1;
-        let l = cholesky(&m).map_err(|k| GeomError::NotPositiveDefinite {
-            q: q.iter().copied().collect(),
-            pivot: Some(k),
-        })?;
+        let (l, bias) = self.factor_and_bias(q, v)?;
         Ok(u - cholesky_solve(&l, &bias))
     }
 
@@ -222,6 +210,20 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
     /// Total energy `E = ½ vᵀ M(q) v + U(q)`.
     pub fn total_energy(&self, q: &SVector<f64, N>, v: &SVector<f64, N>) -> f64 {
         self.kinetic_energy(q, v) + self.potential(q)
+    }
+
+    /// The Cholesky factor of `M(q)` and the bias torque `C(q, v) v + dU(q)`, from one
+    /// kinematics pass shared by the composite-rigid-body and Newton-Euler recursions.
+    fn factor_and_bias(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<(SMatrix<f64, N, N>, SVector<f64, N>), MechanicsError> {
+        let links = self.metric.links(q);
+        let m = self.metric.mass_matrix_from(&links);
+        let bias = self.rnea(&links, v, None, &self.gravity) + self.extra.differential(q).1;
+        let l = covariant_geom::metric::check_spd(&m, q)?;
+        Ok((l, bias))
     }
 
     fn check(&self, q: &SVector<f64, N>, v: &SVector<f64, N>) -> Result<(), MechanicsError> {
