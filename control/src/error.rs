@@ -18,6 +18,8 @@ pub enum ControlError {
     Geom(GeomError),
     /// A mechanical computation failed.
     Mechanics(MechanicsError),
+    /// A closed-loop integration failed; the message carries the time and the cause.
+    Integration(String),
 }
 
 impl fmt::Display for ControlError {
@@ -28,6 +30,7 @@ impl fmt::Display for ControlError {
             }
             ControlError::Geom(e) => write!(f, "{e}"),
             ControlError::Mechanics(e) => write!(f, "{e}"),
+            ControlError::Integration(msg) => write!(f, "closed-loop integration failed: {msg}"),
         }
     }
 }
@@ -37,7 +40,7 @@ impl std::error::Error for ControlError {
         match self {
             ControlError::Geom(e) => Some(e),
             ControlError::Mechanics(e) => Some(e),
-            ControlError::InvalidParameter { .. } => None,
+            ControlError::InvalidParameter { .. } | ControlError::Integration(_) => None,
         }
     }
 }

@@ -23,11 +23,19 @@
 
 #![warn(missing_docs)]
 
+pub mod constrained;
+pub mod contact;
 pub mod error;
 pub mod regulator;
+pub mod simulate;
+pub mod surface;
 pub mod tool;
 
+pub use constrained::ConstrainedRegulator;
+pub use contact::{Contact, Stabilization};
 pub use covariant_mechanics as mechanics;
 pub use error::ControlError;
-pub use regulator::ToolRegulator;
+pub use regulator::{Posture, ToolRegulator};
+pub use simulate::{Controller, SimOptions, Simulation, simulate};
+pub use surface::{Ellipsoid, Plane, Sphere, Surface, ToolConstraint};
 pub use tool::Tool;

@@ -19,9 +19,56 @@
 
 use crate::error::ControlError;
 use crate::tool::Tool;
-use covariant_geom::ScalarField;
+use covariant_geom::{Real, ScalarField, SmoothMap};
 use covariant_mechanics::Lagrangian;
 use nalgebra::SVector;
+
+/// A posture term `V_p(q) = Σᵢ kᵢ (1 − cos(qᵢ − qᵢ*))` on revolute joint coordinates: the
+/// Lyapunov variant of the paper's abstract. For the two-link arm in relative angles,
+/// `q₂ = θ₂ − θ₁`, so `k = (0, k₂)`, `q* = (0, δ_d)` is the paper's
+/// `V₂ = V + k₂ (1 − cos(θ₂ − θ₁ − δ_d))`, which selects the elbow branch `sign δ_d`. For
+/// redundant chains it picks a posture within the self-motion manifold.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Posture<const N: usize> {
+    /// Stiffness per joint, `kᵢ ≥ 0` (zero leaves the joint free).
+    pub stiffness: SVector<f64, N>,
+    /// Target joint angles `qᵢ*`.
+    pub target: SVector<f64, N>,
+}
+
+impl<const N: usize> Posture<N> {
+    /// A validated posture term.
+    ///
+    /// # Errors
+    /// If a stiffness is negative or anything is not finite.
+    pub fn new(stiffness: SVector<f64, N>, target: SVector<f64, N>) -> Result<Self, ControlError> {
+        if !(stiffness.iter().all(|k| k.is_finite() && *k >= 0.0)
+            && target.iter().all(|x| x.is_finite()))
+        {
+            return Err(ControlError::InvalidParameter {
+                name: "posture",
+                reason: "stiffnesses must be finite and non-negative, targets finite".into(),
+            });
+        }
+        Ok(Posture { stiffness, target })
+    }
+
+    /// `V_p(q)`, generic over the scalar.
+    pub fn eval<T: Real>(&self, q: &SVector<T, N>) -> T {
+        let mut s = T::zero();
+        for i in 0..N {
+            if self.stiffness[i] != 0.0 {
+                s += (T::one() - (q[i] - self.target[i]).cos()) * self.stiffness[i];
+            }
+        }
+        s
+    }
+
+    /// `dV_p(q)ᵢ = kᵢ sin(qᵢ − qᵢ*)`.
+    pub fn differential(&self, q: &SVector<f64, N>) -> SVector<f64, N> {
+        SVector::from_fn(|i, _| self.stiffness[i] * (q[i] - self.target[i]).sin())
+    }
+}
 
 /// The tool regulator of Theorem 3.2: target `x_d`, stiffness `k₁ > 0`, damping `k > 0`.
 #[derive(Clone, Debug, PartialEq)]
@@ -34,6 +81,8 @@ pub struct ToolRegulator<const N: usize, const D: usize> {
     pub k1: f64,
     /// The damping `k`.
     pub k: f64,
+    /// An optional posture term added to `V` (the Lyapunov variant).
+    pub posture: Option<Posture<N>>,
 }
 
 impl<const N: usize, const D: usize> ToolRegulator<N, D> {
@@ -67,19 +116,34 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
             target,
             k1,
             k,
+            posture: None,
         })
     }
 
-    /// The artificial potential `V(q) = k₁/2 |x(q) − x_d|²`.
-    pub fn potential(&self, q: &SVector<f64, N>) -> f64 {
-        let e = covariant_geom::SmoothMap::value(&self.tool, q) - self.target;
-        0.5 * self.k1 * e.norm_squared()
+    /// Adds the posture term `V_p` to the artificial potential (the Lyapunov variant).
+    pub fn with_posture(mut self, posture: Posture<N>) -> Self {
+        self.posture = Some(posture);
+        self
     }
 
-    /// The differential `dV = k₁ dxᵀ (x − x_d)` (a covector).
+    /// The artificial potential `V(q) = k₁/2 |x(q) − x_d|²` (plus `V_p(q)` with a posture term).
+    pub fn potential(&self, q: &SVector<f64, N>) -> f64 {
+        self.eval(q)
+    }
+
+    /// The differential `dV = k₁ dxᵀ (x − x_d)` (+ `dV_p`), a covector.
     pub fn potential_differential(&self, q: &SVector<f64, N>) -> SVector<f64, N> {
         let (x, j) = self.tool.value_and_jacobian(q);
-        j.transpose() * (x - self.target) * self.k1
+        let dv = j.transpose() * (x - self.target) * self.k1;
+        match &self.posture {
+            Some(p) => dv + p.differential(q),
+            None => dv,
+        }
+    }
+
+    /// The tool error `|x(q) − x_d|`.
+    pub fn tool_error(&self, q: &SVector<f64, N>) -> f64 {
+        (self.tool.value(q) - self.target).norm()
     }
 
     /// The control torque `τ = dU − k G v − dV` (a covector), for `system`.
@@ -119,5 +183,23 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
         v: &SVector<f64, N>,
     ) -> f64 {
         system.kinetic_energy(q, v) + self.potential(q)
+    }
+}
+
+/// The artificial potential `V` (with its posture term) as a scalar field, generic over the
+/// scalar, so that geom's gradients and covariant Hessians apply to it.
+impl<const N: usize, const D: usize> ScalarField<N> for ToolRegulator<N, D> {
+    fn eval<T: Real>(&self, q: &SVector<T, N>) -> T {
+        let x = self.tool.eval(q);
+        let mut e2 = T::zero();
+        for i in 0..D {
+            let d = x[i] - self.target[i];
+            e2 += d * d;
+        }
+        let v = e2 * (0.5 * self.k1);
+        match &self.posture {
+            Some(p) => v + p.eval(q),
+            None => v,
+        }
     }
 }

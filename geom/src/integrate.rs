@@ -321,6 +321,7 @@ where
     }
     let mut out = Trajectory::<N>::default();
     let mut k = 0usize;
+    let mut sample_error = None;
     let stats = integrate_with(system, method, t0, q0, v0, t1, projection, &mut |step| {
         if out.t.is_empty() {
             out.push(step.t0, step.q0, step.v0, step.a0);
@@ -334,7 +335,14 @@ where
                     if ts >= step.t1 - 1e-12 * dt {
                         break;
                     }
-                    let (q, v) = step.interpolate(ts);
+                    let (mut q, mut v) = step.interpolate(ts);
+                    if let Some(p) = projection {
+                        // interpolants between projected steps leave the level set slightly
+                        if let Err(source) = p.project(&mut q, &mut v) {
+                            sample_error
+                                .get_or_insert(IntegrateError::Projection { t: ts, source });
+                        }
+                    }
                     // The acceleration at an interpolated sample is interpolated linearly; it is
                     // only used by later Hermite look-ups through [`Trajectory::at`].
                     let s = (ts - step.t0) / (step.t1 - step.t0);
@@ -352,6 +360,9 @@ where
             }
         }
     })?;
+    if let Some(e) = sample_error {
+        return Err(e);
+    }
     out.stats = stats;
     Ok(out)
 }

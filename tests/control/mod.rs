@@ -1,3 +1,4 @@
 //! Tests of the control layer.
 
+mod contact;
 mod regulator;

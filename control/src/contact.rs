@@ -1,0 +1,162 @@
+//! The normal contact force of Theorem 3.3: the unique normal component of the control that
+//! keeps the tool on a surface.
+//!
+//! For `N = Ψ⁻¹(0)`, a motion starting on `N` with tangent velocity stays on `N` iff
+//! `Ψ'' = g(D_v grad_g Ψ, v) + g(grad_g Ψ, D q'/dt) = 0`. Writing the control as
+//! `u = λ grad_g Ψ + u_∥` with `u_∥ ⊥ grad_g Ψ`, this fixes
+//!
+//! ```text
+//! λ = −g(D_v grad_g Ψ, v) / |grad_g Ψ|²_g,
+//! ```
+//!
+//! the paper's formula. `D_v grad_g Ψ` is the covariant derivative of the gradient field along
+//! `v`, `D(grad Ψ)·v + Γ(v, grad Ψ)`, with `D(grad Ψ)·v = G⁻¹ (∂²Ψ v − (D_v G) grad Ψ)`; it
+//! satisfies `g(D_v grad Ψ, v) = Hess Ψ(v, v)` (the covariant Hessian), which the tests check.
+//!
+//! Where `|grad_g Ψ|` vanishes (a singular point of the tool on the constraint, or a critical
+//! point of `Φ`) λ is undefined: that is a [`GeomError::RankDeficient`], not the paper's
+//! `ε₁ = 10⁻²⁸` in the denominator.
+//!
+//! Numerical integration drifts off `N`; [`Stabilization`] adds Baumgarte terms,
+//! `Ψ'' = −2α Ψ' − β² Ψ`, i.e. `λ = (−g(D_v grad Ψ, v) − 2α Ψ' − β² Ψ) / |grad Ψ|²`, which leave
+//! the exact solution (`Ψ = Ψ' = 0`) unchanged and make the constraint attractive.
+
+use crate::error::ControlError;
+use covariant_geom::chart::second_jet;
+use covariant_geom::{GeomError, LeviCivita, Metric, SmoothMap};
+use nalgebra::{SMatrix, SVector};
+
+/// Baumgarte constraint stabilization `Ψ'' + 2α Ψ' + β² Ψ = 0` (`α = β = 0`: none).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stabilization {
+    /// Damping rate `α ≥ 0`, 1/s.
+    pub alpha: f64,
+    /// Stiffness rate `β ≥ 0`, 1/s.
+    pub beta: f64,
+}
+
+/// The normal geometry of the constraint at `(q, v)` and the contact force.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Contact<const N: usize> {
+    /// `Ψ(q)`.
+    pub psi: f64,
+    /// `Ψ' = dΨ(v)`.
+    pub psi_dot: f64,
+    /// `dΨ(q)` (a covector).
+    pub differential: SVector<f64, N>,
+    /// `grad_g Ψ(q)`.
+    pub gradient: SVector<f64, N>,
+    /// `|grad_g Ψ|²_g`.
+    pub gradient_norm2: f64,
+    /// `D_v grad_g Ψ`, the covariant derivative of the gradient along `v`.
+    pub covariant_derivative: SVector<f64, N>,
+    /// The multiplier `λ` (with the stabilization terms, if any).
+    pub lambda: f64,
+    /// The normal control `u⊥ = λ grad_g Ψ`.
+    pub normal_force: SVector<f64, N>,
+}
+
+impl<const N: usize> Contact<N> {
+    /// The g-orthogonal projection of `w` onto `T_q N = (grad_g Ψ)^⊥`:
+    /// `w − grad Ψ dΨ(w) / |grad Ψ|²`.
+    pub fn tangent_part(&self, w: &SVector<f64, N>) -> SVector<f64, N> {
+        w - self.gradient * (self.differential.dot(w) / self.gradient_norm2)
+    }
+}
+
+/// Smallest `|grad_g Ψ|_g` for which the contact force is defined (as
+/// [`LevelSet`](covariant_geom::LevelSet)'s default gradient tolerance).
+pub const GRADIENT_TOL: f64 = 1e-10;
+
+/// The contact force of Theorem 3.3 at `(q, v)` for the constraint `psi` on `metric`, with the
+/// Levi-Civita connection `lc` already evaluated at `q`.
+///
+/// # Errors
+/// [`GeomError::RankDeficient`] where `|grad_g Ψ|_g ≤ GRADIENT_TOL`; a non-finite constraint.
+pub fn contact_with<F, const N: usize>(
+    lc: &LeviCivita<N>,
+    psi: &F,
+    v: &SVector<f64, N>,
+    stabilization: &Stabilization,
+) -> Result<Contact<N>, ControlError>
+where
+    F: SmoothMap<N, 1> + ?Sized,
+{
+    let q = lc.point();
+    let (value, jac, hess) = second_jet(psi, q);
+    let differential: SVector<f64, N> = jac.transpose();
+    if !(value[0].is_finite() && differential.iter().all(|x| x.is_finite())) {
+        return Err(GeomError::NonFinite {
+            what: "constraint",
+            q: q.iter().copied().collect(),
+        }
+        .into());
+    }
+    let gradient = lc.sharp(&differential);
+    let gradient_norm2 = differential.dot(&gradient);
+    if gradient_norm2.is_nan() || gradient_norm2 <= GRADIENT_TOL * GRADIENT_TOL {
+        return Err(GeomError::RankDeficient {
+            q: q.iter().copied().collect(),
+            constraint: 0,
+        }
+        .into());
+    }
+    // D(grad Ψ)·v = G⁻¹ (∂²Ψ v − (D_v G) grad Ψ)
+    let mut dvg = SMatrix::<f64, N, N>::zeros();
+    for (l, dgl) in lc.partials().iter().enumerate() {
+        dvg += dgl * v[l];
+    }
+    let derivative = lc.sharp(&(hess[0] * v - dvg * gradient));
+    let covariant_derivative = derivative + lc.gamma(v, &gradient);
+    let psi_dot = differential.dot(v);
+    let curvature_term = (lc.metric() * covariant_derivative).dot(v);
+    let lambda = (-curvature_term
+        - 2.0 * stabilization.alpha * psi_dot
+        - stabilization.beta * stabilization.beta * value[0])
+        / gradient_norm2;
+    Ok(Contact {
+        psi: value[0],
+        psi_dot,
+        differential,
+        gradient,
+        gradient_norm2,
+        covariant_derivative,
+        lambda,
+        normal_force: gradient * lambda,
+    })
+}
+
+/// The contact force of Theorem 3.3 at `(q, v)` (evaluates the connection at `q`).
+///
+/// # Example
+/// ```
+/// use covariant_control::contact::{Stabilization, contact};
+/// use covariant_geom::{Real, SmoothMap, metric::Flat};
+/// use nalgebra::{SVector, Vector1, Vector2};
+/// /// The unit circle in the flat plane: the contact force is the centripetal v²/r.
+/// struct Circle;
+/// impl SmoothMap<2, 1> for Circle {
+///     fn eval<T: Real>(&self, q: &SVector<T, 2>) -> SVector<T, 1> {
+///         Vector1::new(q[0] * q[0] + q[1] * q[1] - T::one())
+///     }
+/// }
+/// let c = contact(&Flat, &Circle, &Vector2::new(1.0, 0.0), &Vector2::new(0.0, 2.0), &Stabilization::default()).unwrap();
+/// assert!((c.normal_force - Vector2::new(-4.0, 0.0)).norm() < 1e-12);
+/// ```
+///
+/// # Errors
+/// As [`contact_with`], and metric errors.
+pub fn contact<G, F, const N: usize>(
+    metric: &G,
+    psi: &F,
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+    stabilization: &Stabilization,
+) -> Result<Contact<N>, ControlError>
+where
+    G: Metric<N> + ?Sized,
+    F: SmoothMap<N, 1> + ?Sized,
+{
+    let lc = LeviCivita::at(metric, q)?;
+    contact_with(&lc, psi, v, stabilization)
+}

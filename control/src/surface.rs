@@ -1,0 +1,146 @@
+//! Surfaces `S = Φ⁻¹(0)` in the workspace and the configuration constraint `Ψ = Φ ∘ x`
+//! (Section 3.4 of the paper).
+//!
+//! `Φ: R^D → R` is written once, generic over the scalar; built-ins are the plane (a line in the
+//! plane), the sphere (a circle) and the axis-aligned ellipsoid (an ellipse, the paper's
+//! example). The tool's constraint on the configuration space is `N = Ψ⁻¹(0) = x⁻¹(S)`.
+
+use crate::error::ControlError;
+use crate::tool::Tool;
+use covariant_geom::{Real, SmoothMap};
+use nalgebra::{SVector, Vector1};
+
+/// A function `Φ: R^D → R` whose zero set is a surface (curve, for `D = 2`) in the workspace.
+pub trait Surface<const D: usize> {
+    /// `Φ(x)`.
+    fn phi<T: Real>(&self, x: &SVector<T, D>) -> T;
+}
+
+/// The plane (line) `n · x = c`: `Φ(x) = n · x − c`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plane<const D: usize> {
+    /// A normal vector (non-zero).
+    pub normal: SVector<f64, D>,
+    /// The offset `c`.
+    pub offset: f64,
+}
+
+/// The sphere (circle) of radius `r` about `c`: `Φ(x) = |x − c|² − r²`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sphere<const D: usize> {
+    /// The centre.
+    pub center: SVector<f64, D>,
+    /// The radius `r > 0`.
+    pub radius: f64,
+}
+
+/// The axis-aligned ellipsoid (ellipse) with semi-axes `a` about `c`:
+/// `Φ(x) = Σᵢ ((xᵢ − cᵢ) / aᵢ)² − 1`. The paper's example is the ellipse with semi-axes
+/// `(0.3, 0.6)` about the origin.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ellipsoid<const D: usize> {
+    /// The centre.
+    pub center: SVector<f64, D>,
+    /// The semi-axes, all positive.
+    pub semi_axes: SVector<f64, D>,
+}
+
+impl<const D: usize> Plane<D> {
+    /// The plane `normal · x = offset`.
+    ///
+    /// # Errors
+    /// If `normal` is zero or anything is not finite.
+    pub fn new(normal: SVector<f64, D>, offset: f64) -> Result<Self, ControlError> {
+        if !(normal.iter().all(|x| x.is_finite()) && offset.is_finite() && normal.norm() > 0.0) {
+            return Err(ControlError::InvalidParameter {
+                name: "plane",
+                reason: "the normal must be non-zero and everything finite".into(),
+            });
+        }
+        Ok(Plane { normal, offset })
+    }
+}
+
+impl<const D: usize> Sphere<D> {
+    /// The sphere of radius `radius` about `center`.
+    ///
+    /// # Errors
+    /// If the radius is not positive or anything is not finite.
+    pub fn new(center: SVector<f64, D>, radius: f64) -> Result<Self, ControlError> {
+        if !(center.iter().all(|x| x.is_finite()) && radius.is_finite() && radius > 0.0) {
+            return Err(ControlError::InvalidParameter {
+                name: "sphere",
+                reason: format!("radius must be positive and finite, got {radius}"),
+            });
+        }
+        Ok(Sphere { center, radius })
+    }
+}
+
+impl<const D: usize> Ellipsoid<D> {
+    /// The ellipsoid with semi-axes `semi_axes` about `center`.
+    ///
+    /// # Errors
+    /// If a semi-axis is not positive or anything is not finite.
+    pub fn new(center: SVector<f64, D>, semi_axes: SVector<f64, D>) -> Result<Self, ControlError> {
+        if !(center.iter().all(|x| x.is_finite())
+            && semi_axes.iter().all(|a| a.is_finite() && *a > 0.0))
+        {
+            return Err(ControlError::InvalidParameter {
+                name: "ellipsoid",
+                reason: format!("semi-axes must be positive and finite, got {semi_axes:?}"),
+            });
+        }
+        Ok(Ellipsoid { center, semi_axes })
+    }
+}
+
+impl<const D: usize> Surface<D> for Plane<D> {
+    fn phi<T: Real>(&self, x: &SVector<T, D>) -> T {
+        let mut s = T::from(-self.offset);
+        for i in 0..D {
+            s += x[i] * self.normal[i];
+        }
+        s
+    }
+}
+
+impl<const D: usize> Surface<D> for Sphere<D> {
+    fn phi<T: Real>(&self, x: &SVector<T, D>) -> T {
+        let mut s = T::from(-self.radius * self.radius);
+        for i in 0..D {
+            let d = x[i] - self.center[i];
+            s += d * d;
+        }
+        s
+    }
+}
+
+impl<const D: usize> Surface<D> for Ellipsoid<D> {
+    fn phi<T: Real>(&self, x: &SVector<T, D>) -> T {
+        let mut s = T::from(-1.0);
+        for i in 0..D {
+            let d = (x[i] - self.center[i]) / self.semi_axes[i];
+            s += d * d;
+        }
+        s
+    }
+}
+
+/// The configuration constraint `Ψ = Φ ∘ x` of a tool and a surface, as a smooth map
+/// `Rᴺ → R¹` (a [`LevelSet`](covariant_geom::LevelSet) constraint).
+#[derive(Clone, Copy, Debug)]
+pub struct ToolConstraint<'a, const N: usize, const D: usize, S> {
+    /// The tool map `x`.
+    pub tool: &'a Tool<N, D>,
+    /// The surface function `Φ`.
+    pub surface: &'a S,
+}
+
+impl<const N: usize, const D: usize, S: Surface<D>> SmoothMap<N, 1>
+    for ToolConstraint<'_, N, D, S>
+{
+    fn eval<T: Real>(&self, q: &SVector<T, N>) -> SVector<T, 1> {
+        Vector1::new(self.surface.phi(&self.tool.eval(q)))
+    }
+}
