@@ -10,6 +10,10 @@ pub use covariant_mechanics as mechanics;
 /// Geometric control of a robot's tool (the `covariant-control` crate).
 pub use covariant_control as control;
 
+/// Scenario files: one closed-loop run in TOML, the code path of `covariant simulate` and
+/// `covariant reproduce`.
+pub mod scenario;
+
 /// The most used items, for `use covariant::prelude::*`.
 pub mod prelude {
     pub use covariant_geom::{

@@ -8,6 +8,7 @@
 pub mod dynamics;
 pub mod model;
 pub mod parse;
+pub mod simulate;
 
 use clap::{Parser, Subcommand};
 use std::fmt;
@@ -29,6 +30,10 @@ pub enum Command {
     /// tool point's position and Jacobian of a URDF serial chain at one state, as one JSON
     /// object.
     Dynamics(dynamics::DynamicsArgs),
+    /// Reproduce the paper's simulations: a table, `summary.json`, CSV files and figures.
+    Reproduce(simulate::ReproduceArgs),
+    /// Run one scenario file (TOML; see `examples/scenarios/`).
+    Simulate(simulate::SimulateArgs),
 }
 
 /// A command-line failure: a one-line message for stderr and the process exit code.
@@ -87,6 +92,8 @@ pub fn one_line(message: &str) -> String {
 pub fn run(cli: &Cli) -> Result<(), CliError> {
     match &cli.command {
         Command::Dynamics(args) => dynamics::run(args),
+        Command::Reproduce(args) => simulate::reproduce(args),
+        Command::Simulate(args) => simulate::simulate(args),
     }
 }
 

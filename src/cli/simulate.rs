@@ -1,0 +1,78 @@
+//! `covariant simulate FILE.toml [--out DIR]` and `covariant reproduce [--out DIR]`: closed-loop
+//! runs from scenario files, with a printed table, `summary.json` and per-run CSV files.
+
+use super::CliError;
+use covariant::scenario::{PAPER_SCENARIOS, RunReport, Scenario, run};
+use std::path::{Path, PathBuf};
+
+/// Arguments of `covariant simulate`.
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// The scenario file (see `examples/scenarios/`).
+    pub file: PathBuf,
+    /// Output folder.
+    #[arg(long, default_value = "target/simulate")]
+    pub out: PathBuf,
+}
+
+/// Arguments of `covariant reproduce`.
+#[derive(Debug, clap::Args)]
+pub struct ReproduceArgs {
+    /// Output folder.
+    #[arg(long, default_value = "target/paper")]
+    pub out: PathBuf,
+}
+
+/// Runs one scenario file.
+///
+/// # Errors
+/// A scenario that cannot be read or built, or an unwritable output folder.
+pub fn simulate(args: &SimulateArgs) -> Result<(), CliError> {
+    let s = Scenario::from_file(&args.file).map_err(|e| CliError::failure(e.to_string()))?;
+    let report = run(&s).map_err(|e| CliError::failure(format!("{}: {e}", args.file.display())))?;
+    write_outputs(&args.out, &[report])
+}
+
+/// Runs the paper's scenarios.
+///
+/// # Errors
+/// An unwritable output folder (a scenario that fails is a row with its error).
+pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
+    println!("covariant reproduce: the paper's two-link arm (Bousclet & Belhadjoudja)");
+    println!(
+        "parameters (the paper gives none): l1 = l2 = 0.5 m, m1 = m2 = 1 kg, uniform rods \
+         J = m l^2 / 12, gravity (0, -9.81, 0) m/s^2 compensated by the controller"
+    );
+    let mut reports = Vec::new();
+    for (file, text) in PAPER_SCENARIOS {
+        let s = Scenario::from_toml(text).map_err(|e| CliError::failure(format!("{file}: {e}")))?;
+        let report = run(&s).map_err(|e| CliError::failure(format!("{file}: {e}")))?;
+        reports.push(report);
+    }
+    write_outputs(&args.out, &reports)
+}
+
+fn write_outputs(out: &Path, reports: &[RunReport]) -> Result<(), CliError> {
+    let io = |e: std::io::Error, p: &Path| CliError::failure(format!("{}: {e}", p.display()));
+    std::fs::create_dir_all(out).map_err(|e| io(e, out))?;
+    println!();
+    println!("{}", RunReport::table_header());
+    for r in reports {
+        println!("{}", r.table_row());
+        for n in &r.notes {
+            println!("{:<24}   note: {n}", "");
+        }
+    }
+    for r in reports {
+        if !r.trajectory.csv.is_empty() {
+            let p = out.join(format!("{}.csv", r.name));
+            std::fs::write(&p, &r.trajectory.csv).map_err(|e| io(e, &p))?;
+        }
+    }
+    let rows: Vec<serde_json::Value> = reports.iter().map(RunReport::summary_json).collect();
+    let p = out.join("summary.json");
+    let text = serde_json::to_string_pretty(&rows).map_err(|e| CliError::failure(e.to_string()))?;
+    std::fs::write(&p, text).map_err(|e| io(e, &p))?;
+    println!("\nwrote {} (summary.json, one CSV per run)", out.display());
+    Ok(())
+}
