@@ -491,6 +491,8 @@ pub struct Trajectory {
     pub t: Vec<f64>,
     /// Configurations (absolute angles for planar arms, unwrapped).
     pub q: Vec<Vec<f64>>,
+    /// Velocities (in the same chart as `q`).
+    pub v: Vec<Vec<f64>>,
     /// Tool positions.
     pub tool: Vec<Vec<f64>>,
     /// Joint positions base → … → tool at each sample (workspace polylines).
@@ -806,6 +808,9 @@ fn run_typed<const N: usize, const D: usize>(
             simulate(&system, &ctrl, &q0, &v0, spec.horizon, &options)
         }
     };
+    if s.analysis.equilibria {
+        analyze_equilibria(s, &reg, &mut report)?;
+    }
     let sim = match result {
         Ok(sim) => sim,
         Err(e) => {
@@ -883,10 +888,10 @@ fn trajectory<const N: usize, const D: usize>(
         surface_curve,
         ..Trajectory::default()
     };
-    let chain = system.chain();
     for sample in &sim.samples {
         tr.t.push(sample.t);
         tr.q.push(reported(s, &sample.q).iter().copied().collect());
+        tr.v.push(reported(s, &sample.v).iter().copied().collect());
         tr.tool.push(sample.tool.iter().copied().collect());
         let links: [LinkState<f64>; N] = system.metric().links(&sample.q);
         let mut poly = vec![[0.0; 3]];
@@ -912,7 +917,6 @@ fn trajectory<const N: usize, const D: usize>(
         tr.psi.push(sample.psi);
         tr.control.push(sample.control);
     }
-    let _ = chain;
     let mut csv = Vec::new();
     if sim.write_csv(&mut csv).is_ok() {
         tr.csv = String::from_utf8(csv).unwrap_or_default();
@@ -1052,3 +1056,219 @@ pub const PAPER_SCENARIOS: [(&str, &str); 6] = [
         include_str!("../examples/scenarios/lyapunov-elbow-down.toml"),
     ),
 ];
+
+/// Where one start of a basin map ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Outcome {
+    /// At the target with the elbow up (`θ₂ − θ₁ ∈ (0, π)`).
+    ElbowUp,
+    /// At the target with the elbow down.
+    ElbowDown,
+    /// At rest away from the target: a spurious equilibrium.
+    Spurious,
+    /// Still moving at the horizon, or the integration failed.
+    Unsettled,
+}
+
+impl Outcome {
+    /// All outcomes, in the order of [`BasinMap::counts`].
+    pub const ALL: [Outcome; 4] = [
+        Outcome::ElbowUp,
+        Outcome::ElbowDown,
+        Outcome::Spurious,
+        Outcome::Unsettled,
+    ];
+
+    /// A short name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::ElbowUp => "elbow-up",
+            Outcome::ElbowDown => "elbow-down",
+            Outcome::Spurious => "spurious",
+            Outcome::Unsettled => "unsettled",
+        }
+    }
+}
+
+/// A basin-of-attraction map on the torus of a two-link planar arm.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BasinMap {
+    /// Grid size per angle.
+    pub grid: usize,
+    /// `outcomes[i][j]` for the start `θ₁ = −π + 2π (j + ½) / grid`, `θ₂ = −π + 2π (i + ½) / grid`
+    /// (absolute angles, zero velocity).
+    pub outcomes: Vec<Vec<Outcome>>,
+    /// How many starts ended in each of [`Outcome::ALL`].
+    pub counts: [usize; 4],
+}
+
+impl BasinMap {
+    /// The start of cell `(i, j)` in absolute angles.
+    pub fn start(&self, i: usize, j: usize) -> [f64; 2] {
+        let c = |k: usize| {
+            -std::f64::consts::PI + 2.0 * std::f64::consts::PI * (k as f64 + 0.5) / self.grid as f64
+        };
+        [c(j), c(i)]
+    }
+
+    /// `basins.json`: the grid size, the counts per outcome and the outcome names row by row.
+    pub fn json(&self, name: &str) -> serde_json::Value {
+        let counts: serde_json::Map<String, serde_json::Value> = Outcome::ALL
+            .iter()
+            .zip(self.counts)
+            .map(|(o, c)| (o.name().to_string(), serde_json::json!(c)))
+            .collect();
+        serde_json::json!({
+            "name": name,
+            "grid": self.grid,
+            "counts": counts,
+            "rows_theta2_columns_theta1": self.outcomes.iter().map(|row| row.iter().map(|o| o.name()).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        })
+    }
+}
+
+/// Integrates the scenario's closed loop from a `grid × grid` set of rest configurations over
+/// the torus (two-link planar arms; the scenario's own initial state is ignored), in parallel
+/// over all cores, and classifies where each ends: at `x_d` on either elbow branch, at a
+/// spurious equilibrium, or unsettled (speed above `1e-3` at the horizon). `rtol`, if given,
+/// replaces the scenario's integration tolerance (a map needs only where each start ends).
+///
+/// # Errors
+/// A scenario that is not a two-link planar arm, or cannot be built.
+pub fn basins(s: &Scenario, grid: usize, rtol: Option<f64>) -> Result<BasinMap, ScenarioError> {
+    use rayon::prelude::*;
+    let RobotSpec::Planar { masses, .. } = &s.robot else {
+        return Err(invalid(
+            "robot.kind",
+            "basin maps are drawn for two-link planar arms",
+        ));
+    };
+    if masses.len() != 2 {
+        return Err(invalid(
+            "robot.masses",
+            "basin maps are drawn for two-link planar arms",
+        ));
+    }
+    if grid == 0 {
+        return Err(invalid("grid", "must be positive"));
+    }
+    let tol = s.simulation.settle_tol;
+    let mut probe = s.clone();
+    probe.analysis.equilibria = false;
+    probe.simulation.sample_dt = probe.simulation.horizon;
+    if let Some(rtol) = rtol {
+        probe.simulation.rtol = rtol;
+        probe.simulation.atol = None;
+    }
+    let cells: Vec<(usize, usize)> = (0..grid)
+        .flat_map(|i| (0..grid).map(move |j| (i, j)))
+        .collect();
+    let map = BasinMap {
+        grid,
+        outcomes: Vec::new(),
+        counts: [0; 4],
+    };
+    let results: Vec<Result<Outcome, ScenarioError>> = cells
+        .par_iter()
+        .map(|&(i, j)| {
+            let mut sc = probe.clone();
+            let [t1, t2] = map.start(i, j);
+            sc.initial = InitialSpec {
+                q: vec![t1, t2],
+                v: None,
+                angles: Some(AngleKind::Absolute),
+            };
+            let r = run(&sc)?;
+            Ok(classify(&r, tol))
+        })
+        .collect();
+    let mut outcomes = vec![vec![Outcome::Unsettled; grid]; grid];
+    let mut counts = [0usize; 4];
+    for (&(i, j), r) in cells.iter().zip(results) {
+        let o = r?;
+        outcomes[i][j] = o;
+        counts[Outcome::ALL.iter().position(|&x| x == o).expect("listed")] += 1;
+    }
+    Ok(BasinMap {
+        grid,
+        outcomes,
+        counts,
+    })
+}
+
+fn classify(r: &RunReport, tol: f64) -> Outcome {
+    let (Some(err), Some(q)) = (r.final_error, r.trajectory.q.last()) else {
+        return Outcome::Unsettled;
+    };
+    let speed = r
+        .trajectory
+        .v
+        .last()
+        .map_or(f64::NAN, |v| v.iter().map(|x| x * x).sum::<f64>().sqrt());
+    if speed.is_nan() || speed >= 1e-3 {
+        return Outcome::Unsettled;
+    }
+    if err < tol {
+        if (q[1] - q[0]).sin() > 0.0 {
+            Outcome::ElbowUp
+        } else {
+            Outcome::ElbowDown
+        }
+    } else {
+        Outcome::Spurious
+    }
+}
+
+/// Finds and classifies the closed loop's equilibria (critical points of `V`, or of `V|N`),
+/// and records the hypotheses that fail as notes.
+fn analyze_equilibria<const N: usize, const D: usize>(
+    s: &Scenario,
+    reg: &ToolRegulator<N, D>,
+    report: &mut RunReport,
+) -> Result<(), ScenarioError> {
+    use covariant_control::equilibria::{analyze_regulator, analyze_regulator_constrained};
+    use covariant_control::singular::Starts;
+    let grid = s.analysis.grid.max(1);
+    let options = covariant_control::EquilibriumOptions {
+        starts: if N <= 2 {
+            Starts::Grid { per_axis: grid }
+        } else {
+            Starts::Kronecker { count: grid * grid }
+        },
+        ..Default::default()
+    };
+    let analysis = match (s.controller.kind, &s.surface) {
+        (ControllerKind::Constrained, Some(surface)) => {
+            analyze_regulator_constrained(reg, &surface.build::<D>()?, &options)
+        }
+        _ => analyze_regulator(reg, &options),
+    };
+    let analysis = match analysis {
+        Ok(a) => a,
+        Err(e) => {
+            report
+                .notes
+                .push(format!("equilibrium analysis failed: {e}"));
+            return Ok(());
+        }
+    };
+    report.equilibria = analysis
+        .equilibria
+        .iter()
+        .map(|e| EquilibriumRow {
+            q: reported(s, &e.q).iter().map(|&x| wrap_if(s, x)).collect(),
+            tool: e.tool.iter().copied().collect(),
+            morse_index: e.morse_index,
+            spurious: e.spurious,
+        })
+        .collect();
+    let chart = if is_planar(s) {
+        " (q in relative joint angles)"
+    } else {
+        ""
+    };
+    for f in &analysis.hypotheses.failures {
+        report.notes.push(format!("hypothesis fails{chart}: {f}"));
+    }
+    Ok(())
+}

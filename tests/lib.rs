@@ -4,3 +4,4 @@ mod alloc;
 mod control;
 mod geom;
 mod mechanics;
+mod scenario;

@@ -14,6 +14,13 @@ pub enum ControlError {
         /// Why it is invalid.
         reason: String,
     },
+    /// A tool target outside the workspace `x(M)`.
+    OutsideWorkspace {
+        /// The target.
+        target: Vec<f64>,
+        /// Why it is considered unreachable (the workspace bounds, or the best residual found).
+        reason: String,
+    },
     /// A geometric computation failed (e.g. a vanishing constraint gradient).
     Geom(GeomError),
     /// A mechanical computation failed.
@@ -28,6 +35,9 @@ impl fmt::Display for ControlError {
             ControlError::InvalidParameter { name, reason } => {
                 write!(f, "invalid parameter `{name}`: {reason}")
             }
+            ControlError::OutsideWorkspace { reason, .. } => {
+                write!(f, "target outside the workspace: {reason}")
+            }
             ControlError::Geom(e) => write!(f, "{e}"),
             ControlError::Mechanics(e) => write!(f, "{e}"),
             ControlError::Integration(msg) => write!(f, "closed-loop integration failed: {msg}"),
@@ -40,7 +50,9 @@ impl std::error::Error for ControlError {
         match self {
             ControlError::Geom(e) => Some(e),
             ControlError::Mechanics(e) => Some(e),
-            ControlError::InvalidParameter { .. } | ControlError::Integration(_) => None,
+            ControlError::InvalidParameter { .. }
+            | ControlError::OutsideWorkspace { .. }
+            | ControlError::Integration(_) => None,
         }
     }
 }

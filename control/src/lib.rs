@@ -39,3 +39,8 @@ pub use regulator::{Posture, ToolRegulator};
 pub use simulate::{Controller, SimOptions, Simulation, simulate};
 pub use surface::{Ellipsoid, Plane, Sphere, Surface, ToolConstraint};
 pub use tool::Tool;
+
+pub mod equilibria;
+pub mod singular;
+pub use equilibria::{Analysis, Equilibrium, EquilibriumOptions};
+pub use singular::{Preimage, PreimageOptions};

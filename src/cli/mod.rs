@@ -34,6 +34,8 @@ pub enum Command {
     Reproduce(simulate::ReproduceArgs),
     /// Run one scenario file (TOML; see `examples/scenarios/`).
     Simulate(simulate::SimulateArgs),
+    /// Basin-of-attraction map of a two-link scenario over the torus, in parallel.
+    Basins(simulate::BasinsArgs),
 }
 
 /// A command-line failure: a one-line message for stderr and the process exit code.
@@ -94,6 +96,7 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Command::Dynamics(args) => dynamics::run(args),
         Command::Reproduce(args) => simulate::reproduce(args),
         Command::Simulate(args) => simulate::simulate(args),
+        Command::Basins(args) => simulate::basins(args),
     }
 }
 

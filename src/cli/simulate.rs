@@ -59,8 +59,11 @@ fn write_outputs(out: &Path, reports: &[RunReport]) -> Result<(), CliError> {
     println!("{}", RunReport::table_header());
     for r in reports {
         println!("{}", r.table_row());
+    }
+    println!("\nFindings (also in summary.json):");
+    for r in reports {
         for n in &r.notes {
-            println!("{:<24}   note: {n}", "");
+            println!("- {}: {n}", r.name);
         }
     }
     for r in reports {
@@ -74,5 +77,52 @@ fn write_outputs(out: &Path, reports: &[RunReport]) -> Result<(), CliError> {
     let text = serde_json::to_string_pretty(&rows).map_err(|e| CliError::failure(e.to_string()))?;
     std::fs::write(&p, text).map_err(|e| io(e, &p))?;
     println!("\nwrote {} (summary.json, one CSV per run)", out.display());
+    Ok(())
+}
+
+/// Arguments of `covariant basins`.
+#[derive(Debug, clap::Args)]
+pub struct BasinsArgs {
+    /// The scenario file (a two-link planar arm; its initial state is replaced by the grid).
+    pub file: PathBuf,
+    /// Starts per angle.
+    #[arg(long, default_value_t = 200)]
+    pub grid: usize,
+    /// Relative integration tolerance (replaces the scenario's; where each start ends is all
+    /// that is needed).
+    #[arg(long, default_value_t = 1e-7)]
+    pub rtol: f64,
+    /// Output folder.
+    #[arg(long, default_value = "target/basins")]
+    pub out: PathBuf,
+}
+
+/// Draws the basin-of-attraction map of a scenario.
+///
+/// # Errors
+/// A scenario that cannot be read or is not a two-link planar arm; an unwritable folder.
+pub fn basins(args: &BasinsArgs) -> Result<(), CliError> {
+    let s = Scenario::from_file(&args.file).map_err(|e| CliError::failure(e.to_string()))?;
+    let start = std::time::Instant::now();
+    let map = covariant::scenario::basins(&s, args.grid, Some(args.rtol))
+        .map_err(|e| CliError::failure(format!("{}: {e}", args.file.display())))?;
+    let elapsed = start.elapsed().as_secs_f64();
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| CliError::failure(format!("{}: {e}", args.out.display())))?;
+    let p = args.out.join("basins.json");
+    let text = serde_json::to_string_pretty(&map.json(&s.name))
+        .map_err(|e| CliError::failure(e.to_string()))?;
+    std::fs::write(&p, text).map_err(|e| CliError::failure(format!("{}: {e}", p.display())))?;
+    println!(
+        "{}: {} x {} starts in {elapsed:.1} s on {} threads",
+        s.name,
+        args.grid,
+        args.grid,
+        rayon::current_num_threads()
+    );
+    for (o, c) in covariant::scenario::Outcome::ALL.iter().zip(map.counts) {
+        println!("  {:<11} {c}", o.name());
+    }
+    println!("wrote {}", p.display());
     Ok(())
 }

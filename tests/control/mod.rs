@@ -1,4 +1,6 @@
 //! Tests of the control layer.
 
 mod contact;
+mod equilibria;
 mod regulator;
+mod singular;
