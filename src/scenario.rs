@@ -449,6 +449,8 @@ pub struct EquilibriumRow {
     pub tool: Vec<f64>,
     /// Morse index (number of descending directions).
     pub morse_index: usize,
+    /// `minimum`, `saddle (index i)`, `maximum` or `degenerate`.
+    pub kind: String,
     /// Whether the tool is not at the target there.
     pub spurious: bool,
 }
@@ -959,7 +961,7 @@ fn opt_num(x: Option<f64>) -> serde_json::Value {
 impl RunReport {
     /// The row of `summary.json`: `name`, `x_d`, `final_q`, `final_tool`, `final_error`,
     /// `settling_time`, `max_constraint_drift` (null if unconstrained), `energy_monotone`,
-    /// `equilibria` (each with `q`, `tool`, `morse_index`, `spurious`), plus `error` (null for
+    /// `equilibria` (each with `q`, `tool`, `morse_index`, `kind`, `spurious`), plus `error` (null for
     /// a valid run), `notes` and `parameters`.
     pub fn summary_json(&self) -> serde_json::Value {
         let eq: Vec<serde_json::Value> = self
@@ -967,7 +969,8 @@ impl RunReport {
             .iter()
             .map(|e| {
                 serde_json::json!({
-                    "q": e.q, "tool": e.tool, "morse_index": e.morse_index, "spurious": e.spurious,
+                    "q": e.q, "tool": e.tool, "morse_index": e.morse_index, "kind": e.kind,
+                    "spurious": e.spurious,
                 })
             })
             .collect();
@@ -1259,6 +1262,7 @@ fn analyze_equilibria<const N: usize, const D: usize>(
             q: reported(s, &e.q).iter().map(|&x| wrap_if(s, x)).collect(),
             tool: e.tool.iter().copied().collect(),
             morse_index: e.morse_index,
+            kind: e.kind.to_string(),
             spurious: e.spurious,
         })
         .collect();

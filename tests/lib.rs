@@ -2,6 +2,7 @@
 
 mod alloc;
 mod control;
+mod figures;
 mod geom;
 mod mechanics;
 mod scenario;

@@ -1,8 +1,13 @@
 //! # covariant-control
 //!
 //! Geometric control of a robot's tool, after *Geometric Control of a Robot's Tool* (Bousclet &
-//! Belhadjoudja): the tool function and its singularities ([`tool`]) and the Riemannian PD
-//! regulator of Theorem 3.2 ([`regulator`]), for any serial chain.
+//! Belhadjoudja), for any serial chain: the tool function and its singularities ([`tool`],
+//! [`singular`]), the Riemannian PD regulator of Theorem 3.2 and its posture (Lyapunov) variant
+//! ([`regulator`]), surfaces ([`surface`]), the normal contact force of Theorem 3.3
+//! ([`contact`]), regulation on a surface, Theorem 3.4 ([`constrained`]), the equilibria of the
+//! closed loop and the theorems' hypotheses ([`equilibria`]), and closed-loop simulation
+//! ([`simulate`](mod@simulate)). The page [`theorems`] states each theorem, its hypotheses, where they fail,
+//! and what the code checks.
 //!
 //! ```
 //! use covariant_control::{Tool, ToolRegulator};
@@ -30,6 +35,9 @@ pub mod regulator;
 pub mod simulate;
 pub mod surface;
 pub mod tool;
+
+#[doc = include_str!("theorems.md")]
+pub mod theorems {}
 
 pub use constrained::ConstrainedRegulator;
 pub use contact::{Contact, Stabilization};

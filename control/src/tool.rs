@@ -104,24 +104,19 @@ impl<const N: usize, const D: usize> Tool<N, D> {
     /// The singular values of `dx_q`, largest first.
     pub fn singular_values(&self, q: &SVector<f64, N>) -> SVector<f64, D> {
         let (_, j) = self.value_and_jacobian(q);
-        // singular values are the square roots of the eigenvalues of J Jᵀ (D × D)
-        let jjt = j * j.transpose();
-        let e = nalgebra::DMatrix::from_column_slice(D, D, jjt.as_slice())
-            .symmetric_eigen()
-            .eigenvalues;
-        let mut s: Vec<f64> = e.iter().map(|x| x.max(0.0).sqrt()).collect();
+        // SVD of J itself (not the eigenvalues of J Jᵀ, which square the condition number and
+        // lose half the digits of the small singular values near a singularity)
+        let svd = nalgebra::DMatrix::from_column_slice(D, N, j.as_slice()).svd(false, false);
+        let mut s: Vec<f64> = svd.singular_values.iter().copied().collect();
+        s.resize(D, 0.0); // a chain with fewer joints than tool coordinates
         s.sort_by(|a, b| b.total_cmp(a));
         SVector::from_vec(s)
     }
 
-    /// Yoshikawa's manipulability `sqrt(det(J Jᵀ))` (for the two-link arm `l₁ l₂ |sin(θ₂ − θ₁)|`).
+    /// Yoshikawa's manipulability `sqrt(det(J Jᵀ))`, the product of the singular values (for the
+    /// two-link arm `l₁ l₂ |sin(θ₂ − θ₁)|`).
     pub fn manipulability(&self, q: &SVector<f64, N>) -> f64 {
-        let (_, j) = self.value_and_jacobian(q);
-        let jjt = j * j.transpose();
-        nalgebra::DMatrix::from_column_slice(D, D, jjt.as_slice())
-            .determinant()
-            .max(0.0)
-            .sqrt()
+        self.singular_values(q).iter().product()
     }
 
     /// The rank of `dx_q`: the number of singular values above `tol` times the largest.

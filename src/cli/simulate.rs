@@ -72,11 +72,20 @@ fn write_outputs(out: &Path, reports: &[RunReport]) -> Result<(), CliError> {
             std::fs::write(&p, &r.trajectory.csv).map_err(|e| io(e, &p))?;
         }
     }
+    let mut figures = 0;
+    for r in reports {
+        let written = covariant::report::write_figures(r, out)
+            .map_err(|e| CliError::failure(format!("figures of {}: {e}", r.name)))?;
+        figures += written.len();
+    }
     let rows: Vec<serde_json::Value> = reports.iter().map(RunReport::summary_json).collect();
     let p = out.join("summary.json");
     let text = serde_json::to_string_pretty(&rows).map_err(|e| CliError::failure(e.to_string()))?;
     std::fs::write(&p, text).map_err(|e| io(e, &p))?;
-    println!("\nwrote {} (summary.json, one CSV per run)", out.display());
+    println!(
+        "\nwrote {} (summary.json, one CSV per run, {figures} figures as SVG + PNG, animations as GIF)",
+        out.display()
+    );
     Ok(())
 }
 
@@ -123,6 +132,8 @@ pub fn basins(args: &BasinsArgs) -> Result<(), CliError> {
     for (o, c) in covariant::scenario::Outcome::ALL.iter().zip(map.counts) {
         println!("  {:<11} {c}", o.name());
     }
-    println!("wrote {}", p.display());
+    let fig = covariant::report::write_basin_figure(&map, &s.name, &args.out)
+        .map_err(|e| CliError::failure(format!("basin figure: {e}")))?;
+    println!("wrote {} and {}.svg/.png", p.display(), fig.display());
     Ok(())
 }

@@ -329,3 +329,45 @@ fn simulation_summary_and_csv() {
     assert_eq!(lines.len(), 1002);
     assert_eq!(lines[1].split(',').count(), 11);
 }
+
+/// The Lyapunov variant with k₂ = 50 still has a spurious *minimum* of V₂ (found by the
+/// equilibrium analysis): a start next to it, at rest, returns to it instead of reaching x_d.
+#[test]
+fn lyapunov_variant_has_a_stable_spurious_equilibrium() {
+    use covariant::control::equilibria::analyze_regulator;
+    use covariant::control::{EquilibriumOptions, equilibria::Kind};
+    let sys = arm();
+    let target = Vector2::new(0.0, 0.6);
+    let branch = ik(target, 1.0);
+    let posture = Posture::new(Vector2::new(0.0, 50.0), Vector2::new(0.0, branch[1])).unwrap();
+    let reg = ToolRegulator::new(tool(), target, 200.0, 30.0)
+        .unwrap()
+        .with_posture(posture);
+    let analysis = analyze_regulator(&reg, &EquilibriumOptions::default()).unwrap();
+    let spurious_min = analysis
+        .equilibria
+        .iter()
+        .find(|e| e.spurious && e.kind == Kind::Minimum)
+        .expect("a spurious minimum");
+    let q0 = spurious_min.q + Vector2::new(0.02, -0.02);
+    let sim = simulate(
+        &sys,
+        &reg,
+        &q0,
+        &Vector2::zeros(),
+        20.0,
+        &SimOptions::default(),
+    )
+    .unwrap();
+    let end = sim.last().q;
+    let d = Vector2::new(
+        covariant::geom::chart::wrap_angle(end[0] - spurious_min.q[0]),
+        covariant::geom::chart::wrap_angle(end[1] - spurious_min.q[1]),
+    );
+    assert!(
+        d.norm() < 1e-6,
+        "ended at {end:?}, equilibrium {:?}",
+        spurious_min.q
+    );
+    assert!(sim.final_error() > 0.4);
+}

@@ -168,3 +168,34 @@ fn acceleration_and_torque_forms_agree() {
     let u = reg.acceleration(&arm, &q, &v).unwrap();
     assert!((arm.flat(&q, &u) - reg.torque(&arm, &q, &v)).norm() < 1e-12);
 }
+
+/// A spatial chain from the fixtures (spatial6, six revolute joints with general axes) reaches
+/// a 3-D target: a point x(q₁) the tool is known to reach, from rest at another q₀.
+#[test]
+fn spatial_chain_from_urdf_reaches_a_3d_target() {
+    use covariant::control::{SimOptions, simulate};
+    use covariant::mechanics::urdf::chain_from_urdf_str;
+    let chain = chain_from_urdf_str(include_str!("../data/pinocchio/spatial6.urdf")).unwrap();
+    let arm = Lagrangian::<6>::new(chain.clone(), Vector3::new(0.0, 0.0, -9.81)).unwrap();
+    let tool = Tool::<6, 3>::new(chain, 5, Vector3::new(0.0, 0.0, 0.05)).unwrap();
+    let q0 = SVector::<f64, 6>::from_column_slice(&[0.1, -0.4, 0.5, 0.2, -0.3, 0.1]);
+    let q1 = SVector::<f64, 6>::from_column_slice(&[0.6, 0.1, -0.2, 0.5, 0.3, -0.4]);
+    let target = tool.value(&q1);
+    let reg = ToolRegulator::new(tool, target, 200.0, 10.0).unwrap();
+    let sim = simulate(
+        &arm,
+        &reg,
+        &q0,
+        &SVector::zeros(),
+        10.0,
+        &SimOptions::default(),
+    )
+    .unwrap();
+    assert!(sim.energy_monotone());
+    assert!(
+        sim.final_error() < 1e-4,
+        "final error {}",
+        sim.final_error()
+    );
+    assert!(sim.final_error() < 1e-3 * (reg.tool.value(&q0) - target).norm());
+}

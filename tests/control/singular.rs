@@ -126,8 +126,8 @@ proptest! {
         prop_assert!(d.abs() < 1e-15 || (d.abs() - PI).abs() < 1e-15);
         prop_assert!(tool.is_singular(&on_set, 1e-6));
         prop_assert_eq!(tool.rank(&on_set, 1e-6), 1);
-        // sqrt(det(J Jᵀ)) of a rank-1 J: the square root of a rounding error
-        prop_assert!(tool.manipulability(&on_set) < 1e-7);
+        // the product of the singular values of a rank-1 J: a rounding error
+        prop_assert!(tool.manipulability(&on_set) < 1e-15);
     }
 }
 

@@ -1,0 +1,229 @@
+//! Figures of a run: the arm in the workspace, the trajectory on the torus, time series, and the
+//! animation, drawn from a [`RunReport`](crate::scenario::RunReport) with [`crate::figures`].
+
+use crate::figures::{
+    FigureError, RGBColor, arm_animation, arm_snapshots, basin_map, flat_torus, time_series,
+    torus_donut,
+};
+use crate::scenario::{BasinMap, Outcome, RunReport};
+use std::path::{Path, PathBuf};
+
+/// Snapshots drawn in the workspace figure.
+const SNAPSHOTS: usize = 8;
+/// Frames of the animation (at most).
+const FRAMES: usize = 100;
+
+fn label(e: &crate::scenario::EquilibriumRow) -> String {
+    let kind = match e.kind.as_str() {
+        "minimum" => "min",
+        "maximum" => "max",
+        k if k.starts_with("saddle") => "saddle",
+        k => k,
+    };
+    if e.spurious {
+        format!("spurious ({kind})")
+    } else {
+        format!("{kind} at x_d")
+    }
+}
+
+/// Writes the figures of one run into `dir`, named after the run, and returns their paths
+/// (without extension; SVG and PNG are written for each, and a GIF for the animation).
+///
+/// Planar runs get the arm at snapshots with the tool path and the target (and the constraint
+/// curve), joint angles and tool error against time, `V` and `E` on a log scale, `|Ψ|` for
+/// constrained runs, and the animation; two-link runs also get the trajectory on the torus, as
+/// the embedded donut and as the flat square with the singular set and the equilibria. Runs
+/// with an error have no figures.
+///
+/// # Errors
+/// A figure that cannot be drawn or written.
+pub fn write_figures(report: &RunReport, dir: &Path) -> Result<Vec<PathBuf>, FigureError> {
+    let tr = &report.trajectory;
+    if report.error.is_some() || tr.t.len() < 2 {
+        return Ok(Vec::new());
+    }
+    let mut written = Vec::new();
+    let name = &report.name;
+    let path = |suffix: &str| dir.join(format!("{name}-{suffix}"));
+    let dof = tr.q[0].len();
+    let planar = report.x_d.len() == 2;
+    let t = &tr.t;
+
+    // joint angles and tool error against time
+    let angles: Vec<Vec<f64>> = (0..dof)
+        .map(|i| tr.q.iter().map(|q| q[i]).collect())
+        .collect();
+    let names: Vec<String> = (0..dof)
+        .map(|i| {
+            if planar {
+                format!("θ{} [rad]", i + 1)
+            } else {
+                format!("q{} [rad]", i + 1)
+            }
+        })
+        .collect();
+    let series: Vec<(&str, &[f64])> = names
+        .iter()
+        .zip(&angles)
+        .map(|(n, a)| (n.as_str(), a.as_slice()))
+        .collect();
+    let title_angles = if planar {
+        format!("{name}: absolute link angles")
+    } else {
+        format!("{name}: joint coordinates")
+    };
+    let p = path("angles");
+    time_series(&p, &title_angles, t, &series, "angle [rad]", false)?;
+    written.push(p);
+    let error: Vec<f64> = tr
+        .tool
+        .iter()
+        .map(|x| {
+            x.iter()
+                .zip(&report.x_d)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect();
+    let p = path("tool-error");
+    time_series(
+        &p,
+        &format!("{name}: tool error |x − x_d|"),
+        t,
+        &[("|x − x_d| [m]", &error)],
+        "error [m]",
+        true,
+    )?;
+    written.push(p);
+    let p = path("energy");
+    time_series(
+        &p,
+        &format!("{name}: potential V and closed-loop energy E"),
+        t,
+        &[("V [J]", &tr.potential), ("E = ½|v|² + V [J]", &tr.energy)],
+        "energy [J]",
+        true,
+    )?;
+    written.push(p);
+    if tr.psi.iter().any(|&p| p != 0.0) || !tr.surface_curve.is_empty() {
+        let abs_psi: Vec<f64> = tr.psi.iter().map(|p| p.abs()).collect();
+        let p = path("constraint");
+        time_series(
+            &p,
+            &format!("{name}: constraint drift |Ψ(q(t))|"),
+            t,
+            &[("|Ψ|", &abs_psi)],
+            "|Ψ| [-]",
+            true,
+        )?;
+        written.push(p);
+    }
+    if !planar {
+        return Ok(written);
+    }
+
+    // the arm in the workspace
+    let polylines: Vec<Vec<[f64; 2]>> = tr
+        .joints
+        .iter()
+        .map(|poly| poly.iter().map(|p| [p[0], p[1]]).collect())
+        .collect();
+    let tool_path: Vec<[f64; 2]> = tr.tool.iter().map(|x| [x[0], x[1]]).collect();
+    let reach = polylines
+        .iter()
+        .flatten()
+        .chain(tr.surface_curve.iter())
+        .map(|p| p[0].abs().max(p[1].abs()))
+        .fold(0.0, f64::max);
+    let extent = (reach * 1.15).max(0.1);
+    let target = [report.x_d[0], report.x_d[1]];
+    let surface = (!tr.surface_curve.is_empty()).then_some(tr.surface_curve.as_slice());
+    let picks: Vec<usize> = (0..SNAPSHOTS)
+        .map(|k| k * (t.len() - 1) / (SNAPSHOTS - 1))
+        .collect();
+    let snaps: Vec<Vec<[f64; 2]>> = picks.iter().map(|&i| polylines[i].clone()).collect();
+    let times: Vec<f64> = picks.iter().map(|&i| t[i]).collect();
+    let p = path("arm");
+    arm_snapshots(
+        &p,
+        &format!("{name}: the arm at {SNAPSHOTS} instants"),
+        &snaps,
+        &times,
+        &tool_path,
+        target,
+        surface,
+        extent,
+    )?;
+    written.push(p);
+    let frames = FRAMES.min(t.len());
+    let picks: Vec<usize> = (0..frames)
+        .map(|k| k * (t.len() - 1) / (frames - 1).max(1))
+        .collect();
+    let snaps: Vec<Vec<[f64; 2]>> = picks.iter().map(|&i| polylines[i].clone()).collect();
+    let path_frames: Vec<[f64; 2]> = picks.iter().map(|&i| tool_path[i]).collect();
+    let p = path("animation");
+    arm_animation(&p, &snaps, &path_frames, target, surface, extent, 80)?;
+    written.push(p);
+
+    // the torus, for two-link arms
+    if dof == 2 {
+        let angle_path: Vec<[f64; 2]> = tr.q.iter().map(|q| [q[0], q[1]]).collect();
+        let eq: Vec<([f64; 2], String)> = report
+            .equilibria
+            .iter()
+            .map(|e| ([e.q[0], e.q[1]], label(e)))
+            .collect();
+        let p = path("torus-flat");
+        flat_torus(
+            &p,
+            &format!("{name}: trajectory on the torus (θ₁, θ₂)"),
+            &angle_path,
+            &eq,
+        )?;
+        written.push(p);
+        let p = path("torus-donut");
+        torus_donut(
+            &p,
+            &format!("{name}: trajectory on the embedded torus"),
+            &angle_path,
+            &eq,
+            2.0,
+            0.8,
+        )?;
+        written.push(p);
+    }
+    Ok(written)
+}
+
+/// Writes the basin-of-attraction map of a scenario as `dir/basins` (SVG and PNG).
+///
+/// # Errors
+/// A figure that cannot be drawn or written.
+pub fn write_basin_figure(map: &BasinMap, name: &str, dir: &Path) -> Result<PathBuf, FigureError> {
+    let labels: Vec<Vec<u8>> = map
+        .outcomes
+        .iter()
+        .map(|row| {
+            row.iter()
+                .map(|o| Outcome::ALL.iter().position(|x| x == o).unwrap_or(3) as u8)
+                .collect()
+        })
+        .collect();
+    let classes = [
+        ("elbow-up (x_d, θ₂ − θ₁ > 0)", RGBColor(46, 125, 200)),
+        ("elbow-down (x_d, θ₂ − θ₁ < 0)", RGBColor(235, 140, 40)),
+        ("spurious equilibrium", RGBColor(150, 40, 160)),
+        ("unsettled at the horizon", RGBColor(160, 160, 160)),
+    ];
+    let p = dir.join("basins");
+    basin_map(
+        &p,
+        &format!("{name}: where rest starts on the torus end"),
+        &labels,
+        &classes,
+        true,
+    )?;
+    Ok(p)
+}
