@@ -1,16 +1,40 @@
-//! Criterion benchmarks of the geometry and mechanics hot paths.
+//! Criterion benchmarks of the geometry, mechanics and control hot paths.
 //!
-//! Run with `cargo bench --bench covariant`. Inputs are seeded; figures go to BENCHMARKS.md with
-//! the command that produced them.
+//! Run with `cargo bench --bench covariant` (or a group, e.g. `-- forward_dynamics`). Inputs are
+//! seeded or taken from the Pinocchio fixtures, cycling over their reference states as the
+//! Pinocchio harness in `../shared/bench/pinocchio` does, so ratios against it compare like
+//! with like. Figures go to BENCHMARKS.md with the command that produced them.
 
-use covariant::geom::{LeviCivita, Metric};
+use covariant::control::{ConstrainedRegulator, Ellipsoid, Tool, ToolRegulator};
+use covariant::geom::integrate::{Method, SecondOrderSystem, integrate_with};
+use covariant::geom::{LeviCivita, Metric, Real};
 use covariant::mechanics::sample_models::{paper_arm, random_spatial};
-use covariant::mechanics::{Chain, Lagrangian};
+use covariant::mechanics::urdf::chain_from_urdf_str;
+use covariant::mechanics::{Chain, DynamicLagrangian, Lagrangian};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use nalgebra::{SVector, Vector3};
+use nalgebra::{Matrix2, SMatrix, SVector, Vector2, Vector3};
 use std::hint::black_box;
 
-fn state<const N: usize>(seed: u64) -> (SVector<f64, N>, SVector<f64, N>, SVector<f64, N>) {
+/// Reference states `(q, v, tau)` of a fixture.
+fn fixture_states<const N: usize>(json: &str) -> Vec<[SVector<f64, N>; 3]> {
+    let v: serde_json::Value = serde_json::from_str(json).expect("fixture JSON");
+    let vec = |x: &serde_json::Value| {
+        SVector::<f64, N>::from_iterator(
+            x.as_array()
+                .expect("array")
+                .iter()
+                .map(|e| e.as_f64().expect("number")),
+        )
+    };
+    v["states"]
+        .as_array()
+        .expect("states")
+        .iter()
+        .map(|s| [vec(&s["q"]), vec(&s["v"]), vec(&s["tau"])])
+        .collect()
+}
+
+fn seeded_states<const N: usize>(seed: u64, count: usize) -> Vec<[SVector<f64, N>; 3]> {
     let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
     let mut next = move || {
         s ^= s << 13;
@@ -18,43 +42,315 @@ fn state<const N: usize>(seed: u64) -> (SVector<f64, N>, SVector<f64, N>, SVecto
         s ^= s << 17;
         (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
     };
-    let q = SVector::from_fn(|_, _| 3.0 * next());
-    let v = SVector::from_fn(|_, _| 2.0 * next());
-    let tau = SVector::from_fn(|_, _| 5.0 * next());
-    (q, v, tau)
+    (0..count)
+        .map(|_| {
+            [
+                SVector::from_fn(|_, _| 3.0 * next()),
+                SVector::from_fn(|_, _| 2.0 * next()),
+                SVector::from_fn(|_, _| 5.0 * next()),
+            ]
+        })
+        .collect()
 }
 
-fn bench_chain<const N: usize>(c: &mut Criterion, name: &str, chain: Chain, gravity: Vector3<f64>) {
-    let sys = Lagrangian::<N>::new(chain, gravity).expect("valid chain");
-    let (q, v, tau) = state::<N>(42);
-    c.benchmark_group("metric")
-        .bench_function(BenchmarkId::from_parameter(name), |b| {
-            b.iter(|| sys.metric().matrix(black_box(&q)))
-        });
-    c.benchmark_group("gamma_vv")
-        .bench_function(BenchmarkId::from_parameter(name), |b| {
+/// Benchmarks `f` over the states in turn.
+fn cycle<const N: usize, R>(
+    c: &mut Criterion,
+    group: &str,
+    id: &str,
+    states: &[[SVector<f64, N>; 3]],
+    mut f: impl FnMut(&SVector<f64, N>, &SVector<f64, N>, &SVector<f64, N>) -> R,
+) {
+    c.benchmark_group(group)
+        .bench_function(BenchmarkId::from_parameter(id), |b| {
+            let mut i = 0;
             b.iter(|| {
-                LeviCivita::at(sys.metric(), black_box(&q)).map(|lc| lc.gamma_vv(black_box(&v)))
+                let [q, v, tau] = &states[i % states.len()];
+                i += 1;
+                f(black_box(q), black_box(v), black_box(tau))
             })
         });
-    c.benchmark_group("christoffel")
-        .bench_function(BenchmarkId::from_parameter(name), |b| {
-            b.iter(|| LeviCivita::at(sys.metric(), black_box(&q)).map(|lc| lc.christoffel()))
-        });
-    c.benchmark_group("forward_dynamics")
-        .bench_function(BenchmarkId::from_parameter(name), |b| {
-            b.iter(|| sys.forward_dynamics(black_box(&q), black_box(&v), black_box(&tau)))
-        });
 }
 
-fn chains(c: &mut Criterion) {
+/// Metric, Γ(v, v), Christoffel tensor, mass matrix and forward dynamics of one chain.
+fn chain_benches<const N: usize>(
+    c: &mut Criterion,
+    name: &str,
+    chain: Chain,
+    gravity: Vector3<f64>,
+    states: &[[SVector<f64, N>; 3]],
+) {
+    let sys = Lagrangian::<N>::new(chain, gravity).expect("valid chain");
+    cycle(c, "metric", name, states, |q, _, _| sys.metric().matrix(q));
+    cycle(c, "gamma_vv", name, states, |q, v, _| {
+        LeviCivita::at(sys.metric(), q).map(|lc| lc.gamma_vv(v))
+    });
+    cycle(c, "christoffel", name, states, |q, _, _| {
+        LeviCivita::at(sys.metric(), q).map(|lc| lc.christoffel())
+    });
+    cycle(c, "forward_dynamics", name, states, |q, v, tau| {
+        sys.forward_dynamics(q, v, tau)
+    });
+}
+
+/// The two-link arm's metric in relative angles, written by hand:
+/// G = [[A + C + 2B cos q₂, C + B cos q₂], [C + B cos q₂, C]].
+struct TwoLinkClosedForm {
+    a: f64,
+    b: f64,
+    c: f64,
+}
+
+impl TwoLinkClosedForm {
+    fn paper() -> Self {
+        let (m, l) = (1.0, 0.5);
+        let j = m * l * l / 12.0;
+        TwoLinkClosedForm {
+            a: j + 0.25 * m * l * l + m * l * l,
+            b: 0.5 * m * l * l,
+            c: j + 0.25 * m * l * l,
+        }
+    }
+
+    /// Hand-derived: the only first-kind symbols are Γ₁,₁₂ = Γ₁,₂₁ = Γ₁,₂₂ = h and Γ₂,₁₁ = −h with
+    /// h = −B sin q₂; the second kind is G⁻¹ times the first.
+    fn christoffel(&self, q: &Vector2<f64>) -> [Matrix2<f64>; 2] {
+        let (s, co) = q[1].sin_cos();
+        let h = -self.b * s;
+        let g11 = self.a + self.c + 2.0 * self.b * co;
+        let g12 = self.c + self.b * co;
+        let det = g11 * self.c - g12 * g12;
+        let (i11, i12, i22) = (self.c / det, -g12 / det, g11 / det);
+        // first kind: Γ₁ = [[0, h], [h, h]], Γ₂ = [[-h, 0], [0, 0]]
+        let g1 = Matrix2::new(-i12 * h, i11 * h, i11 * h, i11 * h);
+        let g2 = Matrix2::new(-i22 * h, i12 * h, i12 * h, i12 * h);
+        [g1, g2]
+    }
+
+    fn gamma_vv(&self, q: &Vector2<f64>, v: &Vector2<f64>) -> Vector2<f64> {
+        let (s, co) = q[1].sin_cos();
+        let h = -self.b * s;
+        let g11 = self.a + self.c + 2.0 * self.b * co;
+        let g12 = self.c + self.b * co;
+        let det = g11 * self.c - g12 * g12;
+        let f1 = h * (2.0 * v[0] * v[1] + v[1] * v[1]);
+        let f2 = -h * v[0] * v[0];
+        Vector2::new((self.c * f1 - g12 * f2) / det, (g11 * f2 - g12 * f1) / det)
+    }
+}
+
+impl Metric<2> for TwoLinkClosedForm {
+    #[inline]
+    fn matrix<T: Real>(&self, q: &SVector<T, 2>) -> SMatrix<T, 2, 2> {
+        let co = q[1].cos();
+        let g12 = co * self.b + self.c;
+        Matrix2::new(
+            co * (2.0 * self.b) + self.a + self.c,
+            g12,
+            g12,
+            T::from(self.c),
+        )
+    }
+}
+
+fn two_link_ad_vs_closed_form(c: &mut Criterion) {
+    let m = TwoLinkClosedForm::paper();
+    let states = seeded_states::<2>(2, 64);
+    cycle(c, "two_link_christoffel", "ad", &states, |q, _, _| {
+        LeviCivita::at(&m, q).map(|lc| lc.christoffel().second)
+    });
+    cycle(
+        c,
+        "two_link_christoffel",
+        "closed_form",
+        &states,
+        |q, _, _| m.christoffel(q),
+    );
+    cycle(c, "two_link_gamma_vv", "ad", &states, |q, v, _| {
+        LeviCivita::at(&m, q).map(|lc| lc.gamma_vv(v))
+    });
+    cycle(c, "two_link_gamma_vv", "closed_form", &states, |q, v, _| {
+        m.gamma_vv(q, v)
+    });
+}
+
+fn fixtures(c: &mut Criterion) {
     let planar_g = Vector3::new(0.0, -9.81, 0.0);
     let spatial_g = Vector3::new(0.0, 0.0, -9.81);
-    bench_chain::<2>(c, "planar2", paper_arm(), planar_g);
-    bench_chain::<3>(c, "spatial3", random_spatial(3, 3), spatial_g);
-    bench_chain::<7>(c, "spatial7", random_spatial(7, 7), spatial_g);
-    bench_chain::<20>(c, "spatial20", random_spatial(20, 20), spatial_g);
+    let load = |urdf: &str| chain_from_urdf_str(urdf).expect("fixture URDF");
+    let s2 = fixture_states::<2>(include_str!("../tests/data/pinocchio/planar2.json"));
+    let s6 = fixture_states::<6>(include_str!("../tests/data/pinocchio/spatial6.json"));
+    let s20 = fixture_states::<20>(include_str!("../tests/data/pinocchio/spatial20.json"));
+    let sys2 = Lagrangian::<2>::new(
+        load(include_str!("../tests/data/pinocchio/planar2.urdf")),
+        planar_g,
+    )
+    .expect("chain");
+    let sys6 = Lagrangian::<6>::new(
+        load(include_str!("../tests/data/pinocchio/spatial6.urdf")),
+        spatial_g,
+    )
+    .expect("chain");
+    let sys20 = Lagrangian::<20>::new(
+        load(include_str!("../tests/data/pinocchio/spatial20.urdf")),
+        spatial_g,
+    )
+    .expect("chain");
+    cycle(c, "fixture_forward_dynamics", "planar2", &s2, |q, v, t| {
+        sys2.forward_dynamics(q, v, t)
+    });
+    cycle(c, "fixture_forward_dynamics", "spatial6", &s6, |q, v, t| {
+        sys6.forward_dynamics(q, v, t)
+    });
+    cycle(
+        c,
+        "fixture_forward_dynamics",
+        "spatial20",
+        &s20,
+        |q, v, t| sys20.forward_dynamics(q, v, t),
+    );
+    cycle(c, "fixture_mass_matrix", "planar2", &s2, |q, _, _| {
+        sys2.mass_matrix(q)
+    });
+    cycle(c, "fixture_mass_matrix", "spatial6", &s6, |q, _, _| {
+        sys6.mass_matrix(q)
+    });
+    cycle(c, "fixture_mass_matrix", "spatial20", &s20, |q, _, _| {
+        sys20.mass_matrix(q)
+    });
+    cycle(c, "fixture_christoffel", "spatial20", &s20, |q, _, _| {
+        LeviCivita::at(sys20.metric(), q).map(|lc| lc.christoffel())
+    });
 }
 
-criterion_group!(benches, chains);
+/// Scaling over n of the metric, Γ(v, v), the Christoffel tensor and forward dynamics on the
+/// random spatial chains of `sample_models::random_spatial`.
+fn scaling(c: &mut Criterion) {
+    let g = Vector3::new(0.0, 0.0, -9.81);
+    chain_benches::<2>(
+        c,
+        "n02",
+        random_spatial(2, 2),
+        g,
+        &seeded_states::<2>(2, 16),
+    );
+    chain_benches::<3>(
+        c,
+        "n03",
+        random_spatial(3, 3),
+        g,
+        &seeded_states::<3>(3, 16),
+    );
+    chain_benches::<6>(
+        c,
+        "n06",
+        random_spatial(6, 6),
+        g,
+        &seeded_states::<6>(6, 16),
+    );
+    chain_benches::<7>(
+        c,
+        "n07",
+        random_spatial(7, 7),
+        g,
+        &seeded_states::<7>(7, 16),
+    );
+    chain_benches::<12>(
+        c,
+        "n12",
+        random_spatial(12, 12),
+        g,
+        &seeded_states::<12>(12, 16),
+    );
+    chain_benches::<20>(
+        c,
+        "n20",
+        random_spatial(20, 20),
+        g,
+        &seeded_states::<20>(20, 16),
+    );
+    // the run-time-sized path, for larger n
+    for n in [20usize, 40, 80] {
+        let sys = DynamicLagrangian::new(random_spatial(n, n as u64), g).expect("chain");
+        let q: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let v: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos()).collect();
+        let tau = vec![0.1; n];
+        c.benchmark_group("forward_dynamics_dyn")
+            .bench_function(BenchmarkId::from_parameter(n), |b| {
+                b.iter(|| sys.forward_dynamics(black_box(&q), black_box(&v), black_box(&tau)))
+            });
+    }
+}
+
+/// The paper's closed loops on the two-link arm.
+fn closed_loop(c: &mut Criterion) {
+    let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).expect("arm");
+    let tool = || Tool::<2, 2>::end_of_planar_arm(paper_arm()).expect("tool");
+    let reg = ToolRegulator::new(tool(), Vector2::new(0.0, 0.6), 40.0, 30.0).expect("regulator");
+    let ellipse = Ellipsoid::new(Vector2::zeros(), Vector2::new(0.3, 0.6)).expect("ellipse");
+    let ctrl = ConstrainedRegulator::new(reg, ellipse);
+    let sys = covariant::control::simulate::ClosedLoop::<2, 2, _, _> {
+        system: &arm,
+        controller: &ctrl,
+    };
+    let a = 0.3f64.acos();
+    let states: Vec<[Vector2<f64>; 3]> = (0..16)
+        .map(|k| {
+            let s = k as f64 / 16.0;
+            [
+                Vector2::new(-a + 0.3 * s, 2.0 * a - 0.2 * s),
+                Vector2::new(0.3 - s, 0.1 + 0.2 * s),
+                Vector2::zeros(),
+            ]
+        })
+        .collect();
+    cycle(
+        c,
+        "closed_loop_rhs",
+        "constrained_two_link",
+        &states,
+        |q, v, _| sys.acceleration(0.0, q, v),
+    );
+    let reg1 = ToolRegulator::new(tool(), Vector2::new(0.0, 0.6), 200.0, 30.0).expect("regulator");
+    let sys1 = covariant::control::simulate::ClosedLoop::<2, 2, _, _> {
+        system: &arm,
+        controller: &reg1,
+    };
+    cycle(
+        c,
+        "closed_loop_rhs",
+        "regulator_two_link",
+        &states,
+        |q, v, _| sys1.acceleration(0.0, q, v),
+    );
+    let mut group = c.benchmark_group("simulation_1");
+    group.sample_size(20);
+    group.bench_function("10s_rtol_1e-10", |b| {
+        b.iter(|| {
+            let mut end = Vector2::zeros();
+            integrate_with(
+                &sys1,
+                &Method::dopri5(1e-10),
+                0.0,
+                &Vector2::zeros(),
+                &Vector2::zeros(),
+                10.0,
+                None,
+                &mut |s| {
+                    end = *s.q1;
+                },
+            )
+            .map(|stats| (stats, end))
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    two_link_ad_vs_closed_form,
+    fixtures,
+    closed_loop,
+    scaling
+);
 criterion_main!(benches);

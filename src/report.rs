@@ -212,10 +212,10 @@ pub fn write_basin_figure(map: &BasinMap, name: &str, dir: &Path) -> Result<Path
         })
         .collect();
     let classes = [
-        ("elbow-up (x_d, θ₂ − θ₁ > 0)", RGBColor(46, 125, 200)),
-        ("elbow-down (x_d, θ₂ − θ₁ < 0)", RGBColor(235, 140, 40)),
-        ("spurious equilibrium", RGBColor(150, 40, 160)),
-        ("unsettled at the horizon", RGBColor(160, 160, 160)),
+        ("x_d, elbow up", RGBColor(46, 125, 200)),
+        ("x_d, elbow down", RGBColor(235, 140, 40)),
+        ("spurious", RGBColor(150, 40, 160)),
+        ("still moving", RGBColor(160, 160, 160)),
     ];
     let p = dir.join("basins");
     basin_map(
