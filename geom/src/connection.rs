@@ -64,7 +64,8 @@ pub struct LeviCivita<const N: usize> {
     chol: SMatrix<f64, N, N>,
 }
 
-/// `G(q)` and its partials `∂ₗG(q)` by `N` directional passes of first-order duals.
+/// `G(q)` and its partials `∂ₗG(q)` by `N` directional passes of first-order duals (the
+/// default of [`Metric::partials`]).
 #[inline]
 pub fn metric_partials<G: Metric<N> + ?Sized, const N: usize>(
     metric: &G,
@@ -92,7 +93,7 @@ impl<const N: usize> LeviCivita<N> {
     /// [`GeomError::NotPositiveDefinite`] or [`GeomError::NonFinite`] naming `q` if the metric is
     /// not a valid metric there.
     pub fn at<G: Metric<N> + ?Sized>(metric: &G, q: &SVector<f64, N>) -> Result<Self, GeomError> {
-        let (g, dg) = metric_partials(metric, q);
+        let (g, dg) = metric.partials(q);
         if !dg.iter().all(|m| m.iter().all(|x| x.is_finite())) {
             return Err(GeomError::NonFinite {
                 what: "metric derivative",

@@ -43,6 +43,17 @@ pub trait Metric<const N: usize> {
         Ok(g)
     }
 
+    /// `G(q)` and its coordinate partial derivatives `∂ₗG(q)` (`partials[l] = ∂ₗG`), the first
+    /// jet from which the Levi-Civita connection is built.
+    ///
+    /// The default differentiates [`Metric::matrix`] by `N` directional dual-number passes
+    /// ([`crate::connection::metric_partials`]). A metric with structure may override it with an
+    /// analytic form (the kinetic energy of a chain does); it must agree with the default, which
+    /// [`crate::testing::check_metric`] checks.
+    fn partials(&self, q: &SVector<f64, N>) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
+        crate::connection::metric_partials(self, q)
+    }
+
     /// `G(q)` and its lower Cholesky factor `L` (`G = L Lᵀ`), checked as [`Metric::at`].
     fn factor(
         &self,

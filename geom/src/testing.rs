@@ -20,7 +20,8 @@ pub struct MetricReport {
     pub asymmetry: f64,
     /// `max |G_f64(q) − re G_dual(q)|`: the generic code gives the same value on every scalar.
     pub scalar_mismatch: f64,
-    /// `max |∂G by AD − ∂G by central differences|`.
+    /// `max |∂G by AD − ∂G by central differences|`, and against [`Metric::partials`] if the
+    /// metric overrides it.
     pub derivative_error: f64,
     /// `max |Γᵏᵢⱼ − Γᵏⱼᵢ|`.
     pub torsion: f64,
@@ -68,14 +69,18 @@ pub fn check_metric<G: Metric<N> + ?Sized, const N: usize>(
     let asymmetry = (g - g.transpose()).amax();
     let lc = LeviCivita::at(metric, q)?;
     let (g_dual, dg) = metric_partials(metric, q);
-    let scalar_mismatch = (g - g_dual).amax();
+    // an overridden `Metric::partials` must agree with the AD default
+    let (g_own, dg_own) = metric.partials(q);
+    let scalar_mismatch = (g - g_dual).amax().max((g - g_own).amax());
     let mut derivative_error = 0.0f64;
     for (l, dgl) in dg.iter().enumerate() {
         let mut e = SVector::<f64, N>::zeros();
         e[l] = step;
         let fd: SMatrix<f64, N, N> =
             (metric.matrix(&(q + e)) - metric.matrix(&(q - e))) / (2.0 * step);
-        derivative_error = derivative_error.max((fd - dgl).amax());
+        derivative_error = derivative_error
+            .max((fd - dgl).amax())
+            .max((dg_own[l] - dgl).amax());
     }
     let gamma = lc.christoffel();
     let mut torsion = 0.0f64;

@@ -78,6 +78,19 @@ impl<const N: usize> KineticMetric<N> {
 impl<const N: usize> Metric<N> for KineticMetric<N> {
     #[inline]
     fn matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, N> {
-        self.mass_matrix_from(&self.links(q))
+        // The same arithmetic as `mass_matrix_from(&self.links(q))`, without the full link states.
+        let mut m = SMatrix::<T, N, N>::zeros();
+        self.chain
+            .mass_matrix_fixed::<T, N>(q.as_slice(), m.as_mut_slice());
+        m
+    }
+
+    /// `M(q)` and `∂ₖM(q)` analytically, from one kinematics pass
+    /// ([`crate::derivatives::mass_matrix_partials`]), instead of `N` dual-number passes; the
+    /// Christoffel symbols, `Γ(v, v)`, covariant derivatives and contact forces on the chain all
+    /// start from it (curvature, which needs `∂²M`, still differentiates [`Metric::matrix`]).
+    #[inline]
+    fn partials(&self, q: &SVector<f64, N>) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
+        crate::derivatives::mass_matrix_partials(&self.links(q))
     }
 }

@@ -25,6 +25,7 @@
 pub mod body;
 pub mod chain;
 pub mod charts;
+pub mod derivatives;
 pub mod dynamic;
 pub mod error;
 pub mod joint;

@@ -2,6 +2,7 @@
 //! (`tests/data/pinocchio`, see its README), the run-time-sized path and the command line.
 
 mod cli;
+mod derivatives;
 mod dynamic;
 mod fixtures;
 mod paper_arm;
