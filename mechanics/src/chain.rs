@@ -8,7 +8,7 @@
 use crate::body::RigidBody;
 use crate::error::MechanicsError;
 use crate::joint::{Joint, JointKind};
-use crate::spatial::{Force, Motion, SpatialInertia, axis_rotation};
+use crate::spatial::{Force, Motion, SpatialInertia};
 use covariant_geom::Real;
 use nalgebra::{Matrix3, Vector3};
 
@@ -35,11 +35,235 @@ pub struct Link {
 /// let j = 0.25 / 12.0;
 /// assert!((m[(0, 0)] - (j + 0.0625 + j + 0.5625)).abs() < 1e-12);
 /// ```
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone)]
 pub struct Chain {
     links: Vec<Link>,
+    /// Per-link constants of the recursions, derived from `links` when a link is pushed.
+    consts: Vec<LinkConst>,
     /// Name of the base (world) frame.
     pub base: String,
+}
+
+impl std::fmt::Debug for Chain {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Chain")
+            .field("links", &self.links)
+            .field("base", &self.base)
+            .finish()
+    }
+}
+
+impl PartialEq for Chain {
+    fn eq(&self, other: &Self) -> bool {
+        // `consts` is a function of `links`.
+        self.links == other.links && self.base == other.base
+    }
+}
+
+/// The constant data of one link that the recursions use, precomputed in `f64` when the link is
+/// pushed, so that the per-call work is only what depends on `q` (constants enter products as
+/// `T * f64`, which for dual numbers is also cheaper than lifting them first).
+///
+/// The recursion carries, for each link, the *aligned* frame `Gₖ = world_from_linkₖ · Uₖ`, where
+/// the constant rotation `Uₖ` maps `e_z` to the joint axis (`Uₖ e_z = axis`). In it the joint
+/// rotation is a rotation about `z`: with `Jₖ = G₍ₖ₋₁₎ Cₖ` the aligned frame before the joint
+/// moves (`Cₖ = U₍ₖ₋₁₎ᵀ R_place Uₖ`), `Gₖ = Jₖ Rz(qₖ)` costs a few products and the world joint
+/// axis is simply the third column of `Jₖ`. Body data are stored in the aligned axes.
+#[derive(Clone, Debug)]
+struct LinkConst {
+    kind: JointKind,
+    /// `Cₖ = U₍ₖ₋₁₎ᵀ R_place Uₖ` (`U₋₁ = 1`).
+    placement: Matrix3<f64>,
+    /// Origin of the joint frame in the previous link's aligned axes, `U₍ₖ₋₁₎ᵀ translation`.
+    translation: Vector3<f64>,
+    /// `Uₖᵀ`, to recover `world_from_link = Gₖ Uₖᵀ`.
+    unalign: Matrix3<f64>,
+    /// Body mass.
+    mass: f64,
+    /// Centre of mass in the link's aligned axes, `Uₖᵀ com`.
+    com: Vector3<f64>,
+    /// Inertia tensor about the centre of mass in the aligned axes, `Uₖᵀ I Uₖ`.
+    inertia: Matrix3<f64>,
+    /// Its lower Cholesky factor `L` (`L Lᵀ = Uₖᵀ I Uₖ`), if the tensor is positive definite
+    /// (as [`RigidBody::new`] ensures): `G I Gᵀ = (G L)(G L)ᵀ` is then cheaper to form.
+    inertia_factor: Option<Matrix3<f64>>,
+}
+
+/// A rotation `U` with third column the unit vector `a` (`U e_z = a`), the identity for
+/// `a = e_z` (Duff et al., "Building an orthonormal basis, revisited", 2017).
+fn aligning_rotation(a: &Vector3<f64>) -> Matrix3<f64> {
+    let sign = 1f64.copysign(a[2]);
+    let p = -1.0 / (sign + a[2]);
+    let b = a[0] * a[1] * p;
+    let x = Vector3::new(1.0 + sign * a[0] * a[0] * p, sign * b, -sign * a[0]);
+    let y = Vector3::new(b, sign + a[1] * a[1] * p, -a[1]);
+    Matrix3::from_columns(&[x, y, *a])
+}
+
+/// The lower Cholesky factor of a symmetric positive-definite `3 × 3` matrix, or `None`.
+fn cholesky3(a: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let mut l = Matrix3::zeros();
+    for j in 0..3 {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= l[(j, k)] * l[(j, k)];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return None;
+        }
+        let ljj = d.sqrt();
+        l[(j, j)] = ljj;
+        for i in (j + 1)..3 {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= l[(i, k)] * l[(j, k)];
+            }
+            l[(i, j)] = s / ljj;
+        }
+    }
+    Some(l)
+}
+
+/// The kinematic quantities of one link that the recursions carry and use.
+#[derive(Clone, Copy)]
+struct Kinematics<T: Real> {
+    /// The aligned frame `Gₖ = world_from_linkₖ Uₖ`.
+    aligned: Matrix3<T>,
+    /// The link frame's origin in the world.
+    position: Vector3<T>,
+    /// The joint's motion subspace (world, at the origin).
+    subspace: Motion<T>,
+    /// The link's spatial inertia about the world origin.
+    inertia: SpatialInertia<T>,
+    /// The link's centre of mass in the world.
+    com: Vector3<T>,
+    /// The rotational inertia about the centre of mass in world axes, upper triangle
+    /// `(0,0), (0,1), (0,2), (1,1), (1,2), (2,2)`.
+    central: [T; 6],
+}
+
+impl LinkConst {
+    /// The constants of a link pushed after a link whose aligning rotation is `prev_align`
+    /// (`U₍ₖ₋₁₎`, the identity at the base).
+    fn new(prev_align: &Matrix3<f64>, joint: &Joint, body: &RigidBody) -> Self {
+        let u = aligning_rotation(&joint.axis);
+        let ut = u.transpose();
+        let inertia = ut * body.inertia * u;
+        let inertia = (inertia + inertia.transpose()) * 0.5;
+        LinkConst {
+            kind: joint.kind,
+            placement: prev_align.transpose() * joint.rotation * u,
+            translation: prev_align.transpose() * joint.translation,
+            unalign: ut,
+            mass: body.mass,
+            com: ut * body.com,
+            inertia,
+            inertia_factor: cholesky3(&inertia),
+        }
+    }
+
+    /// `Uₖ`.
+    fn align(&self) -> Matrix3<f64> {
+        self.unalign.transpose()
+    }
+
+    /// The kinematics of this link from its parent's aligned frame and position `(g, pos)`;
+    /// `base` says the parent is the world frame itself (`g = 1`, `pos = 0`), which skips the
+    /// products with the identity.
+    #[inline(always)]
+    fn kinematics<T: Real>(
+        &self,
+        base: bool,
+        g: &Matrix3<T>,
+        pos: &Vector3<T>,
+        q: T,
+    ) -> Kinematics<T> {
+        let (j, p_joint) = if base {
+            (self.placement.map(T::from), self.translation.map(T::from))
+        } else {
+            (
+                mul_mc(g, &self.placement),
+                pos + mul_vc(g, &self.translation),
+            )
+        };
+        let z = Vector3::new(j[(0, 2)], j[(1, 2)], j[(2, 2)]);
+        let (aligned, position, subspace) = match self.kind {
+            JointKind::Revolute => {
+                // G = J Rz(q): the first two columns rotate, the axis column stays.
+                let (s, c) = q.sin_cos();
+                let x = Vector3::new(j[(0, 0)], j[(1, 0)], j[(2, 0)]);
+                let y = Vector3::new(j[(0, 1)], j[(1, 1)], j[(2, 1)]);
+                let g = Matrix3::from_columns(&[x * c + y * s, y * c - x * s, z]);
+                let v = p_joint.cross(&z);
+                (g, p_joint, Motion { w: z, v })
+            }
+            JointKind::Prismatic => (
+                j,
+                p_joint + z * q,
+                Motion {
+                    w: Vector3::zeros(),
+                    v: z,
+                },
+            ),
+        };
+        // Spatial inertia about the world origin: I_O = G I' Gᵀ + m (|c|² 1 − c cᵀ), h = m c,
+        // assembled on the upper triangle and mirrored.
+        let com = position + mul_vc(&aligned, &self.com);
+        let h = com.map(|x| x * self.mass);
+        let hc = h.dot(&com);
+        let g = &aligned;
+        // The upper triangle of G I' Gᵀ, entries (0,0), (0,1), (0,2), (1,1), (1,2), (2,2).
+        let rot = match &self.inertia_factor {
+            Some(l) => {
+                // B = G L (L lower triangular), G I' Gᵀ = B Bᵀ.
+                let b0 = Vector3::from_fn(|r, _| {
+                    g[(r, 0)] * l[(0, 0)] + g[(r, 1)] * l[(1, 0)] + g[(r, 2)] * l[(2, 0)]
+                });
+                let b1 = Vector3::from_fn(|r, _| g[(r, 1)] * l[(1, 1)] + g[(r, 2)] * l[(2, 1)]);
+                let b2 = Vector3::from_fn(|r, _| g[(r, 2)] * l[(2, 2)]);
+                let e = |r: usize, c: usize| b0[r] * b0[c] + b1[r] * b1[c] + b2[r] * b2[c];
+                [e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2)]
+            }
+            None => {
+                let a = mul_mc(g, &self.inertia);
+                let e = |r: usize, c: usize| {
+                    a[(r, 0)] * g[(c, 0)] + a[(r, 1)] * g[(c, 1)] + a[(r, 2)] * g[(c, 2)]
+                };
+                [e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2)]
+            }
+        };
+        let i00 = rot[0] - h[0] * com[0] + hc;
+        let i01 = rot[1] - h[0] * com[1];
+        let i02 = rot[2] - h[0] * com[2];
+        let i11 = rot[3] - h[1] * com[1] + hc;
+        let i12 = rot[4] - h[1] * com[2];
+        let i22 = rot[5] - h[2] * com[2] + hc;
+        let i = Matrix3::new(i00, i01, i02, i01, i11, i12, i02, i12, i22);
+        Kinematics {
+            aligned,
+            position,
+            subspace,
+            inertia: SpatialInertia {
+                m: T::from(self.mass),
+                h,
+                i,
+            },
+            com,
+            central: rot,
+        }
+    }
+}
+
+/// `a b` for a scalar matrix `a` and a constant `b`.
+#[inline(always)]
+fn mul_mc<T: Real>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
+    Matrix3::from_fn(|i, j| a[(i, 0)] * b[(0, j)] + a[(i, 1)] * b[(1, j)] + a[(i, 2)] * b[(2, j)])
+}
+
+/// `a v` for a scalar matrix `a` and a constant `v`.
+#[inline(always)]
+fn mul_vc<T: Real>(a: &Matrix3<T>, v: &Vector3<f64>) -> Vector3<T> {
+    Vector3::from_fn(|i, _| a[(i, 0)] * v[0] + a[(i, 1)] * v[1] + a[(i, 2)] * v[2])
 }
 
 /// The kinematic state of one link at a configuration: its world pose, the world motion subspace
@@ -60,6 +284,7 @@ pub struct LinkState<T: Real> {
 
 impl<T: Real> LinkState<T> {
     /// A zeroed state (scratch initializer).
+    #[inline(always)]
     pub fn zero() -> Self {
         LinkState {
             rotation: Matrix3::zeros(),
@@ -71,9 +296,114 @@ impl<T: Real> LinkState<T> {
     }
 }
 
-#[inline]
-fn lift3<T: Real>(m: &Matrix3<f64>) -> Matrix3<T> {
-    m.map(T::from)
+/// The base acceleration of the Newton-Euler recursion: `−gravity` (gravity as a fictitious
+/// upward acceleration of the base).
+#[inline(always)]
+fn gravity_acceleration<T: Real>(gravity: &Vector3<f64>) -> Motion<T> {
+    Motion {
+        w: Vector3::zeros(),
+        v: -gravity.map(T::from),
+    }
+}
+
+/// One forward step of the Newton-Euler recursion for a link with subspace `s` and inertia
+/// `inertia`, joint velocity `qd` and acceleration `qdd`: updates the link velocity `vel` and
+/// acceleration `acc` from the parent's and returns the link's net force `I a + v ×* I v`.
+#[inline(always)]
+fn rnea_step<T: Real>(
+    s: &Motion<T>,
+    inertia: &SpatialInertia<T>,
+    qd: T,
+    qdd: Option<T>,
+    vel: &mut Motion<T>,
+    acc: &mut Motion<T>,
+) -> Force<T> {
+    let sv = Motion {
+        w: s.w * qd,
+        v: s.v * qd,
+    };
+    *vel = Motion {
+        w: vel.w + sv.w,
+        v: vel.v + sv.v,
+    };
+    let mut a_k = *acc;
+    if let Some(qdd) = qdd {
+        a_k = a_k.add_scaled(s, qdd);
+    }
+    let c = vel.cross(&sv);
+    *acc = Motion {
+        w: a_k.w + c.w,
+        v: a_k.v + c.v,
+    };
+    let h = inertia.apply(vel);
+    inertia.apply(acc).add(&vel.cross_force(&h))
+}
+
+/// [`rnea_step`] about the centre of mass: the same force (to rounding) from the link's mass,
+/// centre of mass `c` and central rotational inertia `I_c` (world axes), which is cheaper than
+/// applying the spatial inertia at the origin twice:
+/// `f = m a_c`, `n_O = I_c α + ω × I_c ω + c × f`, with `a_c = a_O + α × c + ω × (v_O + ω × c)`
+/// the classical acceleration of the centre of mass. `base` (the parent is the fixed world, at
+/// rest) skips the velocity product `v × S q̇`, which is then exactly zero.
+#[inline(always)]
+fn rnea_step_central<T: Real>(
+    kin: &Kinematics<T>,
+    qd: T,
+    base: bool,
+    vel: &mut Motion<T>,
+    acc: &mut Motion<T>,
+) -> Force<T> {
+    let s = &kin.subspace;
+    let sv = Motion {
+        w: s.w * qd,
+        v: s.v * qd,
+    };
+    if base {
+        *vel = sv;
+    } else {
+        *vel = Motion {
+            w: vel.w + sv.w,
+            v: vel.v + sv.v,
+        };
+        let c = vel.cross(&sv);
+        *acc = Motion {
+            w: acc.w + c.w,
+            v: acc.v + c.v,
+        };
+    }
+    let (w, alpha, c) = (&vel.w, &acc.w, &kin.com);
+    let v_c = vel.v + w.cross(c);
+    let a_c = acc.v + alpha.cross(c) + w.cross(&v_c);
+    let f = a_c * kin.inertia.m;
+    let i = &kin.central;
+    let ic = |x: &Vector3<T>| {
+        Vector3::new(
+            i[0] * x[0] + i[1] * x[1] + i[2] * x[2],
+            i[1] * x[0] + i[3] * x[1] + i[4] * x[2],
+            i[2] * x[0] + i[4] * x[1] + i[5] * x[2],
+        )
+    };
+    let n = ic(alpha) + w.cross(&ic(w)) + c.cross(&f);
+    Force { n, f }
+}
+
+/// Column (and row) `j` of the composite-rigid-body mass matrix: `Mᵢⱼ = Mⱼᵢ = Sᵢ · (Iᶜⱼ Sⱼ)` for
+/// `i ≤ j`, with `composite` the composite inertia of links `j..n` and `sub(i)` the subspace of
+/// joint `i`.
+#[inline(always)]
+fn crba_column<'a, T: Real + 'a>(
+    composite: &SpatialInertia<T>,
+    j: usize,
+    sub: impl Fn(usize) -> &'a Motion<T>,
+    m: &mut [T],
+    n: usize,
+) {
+    let f = composite.apply(sub(j));
+    for i in 0..=j {
+        let mij = sub(i).dot(&f);
+        m[i * n + j] = mij;
+        m[j * n + i] = mij;
+    }
 }
 
 impl Chain {
@@ -81,12 +411,18 @@ impl Chain {
     pub fn new(base: &str) -> Self {
         Chain {
             links: Vec::new(),
+            consts: Vec::new(),
             base: base.into(),
         }
     }
 
     /// Appends a link moved by `joint`.
     pub fn push(&mut self, name: &str, joint: Joint, body: RigidBody) -> &mut Self {
+        let prev_align = self
+            .consts
+            .last()
+            .map_or_else(Matrix3::identity, LinkConst::align);
+        self.consts.push(LinkConst::new(&prev_align, &joint, &body));
         self.links.push(Link {
             name: name.into(),
             joint,
@@ -145,43 +481,21 @@ impl Chain {
     pub fn forward_kinematics<T: Real>(&self, q: &[T], out: &mut [LinkState<T>]) {
         debug_assert_eq!(q.len(), self.dof());
         debug_assert_eq!(out.len(), self.dof());
-        let mut rot = Matrix3::<T>::identity();
+        let n = self.consts.len().min(q.len()).min(out.len());
+        let mut g = Matrix3::<T>::identity();
         let mut pos = Vector3::<T>::zeros();
-        for (k, link) in self.links.iter().enumerate() {
-            let j = &link.joint;
-            let r_joint = rot * lift3::<T>(&j.rotation);
-            let p_joint = pos + rot * j.translation.map(T::from);
-            let z = r_joint * j.axis.map(T::from);
-            let (r_link, p_link, s) = match j.kind {
-                JointKind::Revolute => (
-                    r_joint * axis_rotation(&j.axis_skew, &j.axis_skew2, q[k]),
-                    p_joint,
-                    Motion {
-                        w: z,
-                        v: p_joint.cross(&z),
-                    },
-                ),
-                JointKind::Prismatic => (
-                    r_joint,
-                    p_joint + z * q[k],
-                    Motion {
-                        w: Vector3::zeros(),
-                        v: z,
-                    },
-                ),
-            };
-            let b = &link.body;
-            let com = p_link + r_link * b.com.map(T::from);
-            let i_c = r_link * lift3::<T>(&b.inertia) * r_link.transpose();
+        for k in 0..n {
+            let c = &self.consts[k];
+            let kin = c.kinematics(k == 0, &g, &pos, q[k]);
+            g = kin.aligned;
+            pos = kin.position;
             out[k] = LinkState {
-                rotation: r_link,
-                position: p_link,
-                subspace: s,
-                inertia: SpatialInertia::from_body(T::from(b.mass), &com, &i_c),
-                com,
+                rotation: mul_mc(&kin.aligned, &c.unalign),
+                position: kin.position,
+                subspace: kin.subspace,
+                inertia: kin.inertia,
+                com: kin.com,
             };
-            rot = r_link;
-            pos = p_link;
         }
     }
 
@@ -196,18 +510,12 @@ impl Chain {
     ) {
         let n = self.dof();
         debug_assert!(links.len() == n && composite.len() == n && m.len() == n * n);
+        let (links, composite, m) = (&links[..n], &mut composite[..n], &mut m[..n * n]);
         let mut acc = SpatialInertia::zero();
         for j in (0..n).rev() {
             acc = acc.add(&links[j].inertia);
             composite[j] = acc;
-        }
-        for j in 0..n {
-            let f = composite[j].apply(&links[j].subspace);
-            for i in 0..=j {
-                let mij = links[i].subspace.dot(&f);
-                m[i * n + j] = mij;
-                m[j * n + i] = mij;
-            }
+            crba_column(&acc, j, |i| &links[i].subspace, m, n);
         }
     }
 
@@ -225,38 +533,102 @@ impl Chain {
     ) {
         let n = self.dof();
         debug_assert!(links.len() == n && v.len() == n && forces.len() == n && tau.len() == n);
+        let (links, v, forces, tau) = (&links[..n], &v[..n], &mut forces[..n], &mut tau[..n]);
         let mut vel = Motion::<T>::zero();
-        let mut acc = Motion {
-            w: Vector3::zeros(),
-            v: -gravity.map(T::from),
-        };
-        for k in 0..n {
-            let s = &links[k].subspace;
-            let sv = Motion {
-                w: s.w * v[k],
-                v: s.v * v[k],
-            };
-            vel = Motion {
-                w: vel.w + sv.w,
-                v: vel.v + sv.v,
-            };
-            let mut a_k = Motion { w: acc.w, v: acc.v };
-            if let Some(a) = a {
-                a_k = a_k.add_scaled(s, a[k]);
+        let mut acc = gravity_acceleration(gravity);
+        match a {
+            Some(a) => {
+                let a = &a[..n];
+                for k in 0..n {
+                    let l = &links[k];
+                    forces[k] = rnea_step(
+                        &l.subspace,
+                        &l.inertia,
+                        v[k],
+                        Some(a[k]),
+                        &mut vel,
+                        &mut acc,
+                    );
+                }
             }
-            let c = vel.cross(&sv);
-            acc = Motion {
-                w: a_k.w + c.w,
-                v: a_k.v + c.v,
-            };
-            let inertia = &links[k].inertia;
-            let h = inertia.apply(&vel);
-            forces[k] = inertia.apply(&acc).add(&vel.cross_force(&h));
+            None => {
+                for k in 0..n {
+                    let l = &links[k];
+                    forces[k] = rnea_step(&l.subspace, &l.inertia, v[k], None, &mut vel, &mut acc);
+                }
+            }
         }
         let mut fc = Force::<T>::zero();
         for k in (0..n).rev() {
             fc = fc.add(&forces[k]);
             tau[k] = links[k].subspace.dot(&fc);
+        }
+    }
+
+    /// The mass matrix of an `N`-link chain at `q` (forward kinematics and the
+    /// composite-rigid-body algorithm), with stack scratch holding only what the recursion needs.
+    /// Writes `m` (`N × N`, either storage order). The chain must have `N` links.
+    #[inline]
+    pub(crate) fn mass_matrix_fixed<T: Real, const N: usize>(&self, q: &[T], m: &mut [T]) {
+        debug_assert!(self.consts.len() == N && q.len() == N && m.len() == N * N);
+        let (consts, q, m) = (&self.consts[..N], &q[..N], &mut m[..N * N]);
+        let mut sub = [Motion::<T>::zero(); N];
+        let mut inertia = [SpatialInertia::<T>::zero(); N];
+        let mut g = Matrix3::<T>::identity();
+        let mut pos = Vector3::<T>::zeros();
+        for k in 0..N {
+            let state = consts[k].kinematics(k == 0, &g, &pos, q[k]);
+            g = state.aligned;
+            pos = state.position;
+            sub[k] = state.subspace;
+            inertia[k] = state.inertia;
+        }
+        let mut acc = SpatialInertia::zero();
+        for j in (0..N).rev() {
+            acc = acc.add(&inertia[j]);
+            crba_column(&acc, j, |i| &sub[i], m, N);
+        }
+    }
+
+    /// The mass matrix `M(q)` (into `m`) and the bias torque `C(q, v) v + dU(q)` of gravity
+    /// `gravity` (into `bias`) of an `N`-link chain, from one kinematics pass shared by the
+    /// composite-rigid-body and Newton-Euler recursions. The same arithmetic as
+    /// [`Chain::forward_kinematics`], [`Chain::crba`] and [`Chain::rnea`] with `a = None`.
+    #[inline]
+    pub(crate) fn dynamics_fixed<T: Real, const N: usize>(
+        &self,
+        q: &[T],
+        v: &[T],
+        gravity: &Vector3<f64>,
+        m: &mut [T],
+        bias: &mut [T],
+    ) {
+        debug_assert!(self.consts.len() == N && q.len() == N && v.len() == N);
+        debug_assert!(m.len() == N * N && bias.len() == N);
+        let (consts, q, v) = (&self.consts[..N], &q[..N], &v[..N]);
+        let (m, bias) = (&mut m[..N * N], &mut bias[..N]);
+        let mut sub = [Motion::<T>::zero(); N];
+        let mut inertia = [SpatialInertia::<T>::zero(); N];
+        let mut forces = [Force::<T>::zero(); N];
+        let mut g = Matrix3::<T>::identity();
+        let mut pos = Vector3::<T>::zeros();
+        let mut vel = Motion::<T>::zero();
+        let mut acc = gravity_acceleration(gravity);
+        for k in 0..N {
+            let state = consts[k].kinematics(k == 0, &g, &pos, q[k]);
+            g = state.aligned;
+            pos = state.position;
+            forces[k] = rnea_step_central(&state, v[k], k == 0, &mut vel, &mut acc);
+            sub[k] = state.subspace;
+            inertia[k] = state.inertia;
+        }
+        let mut composite = SpatialInertia::zero();
+        let mut fc = Force::<T>::zero();
+        for j in (0..N).rev() {
+            fc = fc.add(&forces[j]);
+            bias[j] = sub[j].dot(&fc);
+            composite = composite.add(&inertia[j]);
+            crba_column(&composite, j, |i| &sub[i], m, N);
         }
     }
 

@@ -219,9 +219,16 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> Result<(SMatrix<f64, N, N>, SVector<f64, N>), MechanicsError> {
-        let links = self.metric.links(q);
-        let m = self.metric.mass_matrix_from(&links);
-        let bias = self.rnea(&links, v, None, &self.gravity) + self.extra.differential(q).1;
+        let mut m = SMatrix::<f64, N, N>::zeros();
+        let mut bias = SVector::<f64, N>::zeros();
+        self.chain().dynamics_fixed::<f64, N>(
+            q.as_slice(),
+            v.as_slice(),
+            &self.gravity,
+            m.as_mut_slice(),
+            bias.as_mut_slice(),
+        );
+        let bias = bias + self.extra.differential(q).1;
         let l = covariant_geom::metric::check_spd(&m, q)?;
         Ok((l, bias))
     }

@@ -35,13 +35,21 @@ pub struct SpatialInertia<T: Real> {
     pub i: Matrix3<T>,
 }
 
+/// The zero vector, built from its entries (`Vector3::zeros` goes through an iterator, which
+/// leaves scalar stores that the copies of a zero-filled scratch array then fail to forward).
+#[inline(always)]
+fn zero3<T: Real>() -> Vector3<T> {
+    let z = T::zero();
+    Vector3::new(z, z, z)
+}
+
 impl<T: Real> Motion<T> {
     /// The zero motion.
-    #[inline]
+    #[inline(always)]
     pub fn zero() -> Self {
         Motion {
-            w: Vector3::zeros(),
-            v: Vector3::zeros(),
+            w: zero3(),
+            v: zero3(),
         }
     }
     /// `self × m` (motion cross motion).
@@ -77,11 +85,11 @@ impl<T: Real> Motion<T> {
 
 impl<T: Real> Force<T> {
     /// The zero force.
-    #[inline]
+    #[inline(always)]
     pub fn zero() -> Self {
         Force {
-            n: Vector3::zeros(),
-            f: Vector3::zeros(),
+            n: zero3(),
+            f: zero3(),
         }
     }
     /// Sum of two forces.
@@ -96,12 +104,13 @@ impl<T: Real> Force<T> {
 
 impl<T: Real> SpatialInertia<T> {
     /// The zero inertia.
-    #[inline]
+    #[inline(always)]
     pub fn zero() -> Self {
+        let z = T::zero();
         SpatialInertia {
-            m: T::zero(),
-            h: Vector3::zeros(),
-            i: Matrix3::zeros(),
+            m: z,
+            h: zero3(),
+            i: Matrix3::new(z, z, z, z, z, z, z, z, z),
         }
     }
     /// The inertia of a body of mass `m` with centre of mass `c` (world) and rotational inertia
