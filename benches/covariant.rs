@@ -7,7 +7,7 @@
 
 use covariant::control::{ConstrainedRegulator, Ellipsoid, Tool, ToolRegulator};
 use covariant::geom::integrate::{Method, SecondOrderSystem, integrate_with};
-use covariant::geom::{LeviCivita, Metric, Real};
+use covariant::geom::{Christoffel, LeviCivita, Metric, Real};
 use covariant::mechanics::sample_models::{paper_arm, random_spatial};
 use covariant::mechanics::urdf::chain_from_urdf_str;
 use covariant::mechanics::{Chain, DynamicLagrangian, Lagrangian};
@@ -72,6 +72,24 @@ fn cycle<const N: usize, R>(
         });
 }
 
+/// The full Christoffel tensor (both kinds) at `q`, written into `out`, which is then treated as
+/// read (`black_box`), so that the whole tensor must be computed; only the status is returned.
+fn christoffel_into<G: Metric<N>, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    out: &mut Christoffel<N>,
+) -> bool {
+    let ok = match &LeviCivita::at(metric, q) {
+        Ok(lc) => {
+            lc.christoffel_into(out);
+            true
+        }
+        Err(_) => false,
+    };
+    black_box(&mut *out);
+    ok
+}
+
 /// Metric, Γ(v, v), Christoffel tensor, mass matrix and forward dynamics of one chain.
 fn chain_benches<const N: usize>(
     c: &mut Criterion,
@@ -85,8 +103,9 @@ fn chain_benches<const N: usize>(
     cycle(c, "gamma_vv", name, states, |q, v, _| {
         LeviCivita::at(sys.metric(), q).map(|lc| lc.gamma_vv(v))
     });
+    let mut out = Christoffel::zeros();
     cycle(c, "christoffel", name, states, |q, _, _| {
-        LeviCivita::at(sys.metric(), q).map(|lc| lc.christoffel())
+        christoffel_into(sys.metric(), q, &mut out)
     });
     cycle(c, "forward_dynamics", name, states, |q, v, tau| {
         sys.forward_dynamics(q, v, tau)
@@ -218,8 +237,9 @@ fn fixtures(c: &mut Criterion) {
     cycle(c, "fixture_mass_matrix", "spatial20", &s20, |q, _, _| {
         sys20.mass_matrix(q)
     });
+    let mut out = Christoffel::zeros();
     cycle(c, "fixture_christoffel", "spatial20", &s20, |q, _, _| {
-        LeviCivita::at(sys20.metric(), q).map(|lc| lc.christoffel())
+        christoffel_into(sys20.metric(), q, &mut out)
     });
 }
 

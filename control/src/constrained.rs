@@ -13,7 +13,7 @@
 //! the preimages of `x_d`; where it fails there are spurious constrained equilibria (see the
 //! equilibrium analysis). In torque form `τ = dU + G u`.
 
-use crate::contact::{Contact, Stabilization, contact_with};
+use crate::contact::{Contact, Stabilization, contact_from_jet};
 use crate::error::ControlError;
 use crate::regulator::ToolRegulator;
 use crate::surface::{Surface, ToolConstraint};
@@ -85,11 +85,31 @@ impl<const N: usize, const D: usize, S: Surface<D>> ConstrainedRegulator<N, D, S
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> Result<(SVector<f64, N>, Contact<N>), ControlError> {
-        let lc = LeviCivita::at(system.metric(), q)?;
-        let c = contact_with(&lc, &self.constraint(), v, &self.stabilization)?;
-        let grad_v = lc.sharp(&self.regulator.potential_differential(q));
-        let u = c.normal_force - c.tangent_part(v) * self.regulator.k - c.tangent_part(&grad_v);
+        let (u, c, _) = self.acceleration_with_connection(system, q, v)?;
         Ok((u, c))
+    }
+
+    /// [`ConstrainedRegulator::acceleration`] and the Levi-Civita connection at `q` it used.
+    ///
+    /// The connection comes from the analytic `∂M` of one kinematics pass, and the constraint's
+    /// Hessian from the tool's jet ([`ToolConstraint::jet_from`]), so no second-order dual
+    /// numbers run through the kinematics.
+    ///
+    /// # Errors
+    /// As [`ConstrainedRegulator::acceleration`].
+    pub fn acceleration_with_connection<P: ScalarField<N>>(
+        &self,
+        system: &Lagrangian<N, P>,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<(SVector<f64, N>, Contact<N>, LeviCivita<N>), ControlError> {
+        let lc = LeviCivita::at(system.metric(), q)?;
+        let tool = self.regulator.tool.jet(q, v);
+        let jet = self.constraint().jet_from(&tool, v);
+        let c = contact_from_jet(&lc, &jet, v, &self.stabilization)?;
+        let grad_v = lc.sharp(&self.regulator.potential_differential_from(&tool, q));
+        let u = c.normal_force - c.tangent_part(v) * self.regulator.k - c.tangent_part(&grad_v);
+        Ok((u, c, lc))
     }
 
     /// The joint torque `τ = dU + G u`.

@@ -64,6 +64,17 @@ impl<const N: usize> Contact<N> {
     }
 }
 
+/// `Ψ(q)`, `dΨ(q)` and `∇²Ψ(q) v` of a scalar constraint at `q` along `v`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConstraintJet<const N: usize> {
+    /// `Ψ(q)`.
+    pub value: f64,
+    /// `dΨ(q)` (a covector, the coordinate gradient).
+    pub differential: SVector<f64, N>,
+    /// The coordinate Hessian applied to `v`, `∇²Ψ(q) v` (`(∂ᵢ∂ⱼΨ) vʲ`).
+    pub hessian_v: SVector<f64, N>,
+}
+
 /// Smallest `|grad_g Ψ|_g` for which the contact force is defined (as
 /// [`LevelSet`](covariant_geom::LevelSet)'s default gradient tolerance).
 pub const GRADIENT_TOL: f64 = 1e-10;
@@ -82,10 +93,37 @@ pub fn contact_with<F, const N: usize>(
 where
     F: SmoothMap<N, 1> + ?Sized,
 {
+    let (value, jac, hess) = second_jet(psi, lc.point());
+    let jet = ConstraintJet {
+        value: value[0],
+        differential: jac.transpose(),
+        hessian_v: hess[0] * v,
+    };
+    contact_from_jet(lc, &jet, v, stabilization)
+}
+
+/// The contact force of Theorem 3.3 from the constraint's jet at `(q, v)` (computed by the
+/// caller, e.g. analytically through the tool's kinematics by
+/// [`ToolConstraint::jet_from`](crate::ToolConstraint::jet_from)):
+///
+/// ```text
+/// λ = −(g(D_v grad Ψ, v) + 2α Ψ' + β² Ψ) / |grad Ψ|²,   D_v grad Ψ = G⁻¹(∇²Ψ v − (D_v G) grad Ψ) + Γ(v, grad Ψ).
+/// ```
+///
+/// # Errors
+/// As [`contact_with`].
+pub fn contact_from_jet<const N: usize>(
+    lc: &LeviCivita<N>,
+    jet: &ConstraintJet<N>,
+    v: &SVector<f64, N>,
+    stabilization: &Stabilization,
+) -> Result<Contact<N>, ControlError> {
     let q = lc.point();
-    let (value, jac, hess) = second_jet(psi, q);
-    let differential: SVector<f64, N> = jac.transpose();
-    if !(value[0].is_finite() && differential.iter().all(|x| x.is_finite())) {
+    let (value, differential) = (jet.value, jet.differential);
+    if !(value.is_finite()
+        && differential.iter().all(|x| x.is_finite())
+        && jet.hessian_v.iter().all(|x| x.is_finite()))
+    {
         return Err(GeomError::NonFinite {
             what: "constraint",
             q: q.iter().copied().collect(),
@@ -106,16 +144,16 @@ where
     for (l, dgl) in lc.partials().iter().enumerate() {
         dvg += dgl * v[l];
     }
-    let derivative = lc.sharp(&(hess[0] * v - dvg * gradient));
+    let derivative = lc.sharp(&(jet.hessian_v - dvg * gradient));
     let covariant_derivative = derivative + lc.gamma(v, &gradient);
     let psi_dot = differential.dot(v);
     let curvature_term = (lc.metric() * covariant_derivative).dot(v);
     let lambda = (-curvature_term
         - 2.0 * stabilization.alpha * psi_dot
-        - stabilization.beta * stabilization.beta * value[0])
+        - stabilization.beta * stabilization.beta * value)
         / gradient_norm2;
     Ok(Contact {
-        psi: value[0],
+        psi: value,
         psi_dot,
         differential,
         gradient,

@@ -18,10 +18,10 @@
 //! spurious equilibria; the equilibrium analysis of this crate finds and classifies them.
 
 use crate::error::ControlError;
-use crate::tool::Tool;
+use crate::tool::{Tool, ToolJet};
 use covariant_geom::{Real, ScalarField, SmoothMap};
 use covariant_mechanics::Lagrangian;
-use nalgebra::SVector;
+use nalgebra::{SMatrix, SVector};
 
 /// A posture term `V_p(q) = Σᵢ kᵢ (1 − cos(qᵢ − qᵢ*))` on revolute joint coordinates: the
 /// Lyapunov variant of the paper's abstract. For the two-link arm in relative angles,
@@ -134,6 +134,24 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
     /// The differential `dV = k₁ dxᵀ (x − x_d)` (+ `dV_p`), a covector.
     pub fn potential_differential(&self, q: &SVector<f64, N>) -> SVector<f64, N> {
         let (x, j) = self.tool.value_and_jacobian(q);
+        self.differential_at(q, &x, &j)
+    }
+
+    /// [`ToolRegulator::potential_differential`] from the tool's jet at `q` (already computed).
+    pub fn potential_differential_from(
+        &self,
+        tool: &ToolJet<N, D>,
+        q: &SVector<f64, N>,
+    ) -> SVector<f64, N> {
+        self.differential_at(q, &tool.position, &tool.jacobian)
+    }
+
+    fn differential_at(
+        &self,
+        q: &SVector<f64, N>,
+        x: &SVector<f64, D>,
+        j: &SMatrix<f64, D, N>,
+    ) -> SVector<f64, N> {
         let dv = j.transpose() * (x - self.target) * self.k1;
         match &self.posture {
             Some(p) => dv + p.differential(q),

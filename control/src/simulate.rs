@@ -29,6 +29,24 @@ pub trait Controller<const N: usize, const D: usize> {
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, ControlError>;
 
+    /// The closed-loop acceleration `q'' = M⁻¹(τ(q, v) − C(q, v) v − dU(q))`.
+    ///
+    /// The default runs [`Controller::torque`] and the plant's forward dynamics. The built-in
+    /// laws override it with the same quantity computed in fewer kinematics passes (their
+    /// potential compensation `dU` cancels the plant's exactly); the tests check that both agree.
+    ///
+    /// # Errors
+    /// As [`Controller::torque`] and the forward dynamics.
+    fn acceleration<P: ScalarField<N>>(
+        &self,
+        system: &Lagrangian<N, P>,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, ControlError> {
+        let tau = self.torque(system, q, v)?;
+        Ok(system.forward_dynamics(q, v, &tau)?)
+    }
+
     /// The tool regulator (tool map, target, potential `V`, gains).
     fn regulator(&self) -> &ToolRegulator<N, D>;
 
@@ -48,6 +66,18 @@ impl<const N: usize, const D: usize> Controller<N, D> for ToolRegulator<N, D> {
     ) -> Result<SVector<f64, N>, ControlError> {
         Ok(ToolRegulator::torque(self, system, q, v))
     }
+    /// `q'' = −k v − M⁻¹ (C(q, v) v + dV)`: the gravity compensation cancels the plant's
+    /// potential, so one dynamics pass without gravity and the tool Jacobian suffice.
+    fn acceleration<P: ScalarField<N>>(
+        &self,
+        system: &Lagrangian<N, P>,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, ControlError> {
+        let (m, cv) = system.mass_factor_and_coriolis(q, v)?;
+        let dv = self.potential_differential(q);
+        Ok(-(v * self.k) - m.solve(&(cv + dv)))
+    }
     fn regulator(&self) -> &ToolRegulator<N, D> {
         self
     }
@@ -64,6 +94,20 @@ impl<const N: usize, const D: usize, S: Surface<D>> Controller<N, D>
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, ControlError> {
         ConstrainedRegulator::torque(self, system, q, v)
+    }
+    /// `q'' = u − Γ(v, v)` with `u` of [`ConstrainedRegulator::acceleration`]: the torque
+    /// `dU + G u` makes the plant's equation `D q'/dt = u`.
+    fn acceleration<P: ScalarField<N>>(
+        &self,
+        system: &Lagrangian<N, P>,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, ControlError> {
+        if !(q.iter().chain(v.iter()).all(|x| x.is_finite())) {
+            return Err(covariant_mechanics::MechanicsError::NonFinite { what: "state" }.into());
+        }
+        let (u, _, lc) = self.acceleration_with_connection(system, q, v)?;
+        Ok(u - lc.gamma_vv(v))
     }
     fn regulator(&self) -> &ToolRegulator<N, D> {
         &self.regulator
@@ -93,8 +137,7 @@ where
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, ControlError> {
-        let tau = self.controller.torque(self.system, q, v)?;
-        Ok(self.system.forward_dynamics(q, v, &tau)?)
+        self.controller.acceleration(self.system, q, v)
     }
 }
 

@@ -5,15 +5,36 @@
 //! plane), the sphere (a circle) and the axis-aligned ellipsoid (an ellipse, the paper's
 //! example). The tool's constraint on the configuration space is `N = Ψ⁻¹(0) = x⁻¹(S)`.
 
+use crate::contact::ConstraintJet;
 use crate::error::ControlError;
-use crate::tool::Tool;
+use crate::tool::{Tool, ToolJet};
+use covariant_geom::chart::second_jet;
 use covariant_geom::{Real, SmoothMap};
-use nalgebra::{SVector, Vector1};
+use nalgebra::{SMatrix, SVector, Vector1};
 
 /// A function `Φ: R^D → R` whose zero set is a surface (curve, for `D = 2`) in the workspace.
 pub trait Surface<const D: usize> {
     /// `Φ(x)`.
     fn phi<T: Real>(&self, x: &SVector<T, D>) -> T;
+
+    /// `Φ(x)`, its gradient `∇Φ(x)` and its Hessian `∇²Φ(x)` at an `f64` point: by default one
+    /// pass of second-order dual numbers through [`Surface::phi`].
+    fn jet(&self, x: &SVector<f64, D>) -> (f64, SVector<f64, D>, SMatrix<f64, D, D>)
+    where
+        Self: Sized,
+    {
+        let (value, jac, hess) = second_jet(&PhiMap(self), x);
+        (value[0], jac.transpose(), hess[0])
+    }
+}
+
+/// A surface function as a smooth map `R^D → R¹`.
+struct PhiMap<'a, S>(&'a S);
+
+impl<S: Surface<D>, const D: usize> SmoothMap<D, 1> for PhiMap<'_, S> {
+    fn eval<T: Real>(&self, x: &SVector<T, D>) -> SVector<T, 1> {
+        Vector1::new(self.0.phi(x))
+    }
 }
 
 /// The plane (line) `n · x = c`: `Φ(x) = n · x − c`.
@@ -135,6 +156,27 @@ pub struct ToolConstraint<'a, const N: usize, const D: usize, S> {
     pub tool: &'a Tool<N, D>,
     /// The surface function `Φ`.
     pub surface: &'a S,
+}
+
+impl<const N: usize, const D: usize, S: Surface<D>> ToolConstraint<'_, N, D, S> {
+    /// `Ψ(q)`, `dΨ(q)` and the Hessian-vector product `∇²Ψ(q) v` by the chain rule through
+    /// the tool's jet (no second-order duals through the kinematics):
+    ///
+    /// ```text
+    /// dΨ = Jᵀ ∇Φ,      ∇²Ψ v = Jᵀ ∇²Φ (J v) + (D_v J)ᵀ ∇Φ,
+    /// ```
+    ///
+    /// with `J = dx_q` and `D_v J` from [`Tool::jet_from`].
+    pub fn jet_from(&self, tool: &ToolJet<N, D>, v: &SVector<f64, N>) -> ConstraintJet<N> {
+        let (value, grad_phi, hess_phi) = self.surface.jet(&tool.position);
+        let j = &tool.jacobian;
+        ConstraintJet {
+            value,
+            differential: j.transpose() * grad_phi,
+            hessian_v: j.transpose() * (hess_phi * (j * v))
+                + tool.jacobian_rate.transpose() * grad_phi,
+        }
+    }
 }
 
 impl<const N: usize, const D: usize, S: Surface<D>> SmoothMap<N, 1>

@@ -6,8 +6,22 @@
 
 use crate::error::ControlError;
 use covariant_geom::{Real, SmoothMap};
-use covariant_mechanics::{Chain, KineticMetric, MechanicsError};
+use covariant_mechanics::{Chain, KineticMetric, LinkState, MechanicsError};
 use nalgebra::{SMatrix, SVector, Vector3};
+
+/// Chains up to this many joints keep the tool's Jacobian scratch on the stack.
+const MAX_STACK_DOF: usize = 64;
+
+/// The first jet of the tool map at `q` along a joint velocity `v`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ToolJet<const N: usize, const D: usize> {
+    /// The tool position `x(q)`.
+    pub position: SVector<f64, D>,
+    /// The Jacobian `dx_q` (D × N).
+    pub jacobian: SMatrix<f64, D, N>,
+    /// Its rate along `v`, `D_v(dx) = Σₖ vₖ ∂ₖ(dx)` (D × N).
+    pub jacobian_rate: SMatrix<f64, D, N>,
+}
 
 /// A point fixed on a link of a chain with `N` joints, seen in `D` world coordinates.
 ///
@@ -86,9 +100,9 @@ impl<const N: usize, const D: usize> Tool<N, D> {
         let links = self.metric.links(q);
         let chain = self.metric.chain();
         let p = chain.point_position(&links, self.link, &self.offset);
-        let mut jac = [0.0; 3 * 64];
+        let mut jac = [0.0; 3 * MAX_STACK_DOF];
         let mut j = SMatrix::<f64, D, N>::zeros();
-        if N <= 64 {
+        if N <= MAX_STACK_DOF {
             chain.point_jacobian(&links, self.link, &self.offset, &mut jac[..3 * N]);
             for r in 0..D {
                 for c in 0..N {
@@ -99,6 +113,55 @@ impl<const N: usize, const D: usize> Tool<N, D> {
             j = self.jacobian(q).1;
         }
         (SVector::from_fn(|r, _| p[r]), j)
+    }
+
+    /// The tool's first jet along a joint velocity: position, Jacobian and Jacobian rate
+    /// `D_v(dx)`, from one forward-kinematics pass (see [`covariant_mechanics::point`]).
+    ///
+    /// `jacobian_rate · v` is the tool acceleration at `q'' = 0`; the second derivative of any
+    /// `f ∘ x` along `v` follows from it without second-order dual numbers.
+    pub fn jet(&self, q: &SVector<f64, N>, v: &SVector<f64, N>) -> ToolJet<N, D> {
+        let links = self.metric.links(q);
+        self.jet_from(&links, v)
+    }
+
+    /// [`Tool::jet`] from link states already computed at `q` (by
+    /// [`KineticMetric::links`]), to share one kinematics pass with the dynamics.
+    pub fn jet_from(&self, links: &[LinkState<f64>; N], v: &SVector<f64, N>) -> ToolJet<N, D> {
+        let mut jet = ToolJet {
+            position: SVector::zeros(),
+            jacobian: SMatrix::zeros(),
+            jacobian_rate: SMatrix::zeros(),
+        };
+        let mut stack = ([0.0; 3 * MAX_STACK_DOF], [0.0; 3 * MAX_STACK_DOF]);
+        let mut heap;
+        let (jac, jac_dot): (&mut [f64], &mut [f64]) = if N <= MAX_STACK_DOF {
+            (&mut stack.0[..3 * N], &mut stack.1[..3 * N])
+        } else {
+            heap = (vec![0.0; 3 * N], vec![0.0; 3 * N]);
+            (&mut heap.0, &mut heap.1)
+        };
+        let x = self.metric.chain().point_jacobian_rate(
+            links,
+            self.link,
+            &self.offset,
+            v.as_slice(),
+            jac,
+            jac_dot,
+        );
+        for r in 0..D {
+            jet.position[r] = x[r];
+            for c in 0..N {
+                jet.jacobian[(r, c)] = jac[r * N + c];
+                jet.jacobian_rate[(r, c)] = jac_dot[r * N + c];
+            }
+        }
+        jet
+    }
+
+    /// The kinetic-energy metric of the tool's chain.
+    pub fn metric(&self) -> &KineticMetric<N> {
+        &self.metric
     }
 
     /// The singular values of `dx_q`, largest first.

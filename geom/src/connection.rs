@@ -21,8 +21,8 @@
 use crate::chart::SmoothMap;
 use crate::error::GeomError;
 use crate::integrate::{self, IntegrateError, Method, SecondOrderSystem, Trajectory};
-use crate::metric::{Metric, check_spd};
-use crate::scalar::{cholesky_solve, directional};
+use crate::metric::{Metric, check_spd_factor};
+use crate::scalar::{SpdFactor, all_finite_fold, directional};
 use nalgebra::{SMatrix, SVector};
 use num_dual::Dual64;
 
@@ -36,6 +36,15 @@ pub struct Christoffel<const N: usize> {
 }
 
 impl<const N: usize> Christoffel<N> {
+    /// All symbols zero (the flat connection of Cartesian coordinates); a buffer for
+    /// [`LeviCivita::christoffel_into`].
+    pub fn zeros() -> Self {
+        Christoffel {
+            first: [SMatrix::zeros(); N],
+            second: [SMatrix::zeros(); N],
+        }
+    }
+
     /// The contraction `Γ(v, w)ᵏ = Γᵏᵢⱼ vⁱ wʲ` from the stored tensor.
     pub fn contract(&self, v: &SVector<f64, N>, w: &SVector<f64, N>) -> SVector<f64, N> {
         SVector::from_fn(|k, _| (self.second[k] * w).dot(v))
@@ -61,11 +70,15 @@ pub struct LeviCivita<const N: usize> {
     q: SVector<f64, N>,
     g: SMatrix<f64, N, N>,
     dg: [SMatrix<f64, N, N>; N],
-    chol: SMatrix<f64, N, N>,
+    factor: SpdFactor<N>,
 }
 
 /// `G(q)` and its partials `∂ₗG(q)` by `N` directional passes of first-order duals (the
 /// default of [`Metric::partials`]).
+///
+/// One pass of `N`-dimensional duals (`DualSVec`) evaluates each elementary function once, but
+/// measured on the two-link arm it is slower than `N` passes of `Dual64`: its derivative is an
+/// optional vector, and the branches and copies cost more than the repeated `sin`/`cos`.
 #[inline]
 pub fn metric_partials<G: Metric<N> + ?Sized, const N: usize>(
     metric: &G,
@@ -94,14 +107,37 @@ impl<const N: usize> LeviCivita<N> {
     /// not a valid metric there.
     pub fn at<G: Metric<N> + ?Sized>(metric: &G, q: &SVector<f64, N>) -> Result<Self, GeomError> {
         let (g, dg) = metric.partials(q);
-        if !dg.iter().all(|m| m.iter().all(|x| x.is_finite())) {
+        Self::from_partials(q, g, dg)
+    }
+
+    /// The connection at `q` from the metric's first jet `(G(q), ∂₁G(q), …, ∂_N G(q))` computed
+    /// by the caller (e.g. with other quantities from one kinematics pass), with the checks of
+    /// [`LeviCivita::at`].
+    ///
+    /// # Errors
+    /// As [`LeviCivita::at`].
+    #[inline]
+    pub fn from_partials(
+        q: &SVector<f64, N>,
+        g: SMatrix<f64, N, N>,
+        dg: [SMatrix<f64, N, N>; N],
+    ) -> Result<Self, GeomError> {
+        let factor = check_spd_factor(&g, q)?;
+        if !dg
+            .iter()
+            .fold(true, |ok, m| ok & all_finite_fold(m.as_slice()))
+        {
             return Err(GeomError::NonFinite {
                 what: "metric derivative",
                 q: q.iter().copied().collect(),
             });
         }
-        let chol = check_spd(&g, q)?;
-        Ok(LeviCivita { q: *q, g, dg, chol })
+        Ok(LeviCivita {
+            q: *q,
+            g,
+            dg,
+            factor,
+        })
     }
 
     /// The point.
@@ -120,13 +156,18 @@ impl<const N: usize> LeviCivita<N> {
     }
 
     /// The lower Cholesky factor `L` of `G(q) = L Lᵀ`.
-    pub fn cholesky(&self) -> &SMatrix<f64, N, N> {
-        &self.chol
+    pub fn cholesky(&self) -> SMatrix<f64, N, N> {
+        self.factor.cholesky()
+    }
+
+    /// The factorization of `G(q)`, with division-free solves.
+    pub fn factor(&self) -> &SpdFactor<N> {
+        &self.factor
     }
 
     /// The sharp map `ω ↦ ω♯ = G⁻¹ ω`: the vector (acceleration) of a covector (force, torque).
     pub fn sharp(&self, omega: &SVector<f64, N>) -> SVector<f64, N> {
-        cholesky_solve(&self.chol, omega)
+        self.factor.solve(omega)
     }
 
     /// The flat map `v ↦ v♭ = G v`: the covector of a vector.
@@ -166,29 +207,71 @@ impl<const N: usize> LeviCivita<N> {
 
     /// The Christoffel symbols of the first kind, `first[k][(i, j)] = Γₖᵢⱼ`.
     pub fn christoffel_first(&self) -> [SMatrix<f64, N, N>; N] {
-        std::array::from_fn(|k| {
-            SMatrix::from_fn(|i, j| {
-                0.5 * (self.dg[i][(k, j)] + self.dg[j][(k, i)] - self.dg[k][(i, j)])
-            })
-        })
+        let mut first = [SMatrix::<f64, N, N>::zeros(); N];
+        self.christoffel_first_into(&mut first);
+        first
     }
 
-    /// Both kinds of Christoffel symbols.
-    pub fn christoffel(&self) -> Christoffel<N> {
-        let first = self.christoffel_first();
-        let mut second = [SMatrix::<f64, N, N>::zeros(); N];
-        // Γᵏᵢⱼ = gᵏˡ Γₗᵢⱼ: solve G x = (Γ₁ᵢⱼ, …, Γ_Nᵢⱼ) for every (i, j) with i ≤ j.
-        for i in 0..N {
-            for j in i..N {
-                let rhs = SVector::<f64, N>::from_fn(|l, _| first[l][(i, j)]);
-                let x = self.sharp(&rhs);
-                for k in 0..N {
-                    second[k][(i, j)] = x[k];
-                    second[k][(j, i)] = x[k];
+    /// [`LeviCivita::christoffel_first`] into a caller's buffer (at large `N` the tensor is
+    /// large: `N³` numbers, 64 KB at `N = 20`, and writing in place saves copying it).
+    pub fn christoffel_first_into(&self, first: &mut [SMatrix<f64, N, N>; N]) {
+        let dg = &self.dg;
+        for (k, fk) in first.iter_mut().enumerate() {
+            // Γₖᵢⱼ = ½ (∂ᵢ gⱼₖ + ∂ⱼ gᵢₖ − ∂ₖ gᵢⱼ), symmetric in (i, j): fill j ≥ i, mirror.
+            for j in 0..N {
+                for i in 0..=j {
+                    let x = 0.5 * (dg[i][(j, k)] + dg[j][(i, k)] - dg[k][(i, j)]);
+                    fk[(i, j)] = x;
+                    fk[(j, i)] = x;
                 }
             }
         }
-        Christoffel { first, second }
+    }
+
+    /// Both kinds of Christoffel symbols.
+    ///
+    /// The second kind is `Γᵏᵢⱼ = Σₗ gᵏˡ Γₗᵢⱼ`: one product of `G⁻¹` with the first kind on the
+    /// `N(N+1)/2` distinct `(i ≤ j)` entries ([`raise_index`]).
+    pub fn christoffel(&self) -> Christoffel<N> {
+        let mut out = Christoffel::zeros();
+        self.christoffel_into(&mut out);
+        out
+    }
+
+    /// [`LeviCivita::christoffel`] into a caller's buffer, overwriting it.
+    pub fn christoffel_into(&self, out: &mut Christoffel<N>) {
+        self.christoffel_first_into(&mut out.first);
+        raise_index(&self.factor.inverse(), &out.first, &mut out.second);
+    }
+}
+
+/// `second[k] = Σₗ ginv[(k, l)] first[l]` for symmetric matrices `first[l]`, computed on their
+/// upper triangles (`N²(N+1)/2` multiply-adds) and mirrored.
+///
+/// The upper triangle of a column-major matrix is, column by column, the leading segment of
+/// each column, so the products run over contiguous memory.
+pub fn raise_index<const N: usize>(
+    ginv: &SMatrix<f64, N, N>,
+    first: &[SMatrix<f64, N, N>; N],
+    second: &mut [SMatrix<f64, N, N>; N],
+) {
+    for (k, sk) in second.iter_mut().enumerate() {
+        for j in 0..N {
+            let out = &mut sk.as_mut_slice()[j * N..j * N + j + 1];
+            out.fill(0.0);
+            for (l, fl) in first.iter().enumerate() {
+                let a = ginv[(k, l)];
+                let col = &fl.as_slice()[j * N..j * N + j + 1];
+                for (o, f) in out.iter_mut().zip(col) {
+                    *o += a * f;
+                }
+            }
+        }
+        for j in 0..N {
+            for i in 0..j {
+                sk[(j, i)] = sk[(i, j)];
+            }
+        }
     }
 }
 

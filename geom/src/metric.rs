@@ -6,7 +6,7 @@
 
 use crate::chart::{SmoothMap, jacobian_generic};
 use crate::error::GeomError;
-use crate::scalar::{Real, cholesky};
+use crate::scalar::{Real, SpdFactor, all_finite_fold};
 use nalgebra::{SMatrix, SVector};
 
 /// A Riemannian metric in a chart of an `N`-manifold.
@@ -81,25 +81,41 @@ pub fn check_spd<const N: usize>(
     g: &SMatrix<f64, N, N>,
     q: &SVector<f64, N>,
 ) -> Result<SMatrix<f64, N, N>, GeomError> {
+    check_spd_factor(g, q).map(|f| f.cholesky())
+}
+
+/// [`check_spd`], returning the factorization with reciprocal pivots ([`SpdFactor`]) for
+/// division-free solves.
+///
+/// Symmetry is checked against the largest diagonal entry: a positive-definite matrix has
+/// `|gᵢⱼ| ≤ max_k g_kk`, and a matrix that is not positive definite fails the factorization.
+#[inline]
+pub fn check_spd_factor<const N: usize>(
+    g: &SMatrix<f64, N, N>,
+    q: &SVector<f64, N>,
+) -> Result<SpdFactor<N>, GeomError> {
     let point = || q.iter().copied().collect::<Vec<_>>();
-    if !g.iter().all(|x| x.is_finite()) {
+    if !all_finite_fold(g.as_slice()) {
         return Err(GeomError::NonFinite {
             what: "metric matrix",
             q: point(),
         });
     }
-    let scale = g.amax().max(f64::MIN_POSITIVE);
+    let mut scale = f64::MIN_POSITIVE;
+    let mut asym = 0.0f64;
     for i in 0..N {
+        scale = scale.max(g[(i, i)].abs());
         for j in 0..i {
-            if (g[(i, j)] - g[(j, i)]).abs() > 1e-10 * scale {
-                return Err(GeomError::NotPositiveDefinite {
-                    q: point(),
-                    pivot: None,
-                });
-            }
+            asym = asym.max((g[(i, j)] - g[(j, i)]).abs());
         }
     }
-    cholesky(g).map_err(|k| GeomError::NotPositiveDefinite {
+    if asym > 1e-10 * scale {
+        return Err(GeomError::NotPositiveDefinite {
+            q: point(),
+            pivot: None,
+        });
+    }
+    SpdFactor::new(g).map_err(|k| GeomError::NotPositiveDefinite {
         q: point(),
         pivot: Some(k),
     })

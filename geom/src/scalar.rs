@@ -146,6 +146,139 @@ pub fn cholesky_inverse<T: Real, const N: usize>(l: &SMatrix<T, N, N>) -> SMatri
     cholesky_solve(l, &id)
 }
 
+/// The factorization `A = L D Lᵀ` (`L` unit lower triangular, `D` diagonal and positive) of a
+/// symmetric positive-definite `f64` matrix, with the reciprocals of `D` stored.
+///
+/// This is the factorization the hot paths use (the Levi-Civita connection, forward dynamics):
+/// it needs no square roots, and its solves multiply instead of divide, which on small matrices
+/// shortens the chain of long-latency instructions to one division per pivot. The Cholesky
+/// factor `L D^{1/2}` is available from [`SpdFactor::cholesky`]; [`cholesky`] is the generic
+/// factorization that also runs on dual numbers.
+///
+/// # Example
+/// ```
+/// use covariant_geom::scalar::SpdFactor;
+/// use nalgebra::{Matrix2, Vector2};
+/// let a = Matrix2::new(4.0, 2.0, 2.0, 5.0);
+/// let f = SpdFactor::new(&a).unwrap();
+/// let x = f.solve(&Vector2::new(1.0, 2.0));
+/// assert!((a * x - Vector2::new(1.0, 2.0)).norm() < 1e-15);
+/// assert!((f.inverse() * a - Matrix2::identity()).norm() < 1e-15);
+/// let l = f.cholesky();
+/// assert!((l * l.transpose() - a).norm() < 1e-15);
+/// assert_eq!(SpdFactor::new(&Matrix2::new(1.0, 2.0, 2.0, 1.0)), Err(1));
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpdFactor<const N: usize> {
+    /// Unit lower triangular; the diagonal is not stored (it holds zeros).
+    l: SMatrix<f64, N, N>,
+    /// `1 / Dⱼⱼ`.
+    inv_d: SVector<f64, N>,
+}
+
+impl<const N: usize> SpdFactor<N> {
+    /// Factors `a`, reading only its lower triangle. `Err(k)` names the first pivot that is not
+    /// positive and finite.
+    #[inline]
+    pub fn new(a: &SMatrix<f64, N, N>) -> Result<Self, usize> {
+        let mut l = SMatrix::<f64, N, N>::zeros();
+        let mut inv_d = SVector::<f64, N>::zeros();
+        // w[(i, k)] = l_ik d_k for k < i, kept to avoid re-multiplying.
+        let mut w = SMatrix::<f64, N, N>::zeros();
+        for j in 0..N {
+            let mut d = a[(j, j)];
+            for k in 0..j {
+                d -= l[(j, k)] * w[(j, k)];
+            }
+            if !(d > 0.0 && d.is_finite()) {
+                return Err(j);
+            }
+            let r = 1.0 / d;
+            inv_d[j] = r;
+            for i in (j + 1)..N {
+                let mut s = a[(i, j)];
+                for k in 0..j {
+                    s -= l[(i, k)] * w[(j, k)];
+                }
+                w[(i, j)] = s;
+                l[(i, j)] = s * r;
+            }
+        }
+        Ok(SpdFactor { l, inv_d })
+    }
+
+    /// The lower Cholesky factor `L D^{1/2}` (`A = (L D^{1/2})(L D^{1/2})ᵀ`).
+    pub fn cholesky(&self) -> SMatrix<f64, N, N> {
+        let sqrt_d = self.inv_d.map(|r| (1.0 / r).sqrt());
+        SMatrix::from_fn(|i, j| match i.cmp(&j) {
+            std::cmp::Ordering::Less => 0.0,
+            std::cmp::Ordering::Equal => sqrt_d[j],
+            std::cmp::Ordering::Greater => self.l[(i, j)] * sqrt_d[j],
+        })
+    }
+
+    /// Solves `A x = b`.
+    #[inline]
+    pub fn solve(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
+        let l = &self.l;
+        let mut x = *b;
+        for i in 0..N {
+            let mut s = x[i];
+            for k in 0..i {
+                s -= l[(i, k)] * x[k];
+            }
+            x[i] = s;
+        }
+        for i in 0..N {
+            x[i] *= self.inv_d[i];
+        }
+        for i in (0..N).rev() {
+            let mut s = x[i];
+            for k in (i + 1)..N {
+                s -= l[(k, i)] * x[k];
+            }
+            x[i] = s;
+        }
+        x
+    }
+
+    /// `A⁻¹ = L⁻ᵀ D⁻¹ L⁻¹`, symmetric.
+    #[inline]
+    pub fn inverse(&self) -> SMatrix<f64, N, N> {
+        let l = &self.l;
+        // u = L⁻¹ (unit lower): column j solves L u = e_j.
+        let mut u = SMatrix::<f64, N, N>::identity();
+        for j in 0..N {
+            for i in (j + 1)..N {
+                let mut s = 0.0;
+                for k in j..i {
+                    s -= l[(i, k)] * u[(k, j)];
+                }
+                u[(i, j)] = s;
+            }
+        }
+        let mut inv = SMatrix::<f64, N, N>::zeros();
+        for j in 0..N {
+            for i in j..N {
+                // (L⁻ᵀ D⁻¹ L⁻¹)ᵢⱼ = Σ_{k ≥ i} u_ki d⁻¹_k u_kj
+                let mut s = 0.0;
+                for k in i..N {
+                    s += u[(k, i)] * self.inv_d[k] * u[(k, j)];
+                }
+                inv[(i, j)] = s;
+                inv[(j, i)] = s;
+            }
+        }
+        inv
+    }
+}
+
+/// Whether every entry of a matrix is finite, without early exit (so that it vectorizes).
+#[inline]
+pub fn all_finite_fold(values: &[f64]) -> bool {
+    values.iter().fold(true, |ok, x| ok & x.is_finite())
+}
+
 /// Whether every entry of a matrix is finite.
 #[inline]
 pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {

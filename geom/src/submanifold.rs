@@ -229,7 +229,7 @@ where
     ) -> Result<SVector<f64, N>, GeomError> {
         let lc = LeviCivita::at(self.metric, q)?;
         let (value, differential) = self.constraint.jacobian(q);
-        let ns = self.normal_space_from(q, lc.cholesky(), value, differential)?;
+        let ns = self.normal_space_from(q, &lc.cholesky(), value, differential)?;
         Ok(ns.tangent_part(&(dw + lc.gamma(dq, w))))
     }
 
@@ -246,7 +246,7 @@ where
     ) -> Result<SVector<f64, N>, GeomError> {
         let lc = LeviCivita::at(self.metric, q)?;
         let (value, differential, hess) = second_jet(self.constraint, q);
-        let ns = self.normal_space_from(q, lc.cholesky(), value, differential)?;
+        let ns = self.normal_space_from(q, &lc.cholesky(), value, differential)?;
         let gxy = lc.gamma(x, y);
         let h = SVector::<f64, C>::from_fn(|b, _| {
             (hess[b] * y).dot(x) - (differential.row(b) * gxy)[0]

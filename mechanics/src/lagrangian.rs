@@ -16,7 +16,7 @@ use crate::kinetic::KineticMetric;
 use crate::potential::NoPotential;
 use crate::spatial::Force;
 use covariant_geom::integrate::SecondOrderSystem;
-use covariant_geom::scalar::cholesky_solve;
+use covariant_geom::scalar::SpdFactor;
 use covariant_geom::{GeomError, LeviCivita, ScalarField};
 use nalgebra::{SMatrix, SVector, Vector3};
 
@@ -166,7 +166,7 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
             return Err(MechanicsError::NonFinite { what: "tau" });
         }
         let (l, bias) = self.factor_and_bias(q, v)?;
-        Ok(cholesky_solve(&l, &(tau - bias)))
+        Ok(l.solve(&(tau - bias)))
     }
 
     /// The acceleration form: `q'' = −Γ(v, v) − grad_g U + u` for a control acceleration `u`
@@ -182,7 +182,7 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
     ) -> Result<SVector<f64, N>, MechanicsError> {
         self.check(q, v)?;
         let (l, bias) = self.factor_and_bias(q, v)?;
-        Ok(u - cholesky_solve(&l, &bias))
+        Ok(u - l.solve(&bias))
     }
 
     /// The sharp map `τ ↦ G⁻¹ τ`: the acceleration of a joint torque.
@@ -212,13 +212,41 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
         self.kinetic_energy(q, v) + self.potential(q)
     }
 
-    /// The Cholesky factor of `M(q)` and the bias torque `C(q, v) v + dU(q)`, from one
+    /// The factorization of `M(q)` and the Coriolis and centrifugal torque `C(q, v) v`, from one
+    /// kinematics pass (the Newton-Euler recursion without gravity).
+    ///
+    /// A controller that compensates the potential exactly (`τ = dU + …`) closes the loop with
+    /// these alone: `M q'' = τ − C v − dU`.
+    ///
+    /// # Errors
+    /// [`MechanicsError::NonFinite`] for a non-finite state; a geometric error if the mass
+    /// matrix is not positive definite.
+    pub fn mass_factor_and_coriolis(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<(SpdFactor<N>, SVector<f64, N>), MechanicsError> {
+        self.check(q, v)?;
+        let mut m = SMatrix::<f64, N, N>::zeros();
+        let mut cv = SVector::<f64, N>::zeros();
+        self.chain().dynamics_fixed::<f64, N>(
+            q.as_slice(),
+            v.as_slice(),
+            &Vector3::zeros(),
+            m.as_mut_slice(),
+            cv.as_mut_slice(),
+        );
+        let l = covariant_geom::metric::check_spd_factor(&m, q)?;
+        Ok((l, cv))
+    }
+
+    /// The factorization of `M(q)` and the bias torque `C(q, v) v + dU(q)`, from one
     /// kinematics pass shared by the composite-rigid-body and Newton-Euler recursions.
     fn factor_and_bias(
         &self,
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
-    ) -> Result<(SMatrix<f64, N, N>, SVector<f64, N>), MechanicsError> {
+    ) -> Result<(SpdFactor<N>, SVector<f64, N>), MechanicsError> {
         let mut m = SMatrix::<f64, N, N>::zeros();
         let mut bias = SVector::<f64, N>::zeros();
         self.chain().dynamics_fixed::<f64, N>(
@@ -229,7 +257,7 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
             bias.as_mut_slice(),
         );
         let bias = bias + self.extra.differential(q).1;
-        let l = covariant_geom::metric::check_spd(&m, q)?;
+        let l = covariant_geom::metric::check_spd_factor(&m, q)?;
         Ok((l, bias))
     }
 

@@ -86,3 +86,34 @@ fn regulator_torque_does_not_allocate() {
     let (q, v) = (Vector2::new(0.3, 0.2), Vector2::new(-0.1, 0.4));
     assert_eq!(allocations(|| reg.torque(&arm, &q, &v)), 0);
 }
+
+#[test]
+fn closed_loop_right_hand_sides_do_not_allocate() {
+    use covariant::control::simulate::ClosedLoop;
+    use covariant::control::{ConstrainedRegulator, Ellipsoid};
+    use covariant::geom::integrate::SecondOrderSystem;
+    let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
+    let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+    let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 40.0, 30.0).unwrap();
+    let ellipse = Ellipsoid::new(Vector2::zeros(), Vector2::new(0.3, 0.6)).unwrap();
+    let ctrl = ConstrainedRegulator::new(reg.clone(), ellipse);
+    let (q, v) = (Vector2::new(-1.2, 2.4), Vector2::new(0.3, 0.1));
+    let free = ClosedLoop::<2, 2, _, _> {
+        system: &arm,
+        controller: &reg,
+    };
+    let constrained = ClosedLoop::<2, 2, _, _> {
+        system: &arm,
+        controller: &ctrl,
+    };
+    assert_eq!(
+        allocations(|| free.acceleration(0.0, &q, &v)),
+        0,
+        "regulator"
+    );
+    assert_eq!(
+        allocations(|| constrained.acceleration(0.0, &q, &v)),
+        0,
+        "constrained regulator"
+    );
+}

@@ -2,5 +2,6 @@
 
 mod contact;
 mod equilibria;
+mod fast_paths;
 mod regulator;
 mod singular;

@@ -473,3 +473,68 @@ fn sphere_exp_reaches_the_known_points() {
         }
     }
 }
+
+/// A random symmetric positive-definite 6 × 6 matrix `B Bᵀ + I / 10`.
+fn spd6(entries: &[f64]) -> SMatrix<f64, 6, 6> {
+    let b = SMatrix::<f64, 6, 6>::from_column_slice(entries);
+    b * b.transpose() + SMatrix::<f64, 6, 6>::identity() * 0.1
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn spd_factor_solves_inverts_and_factors(
+        entries in proptest::collection::vec(-1.0f64..1.0, 36),
+        rhs in proptest::collection::vec(-1.0f64..1.0, 6),
+    ) {
+        use covariant::geom::scalar::SpdFactor;
+        let a = spd6(&entries);
+        let f = SpdFactor::new(&a).unwrap();
+        let b = SVector::<f64, 6>::from_vec(rhs);
+        let reference = a.try_inverse().unwrap();
+        let cond = reference.norm() * a.norm();
+        prop_assert!((f.solve(&b) - reference * b).norm() <= 1e-14 * cond * (1.0 + b.norm()));
+        prop_assert!((f.inverse() - reference).norm() <= 1e-14 * cond * reference.norm());
+        let l = f.cholesky();
+        prop_assert!((l * l.transpose() - a).norm() <= 1e-14 * a.norm());
+        prop_assert!((l - a.cholesky().unwrap().l()).norm() <= 1e-12 * cond);
+    }
+
+    #[test]
+    fn second_kind_is_the_inverse_metric_times_the_first(metric in random_metric::<4>(), q in point::<4>(2.0)) {
+        // The raised index against nalgebra's inverse, on a random (dense) metric.
+        let lc = LeviCivita::at(&metric, &q).unwrap();
+        let gamma = lc.christoffel();
+        let ginv = lc.metric().try_inverse().unwrap();
+        for k in 0..4 {
+            let mut expect = SMatrix::<f64, 4, 4>::zeros();
+            for l in 0..4 {
+                expect += gamma.first[l] * ginv[(k, l)];
+            }
+            prop_assert!((gamma.second[k] - expect).amax() <= 1e-12 * (1.0 + expect.amax()));
+        }
+        let mut out = Christoffel::zeros();
+        lc.christoffel_into(&mut out);
+        prop_assert_eq!(out, gamma);
+    }
+}
+
+#[test]
+fn spd_factor_names_the_failing_pivot() {
+    use covariant::geom::scalar::SpdFactor;
+    let a = SMatrix::<f64, 3, 3>::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
+    assert_eq!(SpdFactor::new(&a), Err(1));
+    let mut b = SMatrix::<f64, 3, 3>::identity();
+    b[(2, 2)] = f64::NAN;
+    assert_eq!(SpdFactor::new(&b), Err(2));
+    // Through the connection: a typed error naming q.
+    let q = Vector2::new(0.0, 0.0);
+    let g = Matrix2::new(1.0, 0.0, 0.0, -1.0);
+    let err = LeviCivita::from_partials(&q, g, [Matrix2::zeros(); 2]).unwrap_err();
+    assert!(err.to_string().contains("positive definite"), "{err}");
+    let nan = Matrix2::new(f64::NAN, 0.0, 0.0, 0.0);
+    let err =
+        LeviCivita::from_partials(&q, Matrix2::identity(), [nan, Matrix2::zeros()]).unwrap_err();
+    assert!(err.to_string().contains("metric derivative"), "{err}");
+}

@@ -6,6 +6,7 @@ mod derivatives;
 mod dynamic;
 mod fixtures;
 mod paper_arm;
+mod point;
 mod urdf;
 
 use serde_json::Value;
