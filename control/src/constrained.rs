@@ -19,6 +19,7 @@ use crate::regulator::ToolRegulator;
 use crate::surface::{Surface, ToolConstraint};
 use covariant_geom::{LeviCivita, ScalarField};
 use covariant_mechanics::Lagrangian;
+use covariant_mechanics::derivatives::mass_matrix_partials;
 use nalgebra::SVector;
 
 /// The constrained tool regulator of Theorem 3.4: a [`ToolRegulator`] (target on the surface,
@@ -103,8 +104,17 @@ impl<const N: usize, const D: usize, S: Surface<D>> ConstrainedRegulator<N, D, S
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> Result<(SVector<f64, N>, Contact<N>, LeviCivita<N>), ControlError> {
-        let lc = LeviCivita::at(system.metric(), q)?;
-        let tool = self.regulator.tool.jet(q, v);
+        // One kinematics pass for the connection (analytic ∂M) and, when the tool is on the
+        // same chain, for the tool's jet.
+        let metric = system.metric();
+        let links = metric.links(q);
+        let (g, dg) = mass_matrix_partials(&links);
+        let lc = LeviCivita::from_partials(q, g, dg)?;
+        let tool = if self.regulator.tool.chain().same_kinematics(metric.chain()) {
+            self.regulator.tool.jet_from(&links, v)
+        } else {
+            self.regulator.tool.jet(q, v)
+        };
         let jet = self.constraint().jet_from(&tool, v);
         let c = contact_from_jet(&lc, &jet, v, &self.stabilization)?;
         let grad_v = lc.sharp(&self.regulator.potential_differential_from(&tool, q));

@@ -124,6 +124,10 @@ impl<const D: usize> Surface<D> for Plane<D> {
         }
         s
     }
+    /// Closed form: `∇Φ = n`, `∇²Φ = 0`.
+    fn jet(&self, x: &SVector<f64, D>) -> (f64, SVector<f64, D>, SMatrix<f64, D, D>) {
+        (self.phi(x), self.normal, SMatrix::zeros())
+    }
 }
 
 impl<const D: usize> Surface<D> for Sphere<D> {
@@ -135,6 +139,15 @@ impl<const D: usize> Surface<D> for Sphere<D> {
         }
         s
     }
+    /// Closed form: `∇Φ = 2 (x − c)`, `∇²Φ = 2 I`.
+    fn jet(&self, x: &SVector<f64, D>) -> (f64, SVector<f64, D>, SMatrix<f64, D, D>) {
+        let d = x - self.center;
+        (
+            d.norm_squared() - self.radius * self.radius,
+            d * 2.0,
+            SMatrix::identity() * 2.0,
+        )
+    }
 }
 
 impl<const D: usize> Surface<D> for Ellipsoid<D> {
@@ -145,6 +158,16 @@ impl<const D: usize> Surface<D> for Ellipsoid<D> {
             s += d * d;
         }
         s
+    }
+    /// Closed form: `∂ᵢΦ = 2 (xᵢ − cᵢ) / aᵢ²`, `∇²Φ = diag(2 / aᵢ²)`.
+    fn jet(&self, x: &SVector<f64, D>) -> (f64, SVector<f64, D>, SMatrix<f64, D, D>) {
+        let w = self.semi_axes.map(|a| 1.0 / (a * a));
+        let d = x - self.center;
+        (
+            d.component_mul(&d).dot(&w) - 1.0,
+            d.component_mul(&w) * 2.0,
+            SMatrix::from_diagonal(&(w * 2.0)),
+        )
     }
 }
 

@@ -9,9 +9,6 @@ use covariant_geom::{Real, SmoothMap};
 use covariant_mechanics::{Chain, KineticMetric, LinkState, MechanicsError};
 use nalgebra::{SMatrix, SVector, Vector3};
 
-/// Chains up to this many joints keep the tool's Jacobian scratch on the stack.
-const MAX_STACK_DOF: usize = 64;
-
 /// The first jet of the tool map at `q` along a joint velocity `v`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ToolJet<const N: usize, const D: usize> {
@@ -97,21 +94,20 @@ impl<const N: usize, const D: usize> Tool<N, D> {
 
     /// Value and Jacobian `dx_q` (D × N) by the chain's analytic point Jacobian.
     pub fn value_and_jacobian(&self, q: &SVector<f64, N>) -> (SVector<f64, D>, SMatrix<f64, D, N>) {
-        let links = self.metric.links(q);
+        self.value_and_jacobian_from(&self.metric.links(q))
+    }
+
+    /// [`Tool::value_and_jacobian`] from link states already computed at `q`.
+    pub fn value_and_jacobian_from(
+        &self,
+        links: &[LinkState<f64>; N],
+    ) -> (SVector<f64, D>, SMatrix<f64, D, N>) {
         let chain = self.metric.chain();
-        let p = chain.point_position(&links, self.link, &self.offset);
-        let mut jac = [0.0; 3 * MAX_STACK_DOF];
-        let mut j = SMatrix::<f64, D, N>::zeros();
-        if N <= MAX_STACK_DOF {
-            chain.point_jacobian(&links, self.link, &self.offset, &mut jac[..3 * N]);
-            for r in 0..D {
-                for c in 0..N {
-                    j[(r, c)] = jac[r * N + c];
-                }
-            }
-        } else {
-            j = self.jacobian(q).1;
-        }
+        let p = chain.point_position(links, self.link, &self.offset);
+        let mut jac = [[0.0; N]; 3];
+        let jac = jac.as_flattened_mut();
+        chain.point_jacobian(links, self.link, &self.offset, jac);
+        let j = SMatrix::<f64, D, N>::from_fn(|r, c| jac[r * N + c]);
         (SVector::from_fn(|r, _| p[r]), j)
     }
 
@@ -133,14 +129,10 @@ impl<const N: usize, const D: usize> Tool<N, D> {
             jacobian: SMatrix::zeros(),
             jacobian_rate: SMatrix::zeros(),
         };
-        let mut stack = ([0.0; 3 * MAX_STACK_DOF], [0.0; 3 * MAX_STACK_DOF]);
-        let mut heap;
-        let (jac, jac_dot): (&mut [f64], &mut [f64]) = if N <= MAX_STACK_DOF {
-            (&mut stack.0[..3 * N], &mut stack.1[..3 * N])
-        } else {
-            heap = (vec![0.0; 3 * N], vec![0.0; 3 * N]);
-            (&mut heap.0, &mut heap.1)
-        };
+        // 3 × N row-major scratch on the stack (`[[f64; N]; 3]` flattened)
+        let mut jac = [[0.0; N]; 3];
+        let mut jac_dot = [[0.0; N]; 3];
+        let (jac, jac_dot) = (jac.as_flattened_mut(), jac_dot.as_flattened_mut());
         let x = self.metric.chain().point_jacobian_rate(
             links,
             self.link,

@@ -11,7 +11,7 @@ use covariant::control::{
 use covariant::geom::chart::second_jet;
 use covariant::geom::{LeviCivita, Real, ScalarField};
 use covariant::mechanics::Lagrangian;
-use covariant::mechanics::sample_models::{paper_arm, random_spatial};
+use covariant::mechanics::sample_models::{paper_arm, planar_rods, random_spatial};
 use nalgebra::{Matrix2, SVector, Vector2, Vector3};
 use proptest::prelude::*;
 
@@ -42,6 +42,46 @@ fn close(a: &[f64], b: &[f64], tol: f64) -> Result<(), TestCaseError> {
         prop_assert!((x - y).abs() <= tol * scale, "{a:?} vs {b:?}");
     }
     Ok(())
+}
+
+/// `Φ` of a surface as a smooth map, for the second-order AD reference.
+struct Phi<'a, S>(&'a S);
+impl<S: Surface<2>> covariant::geom::SmoothMap<2, 1> for Phi<'_, S> {
+    fn eval<T: Real>(&self, x: &SVector<T, 2>) -> SVector<T, 1> {
+        nalgebra::Vector1::new(self.0.phi(x))
+    }
+}
+
+/// A surface with only `phi`, so its `jet` is the default (second-order AD).
+struct AdOnly<S>(S);
+impl<S: Surface<2>> Surface<2> for AdOnly<S> {
+    fn phi<T: Real>(&self, x: &SVector<T, 2>) -> T {
+        self.0.phi(x)
+    }
+}
+
+fn jet_agrees_with_ad<S: Surface<2>>(s: &S, x: &Vector2<f64>) -> Result<(), TestCaseError> {
+    let (v, g, h) = s.jet(x);
+    let (value, jac, hess) = second_jet(&Phi(s), x);
+    prop_assert!((v - value[0]).abs() <= 1e-13 * (1.0 + v.abs()));
+    close(g.as_slice(), jac.transpose().as_slice(), 1e-13)?;
+    close(h.as_slice(), hess[0].as_slice(), 1e-13)?;
+    Ok(())
+}
+
+proptest! {
+    #[test]
+    fn built_in_surface_jets_equal_second_order_ad(
+        x in proptest::collection::vec(-2.0f64..2.0, 2),
+        c in proptest::collection::vec(-1.0f64..1.0, 2),
+        a in proptest::collection::vec(0.1f64..2.0, 2),
+    ) {
+        let (x, c, a) = (Vector2::from_vec(x), Vector2::from_vec(c), Vector2::from_vec(a));
+        jet_agrees_with_ad(&Ellipsoid::new(c, a).unwrap(), &x)?;
+        jet_agrees_with_ad(&Sphere::new(c, a[0]).unwrap(), &x)?;
+        jet_agrees_with_ad(&Plane::new(a, c[0]).unwrap(), &x)?;
+        jet_agrees_with_ad(&AdOnly(Ellipsoid::new(c, a).unwrap()), &x)?;
+    }
 }
 
 #[test]
@@ -118,6 +158,12 @@ proptest! {
         let fast = Controller::acceleration(&reg, &sys, &q, &v).unwrap();
         let tau = Controller::torque(&reg, &sys, &q, &v).unwrap();
         close(fast.as_slice(), sys.forward_dynamics(&q, &v, &tau).unwrap().as_slice(), 1e-11)?;
+        // A tool on a chain with other link lengths than the plant's: no shared kinematics.
+        let other = Tool::<2, 2>::end_of_planar_arm(planar_rods(&[1.0, 1.0], &[0.6, 0.4]).unwrap()).unwrap();
+        let reg = ToolRegulator::new(other, Vector2::new(0.1, 0.6), 40.0, 3.0).unwrap();
+        let fast = Controller::acceleration(&reg, &sys, &q, &v).unwrap();
+        let tau = Controller::torque(&reg, &sys, &q, &v).unwrap();
+        close(fast.as_slice(), sys.forward_dynamics(&q, &v, &tau).unwrap().as_slice(), 1e-11)?;
     }
 
     #[test]
@@ -132,6 +178,15 @@ proptest! {
         let fast = Controller::acceleration(&ctrl, &sys, &q, &v).unwrap();
         let tau = Controller::torque(&ctrl, &sys, &q, &v).unwrap();
         close(fast.as_slice(), sys.forward_dynamics(&q, &v, &tau).unwrap().as_slice(), 1e-10)?;
+        // A tool on a chain with other link lengths than the plant's: no shared kinematics.
+        let other = Tool::<2, 2>::end_of_planar_arm(planar_rods(&[1.0, 1.0], &[0.6, 0.4]).unwrap()).unwrap();
+        prop_assert!(!other.chain().same_kinematics(sys.chain()));
+        let reg = ToolRegulator::new(other, Vector2::new(0.0, 0.6), 40.0, 30.0).unwrap();
+        let ctrl = ConstrainedRegulator::new(reg, Sphere::new(Vector2::zeros(), 0.7).unwrap());
+        if let Ok(fast) = Controller::acceleration(&ctrl, &sys, &q, &v) {
+            let tau = Controller::torque(&ctrl, &sys, &q, &v).unwrap();
+            close(fast.as_slice(), sys.forward_dynamics(&q, &v, &tau).unwrap().as_slice(), 1e-10)?;
+        }
     }
 }
 
