@@ -230,8 +230,8 @@ impl<const N: usize> LeviCivita<N> {
 
     /// Both kinds of Christoffel symbols.
     ///
-    /// The second kind is `Γᵏᵢⱼ = Σₗ gᵏˡ Γₗᵢⱼ`: one product of `G⁻¹` with the first kind on the
-    /// `N(N+1)/2` distinct `(i ≤ j)` entries ([`raise_index`]).
+    /// The second kind is `Γᵏᵢⱼ = Σₗ gᵏˡ Γₗᵢⱼ`: one matrix product of `G⁻¹` with the first
+    /// kind ([`raise_index`]).
     pub fn christoffel(&self) -> Christoffel<N> {
         let mut out = Christoffel::zeros();
         self.christoffel_into(&mut out);
@@ -245,32 +245,92 @@ impl<const N: usize> LeviCivita<N> {
     }
 }
 
-/// `second[k] = Σₗ ginv[(k, l)] first[l]` for symmetric matrices `first[l]`, computed on their
-/// upper triangles (`N²(N+1)/2` multiply-adds) and mirrored.
+/// `second[k] = Σₗ ginv[(k, l)] first[l]`: raises the first index of a tensor stored as `N`
+/// matrices (the second-kind Christoffel symbols from the first kind), `N⁴` multiply-adds.
 ///
-/// The upper triangle of a column-major matrix is, column by column, the leading segment of
-/// each column, so the products run over contiguous memory.
+/// It is a matrix product `(N × N) · (N × N²)`, computed by a register-blocked kernel (4 rows of
+/// `ginv` by 8 consecutive entries of the matrices at a time). On x86-64 CPUs with AVX2 and FMA
+/// (detected at run time) the kernel is compiled for them; elsewhere it uses the baseline
+/// instruction set.
 pub fn raise_index<const N: usize>(
     ginv: &SMatrix<f64, N, N>,
     first: &[SMatrix<f64, N, N>; N],
     second: &mut [SMatrix<f64, N, N>; N],
 ) {
-    for (k, sk) in second.iter_mut().enumerate() {
-        for j in 0..N {
-            let out = &mut sk.as_mut_slice()[j * N..j * N + j + 1];
-            out.fill(0.0);
+    #[cfg(target_arch = "x86_64")]
+    if N >= 6
+        && std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+    {
+        // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+        unsafe { raise_index_avx2_fma(ginv, first, second) };
+        return;
+    }
+    raise_index_kernel::<N, false>(ginv, first, second);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn raise_index_avx2_fma<const N: usize>(
+    ginv: &SMatrix<f64, N, N>,
+    first: &[SMatrix<f64, N, N>; N],
+    second: &mut [SMatrix<f64, N, N>; N],
+) {
+    raise_index_kernel::<N, true>(ginv, first, second);
+}
+
+/// The kernel of [`raise_index`]; `FMA` selects fused multiply-adds (only where the CPU has them,
+/// else `mul_add` would be a slow library call).
+#[inline(always)]
+fn raise_index_kernel<const N: usize, const FMA: bool>(
+    ginv: &SMatrix<f64, N, N>,
+    first: &[SMatrix<f64, N, N>; N],
+    second: &mut [SMatrix<f64, N, N>; N],
+) {
+    const W: usize = 8; // entries per block
+    const R: usize = 4; // rows of ginv per block
+    #[inline(always)]
+    fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+        if FMA { a.mul_add(b, c) } else { a * b + c }
+    }
+    let nn = N * N;
+    let full = nn - nn % W;
+    let rows = N - N % R;
+    for p in (0..full).step_by(W) {
+        for k0 in (0..rows).step_by(R) {
+            let mut acc = [[0.0f64; W]; R];
             for (l, fl) in first.iter().enumerate() {
-                let a = ginv[(k, l)];
-                let col = &fl.as_slice()[j * N..j * N + j + 1];
-                for (o, f) in out.iter_mut().zip(col) {
-                    *o += a * f;
+                let f: &[f64; W] = fl.as_slice()[p..p + W].try_into().expect("block");
+                for (r, acc_r) in acc.iter_mut().enumerate() {
+                    let a = ginv[(k0 + r, l)];
+                    for w in 0..W {
+                        acc_r[w] = madd::<FMA>(a, f[w], acc_r[w]);
+                    }
                 }
             }
-        }
-        for j in 0..N {
-            for i in 0..j {
-                sk[(j, i)] = sk[(i, j)];
+            for (r, acc_r) in acc.iter().enumerate() {
+                second[k0 + r].as_mut_slice()[p..p + W].copy_from_slice(acc_r);
             }
+        }
+        for k in rows..N {
+            let mut acc = [0.0f64; W];
+            for (l, fl) in first.iter().enumerate() {
+                let a = ginv[(k, l)];
+                let f = &fl.as_slice()[p..p + W];
+                for w in 0..W {
+                    acc[w] = madd::<FMA>(a, f[w], acc[w]);
+                }
+            }
+            second[k].as_mut_slice()[p..p + W].copy_from_slice(&acc);
+        }
+    }
+    for p in full..nn {
+        for (k, sk) in second.iter_mut().enumerate() {
+            let mut s = 0.0;
+            for (l, fl) in first.iter().enumerate() {
+                s = madd::<FMA>(ginv[(k, l)], fl.as_slice()[p], s);
+            }
+            sk.as_mut_slice()[p] = s;
         }
     }
 }

@@ -520,6 +520,34 @@ proptest! {
     }
 }
 
+/// The second kind against `G⁻¹` times the first kind, entry by entry.
+fn raised_by_inverse<const N: usize>(lc: &LeviCivita<N>) -> Result<(), TestCaseError> {
+    let gamma = lc.christoffel();
+    let ginv = lc.metric().try_inverse().unwrap();
+    for k in 0..N {
+        let mut expect = SMatrix::<f64, N, N>::zeros();
+        for l in 0..N {
+            expect += gamma.first[l] * ginv[(k, l)];
+        }
+        prop_assert!((gamma.second[k] - expect).amax() <= 1e-12 * (1.0 + expect.amax()));
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    #[test]
+    fn second_kind_is_raised_correctly_by_the_blocked_kernel(
+        m7 in random_metric::<7>(), q7 in point::<7>(1.0),
+        m8 in random_metric::<8>(), q8 in point::<8>(1.0),
+    ) {
+        // 7: partial blocks of rows and entries; 8: whole blocks (the vectorized path at N ≥ 6).
+        raised_by_inverse(&LeviCivita::at(&m7, &q7).unwrap())?;
+        raised_by_inverse(&LeviCivita::at(&m8, &q8).unwrap())?;
+    }
+}
+
 #[test]
 fn spd_factor_names_the_failing_pivot() {
     use covariant::geom::scalar::SpdFactor;
