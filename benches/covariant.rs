@@ -185,6 +185,36 @@ fn two_link_ad_vs_closed_form(c: &mut Criterion) {
         &states,
         |q, _, _| m.christoffel(q),
     );
+    // The same AD first jet without the validation of `LeviCivita::at` (finiteness, symmetry,
+    // positive-definiteness with a typed error): it separates the cost of AD from the checks.
+    cycle(
+        c,
+        "two_link_christoffel",
+        "ad_unvalidated",
+        &states,
+        |q, _, _| {
+            let (g, dg) = m.partials(q);
+            let ginv = g.try_inverse().unwrap_or_else(Matrix2::zeros);
+            let first: [Matrix2<f64>; 2] = std::array::from_fn(|k| {
+                Matrix2::from_fn(|i, j| 0.5 * (dg[i][(j, k)] + dg[j][(i, k)] - dg[k][(i, j)]))
+            });
+            let second: [Matrix2<f64>; 2] =
+                std::array::from_fn(|k| first[0] * ginv[(k, 0)] + first[1] * ginv[(k, 1)]);
+            second
+        },
+    );
+    cycle(
+        c,
+        "two_link_gamma_vv",
+        "ad_unvalidated",
+        &states,
+        |q, v, _| {
+            let (g, dg) = m.partials(q);
+            let dvg = dg[0] * v[0] + dg[1] * v[1];
+            let half_grad = Vector2::new(0.5 * (dg[0] * v).dot(v), 0.5 * (dg[1] * v).dot(v));
+            g.try_inverse().unwrap_or_else(Matrix2::zeros) * (dvg * v - half_grad)
+        },
+    );
     cycle(c, "two_link_gamma_vv", "ad", &states, |q, v, _| {
         LeviCivita::at(&m, q).map(|lc| lc.gamma_vv(v))
     });

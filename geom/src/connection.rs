@@ -105,6 +105,7 @@ impl<const N: usize> LeviCivita<N> {
     /// # Errors
     /// [`GeomError::NotPositiveDefinite`] or [`GeomError::NonFinite`] naming `q` if the metric is
     /// not a valid metric there.
+    #[inline]
     pub fn at<G: Metric<N> + ?Sized>(metric: &G, q: &SVector<f64, N>) -> Result<Self, GeomError> {
         let (g, dg) = metric.partials(q);
         Self::from_partials(q, g, dg)
@@ -166,6 +167,7 @@ impl<const N: usize> LeviCivita<N> {
     }
 
     /// The sharp map `ω ↦ ω♯ = G⁻¹ ω`: the vector (acceleration) of a covector (force, torque).
+    #[inline]
     pub fn sharp(&self, omega: &SVector<f64, N>) -> SVector<f64, N> {
         self.factor.solve(omega)
     }
@@ -177,6 +179,7 @@ impl<const N: usize> LeviCivita<N> {
 
     /// The first-kind contraction `Γₖ(v, w) = Γₖᵢⱼ vⁱ wʲ`, computed from the jet without the
     /// tensor: `½ [(D_v G) w + (D_w G) v − ∇(vᵀ G w)]`.
+    #[inline]
     pub fn gamma_first(&self, v: &SVector<f64, N>, w: &SVector<f64, N>) -> SVector<f64, N> {
         let mut dvg = SMatrix::<f64, N, N>::zeros();
         let mut dwg = SMatrix::<f64, N, N>::zeros();
@@ -190,11 +193,13 @@ impl<const N: usize> LeviCivita<N> {
     }
 
     /// The contraction `Γ(v, w)ᵏ = Γᵏᵢⱼ vⁱ wʲ` (second kind), tensor-free.
+    #[inline]
     pub fn gamma(&self, v: &SVector<f64, N>, w: &SVector<f64, N>) -> SVector<f64, N> {
         self.sharp(&self.gamma_first(v, w))
     }
 
     /// `Γ(v, v)`, the quadratic term of the geodesic equation: `G⁻¹[(D_v G) v − ½ ∇(vᵀ G v)]`.
+    #[inline]
     pub fn gamma_vv(&self, v: &SVector<f64, N>) -> SVector<f64, N> {
         let mut dvg = SMatrix::<f64, N, N>::zeros();
         let mut half_grad = SVector::<f64, N>::zeros();
@@ -214,6 +219,7 @@ impl<const N: usize> LeviCivita<N> {
 
     /// [`LeviCivita::christoffel_first`] into a caller's buffer (at large `N` the tensor is
     /// large: `N³` numbers, 64 KB at `N = 20`, and writing in place saves copying it).
+    #[inline]
     pub fn christoffel_first_into(&self, first: &mut [SMatrix<f64, N, N>; N]) {
         let dg = &self.dg;
         for (k, fk) in first.iter_mut().enumerate() {
@@ -232,6 +238,7 @@ impl<const N: usize> LeviCivita<N> {
     ///
     /// The second kind is `Γᵏᵢⱼ = Σₗ gᵏˡ Γₗᵢⱼ`: one matrix product of `G⁻¹` with the first
     /// kind ([`raise_index`]).
+    #[inline]
     pub fn christoffel(&self) -> Christoffel<N> {
         let mut out = Christoffel::zeros();
         self.christoffel_into(&mut out);
@@ -239,6 +246,7 @@ impl<const N: usize> LeviCivita<N> {
     }
 
     /// [`LeviCivita::christoffel`] into a caller's buffer, overwriting it.
+    #[inline]
     pub fn christoffel_into(&self, out: &mut Christoffel<N>) {
         self.christoffel_first_into(&mut out.first);
         raise_index(&self.factor.inverse(), &out.first, &mut out.second);

@@ -190,7 +190,8 @@ impl<const N: usize> SpdFactor<N> {
             for k in 0..j {
                 d -= l[(j, k)] * w[(j, k)];
             }
-            if !(d > 0.0 && d.is_finite()) {
+            // positive and finite (NaN fails both comparisons)
+            if !(d > 0.0 && d < f64::INFINITY) {
                 return Err(j);
             }
             let r = 1.0 / d;
