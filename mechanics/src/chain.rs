@@ -8,6 +8,7 @@
 use crate::body::RigidBody;
 use crate::error::MechanicsError;
 use crate::joint::{Joint, JointKind};
+use crate::planar::Planar;
 use crate::spatial::{Force, Motion, SpatialInertia};
 use covariant_geom::Real;
 use nalgebra::{Matrix3, Vector3};
@@ -40,6 +41,8 @@ pub struct Chain {
     links: Vec<Link>,
     /// Per-link constants of the recursions, derived from `links` when a link is pushed.
     consts: Vec<LinkConst>,
+    /// The planar specialization, if the chain's motion is planar (derived from `links`).
+    planar: Option<Planar>,
     /// Name of the base (world) frame.
     pub base: String,
 }
@@ -55,7 +58,7 @@ impl std::fmt::Debug for Chain {
 
 impl PartialEq for Chain {
     fn eq(&self, other: &Self) -> bool {
-        // `consts` is a function of `links`.
+        // `consts` and `planar` are functions of `links`.
         self.links == other.links && self.base == other.base
     }
 }
@@ -91,7 +94,7 @@ struct LinkConst {
 
 /// A rotation `U` with third column the unit vector `a` (`U e_z = a`), the identity for
 /// `a = e_z` (Duff et al., "Building an orthonormal basis, revisited", 2017).
-fn aligning_rotation(a: &Vector3<f64>) -> Matrix3<f64> {
+pub(crate) fn aligning_rotation(a: &Vector3<f64>) -> Matrix3<f64> {
     let sign = 1f64.copysign(a[2]);
     let p = -1.0 / (sign + a[2]);
     let b = a[0] * a[1] * p;
@@ -412,6 +415,7 @@ impl Chain {
         Chain {
             links: Vec::new(),
             consts: Vec::new(),
+            planar: None,
             base: base.into(),
         }
     }
@@ -428,7 +432,15 @@ impl Chain {
             joint,
             body,
         });
+        self.planar = Planar::detect(&self.links);
         self
+    }
+
+    /// Whether the chain's motion is planar (every revolute axis parallel to one world
+    /// direction, every prismatic axis perpendicular to it, at least one revolute joint): its
+    /// fixed-size mass matrix and forward dynamics then run the cheaper planar recursions.
+    pub fn is_planar(&self) -> bool {
+        self.planar.is_some()
     }
 
     /// Builder form of [`Chain::push`].
@@ -570,6 +582,15 @@ impl Chain {
     /// Writes `m` (`N × N`, either storage order). The chain must have `N` links.
     #[inline]
     pub(crate) fn mass_matrix_fixed<T: Real, const N: usize>(&self, q: &[T], m: &mut [T]) {
+        match &self.planar {
+            Some(p) => p.mass_matrix::<T, N>(q, m),
+            None => self.mass_matrix_spatial::<T, N>(q, m),
+        }
+    }
+
+    /// [`Chain::mass_matrix_fixed`] by the 3-D recursions, whether or not the chain is planar.
+    #[inline]
+    pub(crate) fn mass_matrix_spatial<T: Real, const N: usize>(&self, q: &[T], m: &mut [T]) {
         debug_assert!(self.consts.len() == N && q.len() == N && m.len() == N * N);
         let (consts, q, m) = (&self.consts[..N], &q[..N], &mut m[..N * N]);
         let mut sub = [Motion::<T>::zero(); N];
@@ -593,9 +614,26 @@ impl Chain {
     /// The mass matrix `M(q)` (into `m`) and the bias torque `C(q, v) v + dU(q)` of gravity
     /// `gravity` (into `bias`) of an `N`-link chain, from one kinematics pass shared by the
     /// composite-rigid-body and Newton-Euler recursions. The same arithmetic as
-    /// [`Chain::forward_kinematics`], [`Chain::crba`] and [`Chain::rnea`] with `a = None`.
+    /// [`Chain::forward_kinematics`], [`Chain::crba`] and [`Chain::rnea`] with `a = None`
+    /// (to rounding, for the planar recursions of a planar chain).
     #[inline]
     pub(crate) fn dynamics_fixed<T: Real, const N: usize>(
+        &self,
+        q: &[T],
+        v: &[T],
+        gravity: &Vector3<f64>,
+        m: &mut [T],
+        bias: &mut [T],
+    ) {
+        match &self.planar {
+            Some(p) => p.dynamics::<T, N>(q, v, gravity, m, bias),
+            None => self.dynamics_spatial::<T, N>(q, v, gravity, m, bias),
+        }
+    }
+
+    /// [`Chain::dynamics_fixed`] by the 3-D recursions, whether or not the chain is planar.
+    #[inline]
+    pub(crate) fn dynamics_spatial<T: Real, const N: usize>(
         &self,
         q: &[T],
         v: &[T],

@@ -31,6 +31,7 @@ pub mod error;
 pub mod joint;
 pub mod kinetic;
 pub mod lagrangian;
+mod planar;
 pub mod potential;
 pub mod sample_models;
 pub mod spatial;
