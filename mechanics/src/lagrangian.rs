@@ -16,7 +16,6 @@ use crate::kinetic::KineticMetric;
 use crate::potential::NoPotential;
 use crate::spatial::Force;
 use covariant_geom::integrate::SecondOrderSystem;
-use covariant_geom::scalar::cholesky_solve;
 use covariant_geom::{GeomError, LeviCivita, ScalarField};
 use nalgebra::{SMatrix, SVector, Vector3};
 
@@ -80,7 +79,9 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
 
     /// The mass matrix `M(q)`.
     pub fn mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, N> {
-        self.metric.mass_matrix_from(&self.metric.links(q))
+        // The fixed-size kernel of `Metric::matrix`: the same arithmetic as
+        // `mass_matrix_from(&links(q))` without forming the full link states.
+        covariant_geom::Metric::matrix(&self.metric, q)
     }
 
     fn rnea(
@@ -150,7 +151,7 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
     }
 
     /// Forward dynamics `q'' = M(q)⁻¹ (τ − C(q, v) v − dU(q))`: one kinematics pass shared by
-    /// the composite-rigid-body and Newton-Euler recursions, then a Cholesky solve.
+    /// the composite-rigid-body and Newton-Euler recursions, then an `L D Lᵀ` solve.
     ///
     /// # Errors
     /// [`MechanicsError::NonFinite`] for a non-finite state or torque; a geometric error if the
@@ -165,8 +166,8 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
         if !tau.iter().all(|x| x.is_finite()) {
             return Err(MechanicsError::NonFinite { what: "tau" });
         }
-        let (l, bias) = self.factor_and_bias(q, v)?;
-        Ok(cholesky_solve(&l, &(tau - bias)))
+        let (f, bias) = self.factor_and_bias(q, v)?;
+        Ok(f.solve(tau - bias))
     }
 
     /// The acceleration form: `q'' = −Γ(v, v) − grad_g U + u` for a control acceleration `u`
@@ -181,8 +182,8 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
         u: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, MechanicsError> {
         self.check(q, v)?;
-        let (l, bias) = self.factor_and_bias(q, v)?;
-        Ok(u - cholesky_solve(&l, &bias))
+        let (f, bias) = self.factor_and_bias(q, v)?;
+        Ok(u - f.solve(bias))
     }
 
     /// The sharp map `τ ↦ G⁻¹ τ`: the acceleration of a joint torque.
@@ -212,13 +213,13 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
         self.kinetic_energy(q, v) + self.potential(q)
     }
 
-    /// The Cholesky factor of `M(q)` and the bias torque `C(q, v) v + dU(q)`, from one
+    /// The `L D Lᵀ` factors of `M(q)` and the bias torque `C(q, v) v + dU(q)`, from one
     /// kinematics pass shared by the composite-rigid-body and Newton-Euler recursions.
     fn factor_and_bias(
         &self,
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
-    ) -> Result<(SMatrix<f64, N, N>, SVector<f64, N>), MechanicsError> {
+    ) -> Result<(Ldl<N>, SVector<f64, N>), MechanicsError> {
         let mut m = SMatrix::<f64, N, N>::zeros();
         let mut bias = SVector::<f64, N>::zeros();
         self.chain().dynamics_fixed::<f64, N>(
@@ -229,8 +230,8 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
             bias.as_mut_slice(),
         );
         let bias = bias + self.extra.differential(q).1;
-        let l = covariant_geom::metric::check_spd(&m, q)?;
-        Ok((l, bias))
+        let f = Ldl::factor(&m, q)?;
+        Ok((f, bias))
     }
 
     fn check(&self, q: &SVector<f64, N>, v: &SVector<f64, N>) -> Result<(), MechanicsError> {
@@ -275,5 +276,135 @@ where
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, MechanicsError> {
         self.system.forward_dynamics(q, v, &(self.torque)(t, q, v))
+    }
+}
+
+/// The factorization `M = L D Lᵀ` (`L` unit lower triangular, `D` diagonal) of a symmetric
+/// matrix, which solves without the square roots of a Cholesky factorization. `M` must be
+/// symmetric (the mass matrix is, exactly, by construction): only its lower triangle is read.
+#[derive(Clone, Copy, Debug)]
+struct Ldl<const N: usize> {
+    /// `L` strictly below the diagonal (the rest is unused).
+    l: SMatrix<f64, N, N>,
+    /// `1 / Dⱼⱼ`.
+    inv_d: SVector<f64, N>,
+}
+
+impl<const N: usize> Ldl<N> {
+    /// The factors of `m` at `q` (for errors).
+    ///
+    /// # Errors
+    /// [`GeomError::NonFinite`] for a non-finite entry; [`GeomError::NotPositiveDefinite`] with
+    /// the index of the first pivot `Dⱼⱼ` that is not positive (the pivots are the squares of
+    /// the Cholesky factor's diagonal, so this is the Cholesky criterion).
+    #[inline]
+    fn factor(m: &SMatrix<f64, N, N>, q: &SVector<f64, N>) -> Result<Self, GeomError> {
+        let point = || q.iter().copied().collect::<Vec<_>>();
+        let mut finite = true;
+        for j in 0..N {
+            for i in j..N {
+                finite &= m[(i, j)].is_finite();
+            }
+        }
+        if !finite {
+            return Err(GeomError::NonFinite {
+                what: "metric matrix",
+                q: point(),
+            });
+        }
+        let mut l = SMatrix::<f64, N, N>::zeros();
+        let mut d = SVector::<f64, N>::zeros();
+        let mut inv_d = SVector::<f64, N>::zeros();
+        // Row j of L D (entries k < j) for the current column.
+        let mut ld = SVector::<f64, N>::zeros();
+        for j in 0..N {
+            let mut djj = m[(j, j)];
+            for k in 0..j {
+                ld[k] = l[(j, k)] * d[k];
+                djj -= l[(j, k)] * ld[k];
+            }
+            if !(djj > 0.0 && djj.is_finite()) {
+                return Err(GeomError::NotPositiveDefinite {
+                    q: point(),
+                    pivot: Some(j),
+                });
+            }
+            let inv = djj.recip();
+            d[j] = djj;
+            inv_d[j] = inv;
+            for i in (j + 1)..N {
+                let mut s = m[(i, j)];
+                for k in 0..j {
+                    s -= l[(i, k)] * ld[k];
+                }
+                l[(i, j)] = s * inv;
+            }
+        }
+        Ok(Ldl { l, inv_d })
+    }
+
+    /// `M⁻¹ b`.
+    #[inline]
+    fn solve(&self, mut b: SVector<f64, N>) -> SVector<f64, N> {
+        let l = &self.l;
+        for i in 0..N {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= l[(i, k)] * b[k];
+            }
+            b[i] = s;
+        }
+        for i in 0..N {
+            b[i] *= self.inv_d[i];
+        }
+        for i in (0..N).rev() {
+            let mut s = b[i];
+            for k in (i + 1)..N {
+                s -= l[(k, i)] * b[k];
+            }
+            b[i] = s;
+        }
+        b
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Matrix4;
+
+    #[test]
+    fn ldl_solves_like_cholesky_and_reports_the_failing_pivot() {
+        let a = Matrix4::new(
+            4.0, 1.0, 0.5, 0.2, 1.0, 3.0, 0.2, -0.4, 0.5, 0.2, 2.0, 0.3, 0.2, -0.4, 0.3, 1.5,
+        );
+        let q = SVector::<f64, 4>::zeros();
+        let b = SVector::<f64, 4>::new(1.0, -2.0, 0.5, 3.0);
+        let x = Ldl::factor(&a, &q).unwrap().solve(b);
+        let l = covariant_geom::scalar::cholesky(&a).unwrap();
+        let y = covariant_geom::scalar::cholesky_solve(&l, &b);
+        assert!((a * x - b).norm() < 1e-14);
+        assert!((x - y).norm() < 1e-14);
+        // the one-by-one case
+        let one = Ldl::<1>::factor(&SMatrix::<f64, 1, 1>::new(2.0), &SVector::zeros()).unwrap();
+        assert_eq!(one.solve(SVector::<f64, 1>::new(3.0))[0], 1.5);
+        // pivot 2 fails: the leading 3 × 3 block is singular
+        let mut bad = a;
+        bad[(2, 2)] = {
+            let s = a.fixed_view::<2, 2>(0, 0).try_inverse().unwrap();
+            let c = a.fixed_view::<2, 1>(0, 2);
+            (c.transpose() * s * c)[0]
+        } - 1e-3;
+        match Ldl::factor(&bad, &q) {
+            Err(GeomError::NotPositiveDefinite { pivot, .. }) => assert_eq!(pivot, Some(2)),
+            other => panic!("expected a pivot failure, got {other:?}"),
+        }
+        assert!(covariant_geom::scalar::cholesky(&bad) == Err(2));
+        let mut nan = a;
+        nan[(3, 1)] = f64::NAN;
+        assert!(matches!(
+            Ldl::factor(&nan, &q),
+            Err(GeomError::NonFinite { .. })
+        ));
     }
 }
