@@ -83,6 +83,9 @@ struct LinkConst {
     unalign: Matrix3<f64>,
     /// Body mass.
     mass: f64,
+    /// Total mass of this link and the ones after it: the composite mass (filled in as links
+    /// are pushed).
+    suffix_mass: f64,
     /// Centre of mass in the link's aligned axes, `Uₖᵀ com`.
     com: Vector3<f64>,
     /// Inertia tensor about the centre of mass in the aligned axes, `Uₖᵀ I Uₖ`.
@@ -136,8 +139,8 @@ struct Kinematics<T: Real> {
     position: Vector3<T>,
     /// The joint's motion subspace (world, at the origin).
     subspace: Motion<T>,
-    /// The link's spatial inertia about the world origin.
-    inertia: SpatialInertia<T>,
+    /// The link's spatial inertia about the world origin, without its (constant) mass.
+    inertia: Inertia<T>,
     /// The link's centre of mass in the world.
     com: Vector3<T>,
     /// The rotational inertia about the centre of mass in world axes, upper triangle
@@ -159,6 +162,7 @@ impl LinkConst {
             translation: prev_align.transpose() * joint.translation,
             unalign: ut,
             mass: body.mass,
+            suffix_mass: body.mass,
             com: ut * body.com,
             inertia,
             inertia_factor: cholesky3(&inertia),
@@ -170,7 +174,18 @@ impl LinkConst {
         self.unalign.transpose()
     }
 
-    /// The kinematics of this link from its parent's aligned frame and position `(g, pos)`;
+    /// `(sin q, cos q)` for a revolute joint (what [`LinkConst::kinematics`] takes), anything
+    /// for a prismatic one.
+    #[inline(always)]
+    fn sin_cos<T: Real>(&self, q: T) -> (T, T) {
+        match self.kind {
+            JointKind::Revolute => q.sin_cos(),
+            JointKind::Prismatic => (T::zero(), T::one()),
+        }
+    }
+
+    /// The kinematics of this link from its parent's aligned frame and position `(g, pos)`
+    /// at joint value `q` with `sc = self.sin_cos(q)`;
     /// `base` says the parent is the world frame itself (`g = 1`, `pos = 0`), which skips the
     /// products with the identity.
     #[inline(always)]
@@ -180,6 +195,7 @@ impl LinkConst {
         g: &Matrix3<T>,
         pos: &Vector3<T>,
         q: T,
+        sc: (T, T),
     ) -> Kinematics<T> {
         let (j, p_joint) = if base {
             (self.placement.map(T::from), self.translation.map(T::from))
@@ -193,7 +209,7 @@ impl LinkConst {
         let (aligned, position, subspace) = match self.kind {
             JointKind::Revolute => {
                 // G = J Rz(q): the first two columns rotate, the axis column stays.
-                let (s, c) = q.sin_cos();
+                let (s, c) = sc;
                 let x = Vector3::new(j[(0, 0)], j[(1, 0)], j[(2, 0)]);
                 let y = Vector3::new(j[(0, 1)], j[(1, 1)], j[(2, 1)]);
                 let g = Matrix3::from_columns(&[x * c + y * s, y * c - x * s, z]);
@@ -241,19 +257,98 @@ impl LinkConst {
         let i11 = rot[3] - h[1] * com[1] + hc;
         let i12 = rot[4] - h[1] * com[2];
         let i22 = rot[5] - h[2] * com[2] + hc;
-        let i = Matrix3::new(i00, i01, i02, i01, i11, i12, i02, i12, i22);
         Kinematics {
             aligned,
             position,
             subspace,
-            inertia: SpatialInertia {
-                m: T::from(self.mass),
+            inertia: Inertia {
                 h,
-                i,
+                i: [i00, i01, i02, i11, i12, i22],
             },
             com,
             central: rot,
         }
+    }
+}
+
+/// A spatial inertia about the world origin without its mass, which the recursions take from
+/// the constants (a link's mass, or a composite's [`LinkConst::suffix_mass`]): first moment
+/// `h = m c` and the upper triangle `(0,0), (0,1), (0,2), (1,1), (1,2), (2,2)` of the
+/// rotational inertia `I_O`.
+#[derive(Clone, Copy)]
+struct Inertia<T: Real> {
+    h: Vector3<T>,
+    i: [T; 6],
+}
+
+impl<T: Real> Inertia<T> {
+    #[inline(always)]
+    fn zero() -> Self {
+        let z = T::zero();
+        Inertia {
+            h: Vector3::new(z, z, z),
+            i: [z; 6],
+        }
+    }
+
+    #[inline(always)]
+    fn add(&self, o: &Inertia<T>) -> Inertia<T> {
+        let (a, b) = (&self.i, &o.i);
+        Inertia {
+            h: self.h + o.h,
+            i: [
+                a[0] + b[0],
+                a[1] + b[1],
+                a[2] + b[2],
+                a[3] + b[3],
+                a[4] + b[4],
+                a[5] + b[5],
+            ],
+        }
+    }
+
+    /// The momentum `I x` for the inertia with mass `m`.
+    #[inline(always)]
+    fn apply(&self, m: f64, x: &Motion<T>) -> Force<T> {
+        let (i, w) = (&self.i, &x.w);
+        let iw = Vector3::new(
+            i[0] * w[0] + i[1] * w[1] + i[2] * w[2],
+            i[1] * w[0] + i[3] * w[1] + i[4] * w[2],
+            i[2] * w[0] + i[4] * w[1] + i[5] * w[2],
+        );
+        Force {
+            n: iw + self.h.cross(&x.v),
+            f: x.v.map(|x| x * m) - self.h.cross(w),
+        }
+    }
+
+    /// The full spatial inertia with mass `m`.
+    #[inline(always)]
+    fn spatial(&self, m: f64) -> SpatialInertia<T> {
+        let i = &self.i;
+        SpatialInertia {
+            m: T::from(m),
+            h: self.h,
+            i: Matrix3::new(i[0], i[1], i[2], i[1], i[3], i[4], i[2], i[4], i[5]),
+        }
+    }
+}
+
+/// Column (and row) `j` of the mass matrix from the composite inertia `composite` of links
+/// `j..N` (mass `mass`): `Mᵢⱼ = Mⱼᵢ = Sᵢ · (Iᶜⱼ Sⱼ)` for `i ≤ j`.
+#[inline(always)]
+fn crba_column_fixed<T: Real, const N: usize>(
+    composite: &Inertia<T>,
+    mass: f64,
+    j: usize,
+    sub: &[Motion<T>; N],
+    m: &mut [T],
+) {
+    let f = composite.apply(mass, &sub[j]);
+    for (i, s) in sub.iter().enumerate().take(j + 1) {
+        let mij = s.dot(&f);
+        m[i * N + j] = mij;
+        m[j * N + i] = mij;
     }
 }
 
@@ -351,6 +446,7 @@ fn rnea_step<T: Real>(
 #[inline(always)]
 fn rnea_step_central<T: Real>(
     kin: &Kinematics<T>,
+    mass: f64,
     qd: T,
     base: bool,
     vel: &mut Motion<T>,
@@ -377,7 +473,7 @@ fn rnea_step_central<T: Real>(
     let (w, alpha, c) = (&vel.w, &acc.w, &kin.com);
     let v_c = vel.v + w.cross(c);
     let a_c = acc.v + alpha.cross(c) + w.cross(&v_c);
-    let f = a_c * kin.inertia.m;
+    let f = a_c.map(|x| x * mass);
     let i = &kin.central;
     let ic = |x: &Vector3<T>| {
         Vector3::new(
@@ -426,6 +522,9 @@ impl Chain {
             .consts
             .last()
             .map_or_else(Matrix3::identity, LinkConst::align);
+        for c in &mut self.consts {
+            c.suffix_mass += body.mass;
+        }
         self.consts.push(LinkConst::new(&prev_align, &joint, &body));
         self.links.push(Link {
             name: name.into(),
@@ -498,14 +597,14 @@ impl Chain {
         let mut pos = Vector3::<T>::zeros();
         for k in 0..n {
             let c = &self.consts[k];
-            let kin = c.kinematics(k == 0, &g, &pos, q[k]);
+            let kin = c.kinematics(k == 0, &g, &pos, q[k], c.sin_cos(q[k]));
             g = kin.aligned;
             pos = kin.position;
             out[k] = LinkState {
                 rotation: mul_mc(&kin.aligned, &c.unalign),
                 position: kin.position,
                 subspace: kin.subspace,
-                inertia: kin.inertia,
+                inertia: kin.inertia.spatial(c.mass),
                 com: kin.com,
             };
         }
@@ -593,21 +692,23 @@ impl Chain {
     pub(crate) fn mass_matrix_spatial<T: Real, const N: usize>(&self, q: &[T], m: &mut [T]) {
         debug_assert!(self.consts.len() == N && q.len() == N && m.len() == N * N);
         let (consts, q, m) = (&self.consts[..N], &q[..N], &mut m[..N * N]);
+        // The (opaque) sine and cosine calls first, so that the recursion keeps its registers.
+        let sc: [(T, T); N] = std::array::from_fn(|k| consts[k].sin_cos(q[k]));
         let mut sub = [Motion::<T>::zero(); N];
-        let mut inertia = [SpatialInertia::<T>::zero(); N];
+        let mut inertia = [Inertia::<T>::zero(); N];
         let mut g = Matrix3::<T>::identity();
         let mut pos = Vector3::<T>::zeros();
         for k in 0..N {
-            let state = consts[k].kinematics(k == 0, &g, &pos, q[k]);
+            let state = consts[k].kinematics(k == 0, &g, &pos, q[k], sc[k]);
             g = state.aligned;
             pos = state.position;
             sub[k] = state.subspace;
             inertia[k] = state.inertia;
         }
-        let mut acc = SpatialInertia::zero();
+        let mut acc = Inertia::zero();
         for j in (0..N).rev() {
             acc = acc.add(&inertia[j]);
-            crba_column(&acc, j, |i| &sub[i], m, N);
+            crba_column_fixed(&acc, consts[j].suffix_mass, j, &sub, m);
         }
     }
 
@@ -645,28 +746,29 @@ impl Chain {
         debug_assert!(m.len() == N * N && bias.len() == N);
         let (consts, q, v) = (&self.consts[..N], &q[..N], &v[..N]);
         let (m, bias) = (&mut m[..N * N], &mut bias[..N]);
+        let sc: [(T, T); N] = std::array::from_fn(|k| consts[k].sin_cos(q[k]));
         let mut sub = [Motion::<T>::zero(); N];
-        let mut inertia = [SpatialInertia::<T>::zero(); N];
+        let mut inertia = [Inertia::<T>::zero(); N];
         let mut forces = [Force::<T>::zero(); N];
         let mut g = Matrix3::<T>::identity();
         let mut pos = Vector3::<T>::zeros();
         let mut vel = Motion::<T>::zero();
         let mut acc = gravity_acceleration(gravity);
         for k in 0..N {
-            let state = consts[k].kinematics(k == 0, &g, &pos, q[k]);
+            let state = consts[k].kinematics(k == 0, &g, &pos, q[k], sc[k]);
             g = state.aligned;
             pos = state.position;
-            forces[k] = rnea_step_central(&state, v[k], k == 0, &mut vel, &mut acc);
+            forces[k] = rnea_step_central(&state, consts[k].mass, v[k], k == 0, &mut vel, &mut acc);
             sub[k] = state.subspace;
             inertia[k] = state.inertia;
         }
-        let mut composite = SpatialInertia::zero();
+        let mut composite = Inertia::zero();
         let mut fc = Force::<T>::zero();
         for j in (0..N).rev() {
             fc = fc.add(&forces[j]);
             bias[j] = sub[j].dot(&fc);
             composite = composite.add(&inertia[j]);
-            crba_column(&composite, j, |i| &sub[i], m, N);
+            crba_column_fixed(&composite, consts[j].suffix_mass, j, &sub, m);
         }
     }
 
