@@ -352,6 +352,16 @@ fn crba_column_fixed<T: Real, const N: usize>(
     }
 }
 
+/// `consts[k].sin_cos(q[k])` for every link.
+#[inline(always)]
+fn sines_cosines<T: Real, const N: usize>(consts: &[LinkConst], q: &[T]) -> [(T, T); N] {
+    let mut sc = [(T::zero(), T::one()); N];
+    for (k, x) in sc.iter_mut().enumerate() {
+        *x = consts[k].sin_cos(q[k]);
+    }
+    sc
+}
+
 /// `a b` for a scalar matrix `a` and a constant `b`.
 #[inline(always)]
 fn mul_mc<T: Real>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
@@ -693,7 +703,7 @@ impl Chain {
         debug_assert!(self.consts.len() == N && q.len() == N && m.len() == N * N);
         let (consts, q, m) = (&self.consts[..N], &q[..N], &mut m[..N * N]);
         // The (opaque) sine and cosine calls first, so that the recursion keeps its registers.
-        let sc: [(T, T); N] = std::array::from_fn(|k| consts[k].sin_cos(q[k]));
+        let sc = sines_cosines::<T, N>(consts, q);
         let mut sub = [Motion::<T>::zero(); N];
         let mut inertia = [Inertia::<T>::zero(); N];
         let mut g = Matrix3::<T>::identity();
@@ -746,7 +756,7 @@ impl Chain {
         debug_assert!(m.len() == N * N && bias.len() == N);
         let (consts, q, v) = (&self.consts[..N], &q[..N], &v[..N]);
         let (m, bias) = (&mut m[..N * N], &mut bias[..N]);
-        let sc: [(T, T); N] = std::array::from_fn(|k| consts[k].sin_cos(q[k]));
+        let sc = sines_cosines::<T, N>(consts, q);
         let mut sub = [Motion::<T>::zero(); N];
         let mut inertia = [Inertia::<T>::zero(); N];
         let mut forces = [Force::<T>::zero(); N];
