@@ -88,7 +88,8 @@ struct LinkConst {
     suffix_mass: f64,
     /// Centre of mass in the link's aligned axes, `Uₖᵀ com`.
     com: Vector3<f64>,
-    /// Inertia tensor about the centre of mass in the aligned axes, `Uₖᵀ I Uₖ`.
+    /// Inertia tensor about the centre of mass in the aligned axes, `Uₖᵀ I Uₖ`, whose x-y
+    /// block is diagonal (`Uₖ` is chosen so, see [`LinkConst::new`]).
     inertia: Matrix3<f64>,
     /// Its lower Cholesky factor `L` (`L Lᵀ = Uₖᵀ I Uₖ`), if the tensor is positive definite
     /// (as [`RigidBody::new`] ensures): `G I Gᵀ = (G L)(G L)ᵀ` is then cheaper to form.
@@ -152,10 +153,19 @@ impl LinkConst {
     /// The constants of a link pushed after a link whose aligning rotation is `prev_align`
     /// (`U₍ₖ₋₁₎`, the identity at the base).
     fn new(prev_align: &Matrix3<f64>, joint: &Joint, body: &RigidBody) -> Self {
-        let u = aligning_rotation(&joint.axis);
+        // The aligning rotation is free up to a rotation about the axis: choose it so that the
+        // inertia tensor's x-y block is diagonal, which makes its Cholesky factor sparser.
+        let u0 = aligning_rotation(&joint.axis);
+        let i0 = u0.transpose() * body.inertia * u0;
+        let phi = 0.5 * (i0[(0, 1)] + i0[(1, 0)]).atan2(i0[(0, 0)] - i0[(1, 1)]);
+        let (s, c) = phi.sin_cos();
+        let u = u0 * Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
         let ut = u.transpose();
-        let inertia = ut * body.inertia * u;
-        let inertia = (inertia + inertia.transpose()) * 0.5;
+        let mut inertia = ut * body.inertia * u;
+        inertia = (inertia + inertia.transpose()) * 0.5;
+        // (0, 1) is zero up to rounding.
+        inertia[(0, 1)] = 0.0;
+        inertia[(1, 0)] = 0.0;
         LinkConst {
             kind: joint.kind,
             placement: prev_align.transpose() * joint.rotation * u,
@@ -235,9 +245,8 @@ impl LinkConst {
         let rot = match &self.inertia_factor {
             Some(l) => {
                 // B = G L (L lower triangular), G I' Gᵀ = B Bᵀ.
-                let b0 = Vector3::from_fn(|r, _| {
-                    g[(r, 0)] * l[(0, 0)] + g[(r, 1)] * l[(1, 0)] + g[(r, 2)] * l[(2, 0)]
-                });
+                // L₁₀ = 0: the x-y block of the aligned inertia is diagonal.
+                let b0 = Vector3::from_fn(|r, _| g[(r, 0)] * l[(0, 0)] + g[(r, 2)] * l[(2, 0)]);
                 let b1 = Vector3::from_fn(|r, _| g[(r, 1)] * l[(1, 1)] + g[(r, 2)] * l[(2, 1)]);
                 let b2 = Vector3::from_fn(|r, _| g[(r, 2)] * l[(2, 2)]);
                 let e = |r: usize, c: usize| b0[r] * b0[c] + b1[r] * b1[c] + b2[r] * b2[c];
