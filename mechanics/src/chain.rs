@@ -8,6 +8,7 @@
 use crate::body::RigidBody;
 use crate::error::MechanicsError;
 use crate::joint::{Joint, JointKind};
+use crate::planar::Planar;
 use crate::spatial::{Force, Motion, SpatialInertia};
 use covariant_geom::Real;
 use nalgebra::{Matrix3, Vector3};
@@ -40,6 +41,8 @@ pub struct Chain {
     links: Vec<Link>,
     /// Per-link constants of the recursions, derived from `links` when a link is pushed.
     consts: Vec<LinkConst>,
+    /// The planar specialization, if the chain's motion is planar (derived from `links`).
+    planar: Option<Planar>,
     /// Name of the base (world) frame.
     pub base: String,
 }
@@ -55,7 +58,7 @@ impl std::fmt::Debug for Chain {
 
 impl PartialEq for Chain {
     fn eq(&self, other: &Self) -> bool {
-        // `consts` is a function of `links`.
+        // `consts` and `planar` are functions of `links`.
         self.links == other.links && self.base == other.base
     }
 }
@@ -80,9 +83,13 @@ struct LinkConst {
     unalign: Matrix3<f64>,
     /// Body mass.
     mass: f64,
+    /// Total mass of this link and the ones after it: the composite mass (filled in as links
+    /// are pushed).
+    suffix_mass: f64,
     /// Centre of mass in the link's aligned axes, `Uₖᵀ com`.
     com: Vector3<f64>,
-    /// Inertia tensor about the centre of mass in the aligned axes, `Uₖᵀ I Uₖ`.
+    /// Inertia tensor about the centre of mass in the aligned axes, `Uₖᵀ I Uₖ`, whose x-y
+    /// block is diagonal (`Uₖ` is chosen so, see [`LinkConst::new`]).
     inertia: Matrix3<f64>,
     /// Its lower Cholesky factor `L` (`L Lᵀ = Uₖᵀ I Uₖ`), if the tensor is positive definite
     /// (as [`RigidBody::new`] ensures): `G I Gᵀ = (G L)(G L)ᵀ` is then cheaper to form.
@@ -91,7 +98,7 @@ struct LinkConst {
 
 /// A rotation `U` with third column the unit vector `a` (`U e_z = a`), the identity for
 /// `a = e_z` (Duff et al., "Building an orthonormal basis, revisited", 2017).
-fn aligning_rotation(a: &Vector3<f64>) -> Matrix3<f64> {
+pub(crate) fn aligning_rotation(a: &Vector3<f64>) -> Matrix3<f64> {
     let sign = 1f64.copysign(a[2]);
     let p = -1.0 / (sign + a[2]);
     let b = a[0] * a[1] * p;
@@ -133,8 +140,8 @@ struct Kinematics<T: Real> {
     position: Vector3<T>,
     /// The joint's motion subspace (world, at the origin).
     subspace: Motion<T>,
-    /// The link's spatial inertia about the world origin.
-    inertia: SpatialInertia<T>,
+    /// The link's spatial inertia about the world origin, without its (constant) mass.
+    inertia: Inertia<T>,
     /// The link's centre of mass in the world.
     com: Vector3<T>,
     /// The rotational inertia about the centre of mass in world axes, upper triangle
@@ -146,16 +153,26 @@ impl LinkConst {
     /// The constants of a link pushed after a link whose aligning rotation is `prev_align`
     /// (`U₍ₖ₋₁₎`, the identity at the base).
     fn new(prev_align: &Matrix3<f64>, joint: &Joint, body: &RigidBody) -> Self {
-        let u = aligning_rotation(&joint.axis);
+        // The aligning rotation is free up to a rotation about the axis: choose it so that the
+        // inertia tensor's x-y block is diagonal, which makes its Cholesky factor sparser.
+        let u0 = aligning_rotation(&joint.axis);
+        let i0 = u0.transpose() * body.inertia * u0;
+        let phi = 0.5 * (i0[(0, 1)] + i0[(1, 0)]).atan2(i0[(0, 0)] - i0[(1, 1)]);
+        let (s, c) = phi.sin_cos();
+        let u = u0 * Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
         let ut = u.transpose();
-        let inertia = ut * body.inertia * u;
-        let inertia = (inertia + inertia.transpose()) * 0.5;
+        let mut inertia = ut * body.inertia * u;
+        inertia = (inertia + inertia.transpose()) * 0.5;
+        // (0, 1) is zero up to rounding.
+        inertia[(0, 1)] = 0.0;
+        inertia[(1, 0)] = 0.0;
         LinkConst {
             kind: joint.kind,
             placement: prev_align.transpose() * joint.rotation * u,
             translation: prev_align.transpose() * joint.translation,
             unalign: ut,
             mass: body.mass,
+            suffix_mass: body.mass,
             com: ut * body.com,
             inertia,
             inertia_factor: cholesky3(&inertia),
@@ -167,7 +184,18 @@ impl LinkConst {
         self.unalign.transpose()
     }
 
-    /// The kinematics of this link from its parent's aligned frame and position `(g, pos)`;
+    /// `(sin q, cos q)` for a revolute joint (what [`LinkConst::kinematics`] takes), anything
+    /// for a prismatic one.
+    #[inline(always)]
+    fn sin_cos<T: Real>(&self, q: T) -> (T, T) {
+        match self.kind {
+            JointKind::Revolute => q.sin_cos(),
+            JointKind::Prismatic => (T::zero(), T::one()),
+        }
+    }
+
+    /// The kinematics of this link from its parent's aligned frame and position `(g, pos)`
+    /// at joint value `q` with `sc = self.sin_cos(q)`;
     /// `base` says the parent is the world frame itself (`g = 1`, `pos = 0`), which skips the
     /// products with the identity.
     #[inline(always)]
@@ -177,6 +205,7 @@ impl LinkConst {
         g: &Matrix3<T>,
         pos: &Vector3<T>,
         q: T,
+        sc: (T, T),
     ) -> Kinematics<T> {
         let (j, p_joint) = if base {
             (self.placement.map(T::from), self.translation.map(T::from))
@@ -190,7 +219,7 @@ impl LinkConst {
         let (aligned, position, subspace) = match self.kind {
             JointKind::Revolute => {
                 // G = J Rz(q): the first two columns rotate, the axis column stays.
-                let (s, c) = q.sin_cos();
+                let (s, c) = sc;
                 let x = Vector3::new(j[(0, 0)], j[(1, 0)], j[(2, 0)]);
                 let y = Vector3::new(j[(0, 1)], j[(1, 1)], j[(2, 1)]);
                 let g = Matrix3::from_columns(&[x * c + y * s, y * c - x * s, z]);
@@ -216,9 +245,8 @@ impl LinkConst {
         let rot = match &self.inertia_factor {
             Some(l) => {
                 // B = G L (L lower triangular), G I' Gᵀ = B Bᵀ.
-                let b0 = Vector3::from_fn(|r, _| {
-                    g[(r, 0)] * l[(0, 0)] + g[(r, 1)] * l[(1, 0)] + g[(r, 2)] * l[(2, 0)]
-                });
+                // L₁₀ = 0: the x-y block of the aligned inertia is diagonal.
+                let b0 = Vector3::from_fn(|r, _| g[(r, 0)] * l[(0, 0)] + g[(r, 2)] * l[(2, 0)]);
                 let b1 = Vector3::from_fn(|r, _| g[(r, 1)] * l[(1, 1)] + g[(r, 2)] * l[(2, 1)]);
                 let b2 = Vector3::from_fn(|r, _| g[(r, 2)] * l[(2, 2)]);
                 let e = |r: usize, c: usize| b0[r] * b0[c] + b1[r] * b1[c] + b2[r] * b2[c];
@@ -238,20 +266,109 @@ impl LinkConst {
         let i11 = rot[3] - h[1] * com[1] + hc;
         let i12 = rot[4] - h[1] * com[2];
         let i22 = rot[5] - h[2] * com[2] + hc;
-        let i = Matrix3::new(i00, i01, i02, i01, i11, i12, i02, i12, i22);
         Kinematics {
             aligned,
             position,
             subspace,
-            inertia: SpatialInertia {
-                m: T::from(self.mass),
+            inertia: Inertia {
                 h,
-                i,
+                i: [i00, i01, i02, i11, i12, i22],
             },
             com,
             central: rot,
         }
     }
+}
+
+/// A spatial inertia about the world origin without its mass, which the recursions take from
+/// the constants (a link's mass, or a composite's [`LinkConst::suffix_mass`]): first moment
+/// `h = m c` and the upper triangle `(0,0), (0,1), (0,2), (1,1), (1,2), (2,2)` of the
+/// rotational inertia `I_O`.
+#[derive(Clone, Copy)]
+struct Inertia<T: Real> {
+    h: Vector3<T>,
+    i: [T; 6],
+}
+
+impl<T: Real> Inertia<T> {
+    #[inline(always)]
+    fn zero() -> Self {
+        let z = T::zero();
+        Inertia {
+            h: Vector3::new(z, z, z),
+            i: [z; 6],
+        }
+    }
+
+    #[inline(always)]
+    fn add(&self, o: &Inertia<T>) -> Inertia<T> {
+        let (a, b) = (&self.i, &o.i);
+        Inertia {
+            h: self.h + o.h,
+            i: [
+                a[0] + b[0],
+                a[1] + b[1],
+                a[2] + b[2],
+                a[3] + b[3],
+                a[4] + b[4],
+                a[5] + b[5],
+            ],
+        }
+    }
+
+    /// The momentum `I x` for the inertia with mass `m`.
+    #[inline(always)]
+    fn apply(&self, m: f64, x: &Motion<T>) -> Force<T> {
+        let (i, w) = (&self.i, &x.w);
+        let iw = Vector3::new(
+            i[0] * w[0] + i[1] * w[1] + i[2] * w[2],
+            i[1] * w[0] + i[3] * w[1] + i[4] * w[2],
+            i[2] * w[0] + i[4] * w[1] + i[5] * w[2],
+        );
+        Force {
+            n: iw + self.h.cross(&x.v),
+            f: x.v.map(|x| x * m) - self.h.cross(w),
+        }
+    }
+
+    /// The full spatial inertia with mass `m`.
+    #[inline(always)]
+    fn spatial(&self, m: f64) -> SpatialInertia<T> {
+        let i = &self.i;
+        SpatialInertia {
+            m: T::from(m),
+            h: self.h,
+            i: Matrix3::new(i[0], i[1], i[2], i[1], i[3], i[4], i[2], i[4], i[5]),
+        }
+    }
+}
+
+/// Column (and row) `j` of the mass matrix from the composite inertia `composite` of links
+/// `j..N` (mass `mass`): `Mᵢⱼ = Mⱼᵢ = Sᵢ · (Iᶜⱼ Sⱼ)` for `i ≤ j`.
+#[inline(always)]
+fn crba_column_fixed<T: Real, const N: usize>(
+    composite: &Inertia<T>,
+    mass: f64,
+    j: usize,
+    sub: &[Motion<T>; N],
+    m: &mut [T],
+) {
+    let f = composite.apply(mass, &sub[j]);
+    for (i, s) in sub.iter().enumerate().take(j + 1) {
+        let mij = s.dot(&f);
+        m[i * N + j] = mij;
+        m[j * N + i] = mij;
+    }
+}
+
+/// `consts[k].sin_cos(q[k])` for every link.
+#[inline(always)]
+fn sines_cosines<T: Real, const N: usize>(consts: &[LinkConst], q: &[T]) -> [(T, T); N] {
+    let mut sc = [(T::zero(), T::one()); N];
+    for (k, x) in sc.iter_mut().enumerate() {
+        *x = consts[k].sin_cos(q[k]);
+    }
+    sc
 }
 
 /// `a b` for a scalar matrix `a` and a constant `b`.
@@ -348,6 +465,7 @@ fn rnea_step<T: Real>(
 #[inline(always)]
 fn rnea_step_central<T: Real>(
     kin: &Kinematics<T>,
+    mass: f64,
     qd: T,
     base: bool,
     vel: &mut Motion<T>,
@@ -374,7 +492,7 @@ fn rnea_step_central<T: Real>(
     let (w, alpha, c) = (&vel.w, &acc.w, &kin.com);
     let v_c = vel.v + w.cross(c);
     let a_c = acc.v + alpha.cross(c) + w.cross(&v_c);
-    let f = a_c * kin.inertia.m;
+    let f = a_c.map(|x| x * mass);
     let i = &kin.central;
     let ic = |x: &Vector3<T>| {
         Vector3::new(
@@ -412,6 +530,7 @@ impl Chain {
         Chain {
             links: Vec::new(),
             consts: Vec::new(),
+            planar: None,
             base: base.into(),
         }
     }
@@ -422,13 +541,24 @@ impl Chain {
             .consts
             .last()
             .map_or_else(Matrix3::identity, LinkConst::align);
+        for c in &mut self.consts {
+            c.suffix_mass += body.mass;
+        }
         self.consts.push(LinkConst::new(&prev_align, &joint, &body));
         self.links.push(Link {
             name: name.into(),
             joint,
             body,
         });
+        self.planar = Planar::detect(&self.links);
         self
+    }
+
+    /// Whether the chain's motion is planar (every revolute axis parallel to one world
+    /// direction, every prismatic axis perpendicular to it, at least one revolute joint): its
+    /// fixed-size mass matrix and forward dynamics then run the cheaper planar recursions.
+    pub fn is_planar(&self) -> bool {
+        self.planar.is_some()
     }
 
     /// Builder form of [`Chain::push`].
@@ -486,14 +616,14 @@ impl Chain {
         let mut pos = Vector3::<T>::zeros();
         for k in 0..n {
             let c = &self.consts[k];
-            let kin = c.kinematics(k == 0, &g, &pos, q[k]);
+            let kin = c.kinematics(k == 0, &g, &pos, q[k], c.sin_cos(q[k]));
             g = kin.aligned;
             pos = kin.position;
             out[k] = LinkState {
                 rotation: mul_mc(&kin.aligned, &c.unalign),
                 position: kin.position,
                 subspace: kin.subspace,
-                inertia: kin.inertia,
+                inertia: kin.inertia.spatial(c.mass),
                 com: kin.com,
             };
         }
@@ -570,32 +700,60 @@ impl Chain {
     /// Writes `m` (`N × N`, either storage order). The chain must have `N` links.
     #[inline]
     pub(crate) fn mass_matrix_fixed<T: Real, const N: usize>(&self, q: &[T], m: &mut [T]) {
+        match &self.planar {
+            Some(p) => p.mass_matrix::<T, N>(q, m),
+            None => self.mass_matrix_spatial::<T, N>(q, m),
+        }
+    }
+
+    /// [`Chain::mass_matrix_fixed`] by the 3-D recursions, whether or not the chain is planar.
+    #[inline]
+    pub(crate) fn mass_matrix_spatial<T: Real, const N: usize>(&self, q: &[T], m: &mut [T]) {
         debug_assert!(self.consts.len() == N && q.len() == N && m.len() == N * N);
         let (consts, q, m) = (&self.consts[..N], &q[..N], &mut m[..N * N]);
+        // The (opaque) sine and cosine calls first, so that the recursion keeps its registers.
+        let sc = sines_cosines::<T, N>(consts, q);
         let mut sub = [Motion::<T>::zero(); N];
-        let mut inertia = [SpatialInertia::<T>::zero(); N];
+        let mut inertia = [Inertia::<T>::zero(); N];
         let mut g = Matrix3::<T>::identity();
         let mut pos = Vector3::<T>::zeros();
         for k in 0..N {
-            let state = consts[k].kinematics(k == 0, &g, &pos, q[k]);
+            let state = consts[k].kinematics(k == 0, &g, &pos, q[k], sc[k]);
             g = state.aligned;
             pos = state.position;
             sub[k] = state.subspace;
             inertia[k] = state.inertia;
         }
-        let mut acc = SpatialInertia::zero();
+        let mut acc = Inertia::zero();
         for j in (0..N).rev() {
             acc = acc.add(&inertia[j]);
-            crba_column(&acc, j, |i| &sub[i], m, N);
+            crba_column_fixed(&acc, consts[j].suffix_mass, j, &sub, m);
         }
     }
 
     /// The mass matrix `M(q)` (into `m`) and the bias torque `C(q, v) v + dU(q)` of gravity
     /// `gravity` (into `bias`) of an `N`-link chain, from one kinematics pass shared by the
     /// composite-rigid-body and Newton-Euler recursions. The same arithmetic as
-    /// [`Chain::forward_kinematics`], [`Chain::crba`] and [`Chain::rnea`] with `a = None`.
+    /// [`Chain::forward_kinematics`], [`Chain::crba`] and [`Chain::rnea`] with `a = None`
+    /// (to rounding, for the planar recursions of a planar chain).
     #[inline]
     pub(crate) fn dynamics_fixed<T: Real, const N: usize>(
+        &self,
+        q: &[T],
+        v: &[T],
+        gravity: &Vector3<f64>,
+        m: &mut [T],
+        bias: &mut [T],
+    ) {
+        match &self.planar {
+            Some(p) => p.dynamics::<T, N>(q, v, gravity, m, bias),
+            None => self.dynamics_spatial::<T, N>(q, v, gravity, m, bias),
+        }
+    }
+
+    /// [`Chain::dynamics_fixed`] by the 3-D recursions, whether or not the chain is planar.
+    #[inline]
+    pub(crate) fn dynamics_spatial<T: Real, const N: usize>(
         &self,
         q: &[T],
         v: &[T],
@@ -607,28 +765,29 @@ impl Chain {
         debug_assert!(m.len() == N * N && bias.len() == N);
         let (consts, q, v) = (&self.consts[..N], &q[..N], &v[..N]);
         let (m, bias) = (&mut m[..N * N], &mut bias[..N]);
+        let sc = sines_cosines::<T, N>(consts, q);
         let mut sub = [Motion::<T>::zero(); N];
-        let mut inertia = [SpatialInertia::<T>::zero(); N];
+        let mut inertia = [Inertia::<T>::zero(); N];
         let mut forces = [Force::<T>::zero(); N];
         let mut g = Matrix3::<T>::identity();
         let mut pos = Vector3::<T>::zeros();
         let mut vel = Motion::<T>::zero();
         let mut acc = gravity_acceleration(gravity);
         for k in 0..N {
-            let state = consts[k].kinematics(k == 0, &g, &pos, q[k]);
+            let state = consts[k].kinematics(k == 0, &g, &pos, q[k], sc[k]);
             g = state.aligned;
             pos = state.position;
-            forces[k] = rnea_step_central(&state, v[k], k == 0, &mut vel, &mut acc);
+            forces[k] = rnea_step_central(&state, consts[k].mass, v[k], k == 0, &mut vel, &mut acc);
             sub[k] = state.subspace;
             inertia[k] = state.inertia;
         }
-        let mut composite = SpatialInertia::zero();
+        let mut composite = Inertia::zero();
         let mut fc = Force::<T>::zero();
         for j in (0..N).rev() {
             fc = fc.add(&forces[j]);
             bias[j] = sub[j].dot(&fc);
             composite = composite.add(&inertia[j]);
-            crba_column(&composite, j, |i| &sub[i], m, N);
+            crba_column_fixed(&composite, consts[j].suffix_mass, j, &sub, m);
         }
     }
 

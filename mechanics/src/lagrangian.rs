@@ -80,7 +80,9 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
 
     /// The mass matrix `M(q)`.
     pub fn mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, N> {
-        self.metric.mass_matrix_from(&self.metric.links(q))
+        // The fixed-size kernel of `Metric::matrix`: the same arithmetic as
+        // `mass_matrix_from(&links(q))` without forming the full link states.
+        covariant_geom::Metric::matrix(&self.metric, q)
     }
 
     fn rnea(
@@ -150,7 +152,7 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
     }
 
     /// Forward dynamics `q'' = M(q)⁻¹ (τ − C(q, v) v − dU(q))`: one kinematics pass shared by
-    /// the composite-rigid-body and Newton-Euler recursions, then a Cholesky solve.
+    /// the composite-rigid-body and Newton-Euler recursions, then an `L D Lᵀ` solve.
     ///
     /// # Errors
     /// [`MechanicsError::NonFinite`] for a non-finite state or torque; a geometric error if the
@@ -322,5 +324,47 @@ where
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, MechanicsError> {
         self.system.forward_dynamics(q, v, &(self.torque)(t, q, v))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Matrix4;
+
+    #[test]
+    fn mass_matrix_factor_solves_like_cholesky_and_reports_the_failing_pivot() {
+        use covariant_geom::metric::check_spd_factor;
+        let a = Matrix4::new(
+            4.0, 1.0, 0.5, 0.2, 1.0, 3.0, 0.2, -0.4, 0.5, 0.2, 2.0, 0.3, 0.2, -0.4, 0.3, 1.5,
+        );
+        let q = SVector::<f64, 4>::zeros();
+        let b = SVector::<f64, 4>::new(1.0, -2.0, 0.5, 3.0);
+        let x = check_spd_factor(&a, &q).unwrap().solve(&b);
+        let l = covariant_geom::scalar::cholesky(&a).unwrap();
+        let y = covariant_geom::scalar::cholesky_solve(&l, &b);
+        assert!((a * x - b).norm() < 1e-14);
+        assert!((x - y).norm() < 1e-14);
+        // the one-by-one case
+        let one = check_spd_factor(&SMatrix::<f64, 1, 1>::new(2.0), &SVector::zeros()).unwrap();
+        assert_eq!(one.solve(&SVector::<f64, 1>::new(3.0))[0], 1.5);
+        // pivot 2 fails: the leading 3 × 3 block is singular
+        let mut bad = a;
+        bad[(2, 2)] = {
+            let s = a.fixed_view::<2, 2>(0, 0).try_inverse().unwrap();
+            let c = a.fixed_view::<2, 1>(0, 2);
+            (c.transpose() * s * c)[0]
+        } - 1e-3;
+        match check_spd_factor(&bad, &q) {
+            Err(GeomError::NotPositiveDefinite { pivot, .. }) => assert_eq!(pivot, Some(2)),
+            other => panic!("expected a pivot failure, got {other:?}"),
+        }
+        assert!(covariant_geom::scalar::cholesky(&bad) == Err(2));
+        let mut nan = a;
+        nan[(3, 1)] = f64::NAN;
+        assert!(matches!(
+            check_spd_factor(&nan, &q),
+            Err(GeomError::NonFinite { .. })
+        ));
     }
 }
