@@ -20,7 +20,7 @@
 use crate::error::ControlError;
 use crate::tool::{Tool, ToolJet};
 use covariant_geom::{Real, ScalarField, SmoothMap};
-use covariant_mechanics::{Lagrangian, LinkState};
+use covariant_mechanics::Lagrangian;
 use nalgebra::{SMatrix, SVector};
 
 /// A posture term `V_p(q) = Σᵢ kᵢ (1 − cos(qᵢ − qᵢ*))` on revolute joint coordinates: the
@@ -144,16 +144,6 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
         q: &SVector<f64, N>,
     ) -> SVector<f64, N> {
         self.differential_at(q, &tool.position, &tool.jacobian)
-    }
-
-    /// [`ToolRegulator::potential_differential`] from the tool chain's link states at `q`.
-    pub fn potential_differential_from_links(
-        &self,
-        links: &[LinkState<f64>; N],
-        q: &SVector<f64, N>,
-    ) -> SVector<f64, N> {
-        let (x, j) = self.tool.value_and_jacobian_from(links);
-        self.differential_at(q, &x, &j)
     }
 
     fn differential_at(

@@ -74,16 +74,10 @@ impl<const N: usize, const D: usize> Controller<N, D> for ToolRegulator<N, D> {
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, ControlError> {
-        let metric = system.metric();
-        let (m, cv, dv) = if self.tool.chain().same_kinematics(metric.chain()) {
-            // one kinematics pass for the dynamics and the tool
-            let links = metric.links(q);
-            let (m, cv) = system.mass_factor_and_coriolis_from(&links, q, v)?;
-            (m, cv, self.potential_differential_from_links(&links, q))
-        } else {
-            let (m, cv) = system.mass_factor_and_coriolis(q, v)?;
-            (m, cv, self.potential_differential(q))
-        };
+        // The fused fixed-size dynamics kernel (planar when the chain is) and the tool's own
+        // kinematics measured faster than sharing one general kinematics pass.
+        let (m, cv) = system.mass_factor_and_coriolis(q, v)?;
+        let dv = self.potential_differential(q);
         Ok(-(v * self.k) - m.solve(&(cv + dv)))
     }
     fn regulator(&self) -> &ToolRegulator<N, D> {

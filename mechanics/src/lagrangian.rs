@@ -242,25 +242,6 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
         Ok((l, cv))
     }
 
-    /// [`Lagrangian::mass_factor_and_coriolis`] from link states already computed at `q` (by
-    /// [`KineticMetric::links`]), e.g. shared with a tool's kinematics: the composite-rigid-body
-    /// and Newton-Euler recursions on them.
-    ///
-    /// # Errors
-    /// As [`Lagrangian::mass_factor_and_coriolis`].
-    pub fn mass_factor_and_coriolis_from(
-        &self,
-        links: &[LinkState<f64>; N],
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<(SpdFactor<N>, SVector<f64, N>), MechanicsError> {
-        self.check(q, v)?;
-        let m = self.metric.mass_matrix_from(links);
-        let cv = self.rnea(links, v, None, &Vector3::zeros());
-        let l = covariant_geom::metric::check_spd_factor(&m, q)?;
-        Ok((l, cv))
-    }
-
     /// The factorization of `M(q)` and the bias torque `C(q, v) v + dU(q)`, from one
     /// kinematics pass shared by the composite-rigid-body and Newton-Euler recursions.
     fn factor_and_bias(
