@@ -101,6 +101,9 @@ fn chain_benches<const N: usize>(
     let sys = Lagrangian::<N>::new(chain, gravity).expect("valid chain");
     cycle(c, "metric", name, states, |q, _, _| sys.metric().matrix(q));
     cycle(c, "gamma_vv", name, states, |q, v, _| {
+        sys.metric().gamma_vv(q, v)
+    });
+    cycle(c, "gamma_vv_jet", name, states, |q, v, _| {
         LeviCivita::at(sys.metric(), q).map(|lc| lc.gamma_vv(v))
     });
     let mut out = Christoffel::zeros();

@@ -403,7 +403,7 @@ impl<G: Metric<N> + ?Sized, const N: usize> SecondOrderSystem<N> for Geodesic<'_
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, GeomError> {
-        Ok(-LeviCivita::at(self.0, q)?.gamma_vv(v))
+        Ok(-self.0.gamma_vv(q, v)?)
     }
 }
 

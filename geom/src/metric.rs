@@ -54,6 +54,25 @@ pub trait Metric<const N: usize> {
         crate::connection::metric_partials(self, q)
     }
 
+    /// `Γ(v, v)` at `q` (second kind), the quadratic term of the geodesic equation
+    /// `q'' = −Γ(q', q')`, which [`crate::connection::Geodesic`] integrates.
+    ///
+    /// The default evaluates the connection ([`crate::LeviCivita::at`], the metric's first
+    /// jet). A metric with structure may override it with a cheaper exact form (the kinetic
+    /// energy of a chain uses the Newton-Euler recursion, `Γ(v, v) = M⁻¹ C(q, v) v`); it must
+    /// agree with the default, which [`crate::testing::check_metric`] checks.
+    ///
+    /// # Errors
+    /// A non-finite `v`, or the metric invalid at `q`.
+    fn gamma_vv(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, GeomError> {
+        check_velocity(q, v)?;
+        Ok(crate::LeviCivita::at(self, q)?.gamma_vv(v))
+    }
+
     /// `G(q)` and its lower Cholesky factor `L` (`G = L Lᵀ`), checked as [`Metric::at`].
     fn factor(
         &self,
@@ -72,6 +91,21 @@ pub trait Metric<const N: usize> {
     /// The norm `|v|_g = sqrt(g_q(v, v))`.
     fn norm(&self, q: &SVector<f64, N>, v: &SVector<f64, N>) -> f64 {
         self.inner(q, v, v).max(0.0).sqrt()
+    }
+}
+
+/// A typed error if the velocity `v` at `q` is not finite.
+pub fn check_velocity<const N: usize>(
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+) -> Result<(), GeomError> {
+    if all_finite_fold(v.as_slice()) {
+        Ok(())
+    } else {
+        Err(GeomError::NonFinite {
+            what: "velocity",
+            q: q.iter().copied().collect(),
+        })
     }
 }
 

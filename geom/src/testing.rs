@@ -29,6 +29,10 @@ pub struct MetricReport {
     pub compatibility: f64,
     /// `max` over the Riemann symmetries and the first Bianchi identity.
     pub curvature_identities: f64,
+    /// `|Metric::gamma_vv − LeviCivita::gamma_vv|_∞ / (1 + |LeviCivita::gamma_vv|_∞)` at the
+    /// velocity `vₗ = 1 / (l + 1)`: an overridden [`Metric::gamma_vv`] agrees with the
+    /// connection (relative, so unitless).
+    pub geodesic_mismatch: f64,
     /// The finite-difference step used.
     pub step: f64,
 }
@@ -44,6 +48,7 @@ impl MetricReport {
             && self.torsion <= tol * s
             && self.compatibility <= tol * s
             && self.curvature_identities <= tol * s * s
+            && self.geodesic_mismatch <= tol
     }
 }
 
@@ -115,6 +120,9 @@ pub fn check_metric<G: Metric<N> + ?Sized, const N: usize>(
             }
         }
     }
+    let v = SVector::<f64, N>::from_fn(|l, _| 1.0 / (l as f64 + 1.0));
+    let reference = lc.gamma_vv(&v);
+    let geodesic_mismatch = (metric.gamma_vv(q, &v)? - reference).amax() / (1.0 + reference.amax());
     Ok(MetricReport {
         scale: g.amax(),
         asymmetry,
@@ -123,6 +131,7 @@ pub fn check_metric<G: Metric<N> + ?Sized, const N: usize>(
         torsion,
         compatibility,
         curvature_identities,
+        geodesic_mismatch,
         step,
     })
 }

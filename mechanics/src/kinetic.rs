@@ -13,8 +13,9 @@
 use crate::chain::{Chain, LinkState};
 use crate::error::MechanicsError;
 use crate::spatial::SpatialInertia;
-use covariant_geom::{Metric, Real};
-use nalgebra::{SMatrix, SVector};
+use covariant_geom::metric::{check_spd_factor, check_velocity};
+use covariant_geom::{GeomError, Metric, Real};
+use nalgebra::{SMatrix, SVector, Vector3};
 
 /// The kinetic-energy metric `M(q)` of a chain with `N` degrees of freedom.
 ///
@@ -92,5 +93,26 @@ impl<const N: usize> Metric<N> for KineticMetric<N> {
     #[inline]
     fn partials(&self, q: &SVector<f64, N>) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
         crate::derivatives::mass_matrix_partials(&self.links(q))
+    }
+
+    /// `Γ(v, v) = M⁻¹ C(q, v) v`: the Newton-Euler recursion without gravity (one fused pass
+    /// with the mass matrix), then an `L D Lᵀ` solve, `O(n²)` instead of the `O(n³)` jet.
+    #[inline]
+    fn gamma_vv(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, GeomError> {
+        check_velocity(q, v)?;
+        let mut m = SMatrix::<f64, N, N>::zeros();
+        let mut cv = SVector::<f64, N>::zeros();
+        self.chain.dynamics_fixed::<f64, N>(
+            q.as_slice(),
+            v.as_slice(),
+            &Vector3::zeros(),
+            m.as_mut_slice(),
+            cv.as_mut_slice(),
+        );
+        Ok(check_spd_factor(&m, q)?.solve(&cv))
     }
 }

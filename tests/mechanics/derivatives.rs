@@ -52,3 +52,48 @@ proptest! {
         prop_assert!(lc.christoffel().second.iter().all(|m| m.iter().all(|x| x.is_finite())));
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn newton_euler_gamma_vv_equals_the_connection(
+        seed in 0u64..10_000,
+        q in proptest::collection::vec(-3.0f64..3.0, 7),
+        v in proptest::collection::vec(-2.0f64..2.0, 7),
+    ) {
+        let g = KineticMetric::<7>::new(random_spatial(7, seed)).unwrap();
+        let (q, v) = (SVector::<f64, 7>::from_vec(q), SVector::<f64, 7>::from_vec(v));
+        let fast = g.gamma_vv(&q, &v).unwrap();
+        let reference = LeviCivita::at(&g, &q).unwrap().gamma_vv(&v);
+        prop_assert!((fast - reference).amax() <= 1e-11 * (1.0 + reference.amax()), "{fast} vs {reference}");
+    }
+}
+
+#[test]
+fn newton_euler_gamma_vv_on_planar_and_prismatic_chains() {
+    let arm = KineticMetric::<2>::new(paper_arm()).unwrap();
+    let p4 = KineticMetric::<4>::new(
+        chain_from_urdf_str(include_str!("../data/pinocchio/spatial4p.urdf")).unwrap(),
+    )
+    .unwrap();
+    let (q, v) = (
+        SVector::<f64, 2>::new(0.3, -1.2),
+        SVector::<f64, 2>::new(1.5, -0.7),
+    );
+    let reference = LeviCivita::at(&arm, &q).unwrap().gamma_vv(&v);
+    assert!((arm.gamma_vv(&q, &v).unwrap() - reference).amax() < 1e-12);
+    let (q, v) = (
+        SVector::<f64, 4>::new(0.3, -0.2, 0.5, 0.1),
+        SVector::<f64, 4>::new(1.0, -0.5, 0.2, 0.7),
+    );
+    let reference = LeviCivita::at(&p4, &q).unwrap().gamma_vv(&v);
+    assert!((p4.gamma_vv(&q, &v).unwrap() - reference).amax() < 1e-12 * (1.0 + reference.amax()));
+    assert!(check_metric(&p4, &q, 1e-5).unwrap().geodesic_mismatch < 1e-12);
+    // a non-finite velocity is a typed error on both paths
+    let bad = SVector::<f64, 2>::new(f64::NAN, 0.0);
+    let err = arm.gamma_vv(&SVector::zeros(), &bad).unwrap_err();
+    assert!(err.to_string().contains("velocity"), "{err}");
+    let flat = covariant::geom::metric::Flat;
+    assert!(Metric::<2>::gamma_vv(&flat, &SVector::zeros(), &bad).is_err());
+}
