@@ -6,6 +6,7 @@
 //! with like. Figures go to BENCHMARKS.md with the command that produced them.
 
 use covariant::control::{ConstrainedRegulator, Ellipsoid, Tool, ToolRegulator};
+use covariant::geom::connection::raise_index;
 use covariant::geom::integrate::{Method, SecondOrderSystem, integrate_with};
 use covariant::geom::{Christoffel, LeviCivita, Metric, Real};
 use covariant::mechanics::sample_models::{paper_arm, random_spatial};
@@ -269,6 +270,29 @@ fn fixtures(c: &mut Criterion) {
     });
     cycle(c, "fixture_mass_matrix", "spatial20", &s20, |q, _, _| {
         sys20.mass_matrix(q)
+    });
+    // Where the Christoffel tensor's time goes: the stages of `fixture_christoffel`.
+    let metric20 = sys20.metric();
+    cycle(c, "christoffel_stages", "1_partials", &s20, |q, _, _| {
+        metric20.partials(q)
+    });
+    cycle(c, "christoffel_stages", "2_connection", &s20, |q, _, _| {
+        LeviCivita::at(metric20, q).is_ok()
+    });
+    let lc20 = LeviCivita::at(metric20, &s20[0][0]).expect("fixture state");
+    let mut first = [SMatrix::<f64, 20, 20>::zeros(); 20];
+    cycle(c, "christoffel_stages", "3_first_kind", &s20, |_, _, _| {
+        lc20.christoffel_first_into(&mut first);
+        black_box(&mut first);
+    });
+    cycle(c, "christoffel_stages", "4_inverse", &s20, |_, _, _| {
+        lc20.factor().inverse()
+    });
+    let ginv = lc20.factor().inverse();
+    let mut second = [SMatrix::<f64, 20, 20>::zeros(); 20];
+    cycle(c, "christoffel_stages", "5_raise", &s20, |_, _, _| {
+        raise_index(&ginv, &first, &mut second);
+        black_box(&mut second);
     });
     let mut out = Christoffel::zeros();
     cycle(c, "fixture_christoffel", "spatial20", &s20, |q, _, _| {
