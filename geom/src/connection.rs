@@ -51,6 +51,16 @@ impl<const N: usize> Christoffel<N> {
     }
 }
 
+/// The error of a non-finite metric derivative at `q` (out of line: `LeviCivita::at` is hot).
+#[cold]
+#[inline(never)]
+fn non_finite_derivative(q: &[f64]) -> GeomError {
+    GeomError::NonFinite {
+        what: "metric derivative",
+        q: q.to_vec(),
+    }
+}
+
 /// The Levi-Civita connection of a metric at one point `q`: the metric matrix, its coordinate
 /// partial derivatives and its Cholesky factor.
 ///
@@ -128,10 +138,7 @@ impl<const N: usize> LeviCivita<N> {
             .iter()
             .fold(true, |ok, m| ok & all_finite_fold(m.as_slice()))
         {
-            return Err(GeomError::NonFinite {
-                what: "metric derivative",
-                q: q.iter().copied().collect(),
-            });
+            return Err(non_finite_derivative(q.as_slice()));
         }
         Ok(LeviCivita {
             q: *q,

@@ -128,12 +128,8 @@ pub fn check_spd_factor<const N: usize>(
     g: &SMatrix<f64, N, N>,
     q: &SVector<f64, N>,
 ) -> Result<SpdFactor<N>, GeomError> {
-    let point = || q.iter().copied().collect::<Vec<_>>();
     if !all_finite_fold(g.as_slice()) {
-        return Err(GeomError::NonFinite {
-            what: "metric matrix",
-            q: point(),
-        });
+        return Err(invalid_metric(q.as_slice(), None, true));
     }
     let mut scale = f64::MIN_POSITIVE;
     let mut asym = 0.0f64;
@@ -144,15 +140,26 @@ pub fn check_spd_factor<const N: usize>(
         }
     }
     if asym > 1e-10 * scale {
-        return Err(GeomError::NotPositiveDefinite {
-            q: point(),
-            pivot: None,
-        });
+        return Err(invalid_metric(q.as_slice(), None, false));
     }
-    SpdFactor::new(g).map_err(|k| GeomError::NotPositiveDefinite {
-        q: point(),
-        pivot: Some(k),
-    })
+    SpdFactor::new(g).map_err(|k| invalid_metric(q.as_slice(), Some(k), false))
+}
+
+/// The error of an invalid metric at `q` (kept out of line: the checks are on hot paths).
+#[cold]
+#[inline(never)]
+fn invalid_metric(q: &[f64], pivot: Option<usize>, non_finite: bool) -> GeomError {
+    if non_finite {
+        GeomError::NonFinite {
+            what: "metric matrix",
+            q: q.to_vec(),
+        }
+    } else {
+        GeomError::NotPositiveDefinite {
+            q: q.to_vec(),
+            pivot,
+        }
+    }
 }
 
 /// The flat metric `G = I` of Euclidean space in Cartesian coordinates.
