@@ -95,14 +95,13 @@ pub fn metric_partials<G: Metric<N> + ?Sized, const N: usize>(
     q: &SVector<f64, N>,
 ) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
     let mut g = SMatrix::zeros();
-    let dg = std::array::from_fn(|l| {
+    let mut dg = [SMatrix::zeros(); N];
+    for (l, dgl) in dg.iter_mut().enumerate() {
         let e = SVector::<f64, N>::from_fn(|i, _| if i == l { 1.0 } else { 0.0 });
         let m = metric.matrix(&directional(q, &e));
-        if l == 0 {
-            g = m.map(|d: Dual64| d.re);
-        }
-        m.map(|d: Dual64| d.eps)
-    });
+        g = m.map(|d: Dual64| d.re);
+        *dgl = m.map(|d: Dual64| d.eps);
+    }
     if N == 0 {
         g = metric.matrix(q);
     }
