@@ -14,6 +14,7 @@ use crate::chain::{Chain, LinkState};
 use crate::error::MechanicsError;
 use crate::spatial::SpatialInertia;
 use covariant_geom::metric::{check_spd_factor, check_velocity};
+use covariant_geom::scalar::SpdFactor;
 use covariant_geom::{GeomError, Metric, Real};
 use nalgebra::{SMatrix, SVector, Vector3};
 
@@ -66,6 +67,30 @@ impl<const N: usize> KineticMetric<N> {
         links
     }
 
+    /// The factorization of `M(q)` and the Coriolis and centrifugal torque `C(q, v) v`, from one
+    /// pass of the fused fixed-size kernel (the Newton-Euler recursion without gravity; planar
+    /// when the chain is).
+    ///
+    /// # Errors
+    /// If the mass matrix is not finite or not positive definite at `q`.
+    #[inline]
+    pub fn mass_factor_and_coriolis(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<(SpdFactor<N>, SVector<f64, N>), GeomError> {
+        let mut m = SMatrix::<f64, N, N>::zeros();
+        let mut cv = SVector::<f64, N>::zeros();
+        self.chain.dynamics_fixed::<f64, N>(
+            q.as_slice(),
+            v.as_slice(),
+            &Vector3::zeros(),
+            m.as_mut_slice(),
+            cv.as_mut_slice(),
+        );
+        Ok((check_spd_factor(&m, q)?, cv))
+    }
+
     /// The mass matrix from precomputed link states.
     #[inline]
     pub fn mass_matrix_from<T: Real>(&self, links: &[LinkState<T>; N]) -> SMatrix<T, N, N> {
@@ -104,15 +129,7 @@ impl<const N: usize> Metric<N> for KineticMetric<N> {
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, GeomError> {
         check_velocity(q, v)?;
-        let mut m = SMatrix::<f64, N, N>::zeros();
-        let mut cv = SVector::<f64, N>::zeros();
-        self.chain.dynamics_fixed::<f64, N>(
-            q.as_slice(),
-            v.as_slice(),
-            &Vector3::zeros(),
-            m.as_mut_slice(),
-            cv.as_mut_slice(),
-        );
-        Ok(check_spd_factor(&m, q)?.solve(&cv))
+        let (m, cv) = self.mass_factor_and_coriolis(q, v)?;
+        Ok(m.solve(&cv))
     }
 }

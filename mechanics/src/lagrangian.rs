@@ -229,17 +229,7 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
         v: &SVector<f64, N>,
     ) -> Result<(SpdFactor<N>, SVector<f64, N>), MechanicsError> {
         self.check(q, v)?;
-        let mut m = SMatrix::<f64, N, N>::zeros();
-        let mut cv = SVector::<f64, N>::zeros();
-        self.chain().dynamics_fixed::<f64, N>(
-            q.as_slice(),
-            v.as_slice(),
-            &Vector3::zeros(),
-            m.as_mut_slice(),
-            cv.as_mut_slice(),
-        );
-        let l = covariant_geom::metric::check_spd_factor(&m, q)?;
-        Ok((l, cv))
+        Ok(self.metric.mass_factor_and_coriolis(q, v)?)
     }
 
     /// The factorization of `M(q)` and the bias torque `C(q, v) v + dU(q)`, from one

@@ -84,6 +84,24 @@ proptest! {
     }
 }
 
+/// A controller's single-pass closed-loop acceleration against its torque through the plant's
+/// forward dynamics.
+fn fast_equals_slow<C: Controller<2, 2>, P: ScalarField<2>>(
+    ctrl: &C,
+    sys: &Lagrangian<2, P>,
+    q: &Vector2<f64>,
+    v: &Vector2<f64>,
+    tol: f64,
+) -> Result<(), TestCaseError> {
+    let fast = Controller::acceleration(ctrl, sys, q, v).unwrap();
+    let tau = Controller::torque(ctrl, sys, q, v).unwrap();
+    close(
+        fast.as_slice(),
+        sys.forward_dynamics(q, v, &tau).unwrap().as_slice(),
+        tol,
+    )
+}
+
 #[test]
 fn surface_jets_are_the_closed_forms() {
     let x = Vector2::new(0.2, -0.4);
@@ -147,23 +165,12 @@ proptest! {
         let (q, v) = (Vector2::new(q1, q2), Vector2::new(v1, v2));
         let posture = Posture::new(Vector2::new(0.0, 5.0), Vector2::new(0.0, 1.0)).unwrap();
         let reg = ToolRegulator::new(tool(), Vector2::new(0.1, 0.6), 40.0, 3.0).unwrap().with_posture(posture);
-        {
-            let sys = arm();
-            let fast = Controller::acceleration(&reg, &sys, &q, &v).unwrap();
-            let tau = Controller::torque(&reg, &sys, &q, &v).unwrap();
-            let slow = sys.forward_dynamics(&q, &v, &tau).unwrap();
-            close(fast.as_slice(), slow.as_slice(), 1e-11)?;
-        }
-        let sys = arm().with_potential(Spring);
-        let fast = Controller::acceleration(&reg, &sys, &q, &v).unwrap();
-        let tau = Controller::torque(&reg, &sys, &q, &v).unwrap();
-        close(fast.as_slice(), sys.forward_dynamics(&q, &v, &tau).unwrap().as_slice(), 1e-11)?;
-        // A tool on a chain with other link lengths than the plant's: no shared kinematics.
+        fast_equals_slow(&reg, &arm(), &q, &v, 1e-11)?;
+        fast_equals_slow(&reg, &arm().with_potential(Spring), &q, &v, 1e-11)?;
+        // A tool on a chain with other link lengths than the plant's.
         let other = Tool::<2, 2>::end_of_planar_arm(planar_rods(&[1.0, 1.0], &[0.6, 0.4]).unwrap()).unwrap();
         let reg = ToolRegulator::new(other, Vector2::new(0.1, 0.6), 40.0, 3.0).unwrap();
-        let fast = Controller::acceleration(&reg, &sys, &q, &v).unwrap();
-        let tau = Controller::torque(&reg, &sys, &q, &v).unwrap();
-        close(fast.as_slice(), sys.forward_dynamics(&q, &v, &tau).unwrap().as_slice(), 1e-11)?;
+        fast_equals_slow(&reg, &arm().with_potential(Spring), &q, &v, 1e-11)?;
     }
 
     #[test]
@@ -175,17 +182,14 @@ proptest! {
         let ellipse = Ellipsoid::new(Vector2::zeros(), Vector2::new(0.3, 0.6)).unwrap();
         let ctrl = ConstrainedRegulator::new(reg, ellipse).with_stabilization(1.0, 2.0).unwrap();
         let sys = arm().with_potential(Spring);
-        let fast = Controller::acceleration(&ctrl, &sys, &q, &v).unwrap();
-        let tau = Controller::torque(&ctrl, &sys, &q, &v).unwrap();
-        close(fast.as_slice(), sys.forward_dynamics(&q, &v, &tau).unwrap().as_slice(), 1e-10)?;
+        fast_equals_slow(&ctrl, &sys, &q, &v, 1e-10)?;
         // A tool on a chain with other link lengths than the plant's: no shared kinematics.
         let other = Tool::<2, 2>::end_of_planar_arm(planar_rods(&[1.0, 1.0], &[0.6, 0.4]).unwrap()).unwrap();
         prop_assert!(!other.chain().same_kinematics(sys.chain()));
         let reg = ToolRegulator::new(other, Vector2::new(0.0, 0.6), 40.0, 30.0).unwrap();
         let ctrl = ConstrainedRegulator::new(reg, Sphere::new(Vector2::zeros(), 0.7).unwrap());
-        if let Ok(fast) = Controller::acceleration(&ctrl, &sys, &q, &v) {
-            let tau = Controller::torque(&ctrl, &sys, &q, &v).unwrap();
-            close(fast.as_slice(), sys.forward_dynamics(&q, &v, &tau).unwrap().as_slice(), 1e-10)?;
+        if Controller::acceleration(&ctrl, &sys, &q, &v).is_ok() {
+            fast_equals_slow(&ctrl, &sys, &q, &v, 1e-10)?;
         }
     }
 }
