@@ -52,8 +52,8 @@
 use crate::error::ControlError;
 use crate::regulator::ToolRegulator;
 use crate::singular::{
-    PreimageOptions, Starts, check_revolute, dedup, fmt_vec, levenberg_marquardt, positive,
-    preimage,
+    PreimageOptions, Starts, at_least_one, check_revolute, dedup, fmt_vec, levenberg_marquardt,
+    positive, preimage,
 };
 use crate::surface::{Surface, ToolConstraint};
 use crate::tool::Tool;
@@ -181,13 +181,7 @@ impl EquilibriumOptions {
         ] {
             positive(name, x)?;
         }
-        if self.max_iterations == 0 {
-            return Err(ControlError::InvalidParameter {
-                name: "max_iterations",
-                reason: "must be at least 1".into(),
-            });
-        }
-        Ok(())
+        at_least_one("max_iterations", self.max_iterations)
     }
 }
 

@@ -162,13 +162,7 @@ impl PreimageOptions {
         positive("tol", self.tol)?;
         positive("dedup_tol", self.dedup_tol)?;
         positive("rank_tol", self.rank_tol)?;
-        if self.max_iterations == 0 {
-            return Err(ControlError::InvalidParameter {
-                name: "max_iterations",
-                reason: "must be at least 1".into(),
-            });
-        }
-        Ok(())
+        at_least_one("max_iterations", self.max_iterations)
     }
 }
 
@@ -409,6 +403,18 @@ pub(crate) fn positive(name: &'static str, x: f64) -> Result<(), ControlError> {
             name,
             reason: format!("must be positive and finite, got {x}"),
         })
+    }
+}
+
+/// An iteration budget must allow at least one iteration.
+pub(crate) fn at_least_one(name: &'static str, n: usize) -> Result<(), ControlError> {
+    if n == 0 {
+        Err(ControlError::InvalidParameter {
+            name,
+            reason: "must be at least 1".into(),
+        })
+    } else {
+        Ok(())
     }
 }
 

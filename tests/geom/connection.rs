@@ -505,18 +505,10 @@ proptest! {
     fn second_kind_is_the_inverse_metric_times_the_first(metric in random_metric::<4>(), q in point::<4>(2.0)) {
         // The raised index against nalgebra's inverse, on a random (dense) metric.
         let lc = LeviCivita::at(&metric, &q).unwrap();
-        let gamma = lc.christoffel();
-        let ginv = lc.metric().try_inverse().unwrap();
-        for k in 0..4 {
-            let mut expect = SMatrix::<f64, 4, 4>::zeros();
-            for l in 0..4 {
-                expect += gamma.first[l] * ginv[(k, l)];
-            }
-            prop_assert!((gamma.second[k] - expect).amax() <= 1e-12 * (1.0 + expect.amax()));
-        }
+        raised_by_inverse(&lc)?;
         let mut out = Christoffel::zeros();
         lc.christoffel_into(&mut out);
-        prop_assert_eq!(out, gamma);
+        prop_assert_eq!(out, lc.christoffel());
     }
 }
 
