@@ -3,6 +3,5 @@
 mod alloc;
 mod control;
 mod figures;
-mod geom;
 mod mechanics;
 mod scenario;

@@ -2,13 +2,13 @@
 //! changes (round trips, Jacobians and Hessians against finite differences, pulled-back metrics
 //! and vectors), induced metrics of embeddings, and the `metric_fn!` macro.
 
-use covariant::geom::chart::{second_jet, wrap_angle};
-use covariant::geom::metric::Pullback;
-use covariant::geom::spaces::{
+use covariant_geom::chart::{second_jet, wrap_angle};
+use covariant_geom::metric::Pullback;
+use covariant_geom::spaces::{
     Circle, EmbeddedTorus, Euclidean, FlatTorus, Polar, PolarToCartesian, SphereSpherical,
     SphereStereographic, SphericalToStereographic,
 };
-use covariant::geom::{
+use covariant_geom::{
     Chart, Curvature, GeomError, LeviCivita, Metric, Real, SmoothMap, Transition, metric_fn,
 };
 use nalgebra::{Matrix2, SMatrix, SVector, Vector1, Vector2, Vector3};

@@ -3,13 +3,13 @@
 //! linear algebra, closed forms (circles, spheres) and the Gauss formula.
 
 use super::strategies::{RandomMetric, point, random_metric};
-use covariant::geom::calculus;
-use covariant::geom::connection;
-use covariant::geom::integrate::Projection;
-use covariant::geom::metric::Flat;
-use covariant::geom::spaces::{Euclidean, Polar};
-use covariant::geom::submanifold::{LevelSet, NormalSpace};
-use covariant::geom::{GeomError, Metric, Real, ScalarField, SmoothMap};
+use covariant_geom::calculus;
+use covariant_geom::connection;
+use covariant_geom::integrate::Projection;
+use covariant_geom::metric::Flat;
+use covariant_geom::spaces::{Euclidean, Polar};
+use covariant_geom::submanifold::{LevelSet, NormalSpace};
+use covariant_geom::{GeomError, Metric, Real, ScalarField, SmoothMap};
 use nalgebra::{SMatrix, SVector, Vector1, Vector2, Vector3};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;

@@ -3,14 +3,14 @@
 //! connection, finite differences and closed forms.
 
 use super::strategies::{RandomMetric, point, random_metric};
-use covariant::geom::chart::{second_jet, wrap_angle};
-use covariant::geom::connection::{covariant_derivative, exp, geodesic, parallel_transport};
-use covariant::geom::integrate::{Method, Trajectory};
-use covariant::geom::spaces::{
+use covariant_geom::chart::{second_jet, wrap_angle};
+use covariant_geom::connection::{covariant_derivative, exp, geodesic, parallel_transport};
+use covariant_geom::integrate::{Method, Trajectory};
+use covariant_geom::spaces::{
     EmbeddedTorus, Euclidean, Polar, PolarToCartesian, SphereSpherical, SphereStereographic,
     SphericalToStereographic,
 };
-use covariant::geom::{Christoffel, LeviCivita, Metric, Real, SmoothMap};
+use covariant_geom::{Christoffel, LeviCivita, Metric, Real, SmoothMap};
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2, Vector3};
 use proptest::prelude::*;
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -488,7 +488,7 @@ proptest! {
         entries in proptest::collection::vec(-1.0f64..1.0, 36),
         rhs in proptest::collection::vec(-1.0f64..1.0, 6),
     ) {
-        use covariant::geom::scalar::SpdFactor;
+        use covariant_geom::scalar::SpdFactor;
         let a = spd6(&entries);
         let f = SpdFactor::new(&a).unwrap();
         let b = SVector::<f64, 6>::from_vec(rhs);
@@ -542,7 +542,7 @@ proptest! {
 
 #[test]
 fn spd_factor_names_the_failing_pivot() {
-    use covariant::geom::scalar::SpdFactor;
+    use covariant_geom::scalar::SpdFactor;
     let a = SMatrix::<f64, 3, 3>::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
     assert_eq!(SpdFactor::new(&a), Err(1));
     let mut b = SMatrix::<f64, 3, 3>::identity();

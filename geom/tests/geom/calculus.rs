@@ -2,10 +2,10 @@
 //! differences and second derivatives along geodesics.
 
 use super::strategies::{RandomMetric, point, random_metric};
-use covariant::geom::calculus::{self, GradientField};
-use covariant::geom::connection::exp;
-use covariant::geom::spaces::{PoincareHalfPlane, Polar, SphereSpherical};
-use covariant::geom::{GeomError, Metric, Real, ScalarField, SmoothMap};
+use covariant_geom::calculus::{self, GradientField};
+use covariant_geom::connection::exp;
+use covariant_geom::spaces::{PoincareHalfPlane, Polar, SphereSpherical};
+use covariant_geom::{GeomError, Metric, Real, ScalarField, SmoothMap};
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 use proptest::prelude::*;
 use std::f64::consts::PI;

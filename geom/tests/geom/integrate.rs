@@ -3,14 +3,14 @@
 //! per-step projection onto a level set.
 
 use super::strategies::{point, random_metric};
-use covariant::geom::connection::geodesic;
-use covariant::geom::integrate::{
+use covariant_geom::connection::geodesic;
+use covariant_geom::integrate::{
     Adaptive, FnSystem, IntegrateError, Method, SecondOrderSystem, Trajectory, integrate,
     integrate_with,
 };
-use covariant::geom::metric::Flat;
-use covariant::geom::submanifold::LevelSet;
-use covariant::geom::{Metric, Real, SmoothMap};
+use covariant_geom::metric::Flat;
+use covariant_geom::submanifold::LevelSet;
+use covariant_geom::{Metric, Real, SmoothMap};
 use nalgebra::{SVector, Vector1, Vector2};
 use proptest::prelude::*;
 use std::fmt;

@@ -3,11 +3,11 @@
 //! (also through pullback metrics), Ricci and scalar curvature, and Gauss–Bonnet by quadrature.
 
 use super::strategies::{point, random_metric};
-use covariant::geom::metric::{Product, Pullback};
-use covariant::geom::spaces::{
+use covariant_geom::metric::{Product, Pullback};
+use covariant_geom::spaces::{
     EmbeddedTorus, Euclidean, FlatTorus, PoincareHalfPlane, SphereSpherical, SphereStereographic,
 };
-use covariant::geom::{Curvature, LeviCivita, Metric, Real, SmoothMap};
+use covariant_geom::{Curvature, LeviCivita, Metric, Real, SmoothMap};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 use proptest::prelude::*;
 use std::f64::consts::PI;

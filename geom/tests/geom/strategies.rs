@@ -1,6 +1,6 @@
 //! Shared proptest strategies for the geometry tests.
 
-use covariant::geom::{Metric, Real};
+use covariant_geom::{Metric, Real};
 use nalgebra::{SMatrix, SVector};
 use proptest::prelude::*;
 
