@@ -231,21 +231,21 @@ fn fixtures(c: &mut Criterion) {
     let planar_g = Vector3::new(0.0, -9.81, 0.0);
     let spatial_g = Vector3::new(0.0, 0.0, -9.81);
     let load = |urdf: &str| chain_from_urdf_str(urdf).expect("fixture URDF");
-    let s2 = fixture_states::<2>(include_str!("../tests/data/pinocchio/planar2.json"));
-    let s6 = fixture_states::<6>(include_str!("../tests/data/pinocchio/spatial6.json"));
-    let s20 = fixture_states::<20>(include_str!("../tests/data/pinocchio/spatial20.json"));
+    let s2 = fixture_states::<2>(include_str!("../mechanics/tests/data/pinocchio/planar2.json"));
+    let s6 = fixture_states::<6>(include_str!("../mechanics/tests/data/pinocchio/spatial6.json"));
+    let s20 = fixture_states::<20>(include_str!("../mechanics/tests/data/pinocchio/spatial20.json"));
     let sys2 = Lagrangian::<2>::new(
-        load(include_str!("../tests/data/pinocchio/planar2.urdf")),
+        load(include_str!("../mechanics/tests/data/pinocchio/planar2.urdf")),
         planar_g,
     )
     .expect("chain");
     let sys6 = Lagrangian::<6>::new(
-        load(include_str!("../tests/data/pinocchio/spatial6.urdf")),
+        load(include_str!("../mechanics/tests/data/pinocchio/spatial6.urdf")),
         spatial_g,
     )
     .expect("chain");
     let sys20 = Lagrangian::<20>::new(
-        load(include_str!("../tests/data/pinocchio/spatial20.urdf")),
+        load(include_str!("../mechanics/tests/data/pinocchio/spatial20.urdf")),
         spatial_g,
     )
     .expect("chain");

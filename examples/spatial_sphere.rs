@@ -10,7 +10,7 @@ use covariant::mechanics::urdf::chain_from_urdf_str;
 use nalgebra::{SVector, Vector3};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let chain = chain_from_urdf_str(include_str!("../tests/data/pinocchio/spatial6.urdf"))?;
+    let chain = chain_from_urdf_str(include_str!("../mechanics/tests/data/pinocchio/spatial6.urdf"))?;
     let arm = Lagrangian::<6>::new(chain.clone(), Vector3::new(0.0, 0.0, -9.81))?;
     // The tool: a point 5 cm along z of the last link.
     let tool = Tool::<6, 3>::new(chain, 5, Vector3::new(0.0, 0.0, 0.05))?;

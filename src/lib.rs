@@ -10,15 +10,6 @@ pub use covariant_mechanics as mechanics;
 /// Geometric control of a robot's tool (the `covariant-control` crate).
 pub use covariant_control as control;
 
-pub mod figures;
-
-/// Scenario files: one closed-loop run in TOML, the code path of `covariant simulate` and
-/// `covariant reproduce`.
-pub mod scenario;
-
-/// Figures of runs and basin maps, drawn with [`figures`].
-pub mod report;
-
 /// The most used items, for `use covariant::prelude::*`.
 pub mod prelude {
     pub use covariant_geom::{

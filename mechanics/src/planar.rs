@@ -427,7 +427,7 @@ mod tests {
         use JointKind::{Prismatic as P, Revolute as R};
         let fixture = |name: &str| {
             let path = format!(
-                "{}/../tests/data/pinocchio/{name}.urdf",
+                "{}/tests/data/pinocchio/{name}.urdf",
                 env!("CARGO_MANIFEST_DIR")
             );
             chain_from_urdf_str(&std::fs::read_to_string(path).unwrap()).unwrap()

@@ -1,0 +1,133 @@
+//! The command-line interface: argument parsing (clap) and the subcommands.
+//!
+//! Each subcommand is a variant of [`Command`] holding its clap `Args` struct, implemented in
+//! its own module by a `run(&Args) -> Result<(), CliError>` function; adding one is a new
+//! module, a new variant and a new arm in [`run`]. Shared parsing helpers are in [`parse`],
+//! URDF loading and tool frames in [`model`].
+
+pub mod dynamics;
+pub mod model;
+pub mod parse;
+pub mod simulate;
+
+use clap::{Parser, Subcommand};
+use std::fmt;
+use std::process::ExitCode;
+
+/// Differential geometry and rigid-body dynamics of robots, by automatic differentiation.
+#[derive(Debug, Parser)]
+#[command(name = "covariant", version, about, propagate_version = true)]
+pub struct Cli {
+    /// The subcommand to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Mass matrix, gravity and Coriolis torques, forward dynamics, Christoffel symbols and a
+    /// tool point's position and Jacobian of a URDF serial chain at one state, as one JSON
+    /// object.
+    Dynamics(dynamics::DynamicsArgs),
+    /// Reproduce the paper's simulations: a table, `summary.json`, CSV files and figures.
+    Reproduce(simulate::ReproduceArgs),
+    /// Run one scenario file (TOML; see `app/scenarios/`).
+    Simulate(simulate::SimulateArgs),
+    /// Basin-of-attraction map of a two-link scenario over the torus, in parallel.
+    Basins(simulate::BasinsArgs),
+}
+
+/// A command-line failure: a one-line message for stderr and the process exit code.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CliError {
+    /// What went wrong (printed on one line).
+    pub message: String,
+    /// The exit code: 2 for bad usage, 1 for a failed computation or unreadable input.
+    pub code: u8,
+}
+
+impl CliError {
+    /// Bad usage or a malformed argument (exit code 2).
+    pub fn usage(message: impl Into<String>) -> Self {
+        CliError {
+            message: message.into(),
+            code: 2,
+        }
+    }
+
+    /// A failure of the input or of the computation (exit code 1).
+    pub fn failure(message: impl Into<String>) -> Self {
+        CliError {
+            message: message.into(),
+            code: 1,
+        }
+    }
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&one_line(&self.message))
+    }
+}
+
+impl From<covariant_mechanics::MechanicsError> for CliError {
+    fn from(e: covariant_mechanics::MechanicsError) -> Self {
+        CliError::failure(e.to_string())
+    }
+}
+
+/// Joins the non-empty lines of a message into one line.
+pub fn one_line(message: &str) -> String {
+    message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Runs a parsed command line.
+///
+/// # Errors
+/// The subcommand's [`CliError`].
+pub fn run(cli: &Cli) -> Result<(), CliError> {
+    match &cli.command {
+        Command::Dynamics(args) => dynamics::run(args),
+        Command::Reproduce(args) => simulate::reproduce(args),
+        Command::Simulate(args) => simulate::simulate(args),
+        Command::Basins(args) => simulate::basins(args),
+    }
+}
+
+/// Parses the process arguments, runs the subcommand and turns errors into one line on stderr
+/// and a non-zero exit code (help and version requests print normally and succeed).
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                let _ = e.print();
+                return ExitCode::SUCCESS;
+            }
+            // clap's message without the usage and the hint, on one line
+            let rendered = e.render().to_string();
+            let message: Vec<&str> = rendered
+                .lines()
+                .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+                .collect();
+            let message = one_line(&message.join("\n"));
+            let message = message.strip_prefix("error: ").unwrap_or(&message);
+            eprintln!("covariant: {message}");
+            return ExitCode::from(2);
+        }
+    };
+    match run(&cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("covariant: {e}");
+            ExitCode::from(e.code)
+        }
+    }
+}

@@ -1,0 +1,18 @@
+//! # covariant-app
+//!
+//! The application on top of the covariant library: scenario files (one closed-loop run in
+//! TOML), their reports and figures, and the `covariant` command line (`reproduce`, `simulate`,
+//! `basins`, `dynamics`). A researcher who only needs the mathematics depends on the `covariant`
+//! facade (or on `covariant-geom`, `covariant-mechanics` and `covariant-control`) instead, and
+//! does not pay for the plotting, parsing and parallel crates this one uses.
+
+#![warn(missing_docs)]
+
+pub mod figures;
+
+/// Scenario files: one closed-loop run in TOML, the code path of `covariant simulate` and
+/// `covariant reproduce`.
+pub mod scenario;
+
+/// Figures of runs and basin maps, drawn with [`figures`].
+pub mod report;

@@ -1,0 +1,9 @@
+//! Tests of the application: scenario files and their reports, figures, and the `covariant`
+//! command line.
+
+mod cli;
+mod figures;
+mod scenario;
+
+#[path = "../../../mechanics/tests/fixture_io.rs"]
+mod fixture_io;

@@ -1,0 +1,188 @@
+//! Scenario files and `summary.json` against the control layer's own results.
+
+use covariant_control::{SimOptions, Tool, ToolRegulator, simulate};
+use covariant_mechanics::Lagrangian;
+use covariant_mechanics::sample_models::paper_arm;
+use covariant_app::scenario::{PAPER_SCENARIOS, Scenario, ScenarioError, basins, run};
+use nalgebra::{Vector2, Vector3};
+
+fn paper(name: &str) -> Scenario {
+    let (_, text) = PAPER_SCENARIOS
+        .iter()
+        .find(|(f, _)| f.starts_with(name))
+        .expect("shipped scenario");
+    Scenario::from_toml(text).unwrap()
+}
+
+/// The shipped files on disk are the ones `reproduce` embeds.
+#[test]
+fn shipped_scenarios_are_the_embedded_ones() {
+    for (file, text) in PAPER_SCENARIOS {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios")
+            .join(file);
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text, "{file}");
+        assert_eq!(
+            Scenario::from_file(&path).unwrap(),
+            Scenario::from_toml(text).unwrap()
+        );
+    }
+}
+
+/// Simulation 1's summary row equals a direct run of the control layer with the same setup.
+#[test]
+fn summary_of_simulation_1_matches_the_control_layer() {
+    let report = run(&paper("simulation-1")).unwrap();
+    let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
+    let reg = ToolRegulator::new(
+        Tool::end_of_planar_arm(paper_arm()).unwrap(),
+        Vector2::new(0.0, 0.6),
+        200.0,
+        30.0,
+    )
+    .unwrap();
+    let sim = simulate(
+        &arm,
+        &reg,
+        &Vector2::zeros(),
+        &Vector2::zeros(),
+        10.0,
+        &SimOptions::default(),
+    )
+    .unwrap();
+    let json = report.summary_json();
+    assert_eq!(json["name"], "simulation-1");
+    assert_eq!(json["x_d"], serde_json::json!([0.0, 0.6]));
+    assert_eq!(json["final_error"].as_f64().unwrap(), sim.final_error());
+    assert_eq!(json["settling_time"].as_f64(), sim.settling_time(1e-3));
+    assert!(json["max_constraint_drift"].is_null());
+    assert_eq!(
+        json["energy_monotone"].as_bool(),
+        Some(sim.energy_monotone())
+    );
+    // final_q is reported in the paper's absolute angles, wrapped
+    let q = sim.last().q;
+    let theta = [q[0], q[0] + q[1]].map(covariant_geom::chart::wrap_angle);
+    let final_q: Vec<f64> = json["final_q"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(final_q, theta);
+    let tool: Vec<f64> = json["final_tool"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(tool, sim.last().tool.as_slice());
+    assert!(json["error"].is_null());
+}
+
+/// Simulation 2 as printed never leaves its start (a spurious equilibrium): the tool stays at
+/// (1, 0), 1.6 m from the target, and never settles.
+#[test]
+fn summary_of_simulation_2_reports_no_motion() {
+    let report = run(&paper("simulation-2")).unwrap();
+    assert!((report.final_error.unwrap() - 1.6).abs() < 1e-9);
+    assert!(report.settling_time.is_none());
+    assert!(report.final_q.iter().all(|x| x.abs() < 1e-9));
+}
+
+/// The constrained example as printed is a row with its error message; the consistent one runs.
+#[test]
+fn constrained_rows() {
+    let printed = run(&paper("constrained-as-printed")).unwrap();
+    let msg = printed.error.as_deref().unwrap();
+    assert!(msg.contains("off the constraint surface"), "{msg}");
+    assert!(
+        printed
+            .notes
+            .iter()
+            .any(|n| n.contains("not on the surface"))
+    );
+    assert!(printed.summary_json()["final_error"].is_null());
+    let consistent = run(&paper("constrained-consistent")).unwrap();
+    assert!(consistent.error.is_none());
+    assert!(consistent.max_constraint_drift.unwrap() < 1e-7);
+    assert!(consistent.final_error.unwrap() < 1e-3);
+}
+
+/// Both elbow branches of the Lyapunov variant end on their branch.
+#[test]
+fn lyapunov_rows_reach_their_branches() {
+    for (name, sign) in [("lyapunov-elbow-up", 1.0), ("lyapunov-elbow-down", -1.0)] {
+        let r = run(&paper(name)).unwrap();
+        assert!(r.final_error.unwrap() < 1e-6, "{name}");
+        let relative = covariant_geom::chart::wrap_angle(r.final_q[1] - r.final_q[0]);
+        assert!(
+            relative * sign > 0.0,
+            "{name}: theta2 - theta1 = {relative}"
+        );
+    }
+}
+
+/// Malformed or inconsistent files get an error naming the field.
+#[test]
+fn errors_name_the_field() {
+    let good = PAPER_SCENARIOS[0].1;
+    let cases: [(&str, &str, &str); 6] = [
+        ("k1 = 200.0", "k1 = -1.0", "controller.k1"),
+        ("x = [0.0, 0.6]", "x = [0.0, 0.6, 1.0]", "target.x"),
+        ("kind = \"regulator\"", "kind = \"pid\"", "kind"),
+        ("horizon = 10.0", "horizon = 10.0\nbogus = 1", "bogus"),
+        (
+            "integrator = \"dopri5\"",
+            "integrator = \"euler\"",
+            "simulation.integrator",
+        ),
+        ("lengths = [0.5, 0.5]", "lengths = [0.5]", "robot.lengths"),
+    ];
+    for (from, to, field) in cases {
+        let text = good.replace(from, to);
+        assert_ne!(text, good);
+        let err = Scenario::from_toml(&text)
+            .and_then(|s| run(&s))
+            .unwrap_err();
+        assert!(err.to_string().contains(field), "{to}: {err}");
+        if field.contains('.') && !matches!(err, ScenarioError::Parse(_)) {
+            assert!(matches!(err, ScenarioError::Invalid { .. }), "{err:?}");
+        }
+    }
+}
+
+/// A small basin map of Simulation 1's target. The closed loop is symmetric under the mirror
+/// x ↦ −x of the workspace (x_d is on the y-axis, gravity is compensated), which acts on the
+/// torus as θ ↦ π − θ and swaps the elbow branches; the grid is mapped onto itself, so the map
+/// must be mirror-symmetric with the branches exchanged.
+#[test]
+fn small_basin_map_is_mirror_symmetric() {
+    use covariant_app::scenario::Outcome;
+    let n = 8;
+    let map = basins(&paper("simulation-1"), n, Some(1e-7)).unwrap();
+    assert_eq!(map.counts.iter().sum::<usize>(), n * n);
+    assert!(map.counts[0] > 0 && map.counts[1] > 0);
+    let swap = |o: Outcome| match o {
+        Outcome::ElbowUp => Outcome::ElbowDown,
+        Outcome::ElbowDown => Outcome::ElbowUp,
+        other => other,
+    };
+    // θ = −π + 2π (k + ½) / n  ↦  π − θ ≡ −π + 2π (m + ½) / n  with  m = (n/2 − 1 − k) mod n
+    let mirror = |k: usize| (n / 2 + n - 1 - k) % n;
+    for i in 0..n {
+        for j in 0..n {
+            assert_eq!(
+                map.outcomes[i][j],
+                swap(map.outcomes[mirror(i)][mirror(j)]),
+                "cell ({i}, {j})"
+            );
+        }
+    }
+    let json = map.json("simulation-1");
+    assert_eq!(json["grid"], n);
+    assert_eq!(
+        json["rows_theta2_columns_theta1"].as_array().unwrap().len(),
+        n
+    );
+}

@@ -1,0 +1,380 @@
+//! Equilibria of the closed loop (critical points of V on M, or of V on N = Ψ⁻¹(0)), their Morse
+//! indices and the hypotheses of Theorems 3.2 and 3.4, against hand analysis, finite-difference
+//! Hessians and Morse theory on the torus.
+
+use covariant_control::equilibria::{
+    Analysis, EquilibriumOptions, Kind, analyze, analyze_regulator, analyze_regulator_constrained,
+    surface_condition,
+};
+use covariant_control::singular::{PreimageOptions, Starts, preimage, two_link_preimage};
+use covariant_control::{Ellipsoid, Posture, Sphere, Surface, Tool, ToolRegulator};
+use covariant_geom::SmoothMap;
+use covariant_geom::chart::wrap_angle;
+use covariant_mechanics::sample_models::{paper_arm, planar_rods};
+use nalgebra::{DMatrix, SVector, Vector2, Vector3};
+use std::f64::consts::{FRAC_PI_2, PI};
+
+fn paper_regulator(target: Vector2<f64>) -> ToolRegulator<2, 2> {
+    let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+    ToolRegulator::new(tool, target, 200.0, 30.0).unwrap()
+}
+
+fn torus_distance<const N: usize>(a: &SVector<f64, N>, b: &SVector<f64, N>) -> f64 {
+    (0..N)
+        .map(|i| wrap_angle(a[i] - b[i]).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Eigenvalues of the central finite-difference Hessian of `f` at `q` (step `h`).
+fn fd_hessian_eigenvalues<const N: usize>(
+    f: impl Fn(&SVector<f64, N>) -> f64,
+    q: &SVector<f64, N>,
+    h: f64,
+) -> Vec<f64> {
+    let e = |i: usize| SVector::<f64, N>::from_fn(|k, _| if k == i { h } else { 0.0 });
+    let hess = DMatrix::from_fn(N, N, |i, j| {
+        (f(&(q + e(i) + e(j))) - f(&(q + e(i) - e(j))) - f(&(q - e(i) + e(j)))
+            + f(&(q - e(i) - e(j))))
+            / (4.0 * h * h)
+    });
+    let mut ev: Vec<f64> = hess.symmetric_eigen().eigenvalues.iter().copied().collect();
+    ev.sort_by(f64::total_cmp);
+    ev
+}
+
+/// The number of negative eigenvalues of the finite-difference Hessian, asserting that none is
+/// near zero (so the count is unambiguous).
+fn fd_index<const N: usize>(f: impl Fn(&SVector<f64, N>) -> f64, q: &SVector<f64, N>) -> usize {
+    let ev = fd_hessian_eigenvalues(f, q, 1e-4);
+    let scale = ev.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    assert!(
+        ev.iter().all(|x| x.abs() > 1e-4 * scale),
+        "ambiguous FD eigenvalues {ev:?} at {q:?}"
+    );
+    ev.iter().filter(|x| **x < 0.0).count()
+}
+
+/// Σ (−1)^index, computed from the indices directly.
+fn euler<const N: usize, const D: usize>(a: &Analysis<N, D>) -> i64 {
+    a.equilibria
+        .iter()
+        .map(|e| if e.morse_index % 2 == 0 { 1 } else { -1 })
+        .sum()
+}
+
+/// Simulation 1's potential (x_d = (0, 0.6), k₁ = 200) on the torus. By hand: dV = k₁ dxᵀ(x − x_d)
+/// vanishes at regular points only on x⁻¹(x_d) (the two elbow branches, minima), and at singular
+/// points where x − x_d ⊥ im dx: on q₂ = 0 (x = u, im dx = u⊥) for u = ±x_d/|x_d|, a saddle at
+/// q = (π/2, 0) (x = (0, 1)) and the maximum at q = (−π/2, 0) (x = (0, −1)); on q₂ = π (x ≡ 0,
+/// im dx = u₁⊥) for u₁ ∥ x_d, two saddles at q = (±π/2, π). Six critical points, Σ(−1)^index =
+/// 2 − 3 + 1 = 0 = χ(T²), and the indices agree with a finite-difference Hessian of V.
+#[test]
+fn simulation_1_equilibria_obey_morse_theory() {
+    let reg = paper_regulator(Vector2::new(0.0, 0.6));
+    let a = analyze_regulator(&reg, &EquilibriumOptions::default()).unwrap();
+    assert!(!a.constrained);
+    assert!(
+        a.equilibria.len() >= 4,
+        "Morse: at least 4 critical points on T²"
+    );
+    assert_eq!(a.equilibria.len(), 6, "{a}");
+    assert_eq!(euler(&a), 0);
+    assert_eq!(a.euler_sum(), Some(0));
+    assert_eq!(a.index_counts(), vec![2, 3, 1]);
+    for e in &a.equilibria {
+        // dV = 0 by the analytic Jacobian (not the AD path the search used)
+        assert!(reg.potential_differential(&e.q).norm() < 1e-8);
+        assert_eq!(e.morse_index, fd_index(|q| reg.potential(q), &e.q), "{e:?}");
+        assert!(e.q.iter().all(|x| *x > -PI && *x <= PI));
+        assert!((e.tool - reg.tool.value(&e.q)).norm() < 1e-15);
+        assert!((e.value - reg.potential(&e.q)).abs() < 1e-12);
+    }
+    // the two minima are the closed-form IK branches, at x_d
+    let minima: Vec<_> = a.minima().collect();
+    assert_eq!(minima.len(), 2);
+    let ik = two_link_preimage(0.5, 0.5, &reg.target).unwrap();
+    for m in &minima {
+        assert!(!m.spurious && m.tool_error < 1e-10 && !m.singular);
+        assert!(ik.iter().any(|q| torus_distance(q, &m.q) < 1e-8));
+    }
+    // the others are spurious, at singular points, exactly where the hand analysis puts them
+    let expected = [
+        (Vector2::new(FRAC_PI_2, 0.0), Kind::Saddle(1)),
+        (Vector2::new(-FRAC_PI_2, 0.0), Kind::Maximum),
+        (Vector2::new(FRAC_PI_2, PI), Kind::Saddle(1)),
+        (Vector2::new(-FRAC_PI_2, PI), Kind::Saddle(1)),
+    ];
+    let spurious: Vec<_> = a.spurious().collect();
+    assert_eq!(spurious.len(), 4);
+    for e in &spurious {
+        assert!(e.singular && e.kind != Kind::Minimum);
+        assert!(wrap_angle(e.q[1]).abs() < 1e-8 || (wrap_angle(e.q[1]).abs() - PI).abs() < 1e-8);
+        let (_, kind) = expected
+            .iter()
+            .find(|(q, _)| torus_distance(q, &e.q) < 1e-8)
+            .unwrap_or_else(|| panic!("unexpected equilibrium {e:?}"));
+        assert_eq!(e.kind, *kind);
+    }
+    // hypotheses: x_d is a regular value (a) but the spurious equilibria break Theorem 3.2
+    let h = &a.hypotheses;
+    assert!(h.target_reachable && h.regular_value && h.singular_preimage.is_empty());
+    assert_eq!(h.preimage.len(), 2);
+    assert!(h.surface.is_none());
+    assert!(!h.holds());
+    assert_eq!(h.failures.len(), 1);
+    assert!(h.failures[0].contains("4 spurious equilibria"));
+}
+
+/// Simulation 2 (x_d = (−0.6, 0)): the paper's initial state q = (0, 0), the stretched arm at
+/// x = (1, 0), is found as a spurious equilibrium; it is the global maximum of V (index 2,
+/// |x − x_d| = 1.6 is the largest distance from x_d to the workspace), hence unstable.
+#[test]
+fn simulation_2_initial_state_is_a_spurious_maximum() {
+    let reg = paper_regulator(Vector2::new(-0.6, 0.0));
+    let a = analyze_regulator(&reg, &EquilibriumOptions::default()).unwrap();
+    assert_eq!(a.equilibria.len(), 6);
+    assert_eq!(a.euler_sum(), Some(0));
+    let start = a
+        .equilibria
+        .iter()
+        .find(|e| torus_distance(&e.q, &Vector2::zeros()) < 1e-8)
+        .expect("q = (0, 0) is an equilibrium");
+    assert!(start.spurious && start.singular);
+    assert_eq!((start.morse_index, start.kind), (2, Kind::Maximum));
+    assert_eq!(fd_index(|q| reg.potential(q), &start.q), 2);
+    assert!((start.tool_error - 1.6).abs() < 1e-12);
+    assert!((start.value - 0.5 * 200.0 * 1.6 * 1.6).abs() < 1e-9);
+    assert_eq!(
+        a.equilibria.last().unwrap().q,
+        start.q,
+        "the global maximum"
+    );
+    for e in &a.equilibria {
+        assert_eq!(e.morse_index, fd_index(|q| reg.potential(q), &e.q));
+    }
+}
+
+/// A redundant three-link arm: without a posture term the minima of V are the self-motion
+/// manifold x⁻¹(x_d), a curve, so every minimum found is degenerate with exactly one zero
+/// eigenvalue (N − D = 1); with a posture term V_p centred on a preimage point q* the minima are
+/// isolated (non-degenerate) and, for this target, unique and at x_d; the posture-augmented V is
+/// a Morse function on T³ with Σ(−1)^index = χ(T³) = 0, indices matching a finite-difference
+/// Hessian.
+#[test]
+fn three_link_minima_are_isolated_by_a_posture_term() {
+    let chain = planar_rods(&[1.0, 0.8, 0.6], &[0.5, 0.4, 0.3]).unwrap();
+    let tool = Tool::<3, 2>::end_of_planar_arm(chain).unwrap();
+    let x_d = Vector2::new(0.8, 0.6);
+    let reg = ToolRegulator::new(tool.clone(), x_d, 200.0, 30.0).unwrap();
+    let opts = EquilibriumOptions {
+        starts: Starts::Grid { per_axis: 6 },
+        ..Default::default()
+    };
+    let free = analyze_regulator(&reg, &opts).unwrap();
+    let at_target: Vec<_> = free.equilibria.iter().filter(|e| !e.spurious).collect();
+    assert!(at_target.len() > 2, "a continuum of minima is sampled");
+    for e in &at_target {
+        assert_eq!(e.kind, Kind::Degenerate);
+        let scale = e.eigenvalues.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let zeros = e
+            .eigenvalues
+            .iter()
+            .filter(|x| x.abs() <= 1e-6 * scale)
+            .count();
+        assert_eq!(zeros, 1, "{:?}", e.eigenvalues);
+        assert!(e.eigenvalues.iter().all(|x| *x > -1e-6 * scale));
+    }
+    assert!(free.euler_sum().is_none());
+    assert!(free.minima().next().is_none());
+    assert!(!free.hypotheses.holds());
+
+    let q_star = preimage(&tool, &x_d, &PreimageOptions::default())
+        .unwrap()
+        .points[0];
+    let posture = Posture::new(Vector3::new(1.0, 1.0, 1.0), q_star).unwrap();
+    let reg = reg.with_posture(posture);
+    let a = analyze_regulator(&reg, &opts).unwrap();
+    assert!(a.equilibria.iter().all(|e| e.kind != Kind::Degenerate));
+    assert_eq!(a.euler_sum(), Some(0));
+    let minima: Vec<_> = a.minima().collect();
+    assert_eq!(minima.len(), 1, "{a}");
+    assert!(torus_distance(&minima[0].q, &q_star) < 1e-8);
+    assert!(minima[0].tool_error < 1e-10 && !minima[0].spurious);
+    for e in &a.equilibria {
+        assert!(reg.potential_differential(&e.q).norm() < 1e-8);
+        assert_eq!(e.morse_index, fd_index(|q| reg.potential(q), &e.q), "{e:?}");
+    }
+}
+
+/// The posture term is not free: for x_d = (0.5, 0.6) the same construction leaves a second,
+/// spurious local minimum a few millimetres from the target (where dV balances −dV_p), a stable
+/// equilibrium that LaSalle's principle allows the closed loop to reach.
+#[test]
+fn a_posture_term_can_add_a_spurious_minimum() {
+    let chain = planar_rods(&[1.0, 0.8, 0.6], &[0.5, 0.4, 0.3]).unwrap();
+    let tool = Tool::<3, 2>::end_of_planar_arm(chain).unwrap();
+    let x_d = Vector2::new(0.5, 0.6);
+    let q_star = preimage(&tool, &x_d, &PreimageOptions::default())
+        .unwrap()
+        .points[0];
+    let reg = ToolRegulator::new(tool, x_d, 200.0, 30.0)
+        .unwrap()
+        .with_posture(Posture::new(Vector3::new(1.0, 1.0, 1.0), q_star).unwrap());
+    let opts = EquilibriumOptions {
+        starts: Starts::Grid { per_axis: 6 },
+        ..Default::default()
+    };
+    let a = analyze_regulator(&reg, &opts).unwrap();
+    assert_eq!(a.euler_sum(), Some(0));
+    let minima: Vec<_> = a.minima().collect();
+    assert_eq!(minima.len(), 2, "{a}");
+    assert!(!minima[0].spurious && torus_distance(&minima[0].q, &q_star) < 1e-8);
+    assert!(minima[1].spurious && minima[1].tool_error < 0.02);
+    assert_eq!(fd_index(|q| reg.potential(q), &minima[1].q), 0);
+}
+
+/// The circle |x| = 0.7 with x_d = (0, 0.7) on it. N = x⁻¹(S) is the pair of circles
+/// {q₂ = ±a}, cos a = (0.49 − 0.5)/0.5, and V|N has, on each, the minimum at x_d and, by
+/// symmetry, the maximum at the antipode (0, −0.7), where x − x_d is normal to the circle: a
+/// spurious constrained equilibrium at a regular point, so Theorem 3.4's surface condition fails.
+/// Checked: Ψ = 0 and dV = μ dΨ by the analytic Jacobian; the kinds by a finite-difference second
+/// derivative of V along N (q₁ ↦ V(q₁, ±a)).
+#[test]
+fn constrained_equilibria_on_a_centred_circle() {
+    let reg = paper_regulator(Vector2::new(0.0, 0.7));
+    let circle = Sphere::<2>::new(Vector2::zeros(), 0.7).unwrap();
+    let a = analyze_regulator_constrained(&reg, &circle, &EquilibriumOptions::default()).unwrap();
+    assert!(a.constrained);
+    assert_eq!(a.equilibria.len(), 4, "{a}");
+    assert_eq!(a.index_counts(), vec![2, 2]);
+    assert_eq!(a.euler_sum(), Some(0), "χ of a union of circles");
+    let alpha = ((0.49f64 - 0.5) / 0.5).acos();
+    for e in &a.equilibria {
+        let (x, j) = reg.tool.value_and_jacobian(&e.q);
+        assert!((x.norm_squared() - 0.49).abs() < 1e-10, "Ψ = 0");
+        let dpsi = j.transpose() * x * 2.0;
+        let mu = e.multiplier.unwrap();
+        assert!((reg.potential_differential(&e.q) - dpsi * mu).norm() < 1e-8);
+        assert!((e.q[1].abs() - alpha).abs() < 1e-8);
+        // V along N: q₁ ↦ V(q₁, q₂) with q₂ fixed
+        let h = 1e-4;
+        let v = |d: f64| reg.potential(&Vector2::new(e.q[0] + d, e.q[1]));
+        let second = (v(h) - 2.0 * v(0.0) + v(-h)) / (h * h);
+        assert!(second.abs() > 1.0);
+        let expected = if second > 0.0 {
+            Kind::Minimum
+        } else {
+            Kind::Maximum
+        };
+        assert_eq!(e.kind, expected);
+        assert!(!e.singular);
+        if e.spurious {
+            assert!((x - Vector2::new(0.0, -0.7)).norm() < 1e-8);
+            assert_eq!(e.kind, Kind::Maximum);
+        } else {
+            assert!(e.tool_error < 1e-10 && e.kind == Kind::Minimum);
+        }
+    }
+    let s = a.hypotheses.surface.as_ref().unwrap();
+    assert!(s.target_on_surface && s.target_value.abs() < 1e-15);
+    assert!(!s.condition_holds);
+    assert_eq!(s.violations.len(), 2);
+    for q in &s.violations {
+        assert!((reg.tool.value(q) - Vector2::new(0.0, -0.7)).norm() < 1e-8);
+    }
+    assert!(s.constraint_singular.is_empty());
+    assert!(a.hypotheses.regular_value);
+    assert!(a.hypotheses.failures.iter().any(|f| f.contains("(b)")));
+}
+
+/// The circle about (0, 1) of radius 0.4 through x_d = (0, 0.6). On a circle x − x_d is normal
+/// at x only at x_d and at its antipode (0, 1.4), which is out of reach: the surface condition
+/// holds. Yet V|N still has spurious equilibria: the maxima at the ends of the reachable arc,
+/// x = (±√(1 − 0.92²), 0.92) on the boundary circle |x| = 1 (singular points, q₂ = 0), which the
+/// paper's hypothesis "no singularities" was meant to exclude.
+#[test]
+fn surface_condition_holds_but_singular_points_remain() {
+    let reg = paper_regulator(Vector2::new(0.0, 0.6));
+    let circle = Sphere::<2>::new(Vector2::new(0.0, 1.0), 0.4).unwrap();
+    let opts = EquilibriumOptions::default();
+    let s = surface_condition(&reg.tool, &reg.target, &circle, &opts).unwrap();
+    assert!(s.condition_holds && s.violations.is_empty() && s.target_on_surface);
+    assert!(s.surface_reachable);
+    let a = analyze_regulator_constrained(&reg, &circle, &opts).unwrap();
+    assert!(a.hypotheses.surface.as_ref().unwrap().condition_holds);
+    assert_eq!(a.equilibria.len(), 4, "{a}");
+    assert_eq!(a.euler_sum(), Some(0));
+    let ends = [
+        Vector2::new((1.0f64 - 0.92 * 0.92).sqrt(), 0.92),
+        Vector2::new(-(1.0f64 - 0.92 * 0.92).sqrt(), 0.92),
+    ];
+    for e in &a.equilibria {
+        assert!(circle.phi(&e.tool).abs() < 1e-10);
+        if e.spurious {
+            assert_eq!(e.kind, Kind::Maximum);
+            assert!(e.singular && wrap_angle(e.q[1]).abs() < 1e-8);
+            assert!(
+                ends.iter().any(|x| (x - e.tool).norm() < 1e-8),
+                "{:?}",
+                e.tool
+            );
+        } else {
+            assert_eq!(e.kind, Kind::Minimum);
+        }
+    }
+    assert_eq!(a.spurious().count(), 2);
+    let f = &a.hypotheses.failures;
+    assert_eq!(f.len(), 1, "{f:?}");
+    assert!(f[0].contains("2 spurious equilibria") && f[0].contains("singular point"));
+}
+
+/// The paper's constrained example: the ellipse (x/0.3)² + (y/0.6)² = 1 with x_d = (0, 0.3) is
+/// reported as (c) x_d ∉ S, with Φ(x_d) = (0.3/0.6)² − 1 = −0.75.
+#[test]
+fn papers_ellipse_target_is_off_the_surface() {
+    let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+    let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.3), 40.0, 30.0).unwrap();
+    let ellipse = Ellipsoid::<2>::new(Vector2::zeros(), Vector2::new(0.3, 0.6)).unwrap();
+    let a = analyze_regulator_constrained(&reg, &ellipse, &EquilibriumOptions::default()).unwrap();
+    let s = a.hypotheses.surface.as_ref().unwrap();
+    assert!(!s.target_on_surface);
+    assert!((s.target_value + 0.75).abs() < 1e-15);
+    assert!(a.hypotheses.failures.iter().any(|f| f.contains("(c)")));
+    // no equilibrium reaches the target; all lie on the ellipse
+    assert!(a.equilibria.iter().all(|e| e.spurious));
+    assert!(
+        a.equilibria
+            .iter()
+            .all(|e| ellipse.phi(&e.tool).abs() < 1e-10)
+    );
+    assert_eq!(a.euler_sum(), Some(0));
+}
+
+/// A general potential goes through `analyze`, and bad options are typed errors.
+#[test]
+fn analyze_accepts_any_potential_and_rejects_bad_options() {
+    let reg = paper_regulator(Vector2::new(0.3, 0.4));
+    let a = analyze(&reg, &reg.tool, &reg.target, &EquilibriumOptions::default()).unwrap();
+    assert_eq!(a.minima().count(), 2);
+    let bad = EquilibriumOptions {
+        gradient_tol: 0.0,
+        ..Default::default()
+    };
+    assert!(analyze_regulator(&reg, &bad).is_err());
+    let bad = EquilibriumOptions {
+        starts: Starts::Grid { per_axis: 0 },
+        ..Default::default()
+    };
+    assert!(analyze_regulator(&reg, &bad).is_err());
+    // an unreachable target: every equilibrium is spurious; the only minimum is the stretched arm
+    // pointing at it (the nearest workspace point), with saddles at q₂ = π and the maximum
+    let far = paper_regulator(Vector2::new(2.0, 0.0));
+    let a = analyze_regulator(&far, &EquilibriumOptions::default()).unwrap();
+    assert!(!a.hypotheses.target_reachable && !a.hypotheses.regular_value);
+    assert!(a.hypotheses.failures[0].contains("not reachable"));
+    assert_eq!(a.index_counts(), vec![1, 2, 1], "{a}");
+    assert!(a.equilibria.iter().all(|e| e.spurious && e.singular));
+    assert!(torus_distance(&a.equilibria[0].q, &Vector2::zeros()) < 1e-8);
+    let nan = Vector2::new(f64::NAN, 0.0);
+    assert!(analyze(&reg, &reg.tool, &nan, &EquilibriumOptions::default()).is_err());
+}

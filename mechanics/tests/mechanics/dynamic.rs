@@ -1,0 +1,144 @@
+//! The run-time-sized path (`DynamicLagrangian`, what the command line uses) against the
+//! Pinocchio fixtures, and against the fixed-size path where the fixture has no Christoffel
+//! symbols (spatial20).
+
+use super::{Worst, json, num, read, rel_err, vec1, vec2, vec3};
+use covariant_geom::LeviCivita;
+use covariant_mechanics::Lagrangian;
+use covariant_mechanics::dynamic::DynamicLagrangian;
+use covariant_mechanics::urdf::UrdfModel;
+use nalgebra::{DMatrix, SVector, Vector3};
+
+const TOL: f64 = 1e-9;
+
+fn rows(m: &DMatrix<f64>) -> Vec<f64> {
+    (0..m.nrows())
+        .flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)]))
+        .collect()
+}
+
+fn check_robot(name: &str) {
+    let model = UrdfModel::from_urdf_str(&read(&format!("{name}.urdf"))).unwrap();
+    let data = json(&format!("{name}.json"));
+    let params = json(&format!("{name}.params.json"));
+    let g = vec1(&data["gravity"]);
+    let sys = DynamicLagrangian::new(model.chain.clone(), Vector3::new(g[0], g[1], g[2])).unwrap();
+    let tip_frame = model.frame("tip").unwrap();
+    let tip_link = tip_frame.link.unwrap();
+    let tip = tip_frame.point_in_link(&Vector3::zeros());
+    assert_eq!(tip.as_slice(), vec1(&params["tip"]["xyz"]).as_slice());
+    let mut worst = Worst::default();
+    for s in data["states"].as_array().unwrap() {
+        let ctx = format!("{name} state `{}` (dynamic)", s["label"].as_str().unwrap());
+        let (q, v, tau) = (vec1(&s["q"]), vec1(&s["v"]), vec1(&s["tau"]));
+        let mut check = |what: &str, got: &[f64], want: &[f64]| {
+            worst.check(what, &ctx, rel_err(got, want), TOL)
+        };
+        check(
+            "M",
+            &rows(&sys.mass_matrix(&q).unwrap()),
+            &vec2(&s["M"]).concat(),
+        );
+        check(
+            "g",
+            sys.gravity_torque(&q).unwrap().as_slice(),
+            &vec1(&s["g"]),
+        );
+        check(
+            "Cv",
+            sys.coriolis_torque(&q, &v).unwrap().as_slice(),
+            &vec1(&s["Cv"]),
+        );
+        check(
+            "qdd",
+            sys.forward_dynamics(&q, &v, &tau).unwrap().as_slice(),
+            &vec1(&s["qdd"]),
+        );
+        let id = sys.inverse_dynamics(&q, &v, &vec1(&s["qdd"])).unwrap();
+        check("tau (inverse dynamics)", id.as_slice(), &tau);
+        check(
+            "kinetic",
+            &[sys.kinetic_energy(&q, &v).unwrap()],
+            &[num(&s["kinetic"])],
+        );
+        check(
+            "potential",
+            &[sys.potential(&q).unwrap()],
+            &[num(&s["potential"])],
+        );
+        let (pos, jac) = sys.point_jacobian(&q, tip_link, &tip).unwrap();
+        check("tip_pos", pos.as_slice(), &vec1(&s["tip_pos"]));
+        check("tip_Jv", &rows(&jac), &vec2(&s["tip_Jv"]).concat());
+        let pos = sys
+            .point_position(&q, sys.dof() - 1, &Vector3::zeros())
+            .unwrap();
+        check("ee_pos", pos.as_slice(), &vec1(&s["ee_pos"]));
+        if s.get("Gamma2").is_some() {
+            let gamma = sys.christoffel(&q).unwrap();
+            let (_, dm) = sys.mass_matrix_partials(&q).unwrap();
+            let first: Vec<f64> = gamma.first.iter().flat_map(rows).collect();
+            let second: Vec<f64> = gamma.second.iter().flat_map(rows).collect();
+            let dm: Vec<f64> = dm.iter().flat_map(rows).collect();
+            check("Gamma1", &first, &vec3(&s["Gamma1"]).concat().concat());
+            check("Gamma2", &second, &vec3(&s["Gamma2"]).concat().concat());
+            check("dM", &dm, &vec3(&s["dM"]).concat().concat());
+        }
+    }
+    worst.report(&format!("{name} (dynamic)"));
+}
+
+#[test]
+fn dynamic_path_matches_pinocchio() {
+    for name in ["planar2", "planar3", "spatial4p", "spatial6", "spatial20"] {
+        check_robot(name);
+    }
+}
+
+#[test]
+fn dynamic_christoffel_matches_fixed_size_on_spatial20() {
+    let model = UrdfModel::from_urdf_str(&read("spatial20.urdf")).unwrap();
+    let gravity = Vector3::new(0.0, 0.0, -9.81);
+    let dynamic = DynamicLagrangian::new(model.chain.clone(), gravity).unwrap();
+    let fixed = Lagrangian::<20>::new(model.chain, gravity).unwrap();
+    let data = json("spatial20.json");
+    let mut worst = Worst::default();
+    for s in data["states"].as_array().unwrap().iter().take(3) {
+        let q = vec1(&s["q"]);
+        let gamma = dynamic.christoffel(&q).unwrap();
+        let reference = LeviCivita::at(fixed.metric(), &SVector::<f64, 20>::from_column_slice(&q))
+            .unwrap()
+            .christoffel();
+        for k in 0..20 {
+            let want: Vec<f64> = (0..20)
+                .flat_map(|i| (0..20).map(move |j| (i, j)))
+                .map(|ij| reference.second[k][ij])
+                .collect();
+            worst.check(
+                "Gamma2 (dynamic vs fixed)",
+                "spatial20",
+                rel_err(&rows(&gamma.second[k]), &want),
+                1e-12,
+            );
+        }
+    }
+    worst.report("spatial20 dynamic vs fixed");
+}
+
+#[test]
+fn dynamic_path_rejects_bad_states() {
+    let model = UrdfModel::from_urdf_str(&read("planar2.urdf")).unwrap();
+    let sys = DynamicLagrangian::new(model.chain, Vector3::new(0.0, -9.81, 0.0)).unwrap();
+    assert!(sys.mass_matrix(&[0.1]).is_err());
+    assert!(sys.coriolis_torque(&[0.1, 0.2], &[f64::NAN, 0.0]).is_err());
+    assert!(
+        sys.forward_dynamics(&[0.1, 0.2], &[0.0, 0.0], &[1.0])
+            .is_err()
+    );
+    assert!(
+        sys.point_position(&[0.1, 0.2], 2, &Vector3::zeros())
+            .is_err()
+    );
+    assert!(
+        DynamicLagrangian::new(sys.chain().clone(), Vector3::new(f64::INFINITY, 0.0, 0.0)).is_err()
+    );
+}

@@ -1,0 +1,13 @@
+//! Tests of the mechanics layer: URDF import, dynamics against Pinocchio reference values
+//! (`tests/data/pinocchio`, see its README), and the run-time-sized path.
+
+mod derivatives;
+mod dynamic;
+mod fixtures;
+mod paper_arm;
+mod point;
+mod urdf;
+
+#[path = "../fixture_io.rs"]
+mod fixture_io;
+pub use fixture_io::*;
