@@ -231,21 +231,33 @@ fn fixtures(c: &mut Criterion) {
     let planar_g = Vector3::new(0.0, -9.81, 0.0);
     let spatial_g = Vector3::new(0.0, 0.0, -9.81);
     let load = |urdf: &str| chain_from_urdf_str(urdf).expect("fixture URDF");
-    let s2 = fixture_states::<2>(include_str!("../mechanics/tests/data/pinocchio/planar2.json"));
-    let s6 = fixture_states::<6>(include_str!("../mechanics/tests/data/pinocchio/spatial6.json"));
-    let s20 = fixture_states::<20>(include_str!("../mechanics/tests/data/pinocchio/spatial20.json"));
+    let s2 = fixture_states::<2>(include_str!(
+        "../mechanics/tests/data/pinocchio/planar2.json"
+    ));
+    let s6 = fixture_states::<6>(include_str!(
+        "../mechanics/tests/data/pinocchio/spatial6.json"
+    ));
+    let s20 = fixture_states::<20>(include_str!(
+        "../mechanics/tests/data/pinocchio/spatial20.json"
+    ));
     let sys2 = Lagrangian::<2>::new(
-        load(include_str!("../mechanics/tests/data/pinocchio/planar2.urdf")),
+        load(include_str!(
+            "../mechanics/tests/data/pinocchio/planar2.urdf"
+        )),
         planar_g,
     )
     .expect("chain");
     let sys6 = Lagrangian::<6>::new(
-        load(include_str!("../mechanics/tests/data/pinocchio/spatial6.urdf")),
+        load(include_str!(
+            "../mechanics/tests/data/pinocchio/spatial6.urdf"
+        )),
         spatial_g,
     )
     .expect("chain");
     let sys20 = Lagrangian::<20>::new(
-        load(include_str!("../mechanics/tests/data/pinocchio/spatial20.urdf")),
+        load(include_str!(
+            "../mechanics/tests/data/pinocchio/spatial20.urdf"
+        )),
         spatial_g,
     )
     .expect("chain");
@@ -362,11 +374,11 @@ fn scaling(c: &mut Criterion) {
 /// The paper's closed loops on the two-link arm.
 fn closed_loop(c: &mut Criterion) {
     let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).expect("arm");
-    let tool = || Tool::<2, 2>::end_of_planar_arm(paper_arm()).expect("tool");
+    let tool = || Tool::<2, 2>::end_of_planar_arm(&paper_arm()).expect("tool");
     let reg = ToolRegulator::new(tool(), Vector2::new(0.0, 0.6), 40.0, 30.0).expect("regulator");
     let ellipse = Ellipsoid::new(Vector2::zeros(), Vector2::new(0.3, 0.6)).expect("ellipse");
     let ctrl = ConstrainedRegulator::new(reg, ellipse);
-    let sys = covariant::control::simulate::ClosedLoop::<2, 2, _, _> {
+    let sys = covariant::control::simulation::ClosedLoop::<2, 2, _, _> {
         system: &arm,
         controller: &ctrl,
     };
@@ -389,7 +401,7 @@ fn closed_loop(c: &mut Criterion) {
         |q, v, _| sys.acceleration(0.0, q, v),
     );
     let reg1 = ToolRegulator::new(tool(), Vector2::new(0.0, 0.6), 200.0, 30.0).expect("regulator");
-    let sys1 = covariant::control::simulate::ClosedLoop::<2, 2, _, _> {
+    let sys1 = covariant::control::simulation::ClosedLoop::<2, 2, _, _> {
         system: &arm,
         controller: &reg1,
     };

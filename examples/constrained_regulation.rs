@@ -15,7 +15,7 @@ use nalgebra::{Vector2, Vector3};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0))?;
-    let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm())?;
+    let tool = Tool::<2, 2>::end_of_planar_arm(&paper_arm())?;
     let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 40.0, 30.0)?;
     let ellipse = Ellipsoid::new(Vector2::zeros(), Vector2::new(0.3, 0.6))?;
     let ctrl = ConstrainedRegulator::new(reg, ellipse);

@@ -16,7 +16,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (name, delta) in [("elbow up", elbow), ("elbow down", -elbow)] {
         // In relative joint angles q2 = θ2 − θ1, so the posture term acts on joint 2 only.
         let posture = Posture::new(Vector2::new(0.0, 50.0), Vector2::new(0.0, delta))?;
-        let reg = ToolRegulator::new(Tool::end_of_planar_arm(paper_arm())?, target, 200.0, 30.0)?
+        let reg = ToolRegulator::new(Tool::end_of_planar_arm(&paper_arm())?, target, 200.0, 30.0)?
             .with_posture(posture);
         let sim = simulate(
             &arm,

@@ -11,9 +11,9 @@ use nalgebra::{SVector, Vector2, Vector3};
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let chain = planar_rods(&[1.0, 0.8, 0.6], &[0.5, 0.4, 0.3])?;
     let arm = Lagrangian::<3>::new(chain.clone(), Vector3::new(0.0, -9.81, 0.0))?;
-    let tool = Tool::<3, 2>::end_of_planar_arm(chain)?;
+    let tool = Tool::<3, 2>::end_of_planar_arm(&chain)?;
     let target = Vector2::new(-0.3, 0.7);
-    let reg = ToolRegulator::new(tool.clone(), target, 100.0, 20.0)?;
+    let reg = ToolRegulator::new(tool, target, 100.0, 20.0)?;
     let q0 = SVector::<f64, 3>::new(0.2, 0.3, -0.4);
     let sim = simulate(
         &arm,

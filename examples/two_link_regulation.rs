@@ -11,7 +11,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // The plant: uniform rods l = 0.5 m, m = 1 kg, gravity along -y (compensated by the law).
     let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0))?;
     // The tool: the far end of the second rod, seen in the plane.
-    let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm())?;
+    let tool = Tool::<2, 2>::end_of_planar_arm(&paper_arm())?;
     // u = grad U - k v - grad V,  V = k1/2 |x - x_d|^2
     let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 200.0, 30.0)?;
     let sim = simulate(

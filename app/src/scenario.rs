@@ -49,7 +49,7 @@ use covariant_geom::integrate::{Adaptive, Method};
 use covariant_geom::{Real, SmoothMap, Transition};
 use covariant_mechanics::sample_models::planar_rods;
 use covariant_mechanics::urdf::UrdfModel;
-use covariant_mechanics::{AbsoluteFromRelative, Chain, Lagrangian, LinkState};
+use covariant_mechanics::{AbsoluteFromRelative, Chain, KineticMetric, Lagrangian, LinkState};
 use nalgebra::{SVector, Vector3};
 use serde::Deserialize;
 use std::fmt;
@@ -570,7 +570,7 @@ fn tool_for<const N: usize, const D: usize>(
 ) -> Result<Tool<N, D>, ScenarioError> {
     match &s.robot {
         RobotSpec::Planar { .. } => {
-            Tool::end_of_planar_arm(chain).map_err(|e| invalid("robot", e.to_string()))
+            Tool::end_of_planar_arm(&chain).map_err(|e| invalid("robot", e.to_string()))
         }
         RobotSpec::Urdf {
             urdf,
@@ -593,7 +593,7 @@ fn tool_for<const N: usize, const D: usize>(
                     (link, frame.point_in_link(&offset))
                 }
             };
-            Tool::new(chain, link, offset).map_err(|e| invalid("robot.tool_link", e.to_string()))
+            Tool::new(&chain, link, offset).map_err(|e| invalid("robot.tool_link", e.to_string()))
         }
     }
 }
@@ -811,7 +811,7 @@ fn run_typed<const N: usize, const D: usize>(
         }
     };
     if s.analysis.equilibria {
-        analyze_equilibria(s, &reg, &mut report)?;
+        analyze_equilibria(s, system.metric(), &reg, &mut report)?;
     }
     let sim = match result {
         Ok(sim) => sim,
@@ -903,7 +903,7 @@ fn trajectory<const N: usize, const D: usize>(
                 .skip(1)
                 .map(|l| [l.position[0], l.position[1], l.position[2]]),
         );
-        let x = reg.tool.value(&sample.q);
+        let x = reg.tool.on(system.metric()).value(&sample.q);
         let mut tip = [0.0; 3];
         for (i, t) in tip.iter_mut().enumerate().take(D) {
             *t = x[i];
@@ -1226,6 +1226,7 @@ fn classify(r: &RunReport, tol: f64) -> Outcome {
 /// and records the hypotheses that fail as notes.
 fn analyze_equilibria<const N: usize, const D: usize>(
     s: &Scenario,
+    model: &KineticMetric<N>,
     reg: &ToolRegulator<N, D>,
     report: &mut RunReport,
 ) -> Result<(), ScenarioError> {
@@ -1242,9 +1243,9 @@ fn analyze_equilibria<const N: usize, const D: usize>(
     };
     let analysis = match (s.controller.kind, &s.surface) {
         (ControllerKind::Constrained, Some(surface)) => {
-            analyze_regulator_constrained(reg, &surface.build::<D>()?, &options)
+            analyze_regulator_constrained(reg, model, &surface.build::<D>()?, &options)
         }
-        _ => analyze_regulator(reg, &options),
+        _ => analyze_regulator(reg, model, &options),
     };
     let analysis = match analysis {
         Ok(a) => a,

@@ -18,8 +18,8 @@ use crate::error::ControlError;
 use crate::regulator::ToolRegulator;
 use crate::surface::{Surface, ToolConstraint};
 use covariant_geom::{LeviCivita, ScalarField};
-use covariant_mechanics::Lagrangian;
 use covariant_mechanics::derivatives::mass_matrix_partials;
+use covariant_mechanics::{KineticMetric, Lagrangian};
 use nalgebra::SVector;
 
 /// The constrained tool regulator of Theorem 3.4: a [`ToolRegulator`] (target on the surface,
@@ -32,6 +32,16 @@ pub struct ConstrainedRegulator<const N: usize, const D: usize, S> {
     pub surface: S,
     /// Baumgarte stabilization of the constraint (default: none).
     pub stabilization: Stabilization,
+    /// The drift from `N` that the closed loop accepts: the contact force is evaluated where
+    /// `|Ψ(q)| ≤ drift_tol` and `|dΨ_q(v)| ≤ drift_tol`, and beyond that the right-hand side is a
+    /// [`ControlError::OffConstraint`].
+    ///
+    /// The default is `f64::INFINITY`: with the stabilization terms the closed loop is a vector
+    /// field on the whole state space, of which `N` (with `Ψ' = 0`) is an invariant, and with
+    /// `α, β > 0` attracting, set; an integrator's trial stages and a perturbed start leave `N`
+    /// slightly, and the simulation reports the drift (`max |Ψ|`). A finite value turns leaving
+    /// `N` by more than that into an error.
+    pub drift_tol: f64,
 }
 
 impl<const N: usize, const D: usize, S: Surface<D>> ConstrainedRegulator<N, D, S> {
@@ -41,7 +51,23 @@ impl<const N: usize, const D: usize, S: Surface<D>> ConstrainedRegulator<N, D, S
             regulator,
             surface,
             stabilization: Stabilization::default(),
+            drift_tol: f64::INFINITY,
         }
+    }
+
+    /// Sets the drift from `N` the closed loop accepts ([`ConstrainedRegulator::drift_tol`]).
+    ///
+    /// # Errors
+    /// If `tol` is not positive (it may be infinite: no check).
+    pub fn with_drift_tolerance(mut self, tol: f64) -> Result<Self, ControlError> {
+        if tol.is_nan() || tol <= 0.0 {
+            return Err(ControlError::InvalidParameter {
+                name: "drift_tol",
+                reason: format!("must be positive, got {tol}"),
+            });
+        }
+        self.drift_tol = tol;
+        Ok(self)
     }
 
     /// With Baumgarte stabilization `Ψ'' + 2α Ψ' + β² Ψ = 0`.
@@ -62,17 +88,16 @@ impl<const N: usize, const D: usize, S: Surface<D>> ConstrainedRegulator<N, D, S
     }
 
     /// The constraint `Ψ = Φ ∘ x` on the configuration space.
-    pub fn constraint(&self) -> ToolConstraint<'_, N, D, S> {
-        ToolConstraint {
-            tool: &self.regulator.tool,
-            surface: &self.surface,
-        }
+    pub fn constraint<'a>(&'a self, model: &'a KineticMetric<N>) -> ToolConstraint<'a, N, D, S> {
+        ToolConstraint::new(self.regulator.tool.on(model), &self.surface)
     }
 
     /// `Ψ(q)`.
-    pub fn psi(&self, q: &SVector<f64, N>) -> f64 {
-        self.surface
-            .phi(&covariant_geom::SmoothMap::value(&self.regulator.tool, q))
+    pub fn psi(&self, model: &KineticMetric<N>, q: &SVector<f64, N>) -> f64 {
+        self.surface.phi(&covariant_geom::SmoothMap::value(
+            &self.regulator.tool.on(model),
+            q,
+        ))
     }
 
     /// The control acceleration `u = λ grad Ψ − k P v − P grad V` and the contact terms.
@@ -104,19 +129,14 @@ impl<const N: usize, const D: usize, S: Surface<D>> ConstrainedRegulator<N, D, S
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> Result<(SVector<f64, N>, Contact<N>, LeviCivita<N>), ControlError> {
-        // One kinematics pass for the connection (analytic ∂M) and, when the tool is on the
-        // same chain, for the tool's jet.
+        // One kinematics pass for the connection (analytic ∂M) and the tool's jet.
         let metric = system.metric();
         let links = metric.links(q);
         let (g, dg) = mass_matrix_partials(&links);
         let lc = LeviCivita::from_partials(q, g, dg)?;
-        let tool = if self.regulator.tool.chain().same_kinematics(metric.chain()) {
-            self.regulator.tool.jet_from(&links, v)
-        } else {
-            self.regulator.tool.jet(q, v)
-        };
-        let jet = self.constraint().jet_from(&tool, v);
-        let c = contact_from_jet(&lc, &jet, v, &self.stabilization)?;
+        let tool = self.regulator.tool.jet_from(metric.chain(), &links, v);
+        let jet = self.constraint(metric).jet_from(&tool, v);
+        let c = contact_from_jet(&lc, &jet, v, &self.stabilization, self.drift_tol)?;
         let grad_v = lc.sharp(&self.regulator.potential_differential_from(&tool, q));
         let u = c.normal_force - c.tangent_part(v) * self.regulator.k - c.tangent_part(&grad_v);
         Ok((u, c, lc))

@@ -75,6 +75,13 @@ pub struct ConstraintJet<const N: usize> {
     pub hessian_v: SVector<f64, N>,
 }
 
+/// The default bound on `|Ψ(q)|` and `|dΨ_q(v)|` for [`contact`]: the force of Theorem 3.3 is
+/// the one that keeps a motion *on* `N` with *tangent* velocity; elsewhere it is a different
+/// quantity, so a state farther off is a [`ControlError::OffConstraint`] unless the caller
+/// passes its own tolerance ([`contact_within`]; a closed loop with Baumgarte stabilization
+/// passes the drift it accepts).
+pub const ON_CONSTRAINT_TOL: f64 = 1e-9;
+
 /// Smallest `|grad_g Ψ|_g` for which the contact force is defined (as
 /// [`LevelSet`](covariant_geom::LevelSet)'s default gradient tolerance).
 pub const GRADIENT_TOL: f64 = 1e-10;
@@ -82,13 +89,17 @@ pub const GRADIENT_TOL: f64 = 1e-10;
 /// The contact force of Theorem 3.3 at `(q, v)` for the constraint `psi` on `metric`, with the
 /// Levi-Civita connection `lc` already evaluated at `q`.
 ///
+/// `tol` bounds `|Ψ(q)|` and `|dΨ_q(v)|` (see [`ON_CONSTRAINT_TOL`]).
+///
 /// # Errors
-/// [`GeomError::RankDeficient`] where `|grad_g Ψ|_g ≤ GRADIENT_TOL`; a non-finite constraint.
+/// [`ControlError::OffConstraint`] beyond `tol`; [`GeomError::RankDeficient`] where
+/// `|grad_g Ψ|_g ≤ GRADIENT_TOL`; a non-finite constraint.
 pub fn contact_with<F, const N: usize>(
     lc: &LeviCivita<N>,
     psi: &F,
     v: &SVector<f64, N>,
     stabilization: &Stabilization,
+    tol: f64,
 ) -> Result<Contact<N>, ControlError>
 where
     F: SmoothMap<N, 1> + ?Sized,
@@ -99,7 +110,7 @@ where
         differential: jac.transpose(),
         hessian_v: hess[0] * v,
     };
-    contact_from_jet(lc, &jet, v, stabilization)
+    contact_from_jet(lc, &jet, v, stabilization, tol)
 }
 
 /// The contact force of Theorem 3.3 from the constraint's jet at `(q, v)` (computed by the
@@ -117,6 +128,7 @@ pub fn contact_from_jet<const N: usize>(
     jet: &ConstraintJet<N>,
     v: &SVector<f64, N>,
     stabilization: &Stabilization,
+    tol: f64,
 ) -> Result<Contact<N>, ControlError> {
     let q = lc.point();
     let (value, differential) = (jet.value, jet.differential);
@@ -129,6 +141,10 @@ pub fn contact_from_jet<const N: usize>(
             q: q.iter().copied().collect(),
         }
         .into());
+    }
+    let psi_dot = differential.dot(v);
+    if !(value.abs() <= tol && psi_dot.abs() <= tol) {
+        return Err(off_constraint(q, value, psi_dot, tol));
     }
     let gradient = lc.sharp(&differential);
     let gradient_norm2 = differential.dot(&gradient);
@@ -146,7 +162,6 @@ pub fn contact_from_jet<const N: usize>(
     }
     let derivative = lc.sharp(&(jet.hessian_v - dvg * gradient));
     let covariant_derivative = derivative + lc.gamma(v, &gradient);
-    let psi_dot = differential.dot(v);
     let curvature_term = (lc.metric() * covariant_derivative).dot(v);
     let lambda = (-curvature_term
         - 2.0 * stabilization.alpha * psi_dot
@@ -164,26 +179,29 @@ pub fn contact_from_jet<const N: usize>(
     })
 }
 
-/// The contact force of Theorem 3.3 at `(q, v)` (evaluates the connection at `q`).
+/// The contact force of Theorem 3.3 at a state `(q, v)` on the constraint: `|Ψ(q)|` and
+/// `|dΨ_q(v)|` at most [`ON_CONSTRAINT_TOL`].
 ///
 /// # Example
 /// ```
 /// use covariant_control::contact::{Stabilization, contact};
-/// use covariant_geom::{Real, SmoothMap, metric::Flat};
-/// use nalgebra::{SVector, Vector1, Vector2};
-/// /// The unit circle in the flat plane: the contact force is the centripetal v²/r.
-/// struct Circle;
-/// impl SmoothMap<2, 1> for Circle {
-///     fn eval<T: Real>(&self, q: &SVector<T, 2>) -> SVector<T, 1> {
-///         Vector1::new(q[0] * q[0] + q[1] * q[1] - T::one())
-///     }
-/// }
-/// let c = contact(&Flat, &Circle, &Vector2::new(1.0, 0.0), &Vector2::new(0.0, 2.0), &Stabilization::default()).unwrap();
-/// assert!((c.normal_force - Vector2::new(-4.0, 0.0)).norm() < 1e-12);
+/// use covariant_control::{ControlError, Sphere, Tool, ToolConstraint};
+/// use covariant_mechanics::{KineticMetric, sample_models::paper_arm};
+/// use nalgebra::Vector2;
+/// let arm = KineticMetric::<2>::new(paper_arm()).unwrap();
+/// let tool = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
+/// let circle = Sphere::new(Vector2::zeros(), 1.0).unwrap(); // the stretched arm's reach
+/// let psi = ToolConstraint::new(tool.on(&arm), &circle);
+/// let q = Vector2::new(0.3, 0.3); // stretched: on the circle, but dΨ vanishes there
+/// let at_rest = contact(&arm, &psi, &q, &Vector2::zeros(), &Stabilization::default());
+/// assert!(at_rest.is_err()); // RankDeficient: the circle is the workspace boundary
+/// let q = Vector2::new(0.0, 0.1); // off the circle: a typed error, not a number
+/// let off = contact(&arm, &psi, &q, &Vector2::zeros(), &Stabilization::default());
+/// assert!(matches!(off, Err(ControlError::OffConstraint { .. })));
 /// ```
 ///
 /// # Errors
-/// As [`contact_with`], and metric errors.
+/// As [`contact_within`] with `tol = ON_CONSTRAINT_TOL`.
 pub fn contact<G, F, const N: usize>(
     metric: &G,
     psi: &F,
@@ -195,6 +213,42 @@ where
     G: Metric<N> + ?Sized,
     F: SmoothMap<N, 1> + ?Sized,
 {
+    contact_within(metric, psi, q, v, stabilization, ON_CONSTRAINT_TOL)
+}
+
+/// The contact force of Theorem 3.3 at `(q, v)`, accepting states with `|Ψ(q)| ≤ tol` and
+/// `|dΨ_q(v)| ≤ tol` (pass `f64::INFINITY` to evaluate the formula anywhere).
+///
+/// # Errors
+/// [`ControlError::OffConstraint`] beyond `tol`; a metric that is not positive definite at
+/// `q`; as [`contact_with`].
+pub fn contact_within<G, F, const N: usize>(
+    metric: &G,
+    psi: &F,
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+    stabilization: &Stabilization,
+    tol: f64,
+) -> Result<Contact<N>, ControlError>
+where
+    G: Metric<N> + ?Sized,
+    F: SmoothMap<N, 1> + ?Sized,
+{
     let lc = LeviCivita::at(metric, q)?;
-    contact_with(&lc, psi, v, stabilization)
+    contact_with(&lc, psi, v, stabilization, tol)
+}
+
+#[cold]
+fn off_constraint<const N: usize>(
+    q: &SVector<f64, N>,
+    psi: f64,
+    psi_dot: f64,
+    tol: f64,
+) -> ControlError {
+    ControlError::OffConstraint {
+        q: q.iter().copied().collect(),
+        psi,
+        psi_dot,
+        tol,
+    }
 }

@@ -36,12 +36,13 @@
 //! ```
 //! use covariant_control::{Tool, ToolRegulator};
 //! use covariant_control::equilibria::{EquilibriumOptions, Kind, analyze_regulator};
-//! use covariant_mechanics::sample_models::paper_arm;
+//! use covariant_mechanics::{KineticMetric, sample_models::paper_arm};
 //! use nalgebra::Vector2;
 //!
-//! let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+//! let arm = KineticMetric::<2>::new(paper_arm()).unwrap();
+//! let tool = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
 //! let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 200.0, 30.0).unwrap();
-//! let a = analyze_regulator(&reg, &EquilibriumOptions::default()).unwrap();
+//! let a = analyze_regulator(&reg, &arm, &EquilibriumOptions::default()).unwrap();
 //! // Two minima at x_d (the elbow branches) and four spurious equilibria at singular points.
 //! assert_eq!(a.minima().count(), 2);
 //! assert_eq!(a.spurious().count(), 4);
@@ -50,15 +51,14 @@
 //! ```
 
 use crate::error::ControlError;
+use crate::multistart::{LmOutcome, Problem, Search, Starts, dedup, multistart, solve_from};
 use crate::regulator::ToolRegulator;
-use crate::singular::{
-    PreimageOptions, Starts, at_least_one, check_revolute, dedup, fmt_vec, levenberg_marquardt,
-    positive, preimage,
-};
+use crate::singular::{PreimageOptions, at_least_one, check_revolute, fmt_vec, positive, preimage};
 use crate::surface::{Surface, ToolConstraint};
-use crate::tool::Tool;
+use crate::tool::ToolMap;
 use covariant_geom::chart::second_jet;
-use covariant_geom::{GeomError, LevelSet, Metric, Real, ScalarField, SmoothMap, calculus};
+use covariant_geom::spaces::FlatTorus;
+use covariant_geom::{Chart, GeomError, LevelSet, Metric, Real, ScalarField, SmoothMap, calculus};
 use covariant_mechanics::KineticMetric;
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use std::fmt;
@@ -204,6 +204,147 @@ pub struct SurfaceHypotheses<const N: usize> {
     pub surface_reachable: bool,
 }
 
+/// One way in which the hypotheses of Theorems 3.2 and 3.4 fail, with its data. `Display` gives
+/// the sentence a report prints (with at most [`Failure::EXAMPLES`] example points; the full
+/// lists are in the variant).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Failure<const N: usize> {
+    /// The target is outside the workspace `x(M)`.
+    Unreachable {
+        /// Its distance to the workspace (the smallest `|x(q) − x_d|` found).
+        distance: f64,
+        /// The search's explanation.
+        reason: String,
+    },
+    /// (a) The target is a singular value: `x⁻¹(x_d)` contains singular points, so Theorem
+    /// 3.2's hypothesis fails on the goal set itself.
+    SingularTarget {
+        /// The singular preimage points.
+        points: Vec<SVector<f64, N>>,
+    },
+    /// Equilibria with `x(q) ≠ x_d`: LaSalle's principle gives convergence to the equilibria, a
+    /// larger set than `x⁻¹(x_d) × {0}`; states on their stable manifolds miss the target.
+    Spurious {
+        /// Critical points of `V|N` (Theorem 3.4) rather than of `V` (Theorem 3.2).
+        constrained: bool,
+        /// The spurious configurations.
+        points: Vec<SVector<f64, N>>,
+        /// How many connected components they form ([`Analysis::components`]).
+        components: usize,
+    },
+    /// Equilibria with a zero Hessian eigenvalue: not isolated or not Morse (for example points
+    /// of a self-motion manifold of a redundant chain; a posture term makes them isolated).
+    Degenerate {
+        /// The degenerate configurations.
+        points: Vec<SVector<f64, N>>,
+        /// How many connected components they form ([`Analysis::components`]).
+        components: usize,
+    },
+    /// (c) The target is not on the surface: `Φ(x_d) ≠ 0`, so no configuration of `N` puts the
+    /// tool at the target.
+    TargetOffSurface {
+        /// `Φ(x_d)`.
+        value: f64,
+    },
+    /// `N = Ψ⁻¹(0)` appears empty: no start reached `Ψ = 0`, so `S` misses the workspace.
+    SurfaceUnreachable,
+    /// (b) Theorem 3.4's surface condition fails: `x(q) − x_d` is normal to `S` at `x(q) ≠ x_d`.
+    SurfaceCondition {
+        /// The violating configurations of `N`.
+        points: Vec<SVector<f64, N>>,
+    },
+    /// `dΨ` vanishes on `N`: `N` is not a submanifold there and the contact force of Theorem
+    /// 3.3 is 0/0.
+    ConstraintSingular {
+        /// The configurations of `N` where `dΨ = 0`.
+        points: Vec<SVector<f64, N>>,
+    },
+}
+
+impl<const N: usize> Failure<N> {
+    /// How many example points `Display` prints.
+    pub const EXAMPLES: usize = 3;
+
+    /// The configurations the failure is about (empty for those without points).
+    pub fn points(&self) -> &[SVector<f64, N>] {
+        match self {
+            Failure::SingularTarget { points }
+            | Failure::Spurious { points, .. }
+            | Failure::Degenerate { points, .. }
+            | Failure::SurfaceCondition { points }
+            | Failure::ConstraintSingular { points } => points,
+            Failure::Unreachable { .. }
+            | Failure::TargetOffSurface { .. }
+            | Failure::SurfaceUnreachable => &[],
+        }
+    }
+}
+
+impl<const N: usize> fmt::Display for Failure<N> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let pts = || join_points(self.points(), Failure::<N>::EXAMPLES);
+        match self {
+            Failure::Unreachable { reason, .. } => write!(f, "x_d is not reachable: {reason}"),
+            Failure::SingularTarget { .. } => write!(
+                f,
+                "(a) x_d is a singular value: x⁻¹(x_d) contains the singular point(s) q = {} \
+                 (Theorem 3.2's hypothesis fails on the goal set itself)",
+                pts()
+            ),
+            Failure::Spurious {
+                constrained,
+                points,
+                components,
+            } => write!(
+                f,
+                "{} spurious equilibria in {components} connected component(s) ({} with \
+                 x(q) ≠ x_d) at q = {}. LaSalle's principle gives convergence to the equilibria, \
+                 a larger set than x⁻¹(x_d) × {{0}}; initial states on their stable manifolds do \
+                 not reach the target (Theorem {}'s conclusion fails there)",
+                points.len(),
+                if *constrained {
+                    "critical points of V on N"
+                } else {
+                    "{dV = 0}"
+                },
+                pts(),
+                if *constrained { "3.4" } else { "3.2" }
+            ),
+            Failure::Degenerate { points, components } => write!(
+                f,
+                "{} degenerate equilibria in {components} connected component(s) (a zero \
+                 Hessian eigenvalue: not isolated or not Morse, e.g. a self-motion manifold of a \
+                 redundant chain; a posture term makes them isolated) at q = {}",
+                points.len(),
+                pts()
+            ),
+            Failure::TargetOffSurface { value } => write!(
+                f,
+                "(c) x_d is not on S: Φ(x_d) = {value:.6} ≠ 0, so Ψ ≠ 0 on x⁻¹(x_d) and no \
+                 configuration of N puts the tool at the target"
+            ),
+            Failure::SurfaceUnreachable => write!(
+                f,
+                "N = Ψ⁻¹(0) appears empty: no start reached Ψ = 0, so S does not meet the workspace"
+            ),
+            Failure::SurfaceCondition { points } => write!(
+                f,
+                "(b) Theorem 3.4's surface condition fails: x(q) − x_d is normal to S at \
+                 x(q) ≠ x_d for {} configuration(s), q = {}",
+                points.len(),
+                pts()
+            ),
+            Failure::ConstraintSingular { points } => write!(
+                f,
+                "dΨ vanishes on N at {} configuration(s), q = {}: N is not a submanifold there \
+                 and the contact force of Theorem 3.3 is 0/0",
+                points.len(),
+                pts()
+            ),
+        }
+    }
+}
+
 /// What Theorems 3.2 and 3.4 assume, checked where it matters, with the reasons it fails.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Hypotheses<const N: usize> {
@@ -219,10 +360,10 @@ pub struct Hypotheses<const N: usize> {
     pub regular_value: bool,
     /// (b), (c): the surface hypotheses of Theorem 3.4 (constrained analyses only).
     pub surface: Option<SurfaceHypotheses<N>>,
-    /// Human-readable reasons, one per failure (empty when everything holds): unreachable or
+    /// What fails, one entry per kind of failure (empty when everything holds): unreachable or
     /// singular targets, spurious or degenerate equilibria, surface-condition violations, a target
     /// off the surface, vanishing constraint gradients.
-    pub failures: Vec<String>,
+    pub failures: Vec<Failure<N>>,
 }
 
 impl<const N: usize> Hypotheses<N> {
@@ -236,6 +377,38 @@ impl<const N: usize> Hypotheses<N> {
     }
 }
 
+/// A connected set of equilibria: one isolated critical point, or the samples the search found
+/// of one connected manifold of critical points (for example a self-motion manifold of a
+/// redundant chain, on which the tool does not move), which a report should show once.
+///
+/// Two equilibria are put in one component when they have the same value of `V`, the same
+/// number of zero and of negative Hessian eigenvalues, and a path between them along the
+/// critical set: the short-way chord on the torus, in steps of at most
+/// [`Component::STEP`] radians, each point pulled back onto the critical set by Newton, with
+/// consecutive points within three steps of each other. Samples that no such path joins stay
+/// apart (a sparse sampling can split one manifold; it never merges two).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Component {
+    /// Indices into [`Analysis::equilibria`], in its order.
+    pub members: Vec<usize>,
+    /// The dimension of the critical manifold: the number of zero Hessian eigenvalues at its
+    /// members (0 for a non-degenerate, isolated point; `N − D` for a self-motion manifold of a
+    /// regular value). Not known (0) where `dΨ` vanishes and the Hessian on `T N` is undefined.
+    pub dimension: usize,
+    /// The number of negative Hessian eigenvalues (the Morse–Bott index): 0 for a manifold of
+    /// minima.
+    pub morse_index: usize,
+    /// `V` on the component (constant on a connected set of critical points).
+    pub value: f64,
+    /// Whether the tool is away from the target there.
+    pub spurious: bool,
+}
+
+impl Component {
+    /// The largest step, in radians, of the connecting paths.
+    pub const STEP: f64 = 0.05;
+}
+
 /// The equilibria of the closed loop and the hypotheses report.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Analysis<const N: usize, const D: usize> {
@@ -247,6 +420,10 @@ pub struct Analysis<const N: usize, const D: usize> {
     pub starts: usize,
     /// Number of starts that converged (before deduplication).
     pub converged_starts: usize,
+    /// The equilibria grouped into connected components (see [`Component`]), by increasing
+    /// `V`: a self-motion manifold of a redundant chain is one component however many of its
+    /// points the search found.
+    pub components: Vec<Component>,
     /// What the theorems assume, and where it fails.
     pub hypotheses: Hypotheses<N>,
 }
@@ -296,8 +473,9 @@ impl<const N: usize, const D: usize> fmt::Display for Analysis<N, D> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "{} equilibria ({}; {} of {} starts converged):",
+            "{} equilibria in {} connected component(s) ({}; {} of {} starts converged):",
             self.equilibria.len(),
+            self.components.len(),
             if self.constrained {
                 "critical points of V on N"
             } else {
@@ -306,10 +484,22 @@ impl<const N: usize, const D: usize> fmt::Display for Analysis<N, D> {
             self.converged_starts,
             self.starts
         )?;
-        for e in &self.equilibria {
+        for c in &self.components {
+            let e = &self.equilibria[c.members[0]];
+            let manifold = if c.members.len() > 1 || c.dimension > 0 {
+                format!(
+                    "  ({} sample(s) of a {}-dimensional manifold of critical points, \
+                     Morse–Bott index {})",
+                    c.members.len(),
+                    c.dimension,
+                    c.morse_index
+                )
+            } else {
+                String::new()
+            };
             writeln!(
                 f,
-                "  q = {}  x = {}  V = {:.6}  {}{}{}",
+                "  q = {}  x = {}  V = {:.6}  {}{}{}{manifold}",
                 fmt_vec(e.q.as_slice()),
                 fmt_vec(e.tool.as_slice()),
                 e.value,
@@ -341,7 +531,7 @@ impl<const N: usize, const D: usize> fmt::Display for Analysis<N, D> {
 /// definite at an equilibrium, or [`GeomError::NotConverged`] if no start converged.
 pub fn analyze<V, const N: usize, const D: usize>(
     potential: &V,
-    tool: &Tool<N, D>,
+    tool: ToolMap<'_, N, D>,
     target: &SVector<f64, D>,
     options: &EquilibriumOptions,
 ) -> Result<Analysis<N, D>, ControlError>
@@ -351,10 +541,11 @@ where
     options.validate()?;
     check_revolute(tool)?;
     check_target(target)?;
-    let metric = KineticMetric::<N>::new(tool.chain().clone())?;
-    let (points, starts, converged, best) = critical_points(potential, options);
-    if points.is_empty() {
-        let (residual, q) = best;
+    let metric = tool.model;
+    let problem = critical(potential, options);
+    let search = search(&problem, options);
+    if search.found.is_empty() {
+        let (residual, q) = search.best.unwrap_or((f64::INFINITY, SVector::zeros()));
         return Err(GeomError::NotConverged {
             what: "critical points of the potential (no start converged)",
             iterations: options.max_iterations,
@@ -363,9 +554,9 @@ where
         }
         .into());
     }
-    let mut equilibria = Vec::with_capacity(points.len());
-    for (q, residual, ()) in points {
-        let h = calculus::hessian(&metric, potential, &q)?;
+    let mut equilibria = Vec::with_capacity(search.found.len());
+    for &(q, residual, ()) in &search.found {
+        let h = calculus::hessian(metric, potential, &q)?;
         let (g, _) = metric.factor(&q)?;
         let eigenvalues =
             generalized_eigenvalues(&to_dmatrix(&h), &to_dmatrix(&g)).ok_or_else(|| not_pd(&q))?;
@@ -384,13 +575,15 @@ where
         ));
     }
     sort_by_value(&mut equilibria);
+    let components = components(&equilibria, &problem, potential, options);
     let mut hypotheses = goal_hypotheses(tool, target, options)?;
-    push_equilibrium_failures(&mut hypotheses.failures, &equilibria, false);
+    push_equilibrium_failures(&mut hypotheses.failures, &equilibria, &components, false);
     Ok(Analysis {
         equilibria,
+        components,
         constrained: false,
-        starts,
-        converged_starts: converged,
+        starts: search.starts,
+        converged_starts: search.converged,
         hypotheses,
     })
 }
@@ -401,9 +594,15 @@ where
 /// As [`analyze`].
 pub fn analyze_regulator<const N: usize, const D: usize>(
     regulator: &ToolRegulator<N, D>,
+    model: &KineticMetric<N>,
     options: &EquilibriumOptions,
 ) -> Result<Analysis<N, D>, ControlError> {
-    analyze(regulator, &regulator.tool, &regulator.target, options)
+    analyze(
+        &regulator.potential_on(model),
+        regulator.tool.on(model),
+        &regulator.target,
+        options,
+    )
 }
 
 /// The equilibria of the constrained closed loop of Theorem 3.4: the critical points of
@@ -418,7 +617,7 @@ pub fn analyze_regulator<const N: usize, const D: usize>(
 /// As [`analyze`], except that an empty result is not an error.
 pub fn analyze_constrained<V, S, const N: usize, const D: usize>(
     potential: &V,
-    tool: &Tool<N, D>,
+    tool: ToolMap<'_, N, D>,
     target: &SVector<f64, D>,
     surface: &S,
     options: &EquilibriumOptions,
@@ -430,13 +629,14 @@ where
     options.validate()?;
     check_revolute(tool)?;
     check_target(target)?;
-    let metric = KineticMetric::<N>::new(tool.chain().clone())?;
-    let psi = ToolConstraint { tool, surface };
-    let (points, starts, converged) = constrained_critical_points(potential, &psi, options);
-    let mut equilibria = Vec::with_capacity(points.len());
-    for (q, residual, mu) in points {
+    let metric = tool.model;
+    let psi = ToolConstraint::new(tool, surface);
+    let problem = constrained_critical(potential, &psi, options);
+    let search = search(&problem, options);
+    let mut equilibria = Vec::with_capacity(search.found.len());
+    for &(q, residual, mu) in &search.found {
         let (eigenvalues, morse_index, kind) =
-            classify_constrained(potential, &psi, &metric, &q, mu, options)?;
+            classify_constrained(potential, &psi, metric, &q, mu, options)?;
         equilibria.push(equilibrium(
             tool,
             target,
@@ -455,25 +655,17 @@ where
     let surf = surface_condition(tool, target, surface, options)?;
     let failures = &mut hypotheses.failures;
     if !surf.target_on_surface {
-        failures.push(format!(
-            "(c) x_d = {} is not on S: Φ(x_d) = {:.6} ≠ 0, so Ψ ≠ 0 on x⁻¹(x_d) and no \
-             configuration of N puts the tool at the target",
-            fmt_vec(target.as_slice()),
-            surf.target_value
-        ));
+        failures.push(Failure::TargetOffSurface {
+            value: surf.target_value,
+        });
     }
     if !surf.surface_reachable {
-        failures.push(
-            "N = Ψ⁻¹(0) appears empty: no start reached Ψ = 0, so S does not meet the workspace"
-                .into(),
-        );
+        failures.push(Failure::SurfaceUnreachable);
     }
     if !surf.condition_holds {
-        failures.push(format!(
-            "(b) Theorem 3.4's surface condition fails: x(q) − x_d is normal to S at x(q) ≠ x_d \
-             for q = {}",
-            join_points(&surf.violations)
-        ));
+        failures.push(Failure::SurfaceCondition {
+            points: surf.violations.clone(),
+        });
     }
     let mut singular_n: Vec<SVector<f64, N>> = surf.constraint_singular.clone();
     for e in &equilibria {
@@ -489,22 +681,22 @@ where
     .map(|(q, _, ())| q)
     .collect();
     if !singular_n.is_empty() {
-        failures.push(format!(
-            "dΨ vanishes on N at q = {}: N is not a submanifold there and the contact force of \
-             Theorem 3.3 is 0/0",
-            join_points(&singular_n)
-        ));
+        failures.push(Failure::ConstraintSingular {
+            points: singular_n.clone(),
+        });
     }
-    push_equilibrium_failures(failures, &equilibria, true);
+    let components = components(&equilibria, &problem, potential, options);
+    push_equilibrium_failures(failures, &equilibria, &components, true);
     hypotheses.surface = Some(SurfaceHypotheses {
         constraint_singular: singular_n,
         ..surf
     });
     Ok(Analysis {
         equilibria,
+        components,
         constrained: true,
-        starts,
-        converged_starts: converged,
+        starts: search.starts,
+        converged_starts: search.converged,
         hypotheses,
     })
 }
@@ -515,12 +707,13 @@ where
 /// As [`analyze_constrained`].
 pub fn analyze_regulator_constrained<S: Surface<D>, const N: usize, const D: usize>(
     regulator: &ToolRegulator<N, D>,
+    model: &KineticMetric<N>,
     surface: &S,
     options: &EquilibriumOptions,
 ) -> Result<Analysis<N, D>, ControlError> {
     analyze_constrained(
-        regulator,
-        &regulator.tool,
+        &regulator.potential_on(model),
+        regulator.tool.on(model),
         &regulator.target,
         surface,
         options,
@@ -546,7 +739,7 @@ pub fn analyze_regulator_constrained<S: Surface<D>, const N: usize, const D: usi
 /// Invalid options or target, a chain with a prismatic joint, or a metric that is not positive
 /// definite at a critical point.
 pub fn surface_condition<S, const N: usize, const D: usize>(
-    tool: &Tool<N, D>,
+    tool: ToolMap<'_, N, D>,
     target: &SVector<f64, D>,
     surface: &S,
     options: &EquilibriumOptions,
@@ -558,14 +751,14 @@ where
     check_revolute(tool)?;
     check_target(target)?;
     let target_value = surface.phi(target);
-    let metric = KineticMetric::<N>::new(tool.chain().clone())?;
-    let psi = ToolConstraint { tool, surface };
-    let level = LevelSet::new(&metric, &psi);
+    let metric = tool.model;
+    let psi = ToolConstraint::new(tool, surface);
+    let level = LevelSet::new(metric, &psi);
     let v0 = ToolDistance { tool, target };
-    let (points, _, converged) = constrained_critical_points(&v0, &psi, options);
+    let search = search(&constrained_critical(&v0, &psi, options), options);
     let mut violations = Vec::new();
     let mut constraint_singular = Vec::new();
-    for (q, _, _) in points {
+    for &(q, _, _) in &search.found {
         let x = tool.value(&q);
         let e = x - target;
         let (_, grad_phi) = PhiField(surface).differential(&x);
@@ -594,7 +787,7 @@ where
         condition_holds: violations.is_empty(),
         violations,
         constraint_singular,
-        surface_reachable: converged > 0,
+        surface_reachable: search.converged > 0,
     })
 }
 
@@ -602,7 +795,7 @@ where
 
 /// `V₀ = ½ |x − x_d|²`.
 struct ToolDistance<'a, const N: usize, const D: usize> {
-    tool: &'a Tool<N, D>,
+    tool: ToolMap<'a, N, D>,
     target: &'a SVector<f64, D>,
 }
 
@@ -663,109 +856,116 @@ fn not_pd<const N: usize>(q: &SVector<f64, N>) -> ControlError {
     .into()
 }
 
-type Found<const N: usize, P> = Vec<(SVector<f64, N>, f64, P)>;
-
-/// Multi-start Levenberg–Marquardt on `dV = 0`: the deduplicated critical points with their
-/// residuals, the number of starts, the number converged and the best non-converged estimate.
-fn critical_points<V, const N: usize>(
-    v: &V,
-    options: &EquilibriumOptions,
-) -> (Found<N, ()>, usize, usize, (f64, SVector<f64, N>))
-where
-    V: ScalarField<N> + ?Sized,
-{
-    let starts = options.starts.points::<N>();
-    let tol = options.gradient_tol;
-    let mut found = Vec::new();
-    let mut best = (f64::INFINITY, SVector::zeros());
-    for start in &starts {
-        let eval = |z: &DVector<f64>| {
-            let q = SVector::<f64, N>::from_column_slice(z.as_slice());
-            let (_, dv, h) = v.hessian(&q);
-            Some((
-                DVector::from_column_slice(dv.as_slice()),
-                DMatrix::from_column_slice(N, N, h.as_slice()),
-            ))
-        };
-        let Some(out) = levenberg_marquardt(
-            DVector::from_column_slice(start.as_slice()),
-            options.max_iterations,
-            eval,
-            |r: &DVector<f64>| r.norm() <= tol,
-        ) else {
-            continue;
-        };
-        let q = SVector::<f64, N>::from_column_slice(out.z.as_slice());
-        let res = out.residual.norm();
-        if res < best.0 {
-            best = (res, q);
-        }
-        if res <= tol {
-            found.push((q, res, ()));
-        }
-    }
-    let converged = found.len();
-    (
-        dedup(found, options.dedup_tol),
-        starts.len(),
-        converged,
-        best,
-    )
+/// `dV(q) = 0`: the critical points of `V`.
+struct Critical<'a, V: ?Sized> {
+    v: &'a V,
+    tol: f64,
 }
 
-/// Multi-start Levenberg–Marquardt on the Lagrange system `dV − μ dΨ = 0`, `Ψ = 0` in
-/// `(q, μ) ∈ R^{N+1}`: the deduplicated solutions `(q, residual, μ)`, the number of starts and
-/// the number converged.
-fn constrained_critical_points<V, C, const N: usize>(
-    v: &V,
-    psi: &C,
-    options: &EquilibriumOptions,
-) -> (Found<N, f64>, usize, usize)
+impl<V: ScalarField<N> + ?Sized, const N: usize> Problem<N> for Critical<'_, V> {
+    type Payload = ();
+    fn start(&self, q: &SVector<f64, N>) -> DVector<f64> {
+        DVector::from_column_slice(q.as_slice())
+    }
+    fn eval(&self, z: &DVector<f64>) -> Option<(DVector<f64>, DMatrix<f64>)> {
+        let q = SVector::<f64, N>::from_column_slice(z.as_slice());
+        let (_, dv, h) = self.v.hessian(&q);
+        Some((
+            DVector::from_column_slice(dv.as_slice()),
+            DMatrix::from_column_slice(N, N, h.as_slice()),
+        ))
+    }
+    fn done(&self, r: &DVector<f64>) -> bool {
+        r.norm() <= self.tol
+    }
+    fn measure(&self, out: &LmOutcome) -> (f64, ()) {
+        (out.residual.norm(), ())
+    }
+}
+
+/// The Lagrange system `dV − μ dΨ = 0`, `Ψ = 0` in `(q, μ) ∈ Rᴺ⁺¹`: the critical points of
+/// `V|N` with their multipliers.
+struct ConstrainedCritical<'a, V: ?Sized, C: ?Sized> {
+    v: &'a V,
+    psi: &'a C,
+    gradient_tol: f64,
+    constraint_tol: f64,
+}
+
+impl<V, C, const N: usize> Problem<N> for ConstrainedCritical<'_, V, C>
 where
     V: ScalarField<N> + ?Sized,
     C: SmoothMap<N, 1> + ?Sized,
 {
-    let starts = options.starts.points::<N>();
-    let (gtol, ctol) = (options.gradient_tol, options.constraint_tol);
-    let mut found = Vec::new();
-    for start in &starts {
-        let (_, dv) = v.differential(start);
-        let (_, dpsi) = psi.jacobian(start);
+    type Payload = f64;
+    /// `μ₀` from the least-squares fit `dV ≈ μ dΨ` at the start.
+    fn start(&self, q: &SVector<f64, N>) -> DVector<f64> {
+        let (_, dv) = self.v.differential(q);
+        let (_, dpsi) = self.psi.jacobian(q);
         let d2 = dpsi.norm_squared();
-        let mu0 = if d2 > 0.0 { (dpsi * dv)[0] / d2 } else { 0.0 };
         let mut z0 = DVector::zeros(N + 1);
-        z0.rows_mut(0, N).copy_from_slice(start.as_slice());
-        z0[N] = mu0;
-        let eval = |z: &DVector<f64>| {
-            let q = SVector::<f64, N>::from_column_slice(&z.as_slice()[..N]);
-            let mu = z[N];
-            let (_, dv, hv) = v.hessian(&q);
-            let (val, dpsi, hpsi) = second_jet(psi, &q);
-            let mut r = DVector::zeros(N + 1);
-            let mut j = DMatrix::zeros(N + 1, N + 1);
-            for a in 0..N {
-                r[a] = dv[a] - mu * dpsi[(0, a)];
-                for b in 0..N {
-                    j[(a, b)] = hv[(a, b)] - mu * hpsi[0][(a, b)];
-                }
-                j[(a, N)] = -dpsi[(0, a)];
-                j[(N, a)] = dpsi[(0, a)];
-            }
-            r[N] = val[0];
-            Some((r, j))
-        };
-        let done = |r: &DVector<f64>| r.rows(0, N).norm() <= gtol && r[N].abs() <= ctol;
-        let Some(out) = levenberg_marquardt(z0, options.max_iterations, eval, done) else {
-            continue;
-        };
-        if done(&out.residual) {
-            let q = SVector::<f64, N>::from_column_slice(&out.z.as_slice()[..N]);
-            let res = out.residual.rows(0, N).norm() + out.residual[N].abs();
-            found.push((q, res, out.z[N]));
-        }
+        z0.rows_mut(0, N).copy_from_slice(q.as_slice());
+        z0[N] = if d2 > 0.0 { (dpsi * dv)[0] / d2 } else { 0.0 };
+        z0
     }
-    let converged = found.len();
-    (dedup(found, options.dedup_tol), starts.len(), converged)
+    fn eval(&self, z: &DVector<f64>) -> Option<(DVector<f64>, DMatrix<f64>)> {
+        let q = SVector::<f64, N>::from_column_slice(&z.as_slice()[..N]);
+        let mu = z[N];
+        let (_, dv, hv) = self.v.hessian(&q);
+        let (val, dpsi, hpsi) = second_jet(self.psi, &q);
+        let mut r = DVector::zeros(N + 1);
+        let mut j = DMatrix::zeros(N + 1, N + 1);
+        for a in 0..N {
+            r[a] = dv[a] - mu * dpsi[(0, a)];
+            for b in 0..N {
+                j[(a, b)] = hv[(a, b)] - mu * hpsi[0][(a, b)];
+            }
+            j[(a, N)] = -dpsi[(0, a)];
+            j[(N, a)] = dpsi[(0, a)];
+        }
+        r[N] = val[0];
+        Some((r, j))
+    }
+    fn done(&self, r: &DVector<f64>) -> bool {
+        let n = r.len() - 1;
+        r.rows(0, n).norm() <= self.gradient_tol && r[n].abs() <= self.constraint_tol
+    }
+    fn measure(&self, out: &LmOutcome) -> (f64, f64) {
+        let (r, n) = (&out.residual, out.residual.len() - 1);
+        (r.rows(0, n).norm() + r[n].abs(), out.z[n])
+    }
+}
+
+fn critical<'a, V: ?Sized>(v: &'a V, options: &EquilibriumOptions) -> Critical<'a, V> {
+    Critical {
+        v,
+        tol: options.gradient_tol,
+    }
+}
+
+fn constrained_critical<'a, V: ?Sized, C: ?Sized>(
+    v: &'a V,
+    psi: &'a C,
+    options: &EquilibriumOptions,
+) -> ConstrainedCritical<'a, V, C> {
+    ConstrainedCritical {
+        v,
+        psi,
+        gradient_tol: options.gradient_tol,
+        constraint_tol: options.constraint_tol,
+    }
+}
+
+fn search<const N: usize, P: Problem<N>>(
+    problem: &P,
+    options: &EquilibriumOptions,
+) -> Search<N, P::Payload> {
+    multistart(
+        problem,
+        &options.starts,
+        options.max_iterations,
+        options.dedup_tol,
+    )
 }
 
 /// Eigenvalues (ascending) of the pencil `A w = λ B w` for symmetric `A` and SPD `B`, as the
@@ -852,7 +1052,7 @@ fn to_dmatrix<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix
 
 #[allow(clippy::too_many_arguments)]
 fn equilibrium<const N: usize, const D: usize>(
-    tool: &Tool<N, D>,
+    tool: ToolMap<'_, N, D>,
     target: &SVector<f64, D>,
     q: SVector<f64, N>,
     value: f64,
@@ -884,25 +1084,32 @@ fn sort_by_value<const N: usize, const D: usize>(e: &mut [Equilibrium<N, D>]) {
     e.sort_by(|a, b| a.value.total_cmp(&b.value));
 }
 
-fn join_points<const N: usize>(points: &[SVector<f64, N>]) -> String {
-    points
+/// The first `most` points, then how many more there are.
+fn join_points<const N: usize>(points: &[SVector<f64, N>], most: usize) -> String {
+    let shown: Vec<_> = points
         .iter()
+        .take(most)
         .map(|q| fmt_vec(q.as_slice()))
-        .collect::<Vec<_>>()
-        .join(", ")
+        .collect();
+    match points.len().saturating_sub(most) {
+        0 => shown.join(", "),
+        more => format!("{} and {more} more", shown.join(", ")),
+    }
 }
 
 /// Hypothesis (a), with its failure reasons.
 fn goal_hypotheses<const N: usize, const D: usize>(
-    tool: &Tool<N, D>,
+    tool: ToolMap<'_, N, D>,
     target: &SVector<f64, D>,
     options: &EquilibriumOptions,
 ) -> Result<Hypotheses<N>, ControlError> {
     let mut failures = Vec::new();
     let (reachable, points) = match preimage(tool, target, &options.preimage) {
         Ok(p) => (true, p.points),
-        Err(ControlError::OutsideWorkspace { reason, .. }) => {
-            failures.push(format!("x_d is not reachable: {reason}"));
+        Err(ControlError::OutsideWorkspace {
+            distance, reason, ..
+        }) => {
+            failures.push(Failure::Unreachable { distance, reason });
             (false, Vec::new())
         }
         Err(e) => return Err(e),
@@ -913,12 +1120,9 @@ fn goal_hypotheses<const N: usize, const D: usize>(
         .copied()
         .collect();
     if !singular.is_empty() {
-        failures.push(format!(
-            "(a) x_d = {} is a singular value: x⁻¹(x_d) contains the singular point(s) q = {} \
-             (Theorem 3.2's hypothesis fails on the goal set itself)",
-            fmt_vec(target.as_slice()),
-            join_points(&singular)
-        ));
+        failures.push(Failure::SingularTarget {
+            points: singular.clone(),
+        });
     }
     Ok(Hypotheses {
         target_reachable: reachable,
@@ -931,49 +1135,161 @@ fn goal_hypotheses<const N: usize, const D: usize>(
 }
 
 fn push_equilibrium_failures<const N: usize, const D: usize>(
-    failures: &mut Vec<String>,
+    failures: &mut Vec<Failure<N>>,
     equilibria: &[Equilibrium<N, D>],
+    components: &[Component],
     constrained: bool,
 ) {
-    let spurious: Vec<String> = equilibria
+    let count = |pick: &dyn Fn(&Equilibrium<N, D>) -> bool| {
+        components
+            .iter()
+            .filter(|c| pick(&equilibria[c.members[0]]))
+            .count()
+    };
+    let spurious: Vec<_> = equilibria
         .iter()
         .filter(|e| e.spurious)
-        .map(|e| {
-            format!(
-                "q = {} ({}{}, x = {})",
-                fmt_vec(e.q.as_slice()),
-                e.kind,
-                if e.singular { ", singular point" } else { "" },
-                fmt_vec(e.tool.as_slice())
-            )
-        })
+        .map(|e| e.q)
         .collect();
     if !spurious.is_empty() {
-        let set = if constrained {
-            "critical points of V on N"
-        } else {
-            "{dV = 0}"
-        };
-        failures.push(format!(
-            "{} spurious equilibria ({set} with x(q) ≠ x_d): {}. LaSalle's principle gives \
-             convergence to the equilibria, a larger set than x⁻¹(x_d) × {{0}}; initial states on \
-             their stable manifolds do not reach the target (Theorem {}'s conclusion fails there)",
-            spurious.len(),
-            spurious.join("; "),
-            if constrained { "3.4" } else { "3.2" }
-        ));
+        failures.push(Failure::Spurious {
+            constrained,
+            points: spurious,
+            components: count(&|e| e.spurious),
+        });
     }
-    let degenerate: Vec<String> = equilibria
+    let degenerate =
+        |e: &Equilibrium<N, D>| e.kind == Kind::Degenerate && !e.eigenvalues.is_empty();
+    let points: Vec<_> = equilibria
         .iter()
-        .filter(|e| e.kind == Kind::Degenerate && !e.eigenvalues.is_empty())
-        .map(|e| fmt_vec(e.q.as_slice()))
+        .filter(|e| degenerate(e))
+        .map(|e| e.q)
         .collect();
-    if !degenerate.is_empty() {
-        failures.push(format!(
-            "{} degenerate equilibria (a zero Hessian eigenvalue: not isolated or not Morse, e.g. \
-             a self-motion manifold of a redundant chain; a posture term makes them isolated): {}",
-            degenerate.len(),
-            degenerate.join(", ")
-        ));
+    if !points.is_empty() {
+        failures.push(Failure::Degenerate {
+            points,
+            components: count(&degenerate),
+        });
     }
+}
+
+/// The number of eigenvalues within `tol` (relative to the largest) of zero.
+fn nullity(eigenvalues: &[f64], tol: f64) -> usize {
+    let scale = eigenvalues.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    eigenvalues
+        .iter()
+        .filter(|x| x.abs() <= tol * scale)
+        .count()
+}
+
+/// Groups equilibria into connected components (see [`Component`]) by Kruskal's algorithm over
+/// candidate pairs, nearest first, each joined only by a verified path on the critical set.
+fn components<V, P, const N: usize, const D: usize>(
+    equilibria: &[Equilibrium<N, D>],
+    problem: &P,
+    potential: &V,
+    options: &EquilibriumOptions,
+) -> Vec<Component>
+where
+    V: ScalarField<N> + ?Sized,
+    P: Problem<N>,
+{
+    let n = equilibria.len();
+    let dims: Vec<usize> = equilibria
+        .iter()
+        .map(|e| nullity(&e.eigenvalues, options.degenerate_tol))
+        .collect();
+    let same_value = |a: f64, b: f64| (a - b).abs() <= 1e-8 * (1.0 + a.abs().max(b.abs()));
+    let mut pairs = Vec::new();
+    for i in 0..n {
+        for j in i + 1..n {
+            let (a, b) = (&equilibria[i], &equilibria[j]);
+            if dims[i] > 0
+                && dims[i] == dims[j]
+                && a.morse_index == b.morse_index
+                && a.spurious == b.spurious
+                && same_value(a.value, b.value)
+            {
+                let d = FlatTorus::<N>.difference(&b.q, &a.q).amax();
+                if d <= std::f64::consts::FRAC_PI_2 {
+                    pairs.push((d, i, j));
+                }
+            }
+        }
+    }
+    pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for (_, i, j) in pairs {
+        let (ri, rj) = (root(&mut parent, i), root(&mut parent, j));
+        if ri != rj
+            && joined(
+                &equilibria[i].q,
+                &equilibria[j].q,
+                equilibria[i].value,
+                problem,
+                potential,
+                options,
+            )
+        {
+            parent[ri.max(rj)] = ri.min(rj);
+        }
+    }
+    let mut out: Vec<Component> = Vec::new();
+    let mut slot = vec![usize::MAX; n];
+    for i in 0..n {
+        let r = root(&mut parent, i);
+        if slot[r] == usize::MAX {
+            slot[r] = out.len();
+            let e = &equilibria[i];
+            out.push(Component {
+                members: Vec::new(),
+                dimension: dims[i],
+                morse_index: e.morse_index,
+                value: e.value,
+                spurious: e.spurious,
+            });
+        }
+        out[slot[r]].members.push(i);
+    }
+    out
+}
+
+/// Whether a path along the critical set joins `a` to `b` (see [`Component`]).
+fn joined<V, P, const N: usize>(
+    a: &SVector<f64, N>,
+    b: &SVector<f64, N>,
+    value: f64,
+    problem: &P,
+    potential: &V,
+    options: &EquilibriumOptions,
+) -> bool
+where
+    V: ScalarField<N> + ?Sized,
+    P: Problem<N>,
+{
+    let chord = FlatTorus::<N>.difference(b, a);
+    let steps = (chord.amax() / Component::STEP).ceil().max(1.0) as usize;
+    let near = |x: &SVector<f64, N>, y: &SVector<f64, N>| {
+        FlatTorus::<N>.difference(x, y).amax() <= 3.0 * Component::STEP
+    };
+    let mut prev = *a;
+    for k in 1..steps {
+        let p = a + chord * (k as f64 / steps as f64);
+        let Some((c, _, _)) = solve_from(problem, &p, options.max_iterations) else {
+            return false;
+        };
+        let v = potential.value(&c);
+        if !((v - value).abs() <= 1e-8 * (1.0 + value.abs()) && near(&c, &prev)) {
+            return false;
+        }
+        prev = c;
+    }
+    near(b, &prev)
 }

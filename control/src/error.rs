@@ -18,8 +18,23 @@ pub enum ControlError {
     OutsideWorkspace {
         /// The target.
         target: Vec<f64>,
+        /// Its distance to the workspace: the smallest `|x(q) − x_d|` found (exact for the
+        /// closed-form two-link workspace, the best of a multi-start search otherwise).
+        distance: f64,
         /// Why it is considered unreachable (the workspace bounds, or the best residual found).
         reason: String,
+    },
+    /// The contact force was asked for at a state off the constraint `N = Ψ⁻¹(0)`, or with a
+    /// velocity that is not tangent to it, beyond the caller's tolerance.
+    OffConstraint {
+        /// The configuration.
+        q: Vec<f64>,
+        /// `Ψ(q)`.
+        psi: f64,
+        /// `dΨ_q(v)`, the rate at which the motion leaves `N`.
+        psi_dot: f64,
+        /// The tolerance on both.
+        tol: f64,
     },
     /// A geometric computation failed (e.g. a vanishing constraint gradient).
     Geom(GeomError),
@@ -38,6 +53,16 @@ impl fmt::Display for ControlError {
             ControlError::OutsideWorkspace { reason, .. } => {
                 write!(f, "target outside the workspace: {reason}")
             }
+            ControlError::OffConstraint {
+                q,
+                psi,
+                psi_dot,
+                tol,
+            } => write!(
+                f,
+                "the contact force is defined on the constraint with tangent velocity, but at \
+                 q = {q:?} Psi = {psi:.3e} and dPsi(v) = {psi_dot:.3e} (tolerance {tol:.1e})"
+            ),
             ControlError::Geom(e) => write!(f, "{e}"),
             ControlError::Mechanics(e) => write!(f, "{e}"),
             ControlError::Integration(msg) => write!(f, "closed-loop integration failed: {msg}"),
@@ -52,6 +77,7 @@ impl std::error::Error for ControlError {
             ControlError::Mechanics(e) => Some(e),
             ControlError::InvalidParameter { .. }
             | ControlError::OutsideWorkspace { .. }
+            | ControlError::OffConstraint { .. }
             | ControlError::Integration(_) => None,
         }
     }

@@ -4,35 +4,37 @@
 //! Belhadjoudja), for any serial chain: the tool function and its singularities ([`tool`],
 //! [`singular`]), the Riemannian PD regulator of Theorem 3.2 and its posture (Lyapunov) variant
 //! ([`regulator`]), surfaces ([`surface`]), the normal contact force of Theorem 3.3
-//! ([`contact`]), regulation on a surface, Theorem 3.4 ([`constrained`]), the equilibria of the
+//! ([`contact`](mod@contact)), regulation on a surface, Theorem 3.4 ([`constrained`]), the equilibria of the
 //! closed loop and the theorems' hypotheses ([`equilibria`]), and closed-loop simulation
-//! ([`simulate`](mod@simulate)). The page [`theorems`] states each theorem, its hypotheses, where they fail,
+//! ([`simulation`]). The page [`theorems`] states each theorem, its hypotheses, where they fail,
 //! and what the code checks.
 //!
 //! ```
 //! use covariant_control::{Tool, ToolRegulator};
 //! use covariant_geom::integrate::{Method, integrate};
-//! use covariant_geom::SmoothMap;
 //! use covariant_mechanics::{Lagrangian, sample_models::paper_arm};
 //! use nalgebra::{Vector2, Vector3};
 //!
 //! let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
-//! let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+//! let tool = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
 //! // Simulation 1 of the paper: x_d = (0, 0.6), k₁ = 200, k = 30, from rest at θ = (0, 0).
 //! let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 200.0, 30.0).unwrap();
 //! let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v));
 //! let traj = integrate(&closed, &Method::dopri5(1e-9), 0.0, &Vector2::zeros(), &Vector2::zeros(), 10.0, None, None).unwrap();
 //! let (_, q, _) = traj.last();
-//! assert!((reg.tool.value(&q) - reg.target).norm() < 1e-3);
+//! assert!(reg.tool_error(arm.metric(), &q) < 1e-3);
 //! ```
 
 #![warn(missing_docs)]
 
 pub mod constrained;
 pub mod contact;
+pub mod equilibria;
 pub mod error;
+mod multistart;
 pub mod regulator;
-pub mod simulate;
+pub mod simulation;
+pub mod singular;
 pub mod surface;
 pub mod tool;
 
@@ -40,15 +42,26 @@ pub mod tool;
 pub mod theorems {}
 
 pub use constrained::ConstrainedRegulator;
-pub use contact::{Contact, Stabilization};
+pub use contact::{ConstraintJet, Contact, Stabilization, contact, contact_within};
 pub use covariant_mechanics as mechanics;
+pub use equilibria::{
+    Analysis, Equilibrium, EquilibriumOptions, Failure, Hypotheses, Kind, analyze_regulator,
+    analyze_regulator_constrained,
+};
 pub use error::ControlError;
-pub use regulator::{Posture, ToolRegulator};
-pub use simulate::{Controller, SimOptions, Simulation, simulate};
+pub use regulator::{Posture, RegulatorPotential, ToolRegulator};
+pub use simulation::{Controller, Sample, SimOptions, Simulation, simulate};
+pub use singular::{Preimage, PreimageOptions, Starts, is_regular_value, preimage};
 pub use surface::{Ellipsoid, Plane, Sphere, Surface, ToolConstraint};
-pub use tool::Tool;
+pub use tool::{Tool, ToolJet, ToolMap};
 
-pub mod equilibria;
-pub mod singular;
-pub use equilibria::{Analysis, Equilibrium, EquilibriumOptions};
-pub use singular::{Preimage, PreimageOptions};
+/// The items a controller script reaches for, for `use covariant_control::prelude::*`: tools,
+/// regulators, surfaces, the contact force, simulation and the equilibrium analysis.
+pub mod prelude {
+    pub use crate::{
+        Analysis, ConstrainedRegulator, Contact, ControlError, Ellipsoid, EquilibriumOptions, Kind,
+        Plane, Posture, SimOptions, Simulation, Sphere, Stabilization, Surface, Tool,
+        ToolConstraint, ToolRegulator, analyze_regulator, analyze_regulator_constrained, contact,
+        simulate,
+    };
+}

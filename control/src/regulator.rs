@@ -20,7 +20,7 @@
 use crate::error::ControlError;
 use crate::tool::{Tool, ToolJet};
 use covariant_geom::{Real, ScalarField, SmoothMap};
-use covariant_mechanics::Lagrangian;
+use covariant_mechanics::{KineticMetric, Lagrangian};
 use nalgebra::{SMatrix, SVector};
 
 /// A posture term `V_p(q) = Σᵢ kᵢ (1 − cos(qᵢ − qᵢ*))` on revolute joint coordinates: the
@@ -127,13 +127,26 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
     }
 
     /// The artificial potential `V(q) = k₁/2 |x(q) − x_d|²` (plus `V_p(q)` with a posture term).
-    pub fn potential(&self, q: &SVector<f64, N>) -> f64 {
-        self.eval(q)
+    pub fn potential(&self, model: &KineticMetric<N>, q: &SVector<f64, N>) -> f64 {
+        self.potential_on(model).eval(q)
+    }
+
+    /// The potential `V` on `model` as a scalar field (for gradients, Hessians and the
+    /// equilibrium analysis).
+    pub fn potential_on<'a>(&'a self, model: &'a KineticMetric<N>) -> RegulatorPotential<'a, N, D> {
+        RegulatorPotential {
+            regulator: self,
+            model,
+        }
     }
 
     /// The differential `dV = k₁ dxᵀ (x − x_d)` (+ `dV_p`), a covector.
-    pub fn potential_differential(&self, q: &SVector<f64, N>) -> SVector<f64, N> {
-        let (x, j) = self.tool.value_and_jacobian(q);
+    pub fn potential_differential(
+        &self,
+        model: &KineticMetric<N>,
+        q: &SVector<f64, N>,
+    ) -> SVector<f64, N> {
+        let (x, j) = self.tool.on(model).value_and_jacobian(q);
         self.differential_at(q, &x, &j)
     }
 
@@ -160,8 +173,8 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
     }
 
     /// The tool error `|x(q) − x_d|`.
-    pub fn tool_error(&self, q: &SVector<f64, N>) -> f64 {
-        (self.tool.value(q) - self.target).norm()
+    pub fn tool_error(&self, model: &KineticMetric<N>, q: &SVector<f64, N>) -> f64 {
+        (self.tool.on(model).value(q) - self.target).norm()
     }
 
     /// The control torque `τ = dU − k G v − dV` (a covector), for `system`.
@@ -173,7 +186,7 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
     ) -> SVector<f64, N> {
         system.gravity_torque(q)
             - system.mass_matrix(q) * v * self.k
-            - self.potential_differential(q)
+            - self.potential_differential(system.metric(), q)
     }
 
     /// The control acceleration `u = grad_g U − k v − grad_g V` (a vector), the paper's form.
@@ -188,7 +201,7 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
     ) -> Result<SVector<f64, N>, ControlError> {
         let grad = system.sharp(
             q,
-            &(system.gravity_torque(q) - self.potential_differential(q)),
+            &(system.gravity_torque(q) - self.potential_differential(system.metric(), q)),
         )?;
         Ok(grad - v * self.k)
     }
@@ -200,22 +213,32 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> f64 {
-        system.kinetic_energy(q, v) + self.potential(q)
+        system.kinetic_energy(q, v) + self.potential(system.metric(), q)
     }
 }
 
-/// The artificial potential `V` (with its posture term) as a scalar field, generic over the
-/// scalar, so that geom's gradients and covariant Hessians apply to it.
-impl<const N: usize, const D: usize> ScalarField<N> for ToolRegulator<N, D> {
+/// The regulator's potential `V = k₁/2 |x(q) − x_d|²` (plus the posture term) on a model, as a
+/// scalar field generic over the scalar, so that geom's gradients and covariant Hessians apply
+/// to it: made by [`ToolRegulator::potential_on`].
+#[derive(Clone, Copy, Debug)]
+pub struct RegulatorPotential<'a, const N: usize, const D: usize> {
+    /// The regulator (tool frame, target, gains).
+    pub regulator: &'a ToolRegulator<N, D>,
+    /// The model the tool is evaluated on.
+    pub model: &'a KineticMetric<N>,
+}
+
+impl<const N: usize, const D: usize> ScalarField<N> for RegulatorPotential<'_, N, D> {
     fn eval<T: Real>(&self, q: &SVector<T, N>) -> T {
-        let x = self.tool.eval(q);
+        let reg = self.regulator;
+        let x = reg.tool.on(self.model).eval(q);
         let mut e2 = T::zero();
         for i in 0..D {
-            let d = x[i] - self.target[i];
+            let d = x[i] - reg.target[i];
             e2 += d * d;
         }
-        let v = e2 * (0.5 * self.k1);
-        match &self.posture {
+        let v = e2 * (0.5 * reg.k1);
+        match &reg.posture {
             Some(p) => v + p.eval(q),
             None => v,
         }

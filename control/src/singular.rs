@@ -16,24 +16,29 @@
 //! ```
 //! use covariant_control::Tool;
 //! use covariant_control::singular::{PreimageOptions, is_regular_value, preimage, two_link_preimage};
-//! use covariant_mechanics::sample_models::paper_arm;
+//! use covariant_mechanics::{KineticMetric, sample_models::paper_arm};
 //! use nalgebra::Vector2;
 //!
-//! let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+//! let arm = KineticMetric::<2>::new(paper_arm()).unwrap();
+//! let frame = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
+//! let tool = frame.on(&arm);
 //! let x_d = Vector2::new(0.0, 0.6);
 //! // Two configurations reach x_d: elbow one way and the other.
 //! let exact = two_link_preimage(0.5, 0.5, &x_d).unwrap();
-//! let found = preimage(&tool, &x_d, &PreimageOptions::default()).unwrap();
+//! let found = preimage(tool, &x_d, &PreimageOptions::default()).unwrap();
 //! assert_eq!((exact.len(), found.points.len()), (2, 2));
-//! assert!(is_regular_value(&tool, &x_d, &PreimageOptions::default()).unwrap().regular);
+//! assert!(is_regular_value(tool, &x_d, &PreimageOptions::default()).unwrap().regular);
 //! // On the boundary circle |x| = l₁ + l₂ the arm is stretched: a singular value.
-//! let edge = is_regular_value(&tool, &Vector2::new(0.6, 0.8), &PreimageOptions::default()).unwrap();
+//! let edge = is_regular_value(tool, &Vector2::new(0.6, 0.8), &PreimageOptions::default()).unwrap();
 //! assert!(!edge.regular && edge.singular_points.len() == 1);
 //! ```
 
 use crate::error::ControlError;
-use crate::tool::Tool;
-use covariant_geom::{Chart, Coordinate};
+pub use crate::multistart::Starts;
+use crate::multistart::{LmOutcome, Problem, multistart};
+use crate::tool::ToolMap;
+use covariant_geom::Chart;
+use covariant_geom::spaces::FlatTorus;
 use covariant_mechanics::JointKind;
 use nalgebra::{DMatrix, DVector, SVector, Vector2};
 use std::f64::consts::PI;
@@ -41,91 +46,6 @@ use std::f64::consts::PI;
 /// Relative tolerance on `cos q₂` within which a two-link target counts as lying on a workspace
 /// boundary circle (the two elbow branches then coincide and are returned once).
 const BOUNDARY_SNAP: f64 = 1e-14;
-
-/// Starting points for multi-start searches on the torus chart `[−π, π)ᴺ`, deterministic.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Starts {
-    /// The centres of a regular grid of `per_axisᴺ` cells:
-    /// `qᵢ = −π + 2π (kᵢ + ½) / per_axis`. Exhaustive but exponential in `N`.
-    Grid {
-        /// Cells per coordinate.
-        per_axis: usize,
-    },
-    /// `count` points of the additive recurrence (Kronecker) sequence of Roberts,
-    /// `tₖ = frac(½ + k α)` with `αᵢ = φ_N^{−(i+1)}` and `φ_N` the positive root of
-    /// `φ^{N+1} = φ + 1`, scaled to `[−π, π)ᴺ`: a low-discrepancy set in any dimension.
-    Kronecker {
-        /// Number of points.
-        count: usize,
-    },
-}
-
-impl Default for Starts {
-    /// 64 Kronecker points.
-    fn default() -> Self {
-        Starts::Kronecker { count: 64 }
-    }
-}
-
-impl Starts {
-    /// The number of starting points in dimension `N`.
-    pub fn count<const N: usize>(&self) -> usize {
-        match *self {
-            Starts::Grid { per_axis } => per_axis.saturating_pow(N as u32),
-            Starts::Kronecker { count } => count,
-        }
-    }
-
-    /// The starting points in dimension `N`, each in `[−π, π)ᴺ`.
-    pub fn points<const N: usize>(&self) -> Vec<SVector<f64, N>> {
-        match *self {
-            Starts::Grid { per_axis } => {
-                let total = self.count::<N>();
-                (0..total)
-                    .map(|mut k| {
-                        SVector::from_fn(|_, _| {
-                            let i = k % per_axis;
-                            k /= per_axis;
-                            -PI + 2.0 * PI * (i as f64 + 0.5) / per_axis as f64
-                        })
-                    })
-                    .collect()
-            }
-            Starts::Kronecker { count } => {
-                // φ_N: the positive root of φ^{N+1} = φ + 1, by Newton from 2.
-                let mut phi = 2.0f64;
-                for _ in 0..64 {
-                    let f = phi.powi(N as i32 + 1) - phi - 1.0;
-                    let df = (N as f64 + 1.0) * phi.powi(N as i32) - 1.0;
-                    phi -= f / df;
-                }
-                let alpha = SVector::<f64, N>::from_fn(|i, _| phi.powi(-(i as i32 + 1)));
-                (0..count)
-                    .map(|k| {
-                        SVector::from_fn(|i, _| {
-                            let t = (0.5 + k as f64 * alpha[i]).fract();
-                            -PI + 2.0 * PI * t
-                        })
-                    })
-                    .collect()
-            }
-        }
-    }
-
-    pub(crate) fn validate(&self) -> Result<(), ControlError> {
-        let n = match *self {
-            Starts::Grid { per_axis } => per_axis,
-            Starts::Kronecker { count } => count,
-        };
-        if n == 0 {
-            return Err(ControlError::InvalidParameter {
-                name: "starts",
-                reason: "at least one starting point is needed".into(),
-            });
-        }
-        Ok(())
-    }
-}
 
 /// Options of the numerical preimage search [`preimage`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -140,7 +60,7 @@ pub struct PreimageOptions {
     /// round, radians) are the same point (default `1e-6`).
     pub dedup_tol: f64,
     /// Relative singular-value tolerance of the rank test: `q` is singular when
-    /// `σ_min(dx_q) ≤ rank_tol · σ_max(dx_q)` (default `1e-6`; see [`Tool::rank`]).
+    /// `σ_min(dx_q) ≤ rank_tol · σ_max(dx_q)` (default `1e-6`; see [`ToolMap::rank`](crate::tool::ToolMap::rank)).
     pub rank_tol: f64,
 }
 
@@ -279,7 +199,7 @@ pub fn two_link_preimage(
 /// - `InvalidParameter` for invalid options, a non-finite target, or a chain with a prismatic
 ///   joint (its configuration space is not a torus).
 pub fn preimage<const N: usize, const D: usize>(
-    tool: &Tool<N, D>,
+    tool: ToolMap<'_, N, D>,
     x_d: &SVector<f64, D>,
     options: &PreimageOptions,
 ) -> Result<Preimage<N>, ControlError> {
@@ -291,59 +211,65 @@ pub fn preimage<const N: usize, const D: usize>(
             reason: "not finite".into(),
         });
     }
-    let starts = options.starts.points::<N>();
-    let mut found = Vec::new();
-    let mut best: Option<(f64, SVector<f64, N>)> = None;
-    for start in &starts {
-        let eval = |z: &DVector<f64>| {
-            let q = SVector::<f64, N>::from_column_slice(z.as_slice());
-            let (x, j) = tool.value_and_jacobian(&q);
-            let r = DVector::from_column_slice((x - x_d).as_slice());
-            let j = DMatrix::from_column_slice(D, N, j.as_slice());
-            Some((r, j))
-        };
-        let tol = options.tol;
-        let Some(out) = levenberg_marquardt(
-            DVector::from_column_slice(start.as_slice()),
-            options.max_iterations,
-            eval,
-            |r: &DVector<f64>| r.norm() <= tol,
-        ) else {
-            continue;
-        };
-        let q = SVector::<f64, N>::from_column_slice(out.z.as_slice());
-        let res = out.residual.norm();
-        if best.as_ref().is_none_or(|(b, _)| res < *b) {
-            best = Some((res, q));
-        }
-        if res <= options.tol {
-            found.push((q, res, ()));
-        }
-    }
-    if found.is_empty() {
-        let (res, q) = best.unwrap_or((f64::INFINITY, SVector::zeros()));
+    let search = multistart(
+        &Reach {
+            tool,
+            x_d,
+            tol: options.tol,
+        },
+        &options.starts,
+        options.max_iterations,
+        options.dedup_tol,
+    );
+    if search.found.is_empty() {
+        let (res, q) = search.best.unwrap_or((f64::INFINITY, SVector::zeros()));
         return Err(ControlError::OutsideWorkspace {
             target: x_d.iter().copied().collect(),
+            distance: res,
             reason: format!(
                 "x_d = {} appears to be outside the workspace x(M): none of {} starts reached \
-                 |x(q) − x_d| ≤ {:e}; best residual {res:.3e} at q = {}",
+                 |x(q) − x_d| ≤ {:e}; the closest point found is {res:.3e} away, at q = {}",
                 fmt_vec(x_d.as_slice()),
-                starts.len(),
+                search.starts,
                 options.tol,
-                fmt_vec(Torus::<N>.wrap(&q).as_slice())
+                fmt_vec(FlatTorus::<N>.wrap(&q).as_slice())
             ),
         });
     }
-    let converged_starts = found.len();
-    let kept = dedup(found, options.dedup_tol);
-    let (points, residuals) = kept.into_iter().map(|(q, r, ())| (q, r)).unzip();
+    let (points, residuals) = search.found.into_iter().map(|(q, r, ())| (q, r)).unzip();
     Ok(Preimage {
         points,
         residuals,
-        starts: starts.len(),
-        converged_starts,
+        starts: search.starts,
+        converged_starts: search.converged,
         continuous: N > D,
     })
+}
+
+/// `x(q) − x_d = 0`, the preimage problem.
+struct Reach<'a, const N: usize, const D: usize> {
+    tool: ToolMap<'a, N, D>,
+    x_d: &'a SVector<f64, D>,
+    tol: f64,
+}
+
+impl<const N: usize, const D: usize> Problem<N> for Reach<'_, N, D> {
+    type Payload = ();
+    fn start(&self, q: &SVector<f64, N>) -> DVector<f64> {
+        DVector::from_column_slice(q.as_slice())
+    }
+    fn eval(&self, z: &DVector<f64>) -> Option<(DVector<f64>, DMatrix<f64>)> {
+        let q = SVector::<f64, N>::from_column_slice(z.as_slice());
+        let (x, j) = self.tool.value_and_jacobian(&q);
+        let r = DVector::from_column_slice((x - self.x_d).as_slice());
+        Some((r, DMatrix::from_column_slice(D, N, j.as_slice())))
+    }
+    fn done(&self, r: &DVector<f64>) -> bool {
+        r.norm() <= self.tol
+    }
+    fn measure(&self, out: &LmOutcome) -> (f64, ()) {
+        (out.residual.norm(), ())
+    }
 }
 
 /// Whether `x_d` is a regular value of the tool: every point of `x⁻¹(x_d)` found by
@@ -355,7 +281,7 @@ pub fn preimage<const N: usize, const D: usize>(
 /// As [`preimage`]; in particular a target outside the workspace is an error (the paper defines
 /// regular values only on the workspace `E_T = x(M)`).
 pub fn is_regular_value<const N: usize, const D: usize>(
-    tool: &Tool<N, D>,
+    tool: ToolMap<'_, N, D>,
     x_d: &SVector<f64, D>,
     options: &PreimageOptions,
 ) -> Result<RegularValue<N>, ControlError> {
@@ -375,20 +301,6 @@ pub fn is_regular_value<const N: usize, const D: usize>(
 
 // ---------------------------------------------------------------------------------------------
 // Shared machinery (also used by `equilibria`).
-
-/// The torus chart `[−π, π)ᴺ`: every coordinate an angle.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Torus<const N: usize>;
-
-impl<const N: usize> Chart<N> for Torus<N> {
-    fn name(&self) -> &'static str {
-        "torus"
-    }
-
-    fn coordinates(&self) -> [Coordinate; N] {
-        [Coordinate::Angle; N]
-    }
-}
 
 /// Wraps to `(−π, π]`.
 pub(crate) fn wrap(x: f64) -> f64 {
@@ -424,8 +336,10 @@ pub(crate) fn fmt_vec(v: &[f64]) -> String {
 }
 
 fn outside_annulus(x_d: &Vector2<f64>, inner: f64, outer: f64) -> ControlError {
+    let r = x_d.norm();
     ControlError::OutsideWorkspace {
         target: x_d.iter().copied().collect(),
+        distance: (inner - r).max(r - outer),
         reason: format!(
             "x_d = {} is outside the workspace |l1 − l2| ≤ |x| ≤ l1 + l2, i.e. {inner} ≤ |x| ≤ \
              {outer}: |x_d| = {}",
@@ -437,9 +351,10 @@ fn outside_annulus(x_d: &Vector2<f64>, inner: f64, outer: f64) -> ControlError {
 
 /// The configuration space must be a torus: every joint revolute.
 pub(crate) fn check_revolute<const N: usize, const D: usize>(
-    tool: &Tool<N, D>,
+    tool: ToolMap<'_, N, D>,
 ) -> Result<(), ControlError> {
     if let Some(link) = tool
+        .model
         .chain()
         .links()
         .iter()
@@ -455,114 +370,4 @@ pub(crate) fn check_revolute<const N: usize, const D: usize>(
         });
     }
     Ok(())
-}
-
-/// Keeps one point per class modulo 2π (the one with the smallest residual, the second entry),
-/// sorted lexicographically by the wrapped point.
-pub(crate) fn dedup<const N: usize, P>(
-    mut found: Vec<(SVector<f64, N>, f64, P)>,
-    tol: f64,
-) -> Vec<(SVector<f64, N>, f64, P)> {
-    found.sort_by(|a, b| a.1.total_cmp(&b.1));
-    let mut kept: Vec<(SVector<f64, N>, f64, P)> = Vec::new();
-    for (q, r, p) in found {
-        let q = Torus::<N>.wrap(&q);
-        if !kept
-            .iter()
-            .any(|(k, _, _)| Torus::<N>.difference(&q, k).amax() <= tol)
-        {
-            kept.push((q, r, p));
-        }
-    }
-    kept.sort_by(|a, b| {
-        a.0.iter()
-            .zip(b.0.iter())
-            .map(|(x, y)| x.total_cmp(y))
-            .find(|o| o.is_ne())
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
-    kept
-}
-
-/// The end of one Levenberg–Marquardt run.
-pub(crate) struct LmOutcome {
-    /// The final (best) point.
-    pub z: DVector<f64>,
-    /// The residual there.
-    pub residual: DVector<f64>,
-}
-
-/// Levenberg–Marquardt for `r(z) = 0` (least squares when overdetermined, minimum-norm steps
-/// when underdetermined): steps `(JᵀJ + λI) δ = −Jᵀ r`, accepted when they decrease `|r|²`, with
-/// `λ` divided by 3 on success and multiplied by 4 on failure. As `λ → 0` near a root with
-/// invertible Jacobian this is Newton's method. Once `done(r)` holds, iterations continue while
-/// they still shrink the residual fast (polishing), then stop. `eval` returns `None` (or
-/// non-finite values) where the residual is undefined; such trial steps are rejected.
-///
-/// Returns `None` only if `eval` fails at the start.
-pub(crate) fn levenberg_marquardt<F, Done>(
-    z0: DVector<f64>,
-    max_iterations: usize,
-    mut eval: F,
-    done: Done,
-) -> Option<LmOutcome>
-where
-    F: FnMut(&DVector<f64>) -> Option<(DVector<f64>, DMatrix<f64>)>,
-    Done: Fn(&DVector<f64>) -> bool,
-{
-    let finite =
-        |(r, j): &(DVector<f64>, DMatrix<f64>)| r.iter().chain(j.iter()).all(|x| x.is_finite());
-    let mut z = z0;
-    let (mut r, mut j) = eval(&z).filter(finite)?;
-    let mut cost = r.norm_squared();
-    let mut lambda: Option<f64> = None;
-    let mut polish = 0usize;
-    for _ in 0..max_iterations {
-        if cost == 0.0 {
-            break;
-        }
-        let jt = j.transpose();
-        let jtj = &jt * &j;
-        let g = &jt * &r;
-        let scale = jtj.diagonal().amax().max(1e-12);
-        let lam = lambda.get_or_insert(1e-3 * scale);
-        let mut accepted = None;
-        while *lam <= 1e16 * scale {
-            let mut a = jtj.clone();
-            for i in 0..a.nrows() {
-                a[(i, i)] += *lam;
-            }
-            let Some(chol) = a.cholesky() else {
-                *lam *= 4.0;
-                continue;
-            };
-            let delta = -chol.solve(&g);
-            if delta.norm() <= 1e-15 * (1.0 + z.norm()) {
-                break;
-            }
-            let trial = &z + &delta;
-            match eval(&trial).filter(finite) {
-                Some((r2, j2)) if r2.norm_squared() < cost => {
-                    *lam = (*lam / 3.0).max(1e-14 * scale);
-                    accepted = Some((trial, r2, j2));
-                    break;
-                }
-                _ => *lam *= 4.0,
-            }
-        }
-        let Some((trial, r2, j2)) = accepted else {
-            break;
-        };
-        let new_cost = r2.norm_squared();
-        let ratio = new_cost / cost;
-        (z, r, j, cost) = (trial, r2, j2, new_cost);
-        if done(&r) {
-            polish += 1;
-            // stop polishing once the residual no longer shrinks at least linearly and fast
-            if ratio > 0.5 || polish > 30 {
-                break;
-            }
-        }
-    }
-    Some(LmOutcome { z, residual: r })
 }

@@ -7,7 +7,9 @@
 
 use crate::contact::ConstraintJet;
 use crate::error::ControlError;
-use crate::tool::{Tool, ToolJet};
+#[cfg(doc)]
+use crate::tool::Tool;
+use crate::tool::{ToolJet, ToolMap};
 use covariant_geom::chart::second_jet;
 use covariant_geom::{Real, SmoothMap};
 use nalgebra::{SMatrix, SVector, Vector1};
@@ -175,13 +177,33 @@ impl<const D: usize> Surface<D> for Ellipsoid<D> {
 /// `Rᴺ → R¹` (a [`LevelSet`](covariant_geom::LevelSet) constraint).
 #[derive(Clone, Copy, Debug)]
 pub struct ToolConstraint<'a, const N: usize, const D: usize, S> {
-    /// The tool map `x`.
-    pub tool: &'a Tool<N, D>,
+    /// The tool map `x` (a tool frame on a model).
+    pub tool: ToolMap<'a, N, D>,
     /// The surface function `Φ`.
     pub surface: &'a S,
 }
 
-impl<const N: usize, const D: usize, S: Surface<D>> ToolConstraint<'_, N, D, S> {
+impl<'a, const N: usize, const D: usize, S: Surface<D>> ToolConstraint<'a, N, D, S> {
+    /// The constraint `Ψ = Φ ∘ x` of `tool` (a frame evaluated on a model, [`Tool::on`]) and
+    /// `surface`.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_control::{Sphere, Tool, ToolConstraint};
+    /// use covariant_geom::SmoothMap;
+    /// use covariant_mechanics::{KineticMetric, sample_models::paper_arm};
+    /// use nalgebra::Vector2;
+    /// let arm = KineticMetric::<2>::new(paper_arm()).unwrap();
+    /// let tool = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
+    /// let circle = Sphere::new(Vector2::zeros(), 0.5).unwrap();
+    /// let psi = ToolConstraint::new(tool.on(&arm), &circle);
+    /// // Stretched along x the tool is at (1, 0): Ψ = 1² − 0.5².
+    /// assert!((psi.value(&Vector2::zeros())[0] - 0.75).abs() < 1e-15);
+    /// ```
+    pub fn new(tool: ToolMap<'a, N, D>, surface: &'a S) -> Self {
+        ToolConstraint { tool, surface }
+    }
+
     /// `Ψ(q)`, `dΨ(q)` and the Hessian-vector product `∇²Ψ(q) v` by the chain rule through
     /// the tool's jet (no second-order duals through the kinematics):
     ///

@@ -81,7 +81,7 @@ fn dynamics_hot_paths_do_not_allocate() {
 #[test]
 fn regulator_torque_does_not_allocate() {
     let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
-    let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+    let tool = Tool::<2, 2>::end_of_planar_arm(&paper_arm()).unwrap();
     let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 200.0, 30.0).unwrap();
     let (q, v) = (Vector2::new(0.3, 0.2), Vector2::new(-0.1, 0.4));
     assert_eq!(allocations(|| reg.torque(&arm, &q, &v)), 0);
@@ -89,13 +89,14 @@ fn regulator_torque_does_not_allocate() {
 
 #[test]
 fn closed_loop_right_hand_sides_do_not_allocate() {
-    use covariant_control::simulate::ClosedLoop;
+    use covariant_control::simulation::ClosedLoop;
     use covariant_control::{ConstrainedRegulator, Ellipsoid};
     use covariant_geom::integrate::SecondOrderSystem;
     let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
-    let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+    let tool = Tool::<2, 2>::end_of_planar_arm(&paper_arm()).unwrap();
     let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 40.0, 30.0).unwrap();
     let ellipse = Ellipsoid::new(Vector2::zeros(), Vector2::new(0.3, 0.6)).unwrap();
+    // the state below is off the ellipse: the default drift tolerance (none) runs the full path
     let ctrl = ConstrainedRegulator::new(reg.clone(), ellipse);
     let (q, v) = (Vector2::new(-1.2, 2.4), Vector2::new(0.3, 0.1));
     let free = ClosedLoop::<2, 2, _, _> {

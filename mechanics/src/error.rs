@@ -44,6 +44,13 @@ pub enum MechanicsError {
     },
     /// A link name does not exist in the chain.
     UnknownLink(String),
+    /// A link index past the end of the chain.
+    LinkIndexOutOfRange {
+        /// The index given.
+        index: usize,
+        /// The number of links in the chain (valid indices are `0..links`).
+        links: usize,
+    },
     /// The URDF could not be read or describes something this crate does not model.
     Urdf(String),
     /// A geometric computation failed.
@@ -74,6 +81,11 @@ impl fmt::Display for MechanicsError {
             }
             MechanicsError::NonFinite { what } => write!(f, "{what} contains a non-finite value"),
             MechanicsError::UnknownLink(name) => write!(f, "no link named `{name}` in the chain"),
+            MechanicsError::LinkIndexOutOfRange { index, links } => write!(
+                f,
+                "link index {index} is out of range: the chain has {links} links (indices 0 to {})",
+                links.saturating_sub(1)
+            ),
             MechanicsError::Urdf(msg) => write!(f, "URDF: {msg}"),
             MechanicsError::Geom(e) => write!(f, "{e}"),
         }

@@ -36,6 +36,7 @@ pub mod point;
 pub mod potential;
 pub mod sample_models;
 pub mod spatial;
+#[cfg(feature = "urdf")]
 pub mod urdf;
 
 pub use body::RigidBody;

@@ -323,7 +323,6 @@ mod tests {
     use crate::joint::{Joint, JointKind};
     use crate::sample_models::{paper_arm, random_spatial};
     use crate::spatial::rpy;
-    use crate::urdf::chain_from_urdf_str;
     use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
     use num_dual::Dual64;
 
@@ -422,8 +421,10 @@ mod tests {
         check::<2>(&paper_arm(), 9);
     }
 
+    #[cfg(feature = "urdf")]
     #[test]
     fn planarity_is_detected_exactly() {
+        use crate::urdf::chain_from_urdf_str;
         use JointKind::{Prismatic as P, Revolute as R};
         let fixture = |name: &str| {
             let path = format!(

@@ -22,20 +22,6 @@ use nalgebra::Vector3;
 
 /// A point's position, Jacobian and Jacobian rate (each 3 × n, row-major slices of length `3n`).
 impl Chain {
-    /// Whether `other` has exactly the same joints (kinds, placements and axes; names aside), so
-    /// that the kinematic parts of its link states (rotations, positions, motion subspaces) are
-    /// those of this chain at the same `q`. Lets a tool share the dynamics' kinematics pass.
-    pub fn same_kinematics(&self, other: &Chain) -> bool {
-        self.dof() == other.dof()
-            && self.links().iter().zip(other.links()).all(|(a, b)| {
-                let (a, b) = (&a.joint, &b.joint);
-                a.kind == b.kind
-                    && a.rotation == b.rotation
-                    && a.translation == b.translation
-                    && a.axis == b.axis
-            })
-    }
-
     /// The translational Jacobian `J` of the point `offset` fixed on link `link` and its rate
     /// `J' = D_v J` along the joint velocity `v`, into `jac` and `jac_dot` (3 × n, row-major);
     /// returns the point's world position. `links` are the `f64` link states at `q`.

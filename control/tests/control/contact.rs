@@ -1,7 +1,7 @@
 //! The contact force (Theorem 3.3), constrained regulation (Theorem 3.4), the Lyapunov variant
 //! and closed-loop simulation on the paper's arm.
 
-use covariant_control::contact::{Stabilization, contact};
+use covariant_control::contact::{Stabilization, contact, contact_within};
 use covariant_control::{
     ConstrainedRegulator, ControlError, Ellipsoid, Posture, SimOptions, Sphere, Surface, Tool,
     ToolConstraint, ToolRegulator, simulate,
@@ -18,7 +18,7 @@ fn arm() -> Lagrangian<2> {
 }
 
 fn tool() -> Tool<2, 2> {
-    Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap()
+    Tool::<2, 2>::end_of_planar_arm(&paper_arm()).unwrap()
 }
 
 fn paper_ellipse() -> Ellipsoid<2> {
@@ -49,9 +49,10 @@ proptest! {
     #[test]
     fn contact_force_matches_the_covariant_hessian(q1 in -3.0f64..3.0, q2 in 0.3f64..2.8, v1 in -2.0f64..2.0, v2 in -2.0f64..2.0) {
         let (sys, tool, s) = (arm(), tool(), paper_ellipse());
-        let psi = ToolConstraint { tool: &tool, surface: &s };
+        let psi = ToolConstraint::new(tool.on(sys.metric()), &s);
         let (q, v) = (Vector2::new(q1, q2), Vector2::new(v1, v2));
-        let c = contact(sys.metric(), &psi, &q, &v, &Stabilization::default()).unwrap();
+        // an identity of the formula, on N or off it
+        let c = contact_within(sys.metric(), &psi, &q, &v, &Stabilization::default(), f64::INFINITY).unwrap();
         let h = hessian(sys.metric(), &Psi(psi), &q).unwrap();
         let hvv = (h * v).dot(&v);
         prop_assert!((c.lambda * c.gradient_norm2 + hvv).abs() < 1e-9 * (1.0 + hvv.abs()));
@@ -72,7 +73,7 @@ proptest! {
         let x = Vector2::new(0.3 * theta.cos(), 0.6 * theta.sin());
         let q = ik(x, 1.0);
         prop_assume!(q[1].sin().abs() > 0.1);
-        let psi = ctrl.constraint();
+        let psi = ctrl.constraint(sys.metric());
         let (_, dpsi) = psi.jacobian(&q);
         // a tangent velocity: the kernel of dΨ
         let v = Vector2::new(-dpsi[(0, 1)], dpsi[(0, 0)]).normalize() * speed;
@@ -175,14 +176,14 @@ fn paper_constrained_setup_as_printed_is_invalid() {
     let short = planar_rods(&[1.0, 1.0], &[0.15, 0.15]).unwrap();
     let sys = Lagrangian::<2>::new(short.clone(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
     let reg = ToolRegulator::new(
-        Tool::end_of_planar_arm(short).unwrap(),
+        Tool::end_of_planar_arm(&short).unwrap(),
         Vector2::new(0.0, 0.3),
         40.0,
         30.0,
     )
     .unwrap();
     let ctrl = ConstrainedRegulator::new(reg, paper_ellipse());
-    assert!(ctrl.psi(&Vector2::zeros()).abs() < 1e-12);
+    assert!(ctrl.psi(sys.metric(), &Vector2::zeros()).abs() < 1e-12);
     let err = simulate(
         &sys,
         &ctrl,
@@ -291,7 +292,7 @@ fn lyapunov_variant_with_a_weak_posture_gain_stops_at_a_spurious_minimum() {
         "stays on the elbow-up side: q2 = {}",
         end.q[1]
     );
-    assert!(reg.potential_differential(&end.q).norm() < 1e-6);
+    assert!(reg.potential_differential(sys.metric(), &end.q).norm() < 1e-6);
     assert!(end.v.norm() < 1e-6);
 }
 
@@ -343,7 +344,7 @@ fn lyapunov_variant_has_a_stable_spurious_equilibrium() {
     let reg = ToolRegulator::new(tool(), target, 200.0, 30.0)
         .unwrap()
         .with_posture(posture);
-    let analysis = analyze_regulator(&reg, &EquilibriumOptions::default()).unwrap();
+    let analysis = analyze_regulator(&reg, sys.metric(), &EquilibriumOptions::default()).unwrap();
     let spurious_min = analysis
         .equilibria
         .iter()
@@ -370,4 +371,47 @@ fn lyapunov_variant_has_a_stable_spurious_equilibrium() {
         spurious_min.q
     );
     assert!(sim.final_error() > 0.4);
+}
+
+/// The contact force of Theorem 3.3 is defined on N with tangent velocity: there the strict
+/// call answers (and equals the formula evaluated without a bound); a state off N, or a velocity
+/// that leaves N, is a typed error naming Ψ and dΨ(v), unless the caller passes a tolerance.
+#[test]
+fn contact_force_off_the_constraint_is_a_typed_error() {
+    let (sys, frame, s) = (arm(), tool(), paper_ellipse());
+    let psi = ToolConstraint::new(frame.on(sys.metric()), &s);
+    let q = ik(Vector2::new(0.3 * 0.4f64.cos(), 0.6 * 0.4f64.sin()), 1.0);
+    let (_, dpsi) = psi.jacobian(&q);
+    let tangent = Vector2::new(-dpsi[(0, 1)], dpsi[(0, 0)]).normalize();
+    let none = Stabilization::default();
+    let on = contact(sys.metric(), &psi, &q, &tangent, &none).unwrap();
+    let anywhere = contact_within(sys.metric(), &psi, &q, &tangent, &none, f64::INFINITY).unwrap();
+    assert_eq!(on, anywhere);
+    let off_q = q + Vector2::new(1e-3, 0.0);
+    let err = contact(sys.metric(), &psi, &off_q, &tangent, &none).unwrap_err();
+    let ControlError::OffConstraint {
+        psi: value, tol, ..
+    } = err
+    else {
+        panic!("{err}");
+    };
+    assert!((value - psi.value(&off_q)[0]).abs() < 1e-15 && value.abs() > tol);
+    let normal = Vector2::new(dpsi[(0, 0)], dpsi[(0, 1)]);
+    let err = contact(sys.metric(), &psi, &q, &normal, &none).unwrap_err();
+    let ControlError::OffConstraint { psi_dot, .. } = err else {
+        panic!("{err}");
+    };
+    assert!((psi_dot - normal.norm_squared()).abs() < 1e-12);
+    assert!(contact_within(sys.metric(), &psi, &off_q, &tangent, &none, 1e-2).is_ok());
+    // the constrained regulator's right-hand side accepts its drift tolerance, and no more
+    let reg = ToolRegulator::new(frame, Vector2::new(0.0, 0.6), 40.0, 30.0).unwrap();
+    let ctrl = ConstrainedRegulator::new(reg, s)
+        .with_drift_tolerance(1e-6)
+        .unwrap();
+    assert!(ctrl.acceleration(&sys, &q, &tangent).is_ok());
+    assert!(matches!(
+        ctrl.acceleration(&sys, &off_q, &tangent),
+        Err(ControlError::OffConstraint { .. })
+    ));
+    assert!(ctrl.with_drift_tolerance(0.0).is_err());
 }

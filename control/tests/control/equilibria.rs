@@ -7,16 +7,20 @@ use covariant_control::equilibria::{
     surface_condition,
 };
 use covariant_control::singular::{PreimageOptions, Starts, preimage, two_link_preimage};
-use covariant_control::{Ellipsoid, Posture, Sphere, Surface, Tool, ToolRegulator};
+use covariant_control::{Ellipsoid, Failure, Posture, Sphere, Surface, Tool, ToolRegulator};
 use covariant_geom::SmoothMap;
 use covariant_geom::chart::wrap_angle;
+use covariant_mechanics::KineticMetric;
 use covariant_mechanics::sample_models::{paper_arm, planar_rods};
 use nalgebra::{DMatrix, SVector, Vector2, Vector3};
 use std::f64::consts::{FRAC_PI_2, PI};
 
-fn paper_regulator(target: Vector2<f64>) -> ToolRegulator<2, 2> {
-    let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
-    ToolRegulator::new(tool, target, 200.0, 30.0).unwrap()
+/// The paper's arm (its kinetic metric, the model the tool is evaluated on) and Simulation 1's
+/// gains with the target `target`.
+fn paper_regulator(target: Vector2<f64>) -> (KineticMetric<2>, ToolRegulator<2, 2>) {
+    let arm = KineticMetric::new(paper_arm()).unwrap();
+    let tool = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
+    (arm, ToolRegulator::new(tool, target, 200.0, 30.0).unwrap())
 }
 
 fn torus_distance<const N: usize>(a: &SVector<f64, N>, b: &SVector<f64, N>) -> f64 {
@@ -70,8 +74,8 @@ fn euler<const N: usize, const D: usize>(a: &Analysis<N, D>) -> i64 {
 /// 2 − 3 + 1 = 0 = χ(T²), and the indices agree with a finite-difference Hessian of V.
 #[test]
 fn simulation_1_equilibria_obey_morse_theory() {
-    let reg = paper_regulator(Vector2::new(0.0, 0.6));
-    let a = analyze_regulator(&reg, &EquilibriumOptions::default()).unwrap();
+    let (arm, reg) = paper_regulator(Vector2::new(0.0, 0.6));
+    let a = analyze_regulator(&reg, &arm, &EquilibriumOptions::default()).unwrap();
     assert!(!a.constrained);
     assert!(
         a.equilibria.len() >= 4,
@@ -83,11 +87,15 @@ fn simulation_1_equilibria_obey_morse_theory() {
     assert_eq!(a.index_counts(), vec![2, 3, 1]);
     for e in &a.equilibria {
         // dV = 0 by the analytic Jacobian (not the AD path the search used)
-        assert!(reg.potential_differential(&e.q).norm() < 1e-8);
-        assert_eq!(e.morse_index, fd_index(|q| reg.potential(q), &e.q), "{e:?}");
+        assert!(reg.potential_differential(&arm, &e.q).norm() < 1e-8);
+        assert_eq!(
+            e.morse_index,
+            fd_index(|q| reg.potential(&arm, q), &e.q),
+            "{e:?}"
+        );
         assert!(e.q.iter().all(|x| *x > -PI && *x <= PI));
-        assert!((e.tool - reg.tool.value(&e.q)).norm() < 1e-15);
-        assert!((e.value - reg.potential(&e.q)).abs() < 1e-12);
+        assert!((e.tool - reg.tool.on(&arm).value(&e.q)).norm() < 1e-15);
+        assert!((e.value - reg.potential(&arm, &e.q)).abs() < 1e-12);
     }
     // the two minima are the closed-form IK branches, at x_d
     let minima: Vec<_> = a.minima().collect();
@@ -122,7 +130,10 @@ fn simulation_1_equilibria_obey_morse_theory() {
     assert!(h.surface.is_none());
     assert!(!h.holds());
     assert_eq!(h.failures.len(), 1);
-    assert!(h.failures[0].contains("4 spurious equilibria"));
+    assert!(
+        matches!(&h.failures[0], Failure::Spurious { constrained: false, points, components: 4 } if points.len() == 4)
+    );
+    assert!(h.failures[0].to_string().contains("4 spurious equilibria"));
 }
 
 /// Simulation 2 (x_d = (−0.6, 0)): the paper's initial state q = (0, 0), the stretched arm at
@@ -130,8 +141,8 @@ fn simulation_1_equilibria_obey_morse_theory() {
 /// |x − x_d| = 1.6 is the largest distance from x_d to the workspace), hence unstable.
 #[test]
 fn simulation_2_initial_state_is_a_spurious_maximum() {
-    let reg = paper_regulator(Vector2::new(-0.6, 0.0));
-    let a = analyze_regulator(&reg, &EquilibriumOptions::default()).unwrap();
+    let (arm, reg) = paper_regulator(Vector2::new(-0.6, 0.0));
+    let a = analyze_regulator(&reg, &arm, &EquilibriumOptions::default()).unwrap();
     assert_eq!(a.equilibria.len(), 6);
     assert_eq!(a.euler_sum(), Some(0));
     let start = a
@@ -141,7 +152,7 @@ fn simulation_2_initial_state_is_a_spurious_maximum() {
         .expect("q = (0, 0) is an equilibrium");
     assert!(start.spurious && start.singular);
     assert_eq!((start.morse_index, start.kind), (2, Kind::Maximum));
-    assert_eq!(fd_index(|q| reg.potential(q), &start.q), 2);
+    assert_eq!(fd_index(|q| reg.potential(&arm, q), &start.q), 2);
     assert!((start.tool_error - 1.6).abs() < 1e-12);
     assert!((start.value - 0.5 * 200.0 * 1.6 * 1.6).abs() < 1e-9);
     assert_eq!(
@@ -150,7 +161,7 @@ fn simulation_2_initial_state_is_a_spurious_maximum() {
         "the global maximum"
     );
     for e in &a.equilibria {
-        assert_eq!(e.morse_index, fd_index(|q| reg.potential(q), &e.q));
+        assert_eq!(e.morse_index, fd_index(|q| reg.potential(&arm, q), &e.q));
     }
 }
 
@@ -163,14 +174,15 @@ fn simulation_2_initial_state_is_a_spurious_maximum() {
 #[test]
 fn three_link_minima_are_isolated_by_a_posture_term() {
     let chain = planar_rods(&[1.0, 0.8, 0.6], &[0.5, 0.4, 0.3]).unwrap();
-    let tool = Tool::<3, 2>::end_of_planar_arm(chain).unwrap();
+    let arm = KineticMetric::<3>::new(chain.clone()).unwrap();
+    let tool = Tool::<3, 2>::end_of_planar_arm(&chain).unwrap();
     let x_d = Vector2::new(0.8, 0.6);
-    let reg = ToolRegulator::new(tool.clone(), x_d, 200.0, 30.0).unwrap();
+    let reg = ToolRegulator::new(tool, x_d, 200.0, 30.0).unwrap();
     let opts = EquilibriumOptions {
         starts: Starts::Grid { per_axis: 6 },
         ..Default::default()
     };
-    let free = analyze_regulator(&reg, &opts).unwrap();
+    let free = analyze_regulator(&reg, &arm, &opts).unwrap();
     let at_target: Vec<_> = free.equilibria.iter().filter(|e| !e.spurious).collect();
     assert!(at_target.len() > 2, "a continuum of minima is sampled");
     for e in &at_target {
@@ -188,12 +200,12 @@ fn three_link_minima_are_isolated_by_a_posture_term() {
     assert!(free.minima().next().is_none());
     assert!(!free.hypotheses.holds());
 
-    let q_star = preimage(&tool, &x_d, &PreimageOptions::default())
+    let q_star = preimage(tool.on(&arm), &x_d, &PreimageOptions::default())
         .unwrap()
         .points[0];
     let posture = Posture::new(Vector3::new(1.0, 1.0, 1.0), q_star).unwrap();
     let reg = reg.with_posture(posture);
-    let a = analyze_regulator(&reg, &opts).unwrap();
+    let a = analyze_regulator(&reg, &arm, &opts).unwrap();
     assert!(a.equilibria.iter().all(|e| e.kind != Kind::Degenerate));
     assert_eq!(a.euler_sum(), Some(0));
     let minima: Vec<_> = a.minima().collect();
@@ -201,8 +213,12 @@ fn three_link_minima_are_isolated_by_a_posture_term() {
     assert!(torus_distance(&minima[0].q, &q_star) < 1e-8);
     assert!(minima[0].tool_error < 1e-10 && !minima[0].spurious);
     for e in &a.equilibria {
-        assert!(reg.potential_differential(&e.q).norm() < 1e-8);
-        assert_eq!(e.morse_index, fd_index(|q| reg.potential(q), &e.q), "{e:?}");
+        assert!(reg.potential_differential(&arm, &e.q).norm() < 1e-8);
+        assert_eq!(
+            e.morse_index,
+            fd_index(|q| reg.potential(&arm, q), &e.q),
+            "{e:?}"
+        );
     }
 }
 
@@ -212,9 +228,10 @@ fn three_link_minima_are_isolated_by_a_posture_term() {
 #[test]
 fn a_posture_term_can_add_a_spurious_minimum() {
     let chain = planar_rods(&[1.0, 0.8, 0.6], &[0.5, 0.4, 0.3]).unwrap();
-    let tool = Tool::<3, 2>::end_of_planar_arm(chain).unwrap();
+    let arm = KineticMetric::<3>::new(chain.clone()).unwrap();
+    let tool = Tool::<3, 2>::end_of_planar_arm(&chain).unwrap();
     let x_d = Vector2::new(0.5, 0.6);
-    let q_star = preimage(&tool, &x_d, &PreimageOptions::default())
+    let q_star = preimage(tool.on(&arm), &x_d, &PreimageOptions::default())
         .unwrap()
         .points[0];
     let reg = ToolRegulator::new(tool, x_d, 200.0, 30.0)
@@ -224,13 +241,13 @@ fn a_posture_term_can_add_a_spurious_minimum() {
         starts: Starts::Grid { per_axis: 6 },
         ..Default::default()
     };
-    let a = analyze_regulator(&reg, &opts).unwrap();
+    let a = analyze_regulator(&reg, &arm, &opts).unwrap();
     assert_eq!(a.euler_sum(), Some(0));
     let minima: Vec<_> = a.minima().collect();
     assert_eq!(minima.len(), 2, "{a}");
     assert!(!minima[0].spurious && torus_distance(&minima[0].q, &q_star) < 1e-8);
     assert!(minima[1].spurious && minima[1].tool_error < 0.02);
-    assert_eq!(fd_index(|q| reg.potential(q), &minima[1].q), 0);
+    assert_eq!(fd_index(|q| reg.potential(&arm, q), &minima[1].q), 0);
 }
 
 /// The circle |x| = 0.7 with x_d = (0, 0.7) on it. N = x⁻¹(S) is the pair of circles
@@ -241,24 +258,25 @@ fn a_posture_term_can_add_a_spurious_minimum() {
 /// derivative of V along N (q₁ ↦ V(q₁, ±a)).
 #[test]
 fn constrained_equilibria_on_a_centred_circle() {
-    let reg = paper_regulator(Vector2::new(0.0, 0.7));
+    let (arm, reg) = paper_regulator(Vector2::new(0.0, 0.7));
     let circle = Sphere::<2>::new(Vector2::zeros(), 0.7).unwrap();
-    let a = analyze_regulator_constrained(&reg, &circle, &EquilibriumOptions::default()).unwrap();
+    let a =
+        analyze_regulator_constrained(&reg, &arm, &circle, &EquilibriumOptions::default()).unwrap();
     assert!(a.constrained);
     assert_eq!(a.equilibria.len(), 4, "{a}");
     assert_eq!(a.index_counts(), vec![2, 2]);
     assert_eq!(a.euler_sum(), Some(0), "χ of a union of circles");
     let alpha = ((0.49f64 - 0.5) / 0.5).acos();
     for e in &a.equilibria {
-        let (x, j) = reg.tool.value_and_jacobian(&e.q);
+        let (x, j) = reg.tool.on(&arm).value_and_jacobian(&e.q);
         assert!((x.norm_squared() - 0.49).abs() < 1e-10, "Ψ = 0");
         let dpsi = j.transpose() * x * 2.0;
         let mu = e.multiplier.unwrap();
-        assert!((reg.potential_differential(&e.q) - dpsi * mu).norm() < 1e-8);
+        assert!((reg.potential_differential(&arm, &e.q) - dpsi * mu).norm() < 1e-8);
         assert!((e.q[1].abs() - alpha).abs() < 1e-8);
         // V along N: q₁ ↦ V(q₁, q₂) with q₂ fixed
         let h = 1e-4;
-        let v = |d: f64| reg.potential(&Vector2::new(e.q[0] + d, e.q[1]));
+        let v = |d: f64| reg.potential(&arm, &Vector2::new(e.q[0] + d, e.q[1]));
         let second = (v(h) - 2.0 * v(0.0) + v(-h)) / (h * h);
         assert!(second.abs() > 1.0);
         let expected = if second > 0.0 {
@@ -280,11 +298,11 @@ fn constrained_equilibria_on_a_centred_circle() {
     assert!(!s.condition_holds);
     assert_eq!(s.violations.len(), 2);
     for q in &s.violations {
-        assert!((reg.tool.value(q) - Vector2::new(0.0, -0.7)).norm() < 1e-8);
+        assert!((reg.tool.on(&arm).value(q) - Vector2::new(0.0, -0.7)).norm() < 1e-8);
     }
     assert!(s.constraint_singular.is_empty());
     assert!(a.hypotheses.regular_value);
-    assert!(a.hypotheses.failures.iter().any(|f| f.contains("(b)")));
+    assert!(a.hypotheses.failures.iter().any(|f| matches!(f, Failure::SurfaceCondition { .. }) && f.to_string().contains("(b)")));
 }
 
 /// The circle about (0, 1) of radius 0.4 through x_d = (0, 0.6). On a circle x − x_d is normal
@@ -294,13 +312,13 @@ fn constrained_equilibria_on_a_centred_circle() {
 /// paper's hypothesis "no singularities" was meant to exclude.
 #[test]
 fn surface_condition_holds_but_singular_points_remain() {
-    let reg = paper_regulator(Vector2::new(0.0, 0.6));
+    let (arm, reg) = paper_regulator(Vector2::new(0.0, 0.6));
     let circle = Sphere::<2>::new(Vector2::new(0.0, 1.0), 0.4).unwrap();
     let opts = EquilibriumOptions::default();
-    let s = surface_condition(&reg.tool, &reg.target, &circle, &opts).unwrap();
+    let s = surface_condition(reg.tool.on(&arm), &reg.target, &circle, &opts).unwrap();
     assert!(s.condition_holds && s.violations.is_empty() && s.target_on_surface);
     assert!(s.surface_reachable);
-    let a = analyze_regulator_constrained(&reg, &circle, &opts).unwrap();
+    let a = analyze_regulator_constrained(&reg, &arm, &circle, &opts).unwrap();
     assert!(a.hypotheses.surface.as_ref().unwrap().condition_holds);
     assert_eq!(a.equilibria.len(), 4, "{a}");
     assert_eq!(a.euler_sum(), Some(0));
@@ -325,21 +343,27 @@ fn surface_condition_holds_but_singular_points_remain() {
     assert_eq!(a.spurious().count(), 2);
     let f = &a.hypotheses.failures;
     assert_eq!(f.len(), 1, "{f:?}");
-    assert!(f[0].contains("2 spurious equilibria") && f[0].contains("singular point"));
+    assert!(
+        matches!(&f[0], Failure::Spurious { constrained: true, points, components: 2 } if points.len() == 2)
+    );
+    assert!(f[0].to_string().contains("2 spurious equilibria"));
+    assert!(a.spurious().all(|e| e.singular), "{a}");
 }
 
 /// The paper's constrained example: the ellipse (x/0.3)² + (y/0.6)² = 1 with x_d = (0, 0.3) is
 /// reported as (c) x_d ∉ S, with Φ(x_d) = (0.3/0.6)² − 1 = −0.75.
 #[test]
 fn papers_ellipse_target_is_off_the_surface() {
-    let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+    let arm = KineticMetric::<2>::new(paper_arm()).unwrap();
+    let tool = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
     let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.3), 40.0, 30.0).unwrap();
     let ellipse = Ellipsoid::<2>::new(Vector2::zeros(), Vector2::new(0.3, 0.6)).unwrap();
-    let a = analyze_regulator_constrained(&reg, &ellipse, &EquilibriumOptions::default()).unwrap();
+    let a = analyze_regulator_constrained(&reg, &arm, &ellipse, &EquilibriumOptions::default())
+        .unwrap();
     let s = a.hypotheses.surface.as_ref().unwrap();
     assert!(!s.target_on_surface);
     assert!((s.target_value + 0.75).abs() < 1e-15);
-    assert!(a.hypotheses.failures.iter().any(|f| f.contains("(c)")));
+    assert!(a.hypotheses.failures.iter().any(|f| matches!(f, Failure::TargetOffSurface { .. }) && f.to_string().contains("(c)")));
     // no equilibrium reaches the target; all lie on the ellipse
     assert!(a.equilibria.iter().all(|e| e.spurious));
     assert!(
@@ -353,28 +377,109 @@ fn papers_ellipse_target_is_off_the_surface() {
 /// A general potential goes through `analyze`, and bad options are typed errors.
 #[test]
 fn analyze_accepts_any_potential_and_rejects_bad_options() {
-    let reg = paper_regulator(Vector2::new(0.3, 0.4));
-    let a = analyze(&reg, &reg.tool, &reg.target, &EquilibriumOptions::default()).unwrap();
+    let (arm, reg) = paper_regulator(Vector2::new(0.3, 0.4));
+    let a = analyze(
+        &reg.potential_on(&arm),
+        reg.tool.on(&arm),
+        &reg.target,
+        &EquilibriumOptions::default(),
+    )
+    .unwrap();
     assert_eq!(a.minima().count(), 2);
     let bad = EquilibriumOptions {
         gradient_tol: 0.0,
         ..Default::default()
     };
-    assert!(analyze_regulator(&reg, &bad).is_err());
+    assert!(analyze_regulator(&reg, &arm, &bad).is_err());
     let bad = EquilibriumOptions {
         starts: Starts::Grid { per_axis: 0 },
         ..Default::default()
     };
-    assert!(analyze_regulator(&reg, &bad).is_err());
+    assert!(analyze_regulator(&reg, &arm, &bad).is_err());
     // an unreachable target: every equilibrium is spurious; the only minimum is the stretched arm
     // pointing at it (the nearest workspace point), with saddles at q₂ = π and the maximum
-    let far = paper_regulator(Vector2::new(2.0, 0.0));
-    let a = analyze_regulator(&far, &EquilibriumOptions::default()).unwrap();
+    let (arm, far) = paper_regulator(Vector2::new(2.0, 0.0));
+    let a = analyze_regulator(&far, &arm, &EquilibriumOptions::default()).unwrap();
     assert!(!a.hypotheses.target_reachable && !a.hypotheses.regular_value);
-    assert!(a.hypotheses.failures[0].contains("not reachable"));
+    assert!(
+        matches!(a.hypotheses.failures[0], Failure::Unreachable { distance, .. } if (distance - 1.0).abs() < 1e-9),
+        "{:?}",
+        a.hypotheses.failures[0]
+    );
+    assert!(
+        a.hypotheses.failures[0]
+            .to_string()
+            .contains("not reachable")
+    );
     assert_eq!(a.index_counts(), vec![1, 2, 1], "{a}");
     assert!(a.equilibria.iter().all(|e| e.spurious && e.singular));
     assert!(torus_distance(&a.equilibria[0].q, &Vector2::zeros()) < 1e-8);
     let nan = Vector2::new(f64::NAN, 0.0);
-    assert!(analyze(&reg, &reg.tool, &nan, &EquilibriumOptions::default()).is_err());
+    assert!(
+        analyze(
+            &reg.potential_on(&arm),
+            reg.tool.on(&arm),
+            &nan,
+            &EquilibriumOptions::default()
+        )
+        .is_err()
+    );
+}
+
+/// The self-motion manifold x⁻¹(x_d) of a redundant planar 3-link arm, by hand: with the first
+/// link at absolute angle φ, links 2-3 must reach x_d − l₁ u(φ), at distance r(φ) with
+/// r² = |x_d|² + l₁² − 2 l₁ |x_d| cos(φ − φ_d). For l = (0.5, 0.4, 0.3) and |x_d| = 1,
+/// r ≤ l₂ + l₃ = 0.7 holds on one arc of φ, with the two elbow branches of links 2-3 meeting at its
+/// ends (r = 0.7, stretched): the fibre is one closed curve. For l = (0.3, 0.5, 0.4) and
+/// |x_d| = 0.15, r ∈ [0.15, 0.45] stays strictly inside [|l₂ − l₃|, l₂ + l₃] = [0.1, 0.9] for
+/// every φ: the two branches never meet, and the fibre is two disjoint closed curves. Without a
+/// posture term the minima of V are these curves; the analysis reports each as one component of
+/// dimension N − D = 1 and Morse–Bott index 0, whatever the number of samples.
+#[test]
+fn self_motion_manifolds_are_reported_as_connected_components() {
+    let opts = EquilibriumOptions {
+        starts: Starts::Grid { per_axis: 6 },
+        ..Default::default()
+    };
+    for (lengths, x_d, expected) in [
+        ([0.5, 0.4, 0.3], Vector2::new(0.8, 0.6), 1),
+        ([0.3, 0.5, 0.4], Vector2::new(0.09, 0.12), 2),
+    ] {
+        let chain = planar_rods(&[1.0, 0.8, 0.6], &lengths).unwrap();
+        let arm = KineticMetric::<3>::new(chain.clone()).unwrap();
+        let tool = Tool::<3, 2>::end_of_planar_arm(&chain).unwrap();
+        let reg = ToolRegulator::new(tool, x_d, 200.0, 30.0).unwrap();
+        let a = analyze_regulator(&reg, &arm, &opts).unwrap();
+        let on_target: Vec<_> = a.components.iter().filter(|c| !c.spurious).collect();
+        assert_eq!(on_target.len(), expected, "{a}");
+        let samples: usize = on_target.iter().map(|c| c.members.len()).sum();
+        assert!(
+            samples > 2 * expected,
+            "each curve is sampled more than once: {a}"
+        );
+        for c in &on_target {
+            assert_eq!((c.dimension, c.morse_index), (1, 0), "{c:?}");
+            assert!(c.value.abs() < 1e-12);
+        }
+        if expected == 2 {
+            // the two curves are the two elbow branches of links 2-3: sin q₃ has one sign on each
+            let sign = |c: &&covariant_control::equilibria::Component| {
+                c.members
+                    .iter()
+                    .map(|&i| a.equilibria[i].q[2].sin().signum())
+                    .collect::<Vec<_>>()
+            };
+            let (s0, s1) = (sign(&on_target[0]), sign(&on_target[1]));
+            assert!(s0.iter().all(|s| *s == s0[0]) && s1.iter().all(|s| *s == s1[0]));
+            assert_ne!(s0[0], s1[0]);
+        }
+        // every member of every component is an equilibrium of the analysis, once
+        let mut all: Vec<usize> = a
+            .components
+            .iter()
+            .flat_map(|c| c.members.clone())
+            .collect();
+        all.sort_unstable();
+        assert_eq!(all, (0..a.equilibria.len()).collect::<Vec<_>>());
+    }
 }

@@ -10,8 +10,8 @@ use covariant_control::{
 };
 use covariant_geom::chart::second_jet;
 use covariant_geom::{LeviCivita, Real, ScalarField};
-use covariant_mechanics::Lagrangian;
-use covariant_mechanics::sample_models::{paper_arm, planar_rods, random_spatial};
+use covariant_mechanics::sample_models::{paper_arm, random_spatial};
+use covariant_mechanics::{KineticMetric, Lagrangian};
 use nalgebra::{Matrix2, SVector, Vector2, Vector3};
 use proptest::prelude::*;
 
@@ -20,7 +20,7 @@ fn arm() -> Lagrangian<2> {
 }
 
 fn tool() -> Tool<2, 2> {
-    Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap()
+    Tool::<2, 2>::end_of_planar_arm(&paper_arm()).unwrap()
 }
 
 /// A joint spring `Σ cᵢ qᵢ²`, an extra potential of the plant (the controllers compensate it).
@@ -130,9 +130,11 @@ proptest! {
         q in proptest::collection::vec(-3.0f64..3.0, 4),
         v in proptest::collection::vec(-2.0f64..2.0, 4),
     ) {
-        let tool = Tool::<4, 3>::new(random_spatial(4, seed), 3, Vector3::new(0.1, 0.2, -0.1)).unwrap();
+        let model = KineticMetric::<4>::new(random_spatial(4, seed)).unwrap();
+        let frame = Tool::<4, 3>::new(model.chain(), 3, Vector3::new(0.1, 0.2, -0.1)).unwrap();
+        let tool = frame.on(&model);
         let surface = Ellipsoid::new(Vector3::new(0.1, 0.0, -0.2), Vector3::new(0.5, 0.7, 0.3)).unwrap();
-        let psi = ToolConstraint { tool: &tool, surface: &surface };
+        let psi = ToolConstraint::new(tool, &surface);
         let (q, v) = (SVector::<f64, 4>::from_vec(q), SVector::<f64, 4>::from_vec(v));
         let jet = psi.jet_from(&tool.jet(&q, &v), &v);
         let (value, jac, hess) = second_jet(&psi, &q);
@@ -146,13 +148,16 @@ proptest! {
         q1 in -3.0f64..3.0, q2 in 0.2f64..2.9, v1 in -2.0f64..2.0, v2 in -2.0f64..2.0,
     ) {
         let (q, v) = (Vector2::new(q1, q2), Vector2::new(v1, v2));
-        let tool = tool();
+        let (sys, frame) = (arm(), tool());
+        let tool = frame.on(sys.metric());
         let ellipse = Ellipsoid::new(Vector2::zeros(), Vector2::new(0.3, 0.6)).unwrap();
-        let psi = ToolConstraint { tool: &tool, surface: &ellipse };
-        let lc = LeviCivita::at(arm().metric(), &q).unwrap();
+        let psi = ToolConstraint::new(tool, &ellipse);
+        let lc = LeviCivita::at(sys.metric(), &q).unwrap();
         let stab = Stabilization { alpha: 2.0, beta: 3.0 };
-        let a = contact_from_jet(&lc, &psi.jet_from(&tool.jet(&q, &v), &v), &v, &stab).unwrap();
-        let b = contact_with(&lc, &psi, &v, &stab).unwrap();
+        // the formulas agree everywhere, on N or not: no drift bound
+        let any = f64::INFINITY;
+        let a = contact_from_jet(&lc, &psi.jet_from(&tool.jet(&q, &v), &v), &v, &stab, any).unwrap();
+        let b = contact_with(&lc, &psi, &v, &stab, any).unwrap();
         prop_assert!((a.lambda - b.lambda).abs() <= 1e-11 * (1.0 + b.lambda.abs()));
         close(a.normal_force.as_slice(), b.normal_force.as_slice(), 1e-11)?;
         close(a.covariant_derivative.as_slice(), b.covariant_derivative.as_slice(), 1e-11)?;
@@ -167,10 +172,6 @@ proptest! {
         let reg = ToolRegulator::new(tool(), Vector2::new(0.1, 0.6), 40.0, 3.0).unwrap().with_posture(posture);
         fast_equals_slow(&reg, &arm(), &q, &v, 1e-11)?;
         fast_equals_slow(&reg, &arm().with_potential(Spring), &q, &v, 1e-11)?;
-        // A tool on a chain with other link lengths than the plant's.
-        let other = Tool::<2, 2>::end_of_planar_arm(planar_rods(&[1.0, 1.0], &[0.6, 0.4]).unwrap()).unwrap();
-        let reg = ToolRegulator::new(other, Vector2::new(0.1, 0.6), 40.0, 3.0).unwrap();
-        fast_equals_slow(&reg, &arm().with_potential(Spring), &q, &v, 1e-11)?;
     }
 
     #[test]
@@ -180,17 +181,14 @@ proptest! {
         let (q, v) = (Vector2::new(q1, q2), Vector2::new(v1, v2));
         let reg = ToolRegulator::new(tool(), Vector2::new(0.0, 0.6), 40.0, 30.0).unwrap();
         let ellipse = Ellipsoid::new(Vector2::zeros(), Vector2::new(0.3, 0.6)).unwrap();
-        let ctrl = ConstrainedRegulator::new(reg, ellipse).with_stabilization(1.0, 2.0).unwrap();
+        // random states are off N: the identity holds for the formula anywhere
+        let ctrl = ConstrainedRegulator::new(reg, ellipse)
+            .with_stabilization(1.0, 2.0)
+            .unwrap()
+            .with_drift_tolerance(f64::INFINITY)
+            .unwrap();
         let sys = arm().with_potential(Spring);
         fast_equals_slow(&ctrl, &sys, &q, &v, 1e-10)?;
-        // A tool on a chain with other link lengths than the plant's: no shared kinematics.
-        let other = Tool::<2, 2>::end_of_planar_arm(planar_rods(&[1.0, 1.0], &[0.6, 0.4]).unwrap()).unwrap();
-        prop_assert!(!other.chain().same_kinematics(sys.chain()));
-        let reg = ToolRegulator::new(other, Vector2::new(0.0, 0.6), 40.0, 30.0).unwrap();
-        let ctrl = ConstrainedRegulator::new(reg, Sphere::new(Vector2::zeros(), 0.7).unwrap());
-        if Controller::acceleration(&ctrl, &sys, &q, &v).is_ok() {
-            fast_equals_slow(&ctrl, &sys, &q, &v, 1e-10)?;
-        }
     }
 }
 

@@ -14,7 +14,7 @@ fn gravity() -> Vector3<f64> {
 
 fn paper_regulator(target: Vector2<f64>, k1: f64, k: f64) -> (Lagrangian<2>, ToolRegulator<2, 2>) {
     let arm = Lagrangian::<2>::new(paper_arm(), gravity()).unwrap();
-    let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+    let tool = Tool::<2, 2>::end_of_planar_arm(&paper_arm()).unwrap();
     (arm, ToolRegulator::new(tool, target, k1, k).unwrap())
 }
 
@@ -25,7 +25,9 @@ proptest! {
     /// form l₁ l₂ |sin(θ₂ − θ₁)| in absolute angles (the paper's |det Dx|).
     #[test]
     fn tool_jacobian_and_manipulability(q1 in -3.1f64..3.1, q2 in -3.1f64..3.1) {
-        let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+        let arm = covariant_mechanics::KineticMetric::<2>::new(paper_arm()).unwrap();
+        let frame = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
+        let tool = frame.on(&arm);
         let q = Vector2::new(q1, q2);
         let (x, j) = tool.value_and_jacobian(&q);
         let (x_ad, j_ad) = tool.jacobian(&q);
@@ -88,7 +90,7 @@ fn simulation_1_converges_with_the_energy_identity() {
         );
     }
     let (_, q, v) = traj.last();
-    assert!((reg.tool.value(&q) - reg.target).norm() < 1e-4);
+    assert!((reg.tool.on(arm.metric()).value(&q) - reg.target).norm() < 1e-4);
     assert!(v.norm() < 1e-3);
 }
 
@@ -100,8 +102,8 @@ fn simulation_1_converges_with_the_energy_identity() {
 fn simulation_2_as_printed_starts_on_a_spurious_equilibrium() {
     let (arm, reg) = paper_regulator(Vector2::new(-0.6, 0.0), 200.0, 30.0);
     let q0 = Vector2::zeros();
-    assert!(reg.tool.is_singular(&q0, 1e-12));
-    assert!(reg.potential_differential(&q0).norm() < 1e-12);
+    assert!(reg.tool.on(arm.metric()).is_singular(&q0, 1e-12));
+    assert!(reg.potential_differential(arm.metric(), &q0).norm() < 1e-12);
     let a0 = arm
         .forward_dynamics(
             &q0,
@@ -110,7 +112,7 @@ fn simulation_2_as_printed_starts_on_a_spurious_equilibrium() {
         )
         .unwrap();
     assert!(a0.norm() < 1e-12);
-    assert!((reg.tool.value(&q0) - reg.target).norm() > 1.5);
+    assert!((reg.tool.on(arm.metric()).value(&q0) - reg.target).norm() > 1.5);
     // A tiny perturbation leaves it (it is unstable) and reaches the target.
     let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v));
     let traj = integrate(
@@ -125,7 +127,7 @@ fn simulation_2_as_printed_starts_on_a_spurious_equilibrium() {
     )
     .unwrap();
     let (_, q, _) = traj.last();
-    assert!((reg.tool.value(&q) - reg.target).norm() < 1e-3);
+    assert!((reg.tool.on(arm.metric()).value(&q) - reg.target).norm() < 1e-3);
 }
 
 /// A redundant planar three-link arm reaches a target (the tool has 2 coordinates, the arm 3
@@ -134,7 +136,7 @@ fn simulation_2_as_printed_starts_on_a_spurious_equilibrium() {
 fn redundant_three_link_arm_reaches_a_target() {
     let chain = planar_rods(&[1.0, 0.8, 0.6], &[0.5, 0.4, 0.3]).unwrap();
     let arm = Lagrangian::<3>::new(chain.clone(), gravity()).unwrap();
-    let tool = Tool::<3, 2>::end_of_planar_arm(chain).unwrap();
+    let tool = Tool::<3, 2>::end_of_planar_arm(&chain).unwrap();
     let reg = ToolRegulator::new(tool, Vector2::new(-0.3, 0.7), 100.0, 20.0).unwrap();
     let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v));
     let q0 = SVector::<f64, 3>::new(0.2, 0.3, -0.4);
@@ -157,7 +159,7 @@ fn redundant_three_link_arm_reaches_a_target() {
         .collect();
     assert!(energy.windows(2).all(|w| w[1] <= w[0] + 1e-9));
     let (_, q, _) = traj.last();
-    assert!((reg.tool.value(&q) - reg.target).norm() < 1e-3);
+    assert!((reg.tool.on(arm.metric()).value(&q) - reg.target).norm() < 1e-3);
 }
 
 /// The acceleration form u = grad U − k v − grad V and the torque form τ = G u agree.
@@ -175,12 +177,15 @@ fn acceleration_and_torque_forms_agree() {
 fn spatial_chain_from_urdf_reaches_a_3d_target() {
     use covariant_control::{SimOptions, simulate};
     use covariant_mechanics::urdf::chain_from_urdf_str;
-    let chain = chain_from_urdf_str(include_str!("../../../mechanics/tests/data/pinocchio/spatial6.urdf")).unwrap();
+    let chain = chain_from_urdf_str(include_str!(
+        "../../../mechanics/tests/data/pinocchio/spatial6.urdf"
+    ))
+    .unwrap();
     let arm = Lagrangian::<6>::new(chain.clone(), Vector3::new(0.0, 0.0, -9.81)).unwrap();
-    let tool = Tool::<6, 3>::new(chain, 5, Vector3::new(0.0, 0.0, 0.05)).unwrap();
+    let tool = Tool::<6, 3>::new(&chain, 5, Vector3::new(0.0, 0.0, 0.05)).unwrap();
     let q0 = SVector::<f64, 6>::from_column_slice(&[0.1, -0.4, 0.5, 0.2, -0.3, 0.1]);
     let q1 = SVector::<f64, 6>::from_column_slice(&[0.6, 0.1, -0.2, 0.5, 0.3, -0.4]);
-    let target = tool.value(&q1);
+    let target = tool.on(arm.metric()).value(&q1);
     let reg = ToolRegulator::new(tool, target, 200.0, 10.0).unwrap();
     let sim = simulate(
         &arm,
@@ -197,5 +202,38 @@ fn spatial_chain_from_urdf_reaches_a_3d_target() {
         "final error {}",
         sim.final_error()
     );
-    assert!(sim.final_error() < 1e-3 * (reg.tool.value(&q0) - target).norm());
+    assert!(sim.final_error() < 1e-3 * (reg.tool.on(arm.metric()).value(&q0) - target).norm());
+}
+
+/// A tool is a frame of the model: a link index past the chain, a chain of the wrong size, or an
+/// unknown link name are typed errors that say what was wrong.
+#[test]
+fn tool_frames_are_checked_against_the_chain() {
+    use covariant_control::ControlError;
+    use covariant_mechanics::MechanicsError;
+    let chain = paper_arm();
+    let e = Tool::<2, 2>::new(&chain, 3, Vector3::zeros()).unwrap_err();
+    assert_eq!(
+        e,
+        ControlError::Mechanics(MechanicsError::LinkIndexOutOfRange { index: 3, links: 2 })
+    );
+    assert_eq!(
+        e.to_string(),
+        "link index 3 is out of range: the chain has 2 links (indices 0 to 1)"
+    );
+    assert!(matches!(
+        Tool::<3, 2>::new(&chain, 0, Vector3::zeros()),
+        Err(ControlError::Mechanics(MechanicsError::Dimension {
+            expected: 3,
+            found: 2,
+            ..
+        }))
+    ));
+    let name = chain.links()[1].name.clone();
+    let at = Tool::<2, 2>::at_link(&chain, &name, Vector3::new(0.5, 0.0, 0.0)).unwrap();
+    assert_eq!(at, Tool::<2, 2>::end_of_planar_arm(&chain).unwrap());
+    assert!(matches!(
+        Tool::<2, 2>::at_link(&chain, "nowhere", Vector3::zeros()),
+        Err(ControlError::Mechanics(MechanicsError::UnknownLink(_)))
+    ));
 }

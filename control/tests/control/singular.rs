@@ -9,13 +9,16 @@ use covariant_control::singular::{
 use covariant_geom::SmoothMap;
 use covariant_geom::chart::wrap_angle;
 use covariant_mechanics::sample_models::{paper_arm, planar_rods};
-use covariant_mechanics::{AbsoluteFromRelative, Joint, JointKind, RigidBody};
+use covariant_mechanics::{AbsoluteFromRelative, Joint, JointKind, KineticMetric, RigidBody};
 use nalgebra::{Matrix3, SVector, Vector2, Vector3};
 use proptest::prelude::*;
 use std::f64::consts::PI;
 
-fn two_link(l1: f64, l2: f64) -> Tool<2, 2> {
-    Tool::<2, 2>::end_of_planar_arm(planar_rods(&[1.0, 1.0], &[l1, l2]).unwrap()).unwrap()
+/// The two-link arm with rods of lengths `l1`, `l2` and unit masses, and its end point.
+fn two_link(l1: f64, l2: f64) -> (KineticMetric<2>, Tool<2, 2>) {
+    let arm = KineticMetric::new(planar_rods(&[1.0, 1.0], &[l1, l2]).unwrap()).unwrap();
+    let tool = Tool::end_of_planar_arm(arm.chain()).unwrap();
+    (arm, tool)
 }
 
 /// The tool of the two-link arm in closed form (the paper's x(θ) in absolute angles).
@@ -63,7 +66,8 @@ proptest! {
         let (inner, outer) = ((l1 - l2).abs(), l1 + l2);
         let r = inner + s * (outer - inner);
         let x_d = Vector2::new(r * phi.cos(), r * phi.sin());
-        let tool = two_link(l1, l2);
+        let (arm, frame) = two_link(l1, l2);
+        let tool = frame.on(&arm);
         let pre = two_link_preimage(l1, l2, &x_d).unwrap();
         prop_assert_eq!(pre.len(), 2);
         for q in &pre {
@@ -88,7 +92,8 @@ proptest! {
         let e = two_link_preimage(l1, l2, &x_d).unwrap_err();
         prop_assert!(is_outside_error(&e), "{e}");
         let opts = PreimageOptions { starts: Starts::Kronecker { count: 16 }, ..Default::default() };
-        let e = preimage(&two_link(l1, l2), &x_d, &opts).unwrap_err();
+        let (arm, tool) = two_link(l1, l2);
+        let e = preimage(tool.on(&arm), &x_d, &opts).unwrap_err();
         prop_assert!(is_outside_error(&e), "{e}");
     }
 
@@ -102,11 +107,12 @@ proptest! {
         let x_d = Vector2::new(r * phi.cos(), r * phi.sin());
         let exact = two_link_preimage(l1, l2, &x_d).unwrap();
         let opts = PreimageOptions { starts: Starts::Kronecker { count: 32 }, ..Default::default() };
-        let found = preimage(&two_link(l1, l2), &x_d, &opts).unwrap();
+        let (arm, tool) = two_link(l1, l2);
+        let found = preimage(tool.on(&arm), &x_d, &opts).unwrap();
         prop_assert!(!found.continuous);
         prop_assert!(same_points(&found.points, &exact, 1e-8), "{:?} vs {:?}", found.points, exact);
         prop_assert!(found.residuals.iter().all(|r| *r <= 1e-10));
-        let reg = is_regular_value(&two_link(l1, l2), &x_d, &opts).unwrap();
+        let reg = is_regular_value(tool.on(&arm), &x_d, &opts).unwrap();
         prop_assert!(reg.regular && reg.singular_points.is_empty());
     }
 
@@ -114,7 +120,9 @@ proptest! {
     /// relative angles, is exactly where the tool is singular (manipulability l₁ l₂ |sin q₂| = 0).
     #[test]
     fn singular_points_are_the_papers_set(q1 in -PI..PI, q2 in -PI..PI, fold in proptest::bool::ANY) {
-        let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+        let arm = KineticMetric::<2>::new(paper_arm().clone()).unwrap();
+    let frame = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
+    let tool = frame.on(&arm);
         let generic = Vector2::new(q1, q2);
         prop_assume!(q2.sin().abs() > 1e-3);
         prop_assert!(!tool.is_singular(&generic, 1e-6));
@@ -138,7 +146,8 @@ proptest! {
 #[test]
 fn boundary_circles_are_singular_values() {
     for (l1, l2) in [(0.5, 0.5), (0.6, 0.4), (0.3, 0.7)] {
-        let tool = two_link(l1, l2);
+        let (arm, frame) = two_link(l1, l2);
+        let tool = frame.on(&arm);
         let mut radii = vec![(l1 + l2, 0.0, ((l1 + l2) * (l1 + l2) + l2 * l2).sqrt())];
         if (l1 - l2).abs() > 0.0 {
             let inner = (l1 - l2) * (l1 - l2);
@@ -156,7 +165,7 @@ fn boundary_circles_are_singular_values() {
                 assert!((s[0] - sigma).abs() < 1e-12, "{s:?} vs {sigma}");
                 // σ₂ is the square root of an eigenvalue of J Jᵀ that is a rounding error
                 assert!(s[1] < 1e-7, "{s:?}");
-                let reg = is_regular_value(&tool, &x_d, &PreimageOptions::default()).unwrap();
+                let reg = is_regular_value(tool, &x_d, &PreimageOptions::default()).unwrap();
                 assert!(!reg.regular);
                 assert_eq!(reg.preimage.points.len(), 1);
                 assert!(same_points(&reg.singular_points, &pre, 1e-6));
@@ -171,12 +180,14 @@ fn boundary_circles_are_singular_values() {
 fn origin_of_the_equal_arm_has_a_circle_of_preimages() {
     let e = two_link_preimage(0.5, 0.5, &Vector2::zeros()).unwrap_err();
     assert!(is_target_error(&e));
-    let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+    let arm = KineticMetric::<2>::new(paper_arm().clone()).unwrap();
+    let frame = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
+    let tool = frame.on(&arm);
     let opts = PreimageOptions {
         starts: Starts::Grid { per_axis: 4 },
         ..Default::default()
     };
-    let reg = is_regular_value(&tool, &Vector2::zeros(), &opts).unwrap();
+    let reg = is_regular_value(tool, &Vector2::zeros(), &opts).unwrap();
     assert!(reg.preimage.points.len() >= 3);
     assert!(!reg.regular);
     assert_eq!(reg.singular_points.len(), reg.preimage.points.len());
@@ -189,13 +200,15 @@ fn origin_of_the_equal_arm_has_a_circle_of_preimages() {
 #[test]
 fn redundant_preimage_is_sampled() {
     let chain = planar_rods(&[1.0, 0.8, 0.6], &[0.5, 0.4, 0.3]).unwrap();
-    let tool = Tool::<3, 2>::end_of_planar_arm(chain).unwrap();
+    let arm = KineticMetric::<3>::new(chain.clone()).unwrap();
+    let frame = Tool::<3, 2>::end_of_planar_arm(arm.chain()).unwrap();
+    let tool = frame.on(&arm);
     let x_d = Vector2::new(0.8, 0.6);
     let opts = PreimageOptions {
         starts: Starts::Kronecker { count: 16 },
         ..Default::default()
     };
-    let pre = preimage(&tool, &x_d, &opts).unwrap();
+    let pre = preimage(tool, &x_d, &opts).unwrap();
     assert!(pre.continuous);
     assert!(pre.points.len() > 2);
     for q in &pre.points {
@@ -209,17 +222,19 @@ fn invalid_inputs_are_errors() {
     assert!(two_link_preimage(0.0, 0.5, &Vector2::new(0.3, 0.0)).is_err());
     assert!(two_link_preimage(0.5, f64::NAN, &Vector2::new(0.3, 0.0)).is_err());
     assert!(two_link_preimage(0.5, 0.5, &Vector2::new(f64::INFINITY, 0.0)).is_err());
-    let tool = Tool::<2, 2>::end_of_planar_arm(paper_arm()).unwrap();
+    let arm = KineticMetric::<2>::new(paper_arm().clone()).unwrap();
+    let frame = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
+    let tool = frame.on(&arm);
     let no_starts = PreimageOptions {
         starts: Starts::Kronecker { count: 0 },
         ..Default::default()
     };
-    assert!(preimage(&tool, &Vector2::new(0.3, 0.2), &no_starts).is_err());
+    assert!(preimage(tool, &Vector2::new(0.3, 0.2), &no_starts).is_err());
     let bad_tol = PreimageOptions {
         tol: -1.0,
         ..Default::default()
     };
-    assert!(preimage(&tool, &Vector2::new(0.3, 0.2), &bad_tol).is_err());
+    assert!(preimage(tool, &Vector2::new(0.3, 0.2), &bad_tol).is_err());
     let mut chain = paper_arm();
     let slider = Joint::new(
         "slider",
@@ -230,8 +245,10 @@ fn invalid_inputs_are_errors() {
     )
     .unwrap();
     chain.push("link3", slider, RigidBody::rod("link3", 1.0, 0.2).unwrap());
-    let tool = Tool::<3, 2>::end_of_planar_arm(chain).unwrap();
-    let e = preimage(&tool, &Vector2::new(0.3, 0.2), &PreimageOptions::default()).unwrap_err();
+    let arm = KineticMetric::<3>::new(chain.clone()).unwrap();
+    let frame = Tool::<3, 2>::end_of_planar_arm(arm.chain()).unwrap();
+    let tool = frame.on(&arm);
+    let e = preimage(tool, &Vector2::new(0.3, 0.2), &PreimageOptions::default()).unwrap_err();
     assert!(matches!(
         e,
         ControlError::InvalidParameter { name: "chain", .. }

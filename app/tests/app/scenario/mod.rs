@@ -1,9 +1,9 @@
 //! Scenario files and `summary.json` against the control layer's own results.
 
+use covariant_app::scenario::{PAPER_SCENARIOS, Scenario, ScenarioError, basins, run};
 use covariant_control::{SimOptions, Tool, ToolRegulator, simulate};
 use covariant_mechanics::Lagrangian;
 use covariant_mechanics::sample_models::paper_arm;
-use covariant_app::scenario::{PAPER_SCENARIOS, Scenario, ScenarioError, basins, run};
 use nalgebra::{Vector2, Vector3};
 
 fn paper(name: &str) -> Scenario {
@@ -35,7 +35,7 @@ fn summary_of_simulation_1_matches_the_control_layer() {
     let report = run(&paper("simulation-1")).unwrap();
     let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
     let reg = ToolRegulator::new(
-        Tool::end_of_planar_arm(paper_arm()).unwrap(),
+        Tool::end_of_planar_arm(&paper_arm()).unwrap(),
         Vector2::new(0.0, 0.6),
         200.0,
         30.0,

@@ -9,7 +9,7 @@ use crate::regulator::ToolRegulator;
 use crate::surface::{Plane, Surface, ToolConstraint};
 use covariant_geom::integrate::{self, IntegrateError, Method, Projection, SecondOrderSystem};
 use covariant_geom::{GeomError, LevelSet, Metric, ScalarField, SmoothMap};
-use covariant_mechanics::Lagrangian;
+use covariant_mechanics::{KineticMetric, Lagrangian};
 use nalgebra::SVector;
 use std::io::Write;
 
@@ -51,7 +51,11 @@ pub trait Controller<const N: usize, const D: usize> {
     fn regulator(&self) -> &ToolRegulator<N, D>;
 
     /// The configuration constraint `Ψ`, if the tool is constrained to a surface.
-    fn constraint(&self) -> Option<ToolConstraint<'_, N, D, Self::Surface>> {
+    fn constraint<'a>(
+        &'a self,
+        model: &'a KineticMetric<N>,
+    ) -> Option<ToolConstraint<'a, N, D, Self::Surface>> {
+        let _ = model;
         None
     }
 }
@@ -77,7 +81,7 @@ impl<const N: usize, const D: usize> Controller<N, D> for ToolRegulator<N, D> {
         // The fused fixed-size dynamics kernel (planar when the chain is) and the tool's own
         // kinematics measured faster than sharing one general kinematics pass.
         let (m, cv) = system.mass_factor_and_coriolis(q, v)?;
-        let dv = self.potential_differential(q);
+        let dv = self.potential_differential(system.metric(), q);
         Ok(-(v * self.k) - m.solve(&(cv + dv)))
     }
     fn regulator(&self) -> &ToolRegulator<N, D> {
@@ -114,8 +118,11 @@ impl<const N: usize, const D: usize, S: Surface<D>> Controller<N, D>
     fn regulator(&self) -> &ToolRegulator<N, D> {
         &self.regulator
     }
-    fn constraint(&self) -> Option<ToolConstraint<'_, N, D, S>> {
-        Some(ConstrainedRegulator::constraint(self))
+    fn constraint<'a>(
+        &'a self,
+        model: &'a KineticMetric<N>,
+    ) -> Option<ToolConstraint<'a, N, D, S>> {
+        Some(ConstrainedRegulator::constraint(self, model))
     }
 }
 
@@ -303,7 +310,7 @@ where
             reason: "not finite".into(),
         });
     }
-    let constraint = controller.constraint();
+    let constraint = controller.constraint(system.metric());
     let level_set = constraint
         .as_ref()
         .map(|c| LevelSet::new(system.metric(), c));
@@ -348,12 +355,12 @@ where
         let (q, v) = (traj.q[i], traj.v[i]);
         let tau = controller.torque(system, &q, &v)?;
         let u = system.sharp(&q, &(tau - system.gravity_torque(&q)))?;
-        let potential = reg.potential(&q);
+        let potential = reg.potential(system.metric(), &q);
         samples.push(Sample {
             t: traj.t[i],
             q,
             v,
-            tool: reg.tool.value(&q),
+            tool: reg.tool.on(system.metric()).value(&q),
             potential,
             energy: system.kinetic_energy(&q, &v) + potential,
             psi: constraint.as_ref().map_or(0.0, |c| c.value(&q)[0]),
