@@ -9,7 +9,7 @@ use crate::body::RigidBody;
 use crate::error::MechanicsError;
 use crate::joint::{Joint, JointKind};
 use crate::planar::Planar;
-use crate::spatial::{Force, Motion, SpatialInertia};
+use crate::spatial::{Force, Motion, SpatialInertia, aligning_rotation};
 use covariant_geom::Real;
 use nalgebra::{Matrix3, Vector3};
 
@@ -94,17 +94,6 @@ struct LinkConst {
     /// Its lower Cholesky factor `L` (`L Lᵀ = Uₖᵀ I Uₖ`), if the tensor is positive definite
     /// (as [`RigidBody::new`] ensures): `G I Gᵀ = (G L)(G L)ᵀ` is then cheaper to form.
     inertia_factor: Option<Matrix3<f64>>,
-}
-
-/// A rotation `U` with third column the unit vector `a` (`U e_z = a`), the identity for
-/// `a = e_z` (Duff et al., "Building an orthonormal basis, revisited", 2017).
-pub(crate) fn aligning_rotation(a: &Vector3<f64>) -> Matrix3<f64> {
-    let sign = 1f64.copysign(a[2]);
-    let p = -1.0 / (sign + a[2]);
-    let b = a[0] * a[1] * p;
-    let x = Vector3::new(1.0 + sign * a[0] * a[0] * p, sign * b, -sign * a[0]);
-    let y = Vector3::new(b, sign + a[1] * a[1] * p, -a[1]);
-    Matrix3::from_columns(&[x, y, *a])
 }
 
 /// The lower Cholesky factor of a symmetric positive-definite `3 × 3` matrix, or `None`.
@@ -550,7 +539,7 @@ impl Chain {
             joint,
             body,
         });
-        self.planar = Planar::detect(&self.links);
+        self.planar = Planar::detect(self.links.iter().map(|l| (&l.joint, &l.body)));
         self
     }
 

@@ -15,8 +15,10 @@
 //! plane axes), so that `world_from_linkₖ Bₖ = B₀ Rz(θₖ)` with `θₖ = Σ_{revolute i ≤ k} sᵢ qᵢ`
 //! (`sᵢ = ±1` the direction of axis `i` along `n`): no constant angle offsets remain.
 
-use crate::chain::{Link, aligning_rotation};
+use crate::body::RigidBody;
+use crate::joint::Joint;
 use crate::joint::JointKind;
+use crate::spatial::aligning_rotation;
 use covariant_geom::Real;
 use nalgebra::{Matrix3, Vector3};
 
@@ -93,15 +95,18 @@ impl Planar {
     /// The planar structure of a chain, or `None` if its motion is not planar (or it has no
     /// revolute joint, which would leave the plane undetermined). The normal `n` is the world
     /// axis of the first revolute joint at `q = 0`.
-    pub(crate) fn detect(links: &[Link]) -> Option<Planar> {
+    pub(crate) fn detect<'a, I>(links: I) -> Option<Planar>
+    where
+        I: Iterator<Item = (&'a Joint, &'a RigidBody)> + Clone,
+    {
         // Prismatic joints do not rotate, so the frames before the first revolute joint have
         // their `q = 0` orientation at every `q`.
         let mut r = Matrix3::<f64>::identity();
         let mut normal = None;
-        for l in links {
-            let rj = r * l.joint.rotation;
-            if l.joint.kind == JointKind::Revolute {
-                normal = Some((rj * l.joint.axis).normalize());
+        for (joint, _) in links.clone() {
+            let rj = r * joint.rotation;
+            if joint.kind == JointKind::Revolute {
+                normal = Some((rj * joint.axis).normalize());
                 break;
             }
             r = rj;
@@ -109,14 +114,14 @@ impl Planar {
         let axes = aligning_rotation(&normal?);
         // The plane axes in the parent link's frame.
         let mut b = axes;
-        let mut out = Vec::with_capacity(links.len());
-        for l in links {
-            let t = b.transpose() * l.joint.translation;
+        let mut out = Vec::new();
+        for (joint, body) in links {
+            let t = b.transpose() * joint.translation;
             // The plane axes in the joint frame, which is the link frame at `q = 0` and, since
             // the joint moves along or about them, carries the same plane axes at every `q`.
-            let bk = l.joint.rotation.transpose() * b;
-            let a = bk.transpose() * l.joint.axis;
-            let joint = match l.joint.kind {
+            let bk = joint.rotation.transpose() * b;
+            let a = bk.transpose() * joint.axis;
+            let planar_joint = match joint.kind {
                 JointKind::Revolute => {
                     if a[0].abs() > AXIS_TOL || a[1].abs() > AXIS_TOL {
                         return None;
@@ -131,15 +136,15 @@ impl Planar {
                     PlanarJoint::Prismatic([d[0], d[1]])
                 }
             };
-            let c = bk.transpose() * l.body.com;
+            let c = bk.transpose() * body.com;
             let nk = bk.column(2).into_owned();
             out.push(PlanarLink {
-                joint,
+                joint: planar_joint,
                 translation: [t[0], t[1]],
-                mass: l.body.mass,
+                mass: body.mass,
                 suffix_mass: 0.0,
                 com: [c[0], c[1]],
-                inertia: nk.dot(&(l.body.inertia * nk)),
+                inertia: nk.dot(&(body.inertia * nk)),
             });
             b = bk;
         }

@@ -170,3 +170,14 @@ pub fn rpy(roll: f64, pitch: f64, yaw: f64) -> Matrix3<f64> {
     let rz = Matrix3::new(cy, -sy, 0.0, sy, cy, 0.0, 0.0, 0.0, 1.0);
     rz * ry * rx
 }
+
+/// A rotation `U` with third column the unit vector `a` (`U e_z = a`), the identity for
+/// `a = e_z` (Duff et al., "Building an orthonormal basis, revisited", 2017).
+pub(crate) fn aligning_rotation(a: &Vector3<f64>) -> Matrix3<f64> {
+    let sign = 1f64.copysign(a[2]);
+    let p = -1.0 / (sign + a[2]);
+    let b = a[0] * a[1] * p;
+    let x = Vector3::new(1.0 + sign * a[0] * a[0] * p, sign * b, -sign * a[0]);
+    let y = Vector3::new(b, sign + a[1] * a[1] * p, -a[1]);
+    Matrix3::from_columns(&[x, y, *a])
+}
