@@ -9,7 +9,7 @@
 use crate::chart::{ScalarField, SmoothMap};
 use crate::connection::LeviCivita;
 use crate::error::GeomError;
-use crate::metric::Metric;
+use crate::metric::{Metric, check_metric_factor};
 use crate::scalar::{Real, cholesky, cholesky_solve, seeded, split_gradient};
 use nalgebra::{SMatrix, SVector};
 
@@ -29,7 +29,8 @@ use nalgebra::{SMatrix, SVector};
 /// ```
 ///
 /// # Errors
-/// If the metric is not positive definite or not finite at `q`.
+/// If the metric is not a valid metric of its declared signature at `q` (not finite, degenerate,
+/// or of another signature).
 pub fn gradient<G, F, const N: usize>(
     metric: &G,
     f: &F,
@@ -39,16 +40,17 @@ where
     G: Metric<N> + ?Sized,
     F: ScalarField<N> + ?Sized,
 {
-    let (_, l) = metric.factor(q)?;
+    let factor = check_metric_factor(&metric.matrix(q), q, G::SIGNATURE)?;
     let (_, df) = f.differential(q);
-    Ok(cholesky_solve(&l, &df))
+    Ok(factor.solve(&df))
 }
 
 /// The covariant Hessian `(Hess f)ᵢⱼ = ∂ᵢ∂ⱼ f − Γᵏᵢⱼ ∂ₖ f`, a symmetric matrix whose
 /// quadratic form is `Hess f(X, X)`. At a critical point it equals the coordinate Hessian.
 ///
 /// # Errors
-/// If the metric is not positive definite or not finite at `q`.
+/// If the metric is not a valid metric of its declared signature at `q` (not finite, degenerate,
+/// or of another signature).
 pub fn hessian<G, F, const N: usize>(
     metric: &G,
     f: &F,
@@ -74,20 +76,22 @@ where
 /// The paper writes it `g♯` (Section 3: the real control `u ∈ T*M` acts by `ũ = g♯(u)`).
 ///
 /// # Errors
-/// If the metric is not positive definite or not finite at `q`.
+/// If the metric is not a valid metric of its declared signature at `q` (not finite, degenerate,
+/// or of another signature).
 pub fn sharp<G: Metric<N> + ?Sized, const N: usize>(
     metric: &G,
     q: &SVector<f64, N>,
     omega: &SVector<f64, N>,
 ) -> Result<SVector<f64, N>, GeomError> {
-    let (_, l) = metric.factor(q)?;
-    Ok(cholesky_solve(&l, omega))
+    let factor = check_metric_factor(&metric.matrix(q), q, G::SIGNATURE)?;
+    Ok(factor.solve(omega))
 }
 
 /// The flat map `v ↦ G(q) v`: the covector of a vector.
 ///
 /// # Errors
-/// If the metric is not positive definite or not finite at `q`.
+/// If the metric is not a valid metric of its declared signature at `q` (not finite, degenerate,
+/// or of another signature).
 pub fn flat<G: Metric<N> + ?Sized, const N: usize>(
     metric: &G,
     q: &SVector<f64, N>,
@@ -100,7 +104,8 @@ pub fn flat<G: Metric<N> + ?Sized, const N: usize>(
 /// (so it can be differentiated, e.g. `D_v grad_g Ψ` for the contact force of Theorem 3.3).
 ///
 /// The inner differential is taken by nested dual numbers and `G⁻¹` applied by a generic
-/// Cholesky solve. A non-positive pivot yields non-finite values (NaN), which
+/// Cholesky solve, so it is for Riemannian metrics only. A non-positive pivot (including any
+/// metric with negative directions) yields non-finite values (NaN), which
 /// [`gradient`] and the checked callers turn into typed errors.
 #[derive(Clone, Copy, Debug)]
 pub struct GradientField<'a, G: ?Sized, F: ?Sized> {

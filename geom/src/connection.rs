@@ -20,11 +20,13 @@
 
 use crate::chart::SmoothMap;
 use crate::error::GeomError;
-use crate::integrate::{self, IntegrateError, Method, SecondOrderSystem, Trajectory};
-use crate::metric::{Metric, check_spd_factor};
-use crate::scalar::{SpdFactor, all_finite_fold, directional};
+use crate::integrate::{self, IntegrateError, Method, Projection, SecondOrderSystem, Trajectory};
+pub use crate::metric::metric_partials;
+use crate::metric::{
+    CausalCharacter, Metric, Signature, check_jet, gamma_lowered, gamma_vv_lowered,
+};
+use crate::scalar::{MetricFactor, all_finite_fold};
 use nalgebra::{SMatrix, SVector};
-use num_dual::Dual64;
 
 /// The Christoffel symbols at a point, both kinds.
 #[derive(Clone, Debug, PartialEq)]
@@ -51,18 +53,49 @@ impl<const N: usize> Christoffel<N> {
     }
 }
 
-/// The error of a non-finite metric derivative at `q` (out of line: `LeviCivita::at` is hot).
-#[cold]
-#[inline(never)]
-fn non_finite_derivative(q: &[f64]) -> GeomError {
-    GeomError::NonFinite {
-        what: "metric derivative",
-        q: q.to_vec(),
+impl<const N: usize> approx::AbsDiffEq for Christoffel<N> {
+    type Epsilon = f64;
+    fn default_epsilon() -> f64 {
+        f64::EPSILON
+    }
+    /// Entry-wise on both kinds.
+    fn abs_diff_eq(&self, other: &Self, epsilon: f64) -> bool {
+        self.first
+            .iter()
+            .zip(other.first.iter())
+            .chain(self.second.iter().zip(other.second.iter()))
+            .all(|(a, b)| a.abs_diff_eq(b, epsilon))
+    }
+}
+
+impl<const N: usize> approx::RelativeEq for Christoffel<N> {
+    fn default_max_relative() -> f64 {
+        f64::EPSILON
+    }
+    fn relative_eq(&self, other: &Self, epsilon: f64, max_relative: f64) -> bool {
+        self.first
+            .iter()
+            .zip(other.first.iter())
+            .chain(self.second.iter().zip(other.second.iter()))
+            .all(|(a, b)| a.relative_eq(b, epsilon, max_relative))
+    }
+}
+
+impl<const N: usize> approx::UlpsEq for Christoffel<N> {
+    fn default_max_ulps() -> u32 {
+        4
+    }
+    fn ulps_eq(&self, other: &Self, epsilon: f64, max_ulps: u32) -> bool {
+        self.first
+            .iter()
+            .zip(other.first.iter())
+            .chain(self.second.iter().zip(other.second.iter()))
+            .all(|(a, b)| a.ulps_eq(b, epsilon, max_ulps))
     }
 }
 
 /// The Levi-Civita connection of a metric at one point `q`: the metric matrix, its coordinate
-/// partial derivatives and its Cholesky factor.
+/// partial derivatives and its factorization (of any signature: see [`Metric::SIGNATURE`]).
 ///
 /// # Example
 /// ```
@@ -80,49 +113,28 @@ pub struct LeviCivita<const N: usize> {
     q: SVector<f64, N>,
     g: SMatrix<f64, N, N>,
     dg: [SMatrix<f64, N, N>; N],
-    factor: SpdFactor<N>,
-}
-
-/// `G(q)` and its partials `∂ₗG(q)` by `N` directional passes of first-order duals (the
-/// default of [`Metric::partials`]).
-///
-/// One pass of `N`-dimensional duals (`DualSVec`) evaluates each elementary function once, but
-/// measured on the two-link arm it is slower than `N` passes of `Dual64`: its derivative is an
-/// optional vector, and the branches and copies cost more than the repeated `sin`/`cos`.
-#[inline]
-pub fn metric_partials<G: Metric<N> + ?Sized, const N: usize>(
-    metric: &G,
-    q: &SVector<f64, N>,
-) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
-    let mut g = SMatrix::zeros();
-    let mut dg = [SMatrix::zeros(); N];
-    for (l, dgl) in dg.iter_mut().enumerate() {
-        let e = SVector::<f64, N>::from_fn(|i, _| if i == l { 1.0 } else { 0.0 });
-        let m = metric.matrix(&directional(q, &e));
-        g = m.map(|d: Dual64| d.re);
-        *dgl = m.map(|d: Dual64| d.eps);
-    }
-    if N == 0 {
-        g = metric.matrix(q);
-    }
-    (g, dg)
+    factor: MetricFactor<N>,
 }
 
 impl<const N: usize> LeviCivita<N> {
     /// Evaluates the metric and its first derivatives at `q` and factors it.
     ///
     /// # Errors
-    /// [`GeomError::NotPositiveDefinite`] or [`GeomError::NonFinite`] naming `q` if the metric is
-    /// not a valid metric there.
+    /// [`GeomError::NotPositiveDefinite`] (Riemannian), [`GeomError::Degenerate`] or
+    /// [`GeomError::WrongSignature`] (other signatures) or [`GeomError::NonFinite`], naming `q`,
+    /// if the metric is not a valid metric of its declared signature there.
     #[inline]
     pub fn at<G: Metric<N> + ?Sized>(metric: &G, q: &SVector<f64, N>) -> Result<Self, GeomError> {
         let (g, dg) = metric.partials(q);
-        Self::from_partials(q, g, dg)
+        Self::from_partials_signed(q, g, dg, G::SIGNATURE)
     }
 
     /// The connection at `q` from the metric's first jet `(G(q), ∂₁G(q), …, ∂_N G(q))` computed
     /// by the caller (e.g. with other quantities from one kinematics pass), with the checks of
     /// [`LeviCivita::at`].
+    ///
+    /// The metric is taken to be Riemannian; [`LeviCivita::from_partials_signed`] takes any
+    /// signature.
     ///
     /// # Errors
     /// As [`LeviCivita::at`].
@@ -132,13 +144,21 @@ impl<const N: usize> LeviCivita<N> {
         g: SMatrix<f64, N, N>,
         dg: [SMatrix<f64, N, N>; N],
     ) -> Result<Self, GeomError> {
-        let factor = check_spd_factor(&g, q)?;
-        if !dg
-            .iter()
-            .fold(true, |ok, m| ok & all_finite_fold(m.as_slice()))
-        {
-            return Err(non_finite_derivative(q.as_slice()));
-        }
+        Self::from_partials_signed(q, g, dg, Signature::RIEMANNIAN)
+    }
+
+    /// [`LeviCivita::from_partials`] for a metric of signature `signature`.
+    ///
+    /// # Errors
+    /// As [`LeviCivita::at`].
+    #[inline]
+    pub fn from_partials_signed(
+        q: &SVector<f64, N>,
+        g: SMatrix<f64, N, N>,
+        dg: [SMatrix<f64, N, N>; N],
+        signature: Signature,
+    ) -> Result<Self, GeomError> {
+        let factor = check_jet(q, &g, &dg, signature)?;
         Ok(LeviCivita {
             q: *q,
             g,
@@ -162,13 +182,18 @@ impl<const N: usize> LeviCivita<N> {
         &self.dg
     }
 
-    /// The lower Cholesky factor `L` of `G(q) = L Lᵀ`.
+    /// The lower Cholesky factor `L` of `G(q) = L Lᵀ`, for a Riemannian metric. A metric with
+    /// negative directions has none: every entry is then NaN, which the callers that factor
+    /// with it (level sets) report as typed errors; check [`LeviCivita::factor`] first.
     pub fn cholesky(&self) -> SMatrix<f64, N, N> {
-        self.factor.cholesky()
+        self.factor
+            .cholesky()
+            .unwrap_or_else(|| SMatrix::from_element(f64::NAN))
     }
 
-    /// The factorization of `G(q)`, with division-free solves.
-    pub fn factor(&self) -> &SpdFactor<N> {
+    /// The factorization of `G(q)`: positive definite ([`crate::scalar::SpdFactor`], with
+    /// division-free solves) or indefinite ([`crate::scalar::SymFactor`]).
+    pub fn factor(&self) -> &MetricFactor<N> {
         &self.factor
     }
 
@@ -187,15 +212,7 @@ impl<const N: usize> LeviCivita<N> {
     /// tensor: `½ [(D_v G) w + (D_w G) v − ∇(vᵀ G w)]`.
     #[inline]
     pub fn gamma_first(&self, v: &SVector<f64, N>, w: &SVector<f64, N>) -> SVector<f64, N> {
-        let mut dvg = SMatrix::<f64, N, N>::zeros();
-        let mut dwg = SMatrix::<f64, N, N>::zeros();
-        let mut grad = SVector::<f64, N>::zeros();
-        for l in 0..N {
-            dvg += self.dg[l] * v[l];
-            dwg += self.dg[l] * w[l];
-            grad[l] = (self.dg[l] * w).dot(v);
-        }
-        (dvg * w + dwg * v - grad) * 0.5
+        gamma_lowered(&self.dg, v, w)
     }
 
     /// The contraction `Γ(v, w)ᵏ = Γᵏᵢⱼ vⁱ wʲ` (second kind), tensor-free.
@@ -207,13 +224,7 @@ impl<const N: usize> LeviCivita<N> {
     /// `Γ(v, v)`, the quadratic term of the geodesic equation: `G⁻¹[(D_v G) v − ½ ∇(vᵀ G v)]`.
     #[inline]
     pub fn gamma_vv(&self, v: &SVector<f64, N>) -> SVector<f64, N> {
-        let mut dvg = SMatrix::<f64, N, N>::zeros();
-        let mut half_grad = SVector::<f64, N>::zeros();
-        for l in 0..N {
-            dvg += self.dg[l] * v[l];
-            half_grad[l] = 0.5 * (self.dg[l] * v).dot(v);
-        }
-        self.sharp(&(dvg * v - half_grad))
+        self.sharp(&gamma_vv_lowered(&self.dg, v))
     }
 
     /// The Christoffel symbols of the first kind, `first[k][(i, j)] = Γₖᵢⱼ`.
@@ -426,6 +437,102 @@ pub fn geodesic<G: Metric<N> + ?Sized, const N: usize>(
     sample_dt: Option<f64>,
 ) -> Result<Trajectory<N>, IntegrateError<GeomError>> {
     integrate::integrate(&Geodesic(metric), method, 0.0, q, v, t1, sample_dt, None)
+}
+
+/// A [`Projection`] that keeps `g(v, v)` at `value` along a geodesic (the first integral every
+/// geodesic has, whatever the signature): after each step the velocity is moved along
+/// `G v`, the coordinate gradient of `v ↦ g(v, v)`, by Newton's method on the scalar equation
+/// `g(v − s G v, v − s G v) = value` (the smallest such correction in the coordinate norm, to
+/// first order). It keeps a null geodesic null and a timelike one in proper time, as
+/// [`crate::LevelSet`] keeps a constrained motion on its constraint.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{Metric, connection::ConstantSpeed, integrate::Projection, spaces::Minkowski};
+/// use nalgebra::Vector4;
+/// let mut q = Vector4::zeros();
+/// let mut v = Vector4::new(1.0, 0.999, 0.0, 0.0); // almost null
+/// ConstantSpeed { metric: &Minkowski::<4>, value: 0.0 }.project(&mut q, &mut v).unwrap();
+/// assert!(Minkowski::<4>.inner(&q, &v, &v).abs() < 1e-15);
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct ConstantSpeed<'a, G: ?Sized> {
+    /// The metric.
+    pub metric: &'a G,
+    /// The value `g(v, v)` to keep (`−1` for proper time, `0` for light, `1` for arc length).
+    pub value: f64,
+}
+
+impl<G: Metric<N> + ?Sized, const N: usize> Projection<N> for ConstantSpeed<'_, G> {
+    fn project(&self, q: &mut SVector<f64, N>, v: &mut SVector<f64, N>) -> Result<(), GeomError> {
+        let g = self.metric.matrix(q);
+        for _ in 0..4 {
+            let gv = g * *v;
+            let residual = gv.dot(v) - self.value;
+            let gg = gv.norm_squared();
+            if residual.abs() <= 4.0 * f64::EPSILON * gg.sqrt() * v.norm() || gg == 0.0 {
+                break;
+            }
+            *v -= gv * (residual / (2.0 * gg));
+        }
+        if all_finite_fold(v.as_slice()) {
+            Ok(())
+        } else {
+            Err(GeomError::NonFinite {
+                what: "velocity after the constant-speed projection",
+                q: q.iter().copied().collect(),
+            })
+        }
+    }
+}
+
+/// A geodesic with `c(0) = q`, `c'(0) = v`, classified by its causal character and integrated
+/// with the first integral `g(c', c')` held at its initial value by [`ConstantSpeed`]. For a
+/// Lorentzian metric: timelike (`g(v, v) < 0`, a massive particle), null (light) or spacelike;
+/// a Riemannian metric's geodesics are all spacelike.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{connection::geodesic_with_character, integrate::Method};
+/// use covariant_geom::{metric::CausalCharacter, spaces::Minkowski};
+/// use nalgebra::Vector4;
+/// let (kind, traj) = geodesic_with_character(&Minkowski::<4>, &Vector4::zeros(),
+///     &Vector4::new(1.0, 1.0, 0.0, 0.0), 2.0, &Method::dopri5(1e-10), None, 1e-12).unwrap();
+/// assert_eq!(kind, CausalCharacter::Null);
+/// assert!((traj.last().1 - Vector4::new(2.0, 2.0, 0.0, 0.0)).norm() < 1e-12);
+/// ```
+///
+/// # Errors
+/// If the integration fails (see [`IntegrateError`]).
+#[allow(clippy::type_complexity)]
+pub fn geodesic_with_character<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+    t1: f64,
+    method: &Method,
+    sample_dt: Option<f64>,
+    null_tol: f64,
+) -> Result<(CausalCharacter, Trajectory<N>), IntegrateError<GeomError>> {
+    let gvv = metric.inner(q, v, v);
+    let kind = CausalCharacter::of(gvv, v.norm_squared(), null_tol);
+    let value = if kind == CausalCharacter::Null {
+        0.0
+    } else {
+        gvv
+    };
+    let projection = ConstantSpeed { metric, value };
+    let traj = integrate::integrate(
+        &Geodesic(metric),
+        method,
+        0.0,
+        q,
+        v,
+        t1,
+        sample_dt,
+        Some(&projection),
+    )?;
+    Ok((kind, traj))
 }
 
 /// The exponential map `exp_q(v) = c(1)` for the geodesic with `c(0) = q`, `c'(0) = v`,

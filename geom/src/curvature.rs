@@ -16,10 +16,8 @@
 
 use crate::connection::Christoffel;
 use crate::error::GeomError;
-use crate::metric::{Metric, check_spd};
-use crate::scalar::cholesky_inverse;
-use nalgebra::{Const, SMatrix, SVector, U1};
-use num_dual::Dual2SVec64;
+use crate::metric::{Metric, check_metric_factor, metric_second_jet};
+use nalgebra::{SMatrix, SVector};
 
 /// The curvature of a metric at one point.
 ///
@@ -30,7 +28,7 @@ use num_dual::Dual2SVec64;
 /// let k = Curvature::at(&SphereSpherical::new(2.0), &Vector2::new(1.0, 0.3)).unwrap();
 /// assert!((k.gaussian() - 0.25).abs() < 1e-12);
 /// ```
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Curvature<const N: usize> {
     g: SMatrix<f64, N, N>,
     g_inv: SMatrix<f64, N, N>,
@@ -44,32 +42,14 @@ impl<const N: usize> Curvature<N> {
     /// second-order vector duals) and assembles the Riemann tensor.
     ///
     /// # Errors
-    /// If the metric is not positive definite or not finite at `q`.
+    /// If the metric is not a valid metric of its declared signature at `q` (see
+    /// [`crate::LeviCivita::at`]) or its derivatives are not finite.
     pub fn at<G: Metric<N> + ?Sized>(metric: &G, q: &SVector<f64, N>) -> Result<Self, GeomError> {
-        let x: SVector<Dual2SVec64<N>, N> =
-            SVector::from_fn(|i, _| Dual2SVec64::from_re(q[i]).derivative(i));
-        let m = metric.matrix(&x);
-        let g = m.map(|d| d.re);
-        let l = check_spd(&g, q)?;
-        // dg[l][(i, j)] = ∂ₗ gᵢⱼ ; ddg[(l, m)][(i, j)] = ∂ₗ∂ₘ gᵢⱼ
-        let mut dg = [SMatrix::<f64, N, N>::zeros(); N];
-        let mut ddg = vec![SMatrix::<f64, N, N>::zeros(); N * N];
-        for i in 0..N {
-            for j in 0..N {
-                let e = m[(i, j)];
-                let grad = e.v1.unwrap_generic(U1, Const::<N>);
-                let hess = e.v2.unwrap_generic(Const::<N>, Const::<N>);
-                for l in 0..N {
-                    dg[l][(i, j)] = grad[l];
-                    for mm in 0..N {
-                        ddg[l * N + mm][(i, j)] = hess[(l, mm)];
-                    }
-                }
-            }
-        }
+        let (g, dg, ddg) = metric_second_jet(metric, q);
+        let factor = check_metric_factor(&g, q, G::SIGNATURE)?;
         if !(dg
             .iter()
-            .chain(ddg.iter())
+            .chain(ddg.iter().flatten())
             .all(|mat| mat.iter().all(|v| v.is_finite())))
         {
             return Err(GeomError::NonFinite {
@@ -77,7 +57,7 @@ impl<const N: usize> Curvature<N> {
                 q: q.iter().copied().collect(),
             });
         }
-        let g_inv = cholesky_inverse(&l);
+        let g_inv = factor.inverse();
         let first: [SMatrix<f64, N, N>; N] = std::array::from_fn(|k| {
             SMatrix::from_fn(|i, j| 0.5 * (dg[i][(k, j)] + dg[j][(k, i)] - dg[k][(i, j)]))
         });
@@ -88,7 +68,7 @@ impl<const N: usize> Curvature<N> {
             }
             s
         });
-        let d2 = |a: usize, b: usize, i: usize, j: usize| ddg[a * N + b][(i, j)];
+        let d2 = |a: usize, b: usize, i: usize, j: usize| ddg[a][b][(i, j)];
         let mut lowered = vec![0.0; N * N * N * N];
         for i in 0..N {
             for j in 0..N {
@@ -168,10 +148,19 @@ impl<const N: usize> Curvature<N> {
         (self.g_inv.component_mul(&self.ricci())).sum()
     }
 
-    /// The sectional curvature `K(u, v)` of the plane spanned by `u` and `v`.
+    /// The sectional curvature `K(u, v) = Rᵢⱼₖₗ uⁱ vʲ uᵏ vˡ / Q(u, v)` of the plane spanned by `u`
+    /// and `v`, `Q = g(u,u) g(v,v) − g(u,v)²`.
+    ///
+    /// For a Riemannian metric `Q > 0` is the squared area of the parallelogram. For a metric
+    /// with negative directions `Q` can have either sign: `Q > 0` for a spacelike plane,
+    /// `Q < 0` for a timelike plane (one containing a timelike vector); the formula is the same
+    /// and `K` is independent of the basis of the plane either way (de Sitter space of Hubble
+    /// rate `H` has `K = H²` on every nondegenerate plane). On a null (degenerate) plane
+    /// `Q = 0` and `K` is undefined.
     ///
     /// # Errors
-    /// [`GeomError::InvalidArgument`] if `u` and `v` are (numerically) parallel.
+    /// [`GeomError::InvalidArgument`] if `u` and `v` are (numerically) parallel, or span a
+    /// degenerate (null) plane: `|Q| ≤ 1e-14 · |u|²|v|²` in the coordinate norms.
     pub fn sectional(&self, u: &SVector<f64, N>, v: &SVector<f64, N>) -> Result<f64, GeomError> {
         let (uu, vv, uv) = (
             (self.g * u).dot(u),
@@ -179,10 +168,13 @@ impl<const N: usize> Curvature<N> {
             (self.g * v).dot(u),
         );
         let area2 = uu * vv - uv * uv;
-        if area2.is_nan() || area2 <= 1e-14 * uu * vv {
+        let scale = (self.g * u).norm() * (self.g * v).norm() * u.norm() * v.norm();
+        if area2.is_nan() || area2.abs() <= 1e-14 * scale {
             return Err(GeomError::InvalidArgument {
                 name: "u, v",
-                reason: "sectional curvature needs two linearly independent vectors".into(),
+                reason: "sectional curvature needs two linearly independent vectors spanning a \
+                         nondegenerate plane"
+                    .into(),
             });
         }
         let mut num = 0.0;
@@ -196,6 +188,85 @@ impl<const N: usize> Curvature<N> {
             }
         }
         Ok(num / area2)
+    }
+}
+
+impl<const N: usize> Curvature<N> {
+    /// The Kretschmann scalar `Rᵢⱼₖₗ Rⁱʲᵏˡ`, a curvature invariant that does not vanish for a
+    /// Ricci-flat metric (Schwarzschild: `48 M² / r⁶`).
+    pub fn kretschmann(&self) -> f64 {
+        // raise the four indices one at a time: N⁵ multiply-adds
+        let n2 = N * N;
+        let mut up = self.lowered.clone();
+        for axis in 0..4 {
+            let stride = [n2 * N, n2, N, 1][axis];
+            let mut next = vec![0.0; up.len()];
+            for (idx, out) in next.iter_mut().enumerate() {
+                let i = (idx / stride) % N;
+                let base = idx - i * stride;
+                let mut s = 0.0;
+                for a in 0..N {
+                    s += self.g_inv[(i, a)] * up[base + a * stride];
+                }
+                *out = s;
+            }
+            up = next;
+        }
+        up.iter().zip(self.lowered.iter()).map(|(a, b)| a * b).sum()
+    }
+}
+
+impl<const N: usize> approx::AbsDiffEq for Curvature<N> {
+    type Epsilon = f64;
+    fn default_epsilon() -> f64 {
+        f64::EPSILON
+    }
+    /// Entry-wise on the metric, its inverse, the Christoffel symbols and the Riemann tensor.
+    fn abs_diff_eq(&self, other: &Self, epsilon: f64) -> bool {
+        self.g.abs_diff_eq(&other.g, epsilon)
+            && self.g_inv.abs_diff_eq(&other.g_inv, epsilon)
+            && self.christoffel.abs_diff_eq(&other.christoffel, epsilon)
+            && self
+                .lowered
+                .iter()
+                .zip(other.lowered.iter())
+                .all(|(a, b)| a.abs_diff_eq(b, epsilon))
+    }
+}
+
+impl<const N: usize> approx::RelativeEq for Curvature<N> {
+    fn default_max_relative() -> f64 {
+        f64::EPSILON
+    }
+    fn relative_eq(&self, other: &Self, epsilon: f64, max_relative: f64) -> bool {
+        self.g.relative_eq(&other.g, epsilon, max_relative)
+            && self.g_inv.relative_eq(&other.g_inv, epsilon, max_relative)
+            && self
+                .christoffel
+                .relative_eq(&other.christoffel, epsilon, max_relative)
+            && self
+                .lowered
+                .iter()
+                .zip(other.lowered.iter())
+                .all(|(a, b)| a.relative_eq(b, epsilon, max_relative))
+    }
+}
+
+impl<const N: usize> approx::UlpsEq for Curvature<N> {
+    fn default_max_ulps() -> u32 {
+        4
+    }
+    fn ulps_eq(&self, other: &Self, epsilon: f64, max_ulps: u32) -> bool {
+        self.g.ulps_eq(&other.g, epsilon, max_ulps)
+            && self.g_inv.ulps_eq(&other.g_inv, epsilon, max_ulps)
+            && self
+                .christoffel
+                .ulps_eq(&other.christoffel, epsilon, max_ulps)
+            && self
+                .lowered
+                .iter()
+                .zip(other.lowered.iter())
+                .all(|(a, b)| a.ulps_eq(b, epsilon, max_ulps))
     }
 }
 

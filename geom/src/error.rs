@@ -66,6 +66,44 @@ pub enum GeomError {
         /// Why it is invalid.
         reason: String,
     },
+    // Issue 14: metrics of any signature, the logarithm, Jacobi fields.
+    /// The metric matrix at `q` is singular (degenerate): the pivot block at `pivot` of its
+    /// symmetric indefinite factorization vanished.
+    Degenerate {
+        /// The point in the chart.
+        q: Vec<f64>,
+        /// Index (in pivoted order) of the vanishing pivot.
+        pivot: usize,
+    },
+    /// The metric matrix at `q` is nondegenerate but has another signature than the metric
+    /// declares (`Metric::SIGNATURE`).
+    WrongSignature {
+        /// The point in the chart.
+        q: Vec<f64>,
+        /// Number of negative eigenvalues declared.
+        expected_negative: usize,
+        /// Number of negative eigenvalues found.
+        found_negative: usize,
+    },
+    /// An operation defined for Riemannian metrics only (a distance, a norm-based stopping
+    /// rule) was asked of a metric with negative directions.
+    NotRiemannian {
+        /// The operation.
+        what: &'static str,
+        /// Number of negative eigenvalues of the metric.
+        negative: usize,
+    },
+    /// The geodesic from `q` with initial velocity `v` reaches a point conjugate to `q` at
+    /// parameter `t` (the differential of the exponential map is singular there), so the
+    /// logarithm cannot be continued through it.
+    ConjugatePoint {
+        /// The base point.
+        q: Vec<f64>,
+        /// The initial velocity of the geodesic tried.
+        v: Vec<f64>,
+        /// The parameter of the conjugate point (`t = 1` is the end of the shot).
+        t: f64,
+    },
 }
 
 fn fmt_point(q: &[f64]) -> String {
@@ -119,6 +157,31 @@ impl fmt::Display for GeomError {
             GeomError::InvalidArgument { name, reason } => {
                 write!(f, "invalid argument `{name}`: {reason}")
             }
+            GeomError::Degenerate { q, pivot } => write!(
+                f,
+                "metric is degenerate at q = {} (pivot {pivot} of its L D Lᵀ factorization vanishes)",
+                fmt_point(q)
+            ),
+            GeomError::WrongSignature {
+                q,
+                expected_negative,
+                found_negative,
+            } => write!(
+                f,
+                "metric at q = {} has {found_negative} negative eigenvalue(s), but its declared \
+                 signature has {expected_negative}",
+                fmt_point(q)
+            ),
+            GeomError::NotRiemannian { what, negative } => write!(
+                f,
+                "{what} needs a Riemannian metric, but this one has {negative} negative direction(s)"
+            ),
+            GeomError::ConjugatePoint { q, v, t } => write!(
+                f,
+                "the geodesic from q = {} with velocity {} meets a conjugate point at t = {t:.6}",
+                fmt_point(q),
+                fmt_point(v)
+            ),
         }
     }
 }

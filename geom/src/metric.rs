@@ -1,18 +1,102 @@
-//! Riemannian metrics in a chart.
+//! Metrics in a chart, of any signature.
 //!
-//! A metric is one function, `q ↦ G(q)`, the symmetric positive-definite matrix `gᵢⱼ(q)` of the
+//! A metric is one function, `q ↦ G(q)`, the symmetric nondegenerate matrix `gᵢⱼ(q)` of the
 //! metric in the chart's coordinate basis, written once, generic over the scalar. Every derived
 //! quantity (Christoffel symbols, curvature, gradients, geodesics) differentiates it by AD.
+//!
+//! A metric declares its [`Signature`] ([`Metric::SIGNATURE`], Riemannian by default). The
+//! first and second jets of the metric (`G`, `∂G`, `∂²G`) are computed here
+//! ([`metric_partials`], [`metric_second_jet`]) together with the tensor-free contraction
+//! `Γ(v, v)` from the first jet ([`gamma_vv_lowered`]); the connection, curvature and Jacobi
+//! fields are built on them, so the dependency runs one way: `connection → metric`.
 
 use crate::chart::{SmoothMap, jacobian_generic};
 use crate::error::GeomError;
-use crate::scalar::{Real, SpdFactor, all_finite_fold};
-use nalgebra::{SMatrix, SVector};
+use crate::scalar::{
+    FactorError, MetricFactor, Real, SpdFactor, SymFactor, all_finite_fold, directional,
+};
+use nalgebra::{Const, SMatrix, SVector, U1};
+use num_dual::{Dual2SVec64, Dual64};
+use std::fmt;
 
-/// A Riemannian metric in a chart of an `N`-manifold.
+/// The signature of a metric: how many of its eigenvalues are negative (its index `s`); the
+/// other `N − s` are positive. Riemannian metrics have `s = 0`, Lorentzian ones `s = 1` (the
+/// "mostly plus" convention `(−, +, …, +)` used throughout: timelike vectors have `g(v, v) < 0`).
+///
+/// # Example
+/// ```
+/// use covariant_geom::metric::Signature;
+/// assert!(Signature::RIEMANNIAN.is_riemannian());
+/// assert_eq!(Signature::LORENTZIAN.negative, 1);
+/// assert_eq!(Signature::LORENTZIAN.to_string(), "(1 negative)");
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Signature {
+    /// The number of negative eigenvalues of `G`.
+    pub negative: usize,
+}
+
+impl Signature {
+    /// Positive definite.
+    pub const RIEMANNIAN: Signature = Signature { negative: 0 };
+    /// One negative direction (time), `(−, +, …, +)`.
+    pub const LORENTZIAN: Signature = Signature { negative: 1 };
+
+    /// Whether there are no negative directions.
+    pub const fn is_riemannian(self) -> bool {
+        self.negative == 0
+    }
+}
+
+impl fmt::Display for Signature {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "({} negative)", self.negative)
+    }
+}
+
+/// The causal character of a tangent vector of a metric with negative directions, by the sign
+/// of `g(v, v)` (mostly-plus convention): timelike `< 0`, null `= 0`, spacelike `> 0`. A
+/// geodesic keeps the character of its velocity (`g(c', c')` is constant along it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum CausalCharacter {
+    /// `g(v, v) < 0`: the worldline of a massive particle, parametrized by proper time when
+    /// `g(v, v) = −1`.
+    Timelike,
+    /// `g(v, v) = 0` (to the tolerance given), `v ≠ 0`: a light ray.
+    Null,
+    /// `g(v, v) > 0` (every nonzero vector of a Riemannian metric).
+    Spacelike,
+}
+
+impl CausalCharacter {
+    /// The character of a vector with squared norm `gvv = g(v, v)`, treating
+    /// `|gvv| ≤ tol · |v|²_e` as null (`|v|_e` the coordinate Euclidean norm, which sets the
+    /// scale).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::metric::CausalCharacter;
+    /// assert_eq!(CausalCharacter::of(-1.0, 1.0, 1e-12), CausalCharacter::Timelike);
+    /// assert_eq!(CausalCharacter::of(1e-15, 2.0, 1e-12), CausalCharacter::Null);
+    /// ```
+    pub fn of(gvv: f64, coordinate_norm2: f64, tol: f64) -> CausalCharacter {
+        if gvv.abs() <= tol * coordinate_norm2 {
+            CausalCharacter::Null
+        } else if gvv < 0.0 {
+            CausalCharacter::Timelike
+        } else {
+            CausalCharacter::Spacelike
+        }
+    }
+}
+
+/// A metric (Riemannian by default, any signature if declared) in a chart of an `N`-manifold.
 ///
 /// Implement [`Metric::matrix`] generically over `T: Real`; use `scalar::c::<T>(x)` or
 /// `T::from(x)` for constants. The provided methods evaluate it at `f64` points with checks.
+/// A metric with negative directions (general relativity's Lorentzian metrics) overrides
+/// [`Metric::SIGNATURE`]; its matrix is then factored by a pivoted symmetric indefinite
+/// `L D Lᵀ` ([`SymFactor`]) and its inertia checked against the declaration.
 ///
 /// # Example
 /// ```
@@ -32,14 +116,18 @@ use nalgebra::{SMatrix, SVector};
 /// assert!(Round.at(&Vector2::new(0.0, 0.0)).is_err());
 /// ```
 pub trait Metric<const N: usize> {
+    /// The declared signature (number of negative eigenvalues of `G`): Riemannian unless
+    /// overridden.
+    const SIGNATURE: Signature = Signature::RIEMANNIAN;
+
     /// The metric matrix `G(q) = (gᵢⱼ(q))` in the chart's coordinate basis.
     fn matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, N>;
 
-    /// `G(q)` at an `f64` point, checked: finite, symmetric and positive definite, or an error
-    /// naming `q`.
+    /// `G(q)` at an `f64` point, checked: finite, symmetric, nondegenerate and of the declared
+    /// signature (positive definite for a Riemannian metric), or an error naming `q`.
     fn at(&self, q: &SVector<f64, N>) -> Result<SMatrix<f64, N, N>, GeomError> {
         let g = self.matrix(q);
-        check_spd(&g, q)?;
+        check_metric_factor(&g, q, Self::SIGNATURE)?;
         Ok(g)
     }
 
@@ -47,18 +135,18 @@ pub trait Metric<const N: usize> {
     /// jet from which the Levi-Civita connection is built.
     ///
     /// The default differentiates [`Metric::matrix`] by `N` directional dual-number passes
-    /// ([`crate::connection::metric_partials`]). A metric with structure may override it with an
+    /// ([`metric_partials`]). A metric with structure may override it with an
     /// analytic form (the kinetic energy of a chain does); it must agree with the default, which
     /// [`crate::testing::check_metric`] checks.
     fn partials(&self, q: &SVector<f64, N>) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
-        crate::connection::metric_partials(self, q)
+        metric_partials(self, q)
     }
 
     /// `Γ(v, v)` at `q` (second kind), the quadratic term of the geodesic equation
     /// `q'' = −Γ(q', q')`, which [`crate::connection::Geodesic`] integrates.
     ///
-    /// The default evaluates the connection ([`crate::LeviCivita::at`], the metric's first
-    /// jet). A metric with structure may override it with a cheaper exact form (the kinetic
+    /// The default evaluates the metric's first jet ([`Metric::partials`]), factors `G` and
+    /// contracts ([`gamma_vv_lowered`]), as [`crate::LeviCivita::gamma_vv`] does. A metric with structure may override it with a cheaper exact form (the kinetic
     /// energy of a chain uses the Newton-Euler recursion, `Γ(v, v) = M⁻¹ C(q, v) v`); it must
     /// agree with the default, which [`crate::testing::check_metric`] checks.
     ///
@@ -70,10 +158,14 @@ pub trait Metric<const N: usize> {
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, GeomError> {
         check_velocity(q, v)?;
-        Ok(crate::LeviCivita::at(self, q)?.gamma_vv(v))
+        let (g, dg) = self.partials(q);
+        let factor = check_jet(q, &g, &dg, Self::SIGNATURE)?;
+        Ok(factor.solve(&gamma_vv_lowered(&dg, v)))
     }
 
-    /// `G(q)` and its lower Cholesky factor `L` (`G = L Lᵀ`), checked as [`Metric::at`].
+    /// `G(q)` and its lower Cholesky factor `L` (`G = L Lᵀ`), checked as [`Metric::at`]; for
+    /// Riemannian metrics only (an indefinite metric gives [`GeomError::NotPositiveDefinite`]:
+    /// use [`check_metric_factor`]).
     fn factor(
         &self,
         q: &SVector<f64, N>,
@@ -88,9 +180,225 @@ pub trait Metric<const N: usize> {
         (self.matrix(q) * w).dot(u)
     }
 
-    /// The norm `|v|_g = sqrt(g_q(v, v))`.
+    /// The norm `|v|_g = sqrt(|g_q(v, v)|)`.
+    ///
+    /// For a Riemannian metric this is the length of `v`. For a metric with negative
+    /// directions it is the magnitude only: proper time per unit parameter for a timelike `v`,
+    /// proper length for a spacelike one, `0` for a null one; the sign of `g(v, v)` is given by
+    /// [`Metric::causal_character`].
     fn norm(&self, q: &SVector<f64, N>, v: &SVector<f64, N>) -> f64 {
-        self.inner(q, v, v).max(0.0).sqrt()
+        self.inner(q, v, v).abs().sqrt()
+    }
+
+    /// The causal character of `v` at `q` (timelike, null or spacelike by the sign of
+    /// `g(v, v)`, null within `tol · |v|²` of zero, `|v|` the coordinate norm). Every nonzero
+    /// vector of a Riemannian metric is spacelike.
+    fn causal_character(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+        tol: f64,
+    ) -> CausalCharacter {
+        CausalCharacter::of(self.inner(q, v, v), v.norm_squared(), tol)
+    }
+}
+
+/// `G(q)` and its partials `∂ₗG(q)` by `N` directional passes of first-order duals (the
+/// default of [`Metric::partials`]).
+///
+/// One pass of `N`-dimensional duals (`DualSVec`) evaluates each elementary function once, but
+/// measured on the two-link arm it is slower than `N` passes of `Dual64`: its derivative is an
+/// optional vector, and the branches and copies cost more than the repeated `sin`/`cos`.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{metric::metric_partials, spaces::SphereSpherical};
+/// use nalgebra::Vector2;
+/// let (g, dg) = metric_partials(&SphereSpherical::unit(), &Vector2::new(0.5, 0.0));
+/// assert!((g[(1, 1)] - 0.5f64.sin().powi(2)).abs() < 1e-15);
+/// assert!((dg[0][(1, 1)] - (1.0f64).sin()).abs() < 1e-15); // ∂θ sin²θ = sin 2θ
+/// ```
+#[inline]
+pub fn metric_partials<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
+    let mut g = SMatrix::zeros();
+    let mut dg = [SMatrix::zeros(); N];
+    for (l, dgl) in dg.iter_mut().enumerate() {
+        let e = SVector::<f64, N>::from_fn(|i, _| if i == l { 1.0 } else { 0.0 });
+        let m = metric.matrix(&directional(q, &e));
+        g = m.map(|d: Dual64| d.re);
+        *dgl = m.map(|d: Dual64| d.eps);
+    }
+    if N == 0 {
+        g = metric.matrix(q);
+    }
+    (g, dg)
+}
+
+/// The second jet of the metric at `q`: `G`, `dg[l] = ∂ₗG` and `ddg[l][m] = ∂ₗ∂ₘG`, by one pass
+/// of second-order vector duals (curvature and Jacobi fields are built on it). Fixed size, on
+/// the stack.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{metric::metric_second_jet, spaces::SphereSpherical};
+/// use nalgebra::Vector2;
+/// let (_, _, ddg) = metric_second_jet(&SphereSpherical::unit(), &Vector2::new(0.5, 0.0));
+/// assert!((ddg[0][0][(1, 1)] - 2.0 * (1.0f64).cos()).abs() < 1e-14); // ∂²θ sin²θ = 2 cos 2θ
+/// ```
+#[allow(clippy::type_complexity)]
+pub fn metric_second_jet<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+) -> (
+    SMatrix<f64, N, N>,
+    [SMatrix<f64, N, N>; N],
+    [[SMatrix<f64, N, N>; N]; N],
+) {
+    let x: SVector<Dual2SVec64<N>, N> =
+        SVector::from_fn(|i, _| Dual2SVec64::from_re(q[i]).derivative(i));
+    let m = metric.matrix(&x);
+    let g = m.map(|d| d.re);
+    let mut dg = [SMatrix::<f64, N, N>::zeros(); N];
+    let mut ddg = [[SMatrix::<f64, N, N>::zeros(); N]; N];
+    for i in 0..N {
+        for j in 0..N {
+            let e = m[(i, j)];
+            let grad = e.v1.unwrap_generic(U1, Const::<N>);
+            let hess = e.v2.unwrap_generic(Const::<N>, Const::<N>);
+            for l in 0..N {
+                dg[l][(i, j)] = grad[l];
+                for mm in 0..N {
+                    ddg[l][mm][(i, j)] = hess[(l, mm)];
+                }
+            }
+        }
+    }
+    (g, dg, ddg)
+}
+
+/// The first-kind contraction `Γₖ(v, w) = Γₖᵢⱼ vⁱ wʲ` from the first jet, without the tensor:
+/// `½ [(D_v G) w + (D_w G) v − ∇(vᵀ G w)]`.
+#[inline]
+pub fn gamma_lowered<const N: usize>(
+    dg: &[SMatrix<f64, N, N>; N],
+    v: &SVector<f64, N>,
+    w: &SVector<f64, N>,
+) -> SVector<f64, N> {
+    let mut dvg = SMatrix::<f64, N, N>::zeros();
+    let mut dwg = SMatrix::<f64, N, N>::zeros();
+    let mut grad = SVector::<f64, N>::zeros();
+    for l in 0..N {
+        dvg += dg[l] * v[l];
+        dwg += dg[l] * w[l];
+        grad[l] = (dg[l] * w).dot(v);
+    }
+    (dvg * w + dwg * v - grad) * 0.5
+}
+
+/// `Γₖ(v, v) = [(D_v G) v − ½ ∇(vᵀ G v)]ₖ` from the first jet: the lowered quadratic term of the
+/// geodesic equation (`Γ(v, v) = G⁻¹ Γ♭(v, v)`).
+#[inline]
+pub fn gamma_vv_lowered<const N: usize>(
+    dg: &[SMatrix<f64, N, N>; N],
+    v: &SVector<f64, N>,
+) -> SVector<f64, N> {
+    let mut dvg = SMatrix::<f64, N, N>::zeros();
+    let mut half_grad = SVector::<f64, N>::zeros();
+    for l in 0..N {
+        dvg += dg[l] * v[l];
+        half_grad[l] = 0.5 * (dg[l] * v).dot(v);
+    }
+    dvg * v - half_grad
+}
+
+/// Checks a first jet `(G, ∂G)` at `q` (finite, `G` symmetric, nondegenerate, of signature
+/// `signature`) and returns the factorization of `G`.
+///
+/// # Errors
+/// As [`check_metric_factor`], or [`GeomError::NonFinite`] for a non-finite derivative.
+#[inline]
+pub fn check_jet<const N: usize>(
+    q: &SVector<f64, N>,
+    g: &SMatrix<f64, N, N>,
+    dg: &[SMatrix<f64, N, N>; N],
+    signature: Signature,
+) -> Result<MetricFactor<N>, GeomError> {
+    let factor = check_metric_factor(g, q, signature)?;
+    if !dg
+        .iter()
+        .fold(true, |ok, m| ok & all_finite_fold(m.as_slice()))
+    {
+        return Err(non_finite_derivative(q.as_slice()));
+    }
+    Ok(factor)
+}
+
+/// The error of a non-finite metric derivative at `q` (out of line: the checks are hot).
+#[cold]
+#[inline(never)]
+fn non_finite_derivative(q: &[f64]) -> GeomError {
+    GeomError::NonFinite {
+        what: "metric derivative",
+        q: q.to_vec(),
+    }
+}
+
+/// Checks that `g` (the metric at `q`) is finite, symmetric, nondegenerate and of the declared
+/// signature, and factors it: [`SpdFactor`] for a Riemannian signature (the fast path, errors
+/// as [`check_spd_factor`]), the pivoted [`SymFactor`] otherwise.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{GeomError, metric::{Signature, check_metric_factor}};
+/// use nalgebra::{Matrix2, Vector2};
+/// let q = Vector2::new(0.0, 0.0);
+/// let f = check_metric_factor(&Matrix2::new(-1.0, 0.0, 0.0, 1.0), &q, Signature::LORENTZIAN).unwrap();
+/// assert_eq!(f.negative(), 1);
+/// // Declared Lorentzian, found Riemannian:
+/// let e = check_metric_factor(&Matrix2::identity(), &q, Signature::LORENTZIAN).unwrap_err();
+/// assert!(matches!(e, GeomError::WrongSignature { expected_negative: 1, found_negative: 0, .. }));
+/// // Singular:
+/// let e = check_metric_factor(&Matrix2::new(1.0, 1.0, 1.0, 1.0), &q, Signature::LORENTZIAN).unwrap_err();
+/// assert!(matches!(e, GeomError::Degenerate { .. }));
+/// ```
+///
+/// # Errors
+/// [`GeomError::NonFinite`], [`GeomError::NotPositiveDefinite`] (Riemannian, or asymmetric),
+/// [`GeomError::Degenerate`] or [`GeomError::WrongSignature`], naming `q`.
+#[inline]
+pub fn check_metric_factor<const N: usize>(
+    g: &SMatrix<f64, N, N>,
+    q: &SVector<f64, N>,
+    signature: Signature,
+) -> Result<MetricFactor<N>, GeomError> {
+    if signature.is_riemannian() {
+        return check_spd_factor(g, q).map(MetricFactor::Spd);
+    }
+    let scale = g.amax();
+    let mut asym = 0.0f64;
+    for i in 0..N {
+        for j in 0..i {
+            asym = asym.max((g[(i, j)] - g[(j, i)]).abs());
+        }
+    }
+    if asym > 1e-10 * scale {
+        return Err(invalid_metric(q.as_slice(), None, false));
+    }
+    match SymFactor::new(g) {
+        Ok(f) if f.negative() == signature.negative => Ok(MetricFactor::Sym(f)),
+        Ok(f) => Err(GeomError::WrongSignature {
+            q: q.iter().copied().collect(),
+            expected_negative: signature.negative,
+            found_negative: f.negative(),
+        }),
+        Err(FactorError::NonFinite) => Err(invalid_metric(q.as_slice(), None, true)),
+        Err(FactorError::Degenerate { pivot }) => Err(GeomError::Degenerate {
+            q: q.iter().copied().collect(),
+            pivot,
+        }),
     }
 }
 
@@ -225,6 +533,12 @@ where
     F: SmoothMap<N, M>,
     H: Metric<M>,
 {
+    /// The target's signature: right for a chart change (`N = M`, a local diffeomorphism) and
+    /// for any immersion into a Riemannian target. The pullback of an indefinite metric by an
+    /// immersion of lower dimension can have another signature (a spacelike slice of spacetime
+    /// is Riemannian): wrap such a pullback in a type that declares its own.
+    const SIGNATURE: Signature = H::SIGNATURE;
+
     fn matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, N> {
         let (y, j) = jacobian_generic(&self.map, q);
         j.transpose() * self.target.matrix(&y) * j
@@ -262,6 +576,11 @@ where
     A: Metric<N1>,
     B: Metric<N2>,
 {
+    /// The negative directions of both factors.
+    const SIGNATURE: Signature = Signature {
+        negative: A::SIGNATURE.negative + B::SIGNATURE.negative,
+    };
+
     fn matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, N> {
         const { assert!(N1 + N2 == N, "product metric: N1 + N2 must equal N") };
         let q1 = SVector::<T, N1>::from_fn(|i, _| q[i]);

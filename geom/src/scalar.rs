@@ -274,6 +274,292 @@ impl<const N: usize> SpdFactor<N> {
     }
 }
 
+/// Why a symmetric matrix could not be factored as a metric ([`SymFactor::new`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FactorError {
+    /// An entry is NaN or infinite.
+    NonFinite,
+    /// The matrix is (numerically) singular: the pivot block starting at `pivot` vanished
+    /// relative to the largest entry.
+    Degenerate {
+        /// Index (in the pivoted order) of the pivot that vanished.
+        pivot: usize,
+    },
+}
+
+/// The symmetric indefinite factorization `P A Pᵀ = L D Lᵀ` of a nondegenerate symmetric `f64`
+/// matrix (Bunch-Kaufman partial pivoting: `L` unit lower triangular, `D` block diagonal with
+/// 1 × 1 and 2 × 2 blocks, `P` a permutation), for metrics of any signature.
+///
+/// The 2 × 2 pivots make it stable where an unpivoted `L D Lᵀ` breaks down, for example on
+/// `[[0, 1], [1, 0]]` (the Minkowski plane in null coordinates) or on the Eddington-Finkelstein
+/// metric at the horizon, where `g_vv = 0`. Its inertia (the number of negative eigenvalues,
+/// Sylvester's law) is read off `D` and checked against the metric's declared
+/// [`Signature`](crate::metric::Signature). Riemannian metrics keep the faster [`SpdFactor`].
+///
+/// # Example
+/// ```
+/// use covariant_geom::scalar::SymFactor;
+/// use nalgebra::{Matrix2, Vector2};
+/// let a = Matrix2::new(0.0, 1.0, 1.0, 0.0); // eigenvalues ±1, zero diagonal
+/// let f = SymFactor::new(&a).unwrap();
+/// assert_eq!(f.negative(), 1);
+/// let x = f.solve(&Vector2::new(2.0, 3.0));
+/// assert!((a * x - Vector2::new(2.0, 3.0)).norm() < 1e-15);
+/// assert!((f.inverse() * a - Matrix2::identity()).norm() < 1e-15);
+/// assert!(SymFactor::new(&Matrix2::new(1.0, 1.0, 1.0, 1.0)).is_err()); // singular
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SymFactor<const N: usize> {
+    /// Unit lower triangular factor (diagonal not stored).
+    l: SMatrix<f64, N, N>,
+    /// `D⁻¹`, block diagonal (1 × 1 and 2 × 2 blocks), stored densely on its band.
+    d_inv: SMatrix<f64, N, N>,
+    /// `perm[i]`: the original index of the `i`-th pivoted row.
+    perm: [usize; N],
+    /// Number of negative eigenvalues of `A`.
+    negative: usize,
+}
+
+impl<const N: usize> SymFactor<N> {
+    /// Factors the symmetric matrix `a` (both triangles are read; they must agree).
+    ///
+    /// # Errors
+    /// [`FactorError::NonFinite`] for a non-finite entry, [`FactorError::Degenerate`] if a pivot
+    /// is below `1e-13` times the largest entry (2 × 2 pivots: their determinant against its
+    /// square), i.e. the matrix is singular to working precision.
+    pub fn new(a: &SMatrix<f64, N, N>) -> Result<Self, FactorError> {
+        if !all_finite_fold(a.as_slice()) {
+            return Err(FactorError::NonFinite);
+        }
+        let alpha = (1.0 + 17f64.sqrt()) / 8.0;
+        let scale = a.amax();
+        let tiny = 1e-13 * scale;
+        let mut w = *a;
+        let mut l = SMatrix::<f64, N, N>::zeros();
+        let mut d_inv = SMatrix::<f64, N, N>::zeros();
+        let mut perm: [usize; N] = std::array::from_fn(|i| i);
+        let mut negative = 0;
+        // symmetric swap of rows/columns i and j of the trailing matrix, rows of L's columns < k
+        let swap = |w: &mut SMatrix<f64, N, N>,
+                    l: &mut SMatrix<f64, N, N>,
+                    perm: &mut [usize; N],
+                    k: usize,
+                    i: usize,
+                    j: usize| {
+            if i == j {
+                return;
+            }
+            w.swap_rows(i, j);
+            w.swap_columns(i, j);
+            for c in 0..k {
+                l.swap((i, c), (j, c));
+            }
+            perm.swap(i, j);
+        };
+        let mut k = 0;
+        while k < N {
+            let akk = w[(k, k)].abs();
+            let (mut imax, mut colmax) = (k, 0.0f64);
+            for i in (k + 1)..N {
+                if w[(i, k)].abs() > colmax {
+                    colmax = w[(i, k)].abs();
+                    imax = i;
+                }
+            }
+            if akk.max(colmax) <= tiny {
+                return Err(FactorError::Degenerate { pivot: k });
+            }
+            let two_by_two = if akk >= alpha * colmax {
+                false
+            } else {
+                let mut rowmax = 0.0f64;
+                for j in k..N {
+                    if j != imax {
+                        rowmax = rowmax.max(w[(imax, j)].abs());
+                    }
+                }
+                if akk * rowmax >= alpha * colmax * colmax {
+                    false
+                } else if w[(imax, imax)].abs() >= alpha * rowmax {
+                    swap(&mut w, &mut l, &mut perm, k, k, imax);
+                    false
+                } else {
+                    swap(&mut w, &mut l, &mut perm, k, k + 1, imax);
+                    true
+                }
+            };
+            if two_by_two {
+                let (a11, a21, a22) = (w[(k, k)], w[(k + 1, k)], w[(k + 1, k + 1)]);
+                let det = a11 * a22 - a21 * a21;
+                if det.abs() <= tiny * scale {
+                    return Err(FactorError::Degenerate { pivot: k });
+                }
+                negative += if det < 0.0 {
+                    1
+                } else if a11 + a22 < 0.0 {
+                    2
+                } else {
+                    0
+                };
+                let (i11, i21, i22) = (a22 / det, -a21 / det, a11 / det);
+                d_inv[(k, k)] = i11;
+                d_inv[(k + 1, k)] = i21;
+                d_inv[(k, k + 1)] = i21;
+                d_inv[(k + 1, k + 1)] = i22;
+                for i in (k + 2)..N {
+                    let (wi1, wi2) = (w[(i, k)], w[(i, k + 1)]);
+                    l[(i, k)] = wi1 * i11 + wi2 * i21;
+                    l[(i, k + 1)] = wi1 * i21 + wi2 * i22;
+                }
+                for j in (k + 2)..N {
+                    for i in j..N {
+                        let s = l[(i, k)] * w[(j, k)] + l[(i, k + 1)] * w[(j, k + 1)];
+                        w[(i, j)] -= s;
+                        w[(j, i)] = w[(i, j)];
+                    }
+                }
+                k += 2;
+            } else {
+                let d = w[(k, k)];
+                if d.abs() <= tiny {
+                    return Err(FactorError::Degenerate { pivot: k });
+                }
+                if d < 0.0 {
+                    negative += 1;
+                }
+                let r = 1.0 / d;
+                d_inv[(k, k)] = r;
+                for i in (k + 1)..N {
+                    l[(i, k)] = w[(i, k)] * r;
+                }
+                for j in (k + 1)..N {
+                    for i in j..N {
+                        w[(i, j)] -= l[(i, k)] * w[(j, k)];
+                        w[(j, i)] = w[(i, j)];
+                    }
+                }
+                k += 1;
+            }
+        }
+        Ok(SymFactor {
+            l,
+            d_inv,
+            perm,
+            negative,
+        })
+    }
+
+    /// The number of negative eigenvalues of `A` (its index; `0` for a Riemannian metric, `1`
+    /// for a Lorentzian one).
+    pub fn negative(&self) -> usize {
+        self.negative
+    }
+
+    /// Solves `A x = b`.
+    #[inline]
+    pub fn solve(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
+        let l = &self.l;
+        let mut y = SVector::<f64, N>::from_fn(|i, _| b[self.perm[i]]);
+        for i in 0..N {
+            let mut s = y[i];
+            for k in 0..i {
+                s -= l[(i, k)] * y[k];
+            }
+            y[i] = s;
+        }
+        // D⁻¹ is tridiagonal (block diagonal with 1 × 1 and 2 × 2 blocks)
+        let z = SVector::<f64, N>::from_fn(|i, _| {
+            let mut s = self.d_inv[(i, i)] * y[i];
+            if i > 0 {
+                s += self.d_inv[(i, i - 1)] * y[i - 1];
+            }
+            if i + 1 < N {
+                s += self.d_inv[(i, i + 1)] * y[i + 1];
+            }
+            s
+        });
+        let mut u = z;
+        for i in (0..N).rev() {
+            let mut s = u[i];
+            for k in (i + 1)..N {
+                s -= l[(k, i)] * u[k];
+            }
+            u[i] = s;
+        }
+        let mut x = SVector::<f64, N>::zeros();
+        for i in 0..N {
+            x[self.perm[i]] = u[i];
+        }
+        x
+    }
+
+    /// `A⁻¹`, symmetric.
+    pub fn inverse(&self) -> SMatrix<f64, N, N> {
+        let mut inv = SMatrix::<f64, N, N>::zeros();
+        for j in 0..N {
+            let mut e = SVector::<f64, N>::zeros();
+            e[j] = 1.0;
+            inv.set_column(j, &self.solve(&e));
+        }
+        (inv + inv.transpose()) * 0.5
+    }
+}
+
+/// The factorization of a metric matrix: [`SpdFactor`] for a Riemannian metric (the fast
+/// path), [`SymFactor`] for any other signature.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MetricFactor<const N: usize> {
+    /// Positive definite: `A = L D Lᵀ` without pivoting.
+    Spd(SpdFactor<N>),
+    /// Indefinite: `P A Pᵀ = L D Lᵀ` with Bunch-Kaufman pivoting.
+    Sym(SymFactor<N>),
+}
+
+impl<const N: usize> MetricFactor<N> {
+    /// Solves `A x = b`.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::scalar::{MetricFactor, SymFactor};
+    /// use nalgebra::{Matrix2, Vector2};
+    /// let f = MetricFactor::Sym(SymFactor::new(&Matrix2::new(-1.0, 0.0, 0.0, 1.0)).unwrap());
+    /// assert_eq!(f.solve(&Vector2::new(2.0, 3.0)), Vector2::new(-2.0, 3.0));
+    /// ```
+    #[inline]
+    pub fn solve(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
+        match self {
+            MetricFactor::Spd(f) => f.solve(b),
+            MetricFactor::Sym(f) => f.solve(b),
+        }
+    }
+
+    /// `A⁻¹`.
+    #[inline]
+    pub fn inverse(&self) -> SMatrix<f64, N, N> {
+        match self {
+            MetricFactor::Spd(f) => f.inverse(),
+            MetricFactor::Sym(f) => f.inverse(),
+        }
+    }
+
+    /// The number of negative eigenvalues (`0` on the positive-definite path).
+    pub fn negative(&self) -> usize {
+        match self {
+            MetricFactor::Spd(_) => 0,
+            MetricFactor::Sym(f) => f.negative(),
+        }
+    }
+
+    /// The lower Cholesky factor, for a positive-definite matrix only (`None` otherwise).
+    pub fn cholesky(&self) -> Option<SMatrix<f64, N, N>> {
+        match self {
+            MetricFactor::Spd(f) => Some(f.cholesky()),
+            MetricFactor::Sym(_) => None,
+        }
+    }
+}
+
 /// Whether every entry of a matrix is finite, without early exit (so that it vectorizes).
 #[inline]
 pub fn all_finite_fold(values: &[f64]) -> bool {

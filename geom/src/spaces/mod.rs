@@ -4,10 +4,14 @@
 
 mod euclidean;
 mod hyperbolic;
+mod lorentzian;
 mod sphere;
 mod torus;
 
 pub use euclidean::{Euclidean, Polar, PolarToCartesian};
 pub use hyperbolic::PoincareHalfPlane;
+pub use lorentzian::{
+    DeSitter, EddingtonFinkelstein, Minkowski, Schwarzschild, SchwarzschildToEddingtonFinkelstein,
+};
 pub use sphere::{SphereSpherical, SphereStereographic, SphericalToStereographic};
 pub use torus::{Circle, EmbeddedTorus, FlatTorus};

@@ -5,5 +5,6 @@ mod charts;
 mod connection;
 mod curvature;
 mod integrate;
+mod lorentzian;
 mod strategies;
 mod submanifold;
