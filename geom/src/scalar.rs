@@ -560,6 +560,98 @@ impl<const N: usize> MetricFactor<N> {
     }
 }
 
+/// The LU factorization with partial pivoting `P A = L U` of a general square `f64` matrix, for
+/// any const size (nalgebra's own needs `DimMin` bounds that generic code cannot name): the
+/// determinant, solves, and the reciprocal condition estimate used to detect singular Jacobians.
+///
+/// # Example
+/// ```
+/// use covariant_geom::scalar::Lu;
+/// use nalgebra::{Matrix2, Vector2};
+/// let a = Matrix2::new(0.0, 2.0, 1.0, 1.0);
+/// let lu = Lu::new(&a);
+/// assert!((lu.determinant() + 2.0).abs() < 1e-15);
+/// let x = lu.solve(&Vector2::new(2.0, 3.0)).unwrap();
+/// assert!((a * x - Vector2::new(2.0, 3.0)).norm() < 1e-15);
+/// assert!(Lu::new(&Matrix2::new(1.0, 2.0, 2.0, 4.0)).solve(&Vector2::x()).is_none());
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lu<const N: usize> {
+    lu: SMatrix<f64, N, N>,
+    perm: [usize; N],
+    sign: f64,
+}
+
+impl<const N: usize> Lu<N> {
+    /// Factors `a`.
+    pub fn new(a: &SMatrix<f64, N, N>) -> Self {
+        let mut lu = *a;
+        let mut perm: [usize; N] = std::array::from_fn(|i| i);
+        let mut sign = 1.0;
+        for k in 0..N {
+            let mut p = k;
+            for i in (k + 1)..N {
+                if lu[(i, k)].abs() > lu[(p, k)].abs() {
+                    p = i;
+                }
+            }
+            if p != k {
+                lu.swap_rows(p, k);
+                perm.swap(p, k);
+                sign = -sign;
+            }
+            let d = lu[(k, k)];
+            if d == 0.0 {
+                continue;
+            }
+            for i in (k + 1)..N {
+                let f = lu[(i, k)] / d;
+                lu[(i, k)] = f;
+                for j in (k + 1)..N {
+                    lu[(i, j)] -= f * lu[(k, j)];
+                }
+            }
+        }
+        Lu { lu, perm, sign }
+    }
+
+    /// `det A`.
+    pub fn determinant(&self) -> f64 {
+        (0..N).fold(self.sign, |d, i| d * self.lu[(i, i)])
+    }
+
+    /// The smallest `|Uᵢᵢ|` over the largest: a cheap reciprocal condition estimate (`0` for a
+    /// singular matrix).
+    pub fn pivot_ratio(&self) -> f64 {
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for i in 0..N {
+            lo = lo.min(self.lu[(i, i)].abs());
+            hi = hi.max(self.lu[(i, i)].abs());
+        }
+        if hi > 0.0 { lo / hi } else { 0.0 }
+    }
+
+    /// Solves `A x = b`, or `None` if a pivot is zero or the result is not finite.
+    pub fn solve(&self, b: &SVector<f64, N>) -> Option<SVector<f64, N>> {
+        let mut x = SVector::<f64, N>::from_fn(|i, _| b[self.perm[i]]);
+        for i in 0..N {
+            for k in 0..i {
+                x[i] -= self.lu[(i, k)] * x[k];
+            }
+        }
+        for i in (0..N).rev() {
+            for k in (i + 1)..N {
+                x[i] -= self.lu[(i, k)] * x[k];
+            }
+            if self.lu[(i, i)] == 0.0 {
+                return None;
+            }
+            x[i] /= self.lu[(i, i)];
+        }
+        all_finite_fold(x.as_slice()).then_some(x)
+    }
+}
+
 /// Whether every entry of a matrix is finite, without early exit (so that it vectorizes).
 #[inline]
 pub fn all_finite_fold(values: &[f64]) -> bool {

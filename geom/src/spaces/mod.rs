@@ -5,6 +5,7 @@
 mod euclidean;
 mod hyperbolic;
 mod lorentzian;
+mod rotation;
 mod sphere;
 mod torus;
 
@@ -13,5 +14,6 @@ pub use hyperbolic::PoincareHalfPlane;
 pub use lorentzian::{
     DeSitter, EddingtonFinkelstein, Minkowski, Schwarzschild, SchwarzschildToEddingtonFinkelstein,
 };
-pub use sphere::{SphereSpherical, SphereStereographic, SphericalToStereographic};
+pub use rotation::SO3;
+pub use sphere::{S2, SphereSpherical, SphereStereographic, SphericalToStereographic};
 pub use torus::{Circle, EmbeddedTorus, FlatTorus};

@@ -90,3 +90,24 @@ impl SmoothMap<2, 3> for EmbeddedTorus {
         Vector3::new(w * cu, w * su, sv * self.minor)
     }
 }
+
+impl<const N: usize> FlatTorus<N> {
+    /// `log_q(p)` on the flat torus: the coordinate difference with each angle taken the short
+    /// way round, in `(−π, π]` (unique except at a half-turn, where `π` is chosen).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::spaces::FlatTorus;
+    /// use nalgebra::Vector2;
+    /// let v = FlatTorus::<2>.log(&Vector2::new(3.0, 0.0), &Vector2::new(-3.0, 1.0));
+    /// assert!((v - Vector2::new(2.0 * std::f64::consts::PI - 6.0, 1.0)).norm() < 1e-15);
+    /// ```
+    pub fn log(&self, q: &SVector<f64, N>, p: &SVector<f64, N>) -> SVector<f64, N> {
+        self.difference(p, q)
+    }
+
+    /// The distance `|log_q(p)|` on the flat torus.
+    pub fn distance(&self, q: &SVector<f64, N>, p: &SVector<f64, N>) -> f64 {
+        self.log(q, p).norm()
+    }
+}

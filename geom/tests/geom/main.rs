@@ -6,5 +6,7 @@ mod connection;
 mod curvature;
 mod integrate;
 mod lorentzian;
+mod rotations;
+mod shooting;
 mod strategies;
 mod submanifold;

@@ -1,0 +1,408 @@
+//! Jacobi fields along geodesics, the differential of the exponential map and conjugate points.
+//!
+//! A Jacobi field is the variation field `J = ∂ₛ c_s` of a family of geodesics `c_s`; it solves
+//! the Jacobi equation
+//!
+//! ```text
+//! D²J/dt² + R(J, c′) c′ = 0
+//! ```
+//!
+//! (the sign convention of the notation page). In a chart the same fields are the solutions of
+//! the variational equations of the geodesic equation `q″ = a(q, q′) = −Γ(q)(q′, q′)`:
+//!
+//! ```text
+//! δq″ = A_q δq + A_v δq′,   A_q = ∂a/∂q,   A_v = ∂a/∂q′ = −2 Γ(q′, ·),
+//! ```
+//!
+//! whose coefficients come from the second jet of the metric
+//! ([`crate::metric::metric_second_jet`]). Writing `a = −G⁻¹ b`, `b = Γ♭(v, v)`, the
+//! derivative along `δq` is `δa = −G⁻¹ (δb + (D_{δq} G) a)`. The covariant derivative is
+//! `DJ/dt = δq′ + Γ(c′, J)`.
+//!
+//! The geodesic is integrated by the adaptive Dormand-Prince method; the variational equations
+//! ride along on the same steps, by classical RK4 with the geodesic's Hermite interpolant at the
+//! stage times. With `J(0) = 0` and `DJ/dt(0) = w` the field at `t = 1` is the differential of
+//! the exponential map: `J(1) = d(exp_q)_v · w`. A point `c(t)` is conjugate to `c(0)` where
+//! such a field vanishes, i.e. where `det J(t) = 0` for the fields with `DJ/dt(0) = eᵢ`.
+
+use crate::connection::Geodesic;
+use crate::error::GeomError;
+use crate::integrate::{IntegrateError, Method, integrate_with};
+use crate::metric::{
+    Metric, check_metric_factor, gamma_lowered, gamma_vv_lowered, metric_second_jet,
+};
+use crate::scalar::Lu;
+use nalgebra::{SMatrix, SVector};
+
+/// The geodesic acceleration `a(q, v) = −Γ(q)(v, v)` and its derivatives
+/// `A_q = ∂a/∂q` and `A_v = ∂a/∂v`, the coefficients of the variational (Jacobi) equations.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{jacobi::linearized_geodesic, spaces::SphereSpherical};
+/// use nalgebra::Vector2;
+/// // Along the equator of the unit sphere, θ'' = sin θ cos θ φ'² gives ∂θ''/∂θ = cos 2θ φ'² = −1.
+/// let (a, aq, _) = linearized_geodesic(&SphereSpherical::unit(),
+///     &Vector2::new(std::f64::consts::FRAC_PI_2, 0.0), &Vector2::new(0.0, 1.0)).unwrap();
+/// assert!(a.norm() < 1e-15);
+/// assert!((aq[(0, 0)] + 1.0).abs() < 1e-14);
+/// ```
+///
+/// # Errors
+/// If the metric is not valid (of its declared signature) at `q`.
+#[allow(clippy::type_complexity)]
+pub fn linearized_geodesic<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+) -> Result<(SVector<f64, N>, SMatrix<f64, N, N>, SMatrix<f64, N, N>), GeomError> {
+    let (g, dg, ddg) = metric_second_jet(metric, q);
+    let factor = check_metric_factor(&g, q, G::SIGNATURE)?;
+    let a = -factor.solve(&gamma_vv_lowered(&dg, v));
+    let mut aq = SMatrix::<f64, N, N>::zeros();
+    let mut av = SMatrix::<f64, N, N>::zeros();
+    for m in 0..N {
+        // δb along e_m: the derivative of Γ♭(v, v) = (D_v G) v − ½ ∇(vᵀ G v) in q_m
+        let db = gamma_vv_lowered(&ddg[m], v);
+        let col = -factor.solve(&(db + dg[m] * a));
+        aq.set_column(m, &col);
+        let mut e = SVector::<f64, N>::zeros();
+        e[m] = 1.0;
+        let colv = -factor.solve(&(gamma_lowered(&dg, v, &e) * 2.0));
+        av.set_column(m, &colv);
+    }
+    if !(a
+        .iter()
+        .chain(aq.iter())
+        .chain(av.iter())
+        .all(|x| x.is_finite()))
+    {
+        return Err(GeomError::NonFinite {
+            what: "linearized geodesic equation",
+            q: q.iter().copied().collect(),
+        });
+    }
+    Ok((a, aq, av))
+}
+
+/// `K` Jacobi fields along a geodesic, sampled at the RK4 steps of the variational equations
+/// (the geodesic there from its Hermite interpolant): positions
+/// `J(tᵢ)` and coordinate derivatives `δq′(tᵢ)` as `N × K` matrices (one field per column).
+#[derive(Clone, Debug, Default)]
+pub struct JacobiFields<const N: usize, const K: usize> {
+    /// Sample times `0 = t₀ < … < t₁`.
+    pub t: Vec<f64>,
+    /// The geodesic `c(tᵢ)`.
+    pub q: Vec<SVector<f64, N>>,
+    /// Its velocity `c′(tᵢ)`.
+    pub v: Vec<SVector<f64, N>>,
+    /// The fields `J(tᵢ)`, one per column.
+    pub j: Vec<SMatrix<f64, N, K>>,
+    /// Their coordinate derivatives `δq′(tᵢ)` (the covariant derivative is
+    /// `DJ/dt = δq′ + Γ(c′, J)`).
+    pub dj: Vec<SMatrix<f64, N, K>>,
+}
+
+impl<const N: usize, const K: usize> JacobiFields<N, K> {
+    /// The first `t ∈ (0, t₁]` where the `N` fields (`K = N`) are linearly dependent,
+    /// `det J(t) = 0`, found by a sign change of the determinant between samples and bisection
+    /// on the cubic Hermite interpolant of `J`. With `J(0) = 0` and independent `DJ/dt(0)`, this
+    /// is the first point conjugate to `c(0)` (of odd multiplicity: a conjugate point of even
+    /// multiplicity, where `det J` touches zero without changing sign, is not detected).
+    pub fn first_singular_time(&self) -> Option<f64> {
+        let det = |m: &SMatrix<f64, N, K>| {
+            if N == K {
+                Lu::new(&SMatrix::<f64, N, N>::from_fn(|i, k| m[(i, k)])).determinant()
+            } else {
+                f64::NAN
+            }
+        };
+        // skip t = 0, where J may vanish by construction
+        for i in 1..self.t.len().saturating_sub(1) {
+            let (d0, d1) = (det(&self.j[i]), det(&self.j[i + 1]));
+            if d0 == 0.0 {
+                return Some(self.t[i]);
+            }
+            if d0 * d1 < 0.0 {
+                let (t0, t1) = (self.t[i], self.t[i + 1]);
+                let h = t1 - t0;
+                let at = |s: f64| {
+                    let (h00, h10, h01, h11) = (
+                        (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s),
+                        s * (1.0 - s) * (1.0 - s),
+                        s * s * (3.0 - 2.0 * s),
+                        s * s * (s - 1.0),
+                    );
+                    det(&(self.j[i] * h00
+                        + self.dj[i] * (h * h10)
+                        + self.j[i + 1] * h01
+                        + self.dj[i + 1] * (h * h11)))
+                };
+                let (mut lo, mut hi) = (0.0, 1.0);
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    if at(mid) * d0 > 0.0 {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                return Some(t0 + h * 0.5 * (lo + hi));
+            }
+        }
+        None
+    }
+}
+
+/// The RK4 step `h` of the variational equations satisfies `h ω ≤ κ`, `ω` the rate of the
+/// linearized system (`sqrt|A_q| + |A_v|`, Frobenius norms), with `κ = (120 tol)^{1/5}` so
+/// that RK4's local error `(h ω)⁵ / 120` stays near `tol`: the geodesic's own step, set by its
+/// error, can be far longer than the Jacobi fields allow (along the equator of a sphere the
+/// geodesic is linear in the chart and Dormand-Prince steps over it in one go).
+fn substeps<const N: usize>(
+    h: f64,
+    aq: &SMatrix<f64, N, N>,
+    av: &SMatrix<f64, N, N>,
+    tol: f64,
+) -> usize {
+    let kappa = (120.0 * tol).powf(0.2).clamp(1e-3, 0.5);
+    let omega = aq.norm().sqrt() + av.norm();
+    ((h * omega / kappa).ceil() as usize).clamp(1, 100_000)
+}
+
+/// The sample observer of [`propagate`]: `(t, q, v, J, δq′)`.
+type Observer<'a, const N: usize, const K: usize> = dyn FnMut(f64, &SVector<f64, N>, &SVector<f64, N>, &SMatrix<f64, N, K>, &SMatrix<f64, N, K>)
+    + 'a;
+
+/// Integrates the geodesic from `(q, v)` over `[0, t1]` with the variational equations for `K`
+/// fields with `J(0) = j0`, `δq′(0) = dq0`, handing each sample `(t, q, v, J, δq′)` (after each
+/// RK4 step of the variational equations) to `observe` (allocation-free).
+#[allow(clippy::too_many_arguments)]
+fn propagate<G: Metric<N> + ?Sized, const N: usize, const K: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+    j0: &SMatrix<f64, N, K>,
+    dq0: &SMatrix<f64, N, K>,
+    t1: f64,
+    rtol: f64,
+    jacobi_tol: f64,
+    observe: &mut Observer<'_, N, K>,
+) -> Result<(), GeomError> {
+    let (mut j, mut dj) = (*j0, *dq0);
+    let mut failure: Option<GeomError> = None;
+    let (_, aq0, av0) = linearized_geodesic(metric, q, v)?;
+    let mut coeff_start = (aq0, av0);
+    observe(0.0, q, v, &j, &dj);
+    let rhs = |c: &(SMatrix<f64, N, N>, SMatrix<f64, N, N>),
+               j: &SMatrix<f64, N, K>,
+               dj: &SMatrix<f64, N, K>| (*dj, c.0 * j + c.1 * dj);
+    let result = integrate_with(
+        &Geodesic(metric),
+        &Method::dopri5(rtol),
+        0.0,
+        q,
+        v,
+        t1,
+        None,
+        &mut |step| {
+            if failure.is_some() {
+                return;
+            }
+            let mut coeff = |t: f64| -> Option<(SMatrix<f64, N, N>, SMatrix<f64, N, N>)> {
+                let (qs, vs) = step.interpolate(t);
+                match linearized_geodesic(metric, &qs, &vs) {
+                    Ok((_, aq, av)) => Some((aq, av)),
+                    Err(e) => {
+                        failure.get_or_insert(e);
+                        None
+                    }
+                }
+            };
+            let n = substeps(
+                step.t1 - step.t0,
+                &coeff_start.0,
+                &coeff_start.1,
+                jacobi_tol,
+            );
+            let h = (step.t1 - step.t0) / n as f64;
+            for s in 0..n {
+                let ts = step.t0 + h * s as f64;
+                let c0 = coeff_start;
+                let (Some(cm), Some(c1)) = (coeff(ts + 0.5 * h), coeff(ts + h)) else {
+                    return;
+                };
+                let k1 = rhs(&c0, &j, &dj);
+                let k2 = rhs(&cm, &(j + k1.0 * (0.5 * h)), &(dj + k1.1 * (0.5 * h)));
+                let k3 = rhs(&cm, &(j + k2.0 * (0.5 * h)), &(dj + k2.1 * (0.5 * h)));
+                let k4 = rhs(&c1, &(j + k3.0 * h), &(dj + k3.1 * h));
+                j += (k1.0 + k2.0 * 2.0 + k3.0 * 2.0 + k4.0) * (h / 6.0);
+                dj += (k1.1 + k2.1 * 2.0 + k3.1 * 2.0 + k4.1) * (h / 6.0);
+                coeff_start = c1;
+                if s + 1 == n {
+                    observe(step.t1, step.q1, step.v1, &j, &dj);
+                } else {
+                    let (qs, vs) = step.interpolate(ts + h);
+                    observe(ts + h, &qs, &vs, &j, &dj);
+                }
+            }
+        },
+    );
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    result.map(|_| ()).map_err(|e| integration_error(e, q))
+}
+
+/// A geodesic integration error as a [`GeomError`].
+fn integration_error<const N: usize>(
+    e: IntegrateError<GeomError>,
+    q: &SVector<f64, N>,
+) -> GeomError {
+    match e {
+        IntegrateError::System { source, .. } | IntegrateError::Projection { source, .. } => source,
+        IntegrateError::InvalidArgument(reason) => GeomError::InvalidArgument {
+            name: "geodesic",
+            reason,
+        },
+        other => GeomError::NonFinite {
+            what: match other {
+                IntegrateError::StepSizeCollapsed { .. } => "geodesic (step size collapsed)",
+                IntegrateError::TooManySteps { .. } => "geodesic (too many steps)",
+                _ => "geodesic",
+            },
+            q: q.iter().copied().collect(),
+        },
+    }
+}
+
+/// `K` Jacobi fields along the geodesic `c` with `c(0) = q`, `c′(0) = v`, over `[0, t1]`, with
+/// `J(0) = j0` and covariant derivative `DJ/dt(0) = dj0` (columns), integrated at relative
+/// tolerance `rtol`.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{jacobi::jacobi_fields, spaces::SphereSpherical};
+/// use nalgebra::{Matrix2x1, Vector2};
+/// use std::f64::consts::{FRAC_PI_2, PI};
+/// // Along the equator of the unit sphere, the field with J(0) = 0, DJ/dt(0) = ∂θ is
+/// // J(t) = sin t ∂θ: it vanishes again at the antipode, t = π.
+/// let f = jacobi_fields(&SphereSpherical::unit(), &Vector2::new(FRAC_PI_2, 0.0),
+///     &Vector2::new(0.0, 1.0), &Matrix2x1::zeros(), &Matrix2x1::new(1.0, 0.0), 2.0, 1e-10).unwrap();
+/// let (t, j) = (*f.t.last().unwrap(), f.j.last().unwrap());
+/// assert!((j[(0, 0)] - t.sin()).abs() < 1e-8);
+/// ```
+///
+/// # Errors
+/// If the metric is invalid along the geodesic or the integration fails.
+#[allow(clippy::too_many_arguments)]
+pub fn jacobi_fields<G: Metric<N> + ?Sized, const N: usize, const K: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+    j0: &SMatrix<f64, N, K>,
+    dj0: &SMatrix<f64, N, K>,
+    t1: f64,
+    rtol: f64,
+) -> Result<JacobiFields<N, K>, GeomError> {
+    let lc = crate::LeviCivita::at(metric, q)?;
+    // coordinate derivative δq′(0) = DJ/dt(0) − Γ(c′, J(0))
+    let mut dq0 = *dj0;
+    for k in 0..K {
+        let col = dj0.column(k) - lc.gamma(v, &j0.column(k).into_owned());
+        dq0.set_column(k, &col);
+    }
+    let mut out = JacobiFields::<N, K>::default();
+    propagate(
+        metric,
+        q,
+        v,
+        j0,
+        &dq0,
+        t1,
+        rtol,
+        rtol,
+        &mut |t, q, v, j, dj| {
+            out.t.push(t);
+            out.q.push(*q);
+            out.v.push(*v);
+            out.j.push(*j);
+            out.dj.push(*dj);
+        },
+    )?;
+    Ok(out)
+}
+
+/// The exponential map and its differential: `(exp_q(v), d(exp_q)_v)`, the differential being
+/// the Jacobi fields with `J(0) = 0`, `DJ/dt(0) = eᵢ` at `t = 1` (not finite differences).
+/// The geodesic is integrated at relative tolerance `rtol`, the Jacobi fields to about
+/// `jacobian_tol` (a Newton iteration needs far less accuracy in its Jacobian than in its
+/// residual). Allocation-free.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{jacobi::exp_with_differential, spaces::Euclidean};
+/// use nalgebra::{Matrix2, Vector2};
+/// let (p, d) = exp_with_differential(&Euclidean::<2>, &Vector2::new(1.0, 2.0), &Vector2::new(0.5, 0.0), 1e-10, 1e-8).unwrap();
+/// assert!((p - Vector2::new(1.5, 2.0)).norm() < 1e-14);
+/// assert!((d - Matrix2::identity()).norm() < 1e-14);
+/// ```
+///
+/// # Errors
+/// If the metric is invalid along the geodesic or the integration fails.
+#[allow(clippy::type_complexity)]
+pub fn exp_with_differential<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+    rtol: f64,
+    jacobian_tol: f64,
+) -> Result<(SVector<f64, N>, SMatrix<f64, N, N>), GeomError> {
+    let mut end = (*q, SMatrix::<f64, N, N>::zeros());
+    propagate(
+        metric,
+        q,
+        v,
+        &SMatrix::zeros(),
+        &SMatrix::identity(),
+        1.0,
+        rtol,
+        jacobian_tol,
+        &mut |_, q, _, j, _| end = (*q, *j),
+    )?;
+    Ok(end)
+}
+
+/// The first point `c(t)`, `0 < t ≤ t1`, conjugate to `c(0) = q` along the geodesic with
+/// `c′(0) = v` (odd multiplicity; see [`JacobiFields::first_singular_time`]), or `None`.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{jacobi::first_conjugate_point, spaces::SphereSpherical};
+/// use nalgebra::Vector2;
+/// use std::f64::consts::{FRAC_PI_2, PI};
+/// let t = first_conjugate_point(&SphereSpherical::unit(), &Vector2::new(FRAC_PI_2, 0.0),
+///     &Vector2::new(0.0, 1.0), 4.0, 1e-10).unwrap().unwrap();
+/// assert!((t - PI).abs() < 1e-7);
+/// ```
+///
+/// # Errors
+/// If the metric is invalid along the geodesic or the integration fails.
+pub fn first_conjugate_point<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+    t1: f64,
+    rtol: f64,
+) -> Result<Option<f64>, GeomError> {
+    let fields = jacobi_fields::<G, N, N>(
+        metric,
+        q,
+        v,
+        &SMatrix::zeros(),
+        &SMatrix::identity(),
+        t1,
+        rtol,
+    )?;
+    Ok(fields.first_singular_time())
+}

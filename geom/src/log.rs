@@ -1,0 +1,201 @@
+//! The Riemannian logarithm and the distance, by shooting.
+//!
+//! `log_q(p)` is an initial velocity `v` of a geodesic from `q` that reaches `p` at `t = 1`:
+//! a root of `F(v) = exp_q(v) − p`. It is found by Newton's method on `F`, whose Jacobian
+//! `d(exp_q)_v` comes from Jacobi fields ([`crate::jacobi::exp_with_differential`]), with a
+//! backtracking line search on `|F|`. The root found depends on the initial guess (the
+//! coordinate difference `p − q` unless given): from there it is the geodesic Newton converges
+//! to, which is the minimizing one when `p` is well inside the injectivity radius of `q`.
+//!
+//! The residual is taken in raw chart coordinates: with angle coordinates, give the target's
+//! representative near the expected endpoint (e.g. `q + chart.difference(p, q)`).
+//!
+//! Failure modes, each a typed error:
+//! - [`GeomError::ConjugatePoint`]: the differential of `exp_q` is singular at the velocity
+//!   tried (`p` is conjugate to `q` along that geodesic, e.g. the antipode on a sphere), so the
+//!   Newton step is undefined;
+//! - [`GeomError::NotConverged`] with the best velocity found, when the iteration budget is
+//!   spent (e.g. `p` beyond a cut locus that Newton cannot cross from the guess);
+//! - errors of the metric or of the integration along a trial geodesic.
+
+use crate::error::GeomError;
+use crate::jacobi::{exp_with_differential, first_conjugate_point};
+use crate::metric::Metric;
+use crate::scalar::Lu;
+use nalgebra::SVector;
+
+/// Settings of [`log`] and [`distance`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LogOptions {
+    /// Relative tolerance of each geodesic integration.
+    pub rtol: f64,
+    /// Stop when `|exp_q(v) − p|_∞ ≤ tol · (1 + |p|_∞)`.
+    pub tol: f64,
+    /// Most Newton iterations.
+    pub max_iterations: usize,
+    /// A differential of `exp_q` whose LU pivots span a ratio below this is singular (keep it
+    /// above `jacobian_tol`: below that a pivot cannot be told from zero).
+    pub singular_ratio: f64,
+    /// Accuracy of the Jacobi fields that give Newton's Jacobian (it sets the convergence
+    /// rate, not the accuracy of the result).
+    pub jacobian_tol: f64,
+}
+
+impl Default for LogOptions {
+    /// `rtol = 1e-12`, `tol = 1e-12`, 30 iterations, singular below a pivot ratio `1e-6`,
+    /// Jacobian to `1e-7`.
+    fn default() -> Self {
+        LogOptions {
+            rtol: 1e-12,
+            tol: 1e-12,
+            max_iterations: 30,
+            singular_ratio: 1e-6,
+            jacobian_tol: 1e-7,
+        }
+    }
+}
+
+/// `log_q(p)`: the initial velocity of a geodesic from `q` reaching `p` at `t = 1`, by Newton
+/// shooting from the guess `p − q` (see the module docs).
+///
+/// # Example
+/// ```
+/// use covariant_geom::{connection::exp, log::{LogOptions, log}, spaces::EmbeddedTorus};
+/// use nalgebra::Vector2;
+/// let torus = EmbeddedTorus::new(2.0, 1.0);
+/// let (q, v) = (Vector2::new(0.3, 0.2), Vector2::new(0.6, 0.9));
+/// let p = exp(&torus, &q, &v, 1e-13).unwrap();
+/// let w = log(&torus, &q, &p, &LogOptions::default()).unwrap();
+/// assert!((w - v).norm() < 1e-10);
+/// ```
+///
+/// # Errors
+/// See the module docs: [`GeomError::ConjugatePoint`], [`GeomError::NotConverged`] (carrying
+/// the best estimate), or an error of the metric along a trial geodesic.
+pub fn log<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    p: &SVector<f64, N>,
+    options: &LogOptions,
+) -> Result<SVector<f64, N>, GeomError> {
+    log_from(metric, q, p, &(p - q), options)
+}
+
+/// [`log`] from the initial guess `guess` (e.g. a closed-form approximation, or the previous
+/// solution along a path of targets).
+///
+/// # Errors
+/// As [`log`].
+pub fn log_from<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    p: &SVector<f64, N>,
+    guess: &SVector<f64, N>,
+    options: &LogOptions,
+) -> Result<SVector<f64, N>, GeomError> {
+    if !(q
+        .iter()
+        .chain(p.iter())
+        .chain(guess.iter())
+        .all(|x| x.is_finite()))
+    {
+        return Err(GeomError::NonFinite {
+            what: "logarithm arguments",
+            q: q.iter().copied().collect(),
+        });
+    }
+    let scale = 1.0 + p.amax();
+    let mut v = *guess;
+    let (mut x, mut d) = exp_with_differential(metric, q, &v, options.rtol, options.jacobian_tol)?;
+    let mut residual = (x - p).amax();
+    for iteration in 0..options.max_iterations {
+        if residual <= options.tol * scale {
+            return Ok(v);
+        }
+        let lu = Lu::new(&d);
+        let step = match lu.solve(&(x - p)) {
+            Some(s) if lu.pivot_ratio() > options.singular_ratio => s,
+            _ => {
+                // singular differential: locate the conjugate point on the geodesic tried
+                let t = first_conjugate_point(metric, q, &v, 1.0 + 1e-6, options.rtol)?
+                    .unwrap_or(1.0)
+                    .min(1.0);
+                return Err(GeomError::ConjugatePoint {
+                    q: q.iter().copied().collect(),
+                    v: v.iter().copied().collect(),
+                    t,
+                });
+            }
+        };
+        // backtracking on |F|: full Newton steps near the root, shorter ones far from it
+        let mut lambda = 1.0;
+        let mut accepted = false;
+        for _ in 0..12 {
+            let trial = v - step * lambda;
+            if let Ok((xt, dt)) =
+                exp_with_differential(metric, q, &trial, options.rtol, options.jacobian_tol)
+            {
+                let rt = (xt - p).amax();
+                if rt < residual || rt <= options.tol * scale {
+                    (v, x, d, residual) = (trial, xt, dt, rt);
+                    accepted = true;
+                    break;
+                }
+            }
+            lambda *= 0.5;
+        }
+        if !accepted {
+            return Err(not_converged(iteration + 1, residual, &v));
+        }
+    }
+    if residual <= options.tol * scale {
+        return Ok(v);
+    }
+    Err(not_converged(options.max_iterations, residual, &v))
+}
+
+#[cold]
+fn not_converged<const N: usize>(
+    iterations: usize,
+    residual: f64,
+    v: &SVector<f64, N>,
+) -> GeomError {
+    GeomError::NotConverged {
+        what: "logarithm (Newton shooting on exp)",
+        iterations,
+        residual,
+        estimate: v.iter().copied().collect(),
+    }
+}
+
+/// The Riemannian distance `d(q, p) = |log_q(p)|_g`: the length of the geodesic [`log`] finds,
+/// which is the distance when that geodesic is minimizing (`p` inside the injectivity radius
+/// of `q`; on a complete manifold, whenever the guess lies in the basin of the minimizer).
+///
+/// # Example
+/// ```
+/// use covariant_geom::{log::{LogOptions, distance}, spaces::PoincareHalfPlane};
+/// use nalgebra::Vector2;
+/// let (q, p) = (Vector2::new(0.0, 1.0), Vector2::new(1.0, 2.0));
+/// let d = distance(&PoincareHalfPlane, &q, &p, &LogOptions::default()).unwrap();
+/// assert!((d - (1.0f64 + 2.0 / 4.0).acosh()).abs() < 1e-10); // arccosh(1 + |Δ|²/(2 y y'))
+/// ```
+///
+/// # Errors
+/// [`GeomError::NotRiemannian`] for a metric with negative directions (there is no distance),
+/// otherwise as [`log`].
+pub fn distance<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    p: &SVector<f64, N>,
+    options: &LogOptions,
+) -> Result<f64, GeomError> {
+    if !G::SIGNATURE.is_riemannian() {
+        return Err(GeomError::NotRiemannian {
+            what: "distance",
+            negative: G::SIGNATURE.negative,
+        });
+    }
+    let v = log(metric, q, p, options)?;
+    Ok(metric.norm(q, &v))
+}
