@@ -377,14 +377,9 @@ pub fn check_metric_factor<const N: usize>(
     if signature.is_riemannian() {
         return check_spd_factor(g, q).map(MetricFactor::Spd);
     }
-    let scale = g.amax();
-    let mut asym = 0.0f64;
-    for i in 0..N {
-        for j in 0..i {
-            asym = asym.max((g[(i, j)] - g[(j, i)]).abs());
-        }
-    }
-    if asym > 1e-10 * scale {
+    // an indefinite matrix can have a zero diagonal: the scale is its largest entry
+    let (_, asym) = diagonal_scale_and_asymmetry(g);
+    if asym > 1e-10 * g.amax() {
         return Err(invalid_metric(q.as_slice(), None, false));
     }
     match SymFactor::new(g) {
@@ -439,6 +434,16 @@ pub fn check_spd_factor<const N: usize>(
     if !all_finite_fold(g.as_slice()) {
         return Err(invalid_metric(q.as_slice(), None, true));
     }
+    let (scale, asym) = diagonal_scale_and_asymmetry(g);
+    if asym > 1e-10 * scale {
+        return Err(invalid_metric(q.as_slice(), None, false));
+    }
+    SpdFactor::new(g).map_err(|k| invalid_metric(q.as_slice(), Some(k), false))
+}
+
+/// `(max(max_i |gᵢᵢ|, MIN_POSITIVE), max_{i>j} |gᵢⱼ − gⱼᵢ|)`, in one pass.
+#[inline]
+fn diagonal_scale_and_asymmetry<const N: usize>(g: &SMatrix<f64, N, N>) -> (f64, f64) {
     let mut scale = f64::MIN_POSITIVE;
     let mut asym = 0.0f64;
     for i in 0..N {
@@ -447,10 +452,7 @@ pub fn check_spd_factor<const N: usize>(
             asym = asym.max((g[(i, j)] - g[(j, i)]).abs());
         }
     }
-    if asym > 1e-10 * scale {
-        return Err(invalid_metric(q.as_slice(), None, false));
-    }
-    SpdFactor::new(g).map_err(|k| invalid_metric(q.as_slice(), Some(k), false))
+    (scale, asym)
 }
 
 /// The error of an invalid metric at `q` (kept out of line: the checks are on hot paths).

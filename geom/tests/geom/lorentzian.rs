@@ -380,3 +380,17 @@ fn minkowski_is_flat_and_its_geodesics_are_straight() {
 /// `Real` bound in scope for `metric_fn!`.
 #[allow(dead_code)]
 fn _uses<T: Real>(_: SVector<T, 1>) {}
+
+#[test]
+fn the_conformance_suite_runs_on_lorentzian_metrics() {
+    use covariant_geom::testing::check_metric;
+    let q = Vector4::new(0.3, 5.0, 1.1, 0.4);
+    for report in [
+        check_metric(&Schwarzschild::new(1.0), &q, 1e-5).unwrap(),
+        check_metric(&EddingtonFinkelstein::new(1.0), &q, 1e-5).unwrap(),
+        check_metric(&DeSitter::<4>::new(0.7), &q, 1e-5).unwrap(),
+        check_metric(&Minkowski::<4>, &q, 1e-5).unwrap(),
+    ] {
+        assert!(report.passed(1e-10), "{report:?}");
+    }
+}
