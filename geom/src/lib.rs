@@ -1,7 +1,7 @@
 //! # covariant-geom
 //!
-//! Riemannian geometry in charts, with every derivative by forward-mode automatic
-//! differentiation. Write the metric matrix `G(q)` once, generic over the scalar
+//! Riemannian (and pseudo-Riemannian) geometry in charts, with every derivative by forward-mode
+//! automatic differentiation. Write the metric matrix `G(q)` once, generic over the scalar
 //! ([`Real`]); get from it the Levi-Civita connection (Christoffel symbols, covariant derivatives,
 //! geodesics, the exponential map, parallel transport), gradients and covariant Hessians,
 //! curvature (Riemann, Ricci, scalar, sectional, Gaussian), level-set submanifolds (normal spaces,
@@ -28,6 +28,30 @@
 //! assert!((gamma.second[1][(0, 0)] - 1.0 / q[1]).abs() < 1e-14); // Γʸₓₓ = 1/y
 //! let k = Curvature::at(&HalfPlane, &q).unwrap().gaussian();
 //! assert!((k + 1.0).abs() < 1e-12); // constant curvature −1
+//! ```
+//!
+//! Metrics of any signature declare it ([`Metric::SIGNATURE`]); the logarithm and distance come
+//! by shooting on the exponential map with Jacobi fields ([`log`], [`jacobi`]), with closed
+//! forms on S² and SO(3) ([`spaces::S2`], [`spaces::SO3`]):
+//!
+//! ```
+//! use covariant_geom::{Curvature, connection::exp, log::{LogOptions, log}};
+//! use covariant_geom::spaces::{EmbeddedTorus, S2, Schwarzschild};
+//! use nalgebra::{Vector2, Vector3, Vector4};
+//!
+//! // Schwarzschild (G = c = 1, M = 1): Kretschmann scalar 48 M² / r⁶
+//! let k = Curvature::at(&Schwarzschild::new(1.0), &Vector4::new(0.0, 3.0, 1.0, 0.0)).unwrap();
+//! assert!((k.kretschmann() - 48.0 / 729.0).abs() < 1e-12);
+//!
+//! // the logarithm of a metric with no closed form inverts its exponential
+//! let torus = EmbeddedTorus::new(2.0, 1.0);
+//! let (q, v) = (Vector2::new(0.3, 0.2), Vector2::new(0.6, 0.9));
+//! let p = exp(&torus, &q, &v, 1e-13).unwrap();
+//! assert!((log(&torus, &q, &p, &LogOptions::default()).unwrap() - v).norm() < 1e-10);
+//!
+//! // closed form on the unit sphere
+//! let w = S2::log(&Vector3::z(), &Vector3::x()).unwrap();
+//! assert!((w.norm() - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
 //! ```
 //!
 //! See [`notation`] for index orders and sign conventions.

@@ -24,7 +24,9 @@ use crate::metric::Metric;
 use crate::scalar::Lu;
 use nalgebra::SVector;
 
-/// Settings of [`log`] and [`distance`].
+/// Settings of [`log`] and [`distance`]. The iteration is an inexact Newton method: while the
+/// residual is large the geodesics are integrated at a looser tolerance (down to `1e-6`),
+/// tightening to `rtol` as it falls, and the answer is always confirmed at `rtol`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LogOptions {
     /// Relative tolerance of each geodesic integration.
@@ -105,12 +107,24 @@ pub fn log_from<G: Metric<N> + ?Sized, const N: usize>(
         });
     }
     let scale = 1.0 + p.amax();
+    // inexact Newton: integrate loosely while far from the root, at `rtol` near it
+    let rtol_for = |residual: f64| (1e-3 * residual / scale).clamp(options.rtol, 1e-6);
     let mut v = *guess;
-    let (mut x, mut d) = exp_with_differential(metric, q, &v, options.rtol, options.jacobian_tol)?;
+    let mut used = 1e-6;
+    let (mut x, mut d) = exp_with_differential(metric, q, &v, used, options.jacobian_tol)?;
     let mut residual = (x - p).amax();
     for iteration in 0..options.max_iterations {
         if residual <= options.tol * scale {
-            return Ok(v);
+            if used <= options.rtol {
+                return Ok(v);
+            }
+            // confirm at the full accuracy
+            used = options.rtol;
+            (x, d) = exp_with_differential(metric, q, &v, used, options.jacobian_tol)?;
+            residual = (x - p).amax();
+            if residual <= options.tol * scale {
+                return Ok(v);
+            }
         }
         let lu = Lu::new(&d);
         let step = match lu.solve(&(x - p)) {
@@ -130,14 +144,15 @@ pub fn log_from<G: Metric<N> + ?Sized, const N: usize>(
         // backtracking on |F|: full Newton steps near the root, shorter ones far from it
         let mut lambda = 1.0;
         let mut accepted = false;
+        let rtol = rtol_for(residual * 1e-3);
         for _ in 0..12 {
             let trial = v - step * lambda;
             if let Ok((xt, dt)) =
-                exp_with_differential(metric, q, &trial, options.rtol, options.jacobian_tol)
+                exp_with_differential(metric, q, &trial, rtol, options.jacobian_tol)
             {
                 let rt = (xt - p).amax();
                 if rt < residual || rt <= options.tol * scale {
-                    (v, x, d, residual) = (trial, xt, dt, rt);
+                    (v, x, d, residual, used) = (trial, xt, dt, rt, rtol);
                     accepted = true;
                     break;
                 }
@@ -148,7 +163,7 @@ pub fn log_from<G: Metric<N> + ?Sized, const N: usize>(
             return Err(not_converged(iteration + 1, residual, &v));
         }
     }
-    if residual <= options.tol * scale {
+    if residual <= options.tol * scale && used <= options.rtol {
         return Ok(v);
     }
     Err(not_converged(options.max_iterations, residual, &v))
