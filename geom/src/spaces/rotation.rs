@@ -41,8 +41,10 @@ fn coefficients<T: Real>(th2: T) -> (T, T, T) {
         )
     } else {
         let th = th2.sqrt();
-        let (s, c) = th.sin_cos();
-        (s / th, (T::one() - c) / th2, (th - s) / (th2 * th))
+        let s = th.sin();
+        // 1 − cos θ = 2 sin²(θ/2), without the cancellation at small θ
+        let h = (th * 0.5).sin();
+        (s / th, h * h * 2.0 / th2, (th - s) / (th2 * th))
     }
 }
 
@@ -97,8 +99,10 @@ impl SO3 {
     }
 
     /// `log(R)`: the rotation vector of angle `θ ∈ [0, π]` with `exp(log R) = R`. The angle is
-    /// `atan2(|vee(R − Rᵀ)|/2 · 2, tr R − 1)`, accurate at every angle; within `1e-4` of a
-    /// half-turn the axis is read from the symmetric part `(R + Rᵀ)/2 − cos θ I = (1 − cos θ) n nᵀ`
+    /// `atan2(|vee(R − Rᵀ)|, (tr R − 1)/2)`, accurate at every angle. The axis is
+    /// `vee(R − Rᵀ) / sin θ` except within `0.1` of a half-turn, where that quotient loses digits
+    /// (`eps / sin θ`) and the axis is read instead from the symmetric part
+    /// `(R + Rᵀ)/2 − cos θ I = (1 − cos θ) n nᵀ`, its sign from `vee(R − Rᵀ)`
     /// (at exactly `π` both `±n` are logarithms; the one with a nonnegative largest component
     /// is returned).
     ///
@@ -115,7 +119,7 @@ impl SO3 {
         let c = 0.5 * (m.trace() - 1.0); // cos θ
         let sn = s.norm();
         let th = sn.atan2(c);
-        if th < std::f64::consts::PI - 1e-4 {
+        if th < std::f64::consts::PI - 0.1 {
             // θ / sin θ, by its series near 0
             let k = if th < 1e-4 {
                 1.0 + th * th / 6.0

@@ -251,6 +251,9 @@ impl S2 {
     pub fn log(p: &Vector3<f64>, q: &Vector3<f64>) -> Result<Vector3<f64>, GeomError> {
         let c = p.dot(q);
         let w = q - p * c;
+        // once more against p: near the antipode, where θ / sin θ is large, the first pass
+        // leaves a normal component of the order of the rounding of |p|² = 1
+        let w = w - p * p.dot(&w);
         let s = w.norm();
         if c < 0.0 && s < 1e-12 {
             return Err(antipodal());
