@@ -5,5 +5,8 @@ mod charts;
 mod connection;
 mod curvature;
 mod integrate;
+mod lorentzian;
+mod rotations;
+mod shooting;
 mod strategies;
 mod submanifold;
