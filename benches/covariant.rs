@@ -7,7 +7,7 @@
 
 use covariant::control::{ConstrainedRegulator, Ellipsoid, Tool, ToolRegulator};
 use covariant::geom::connection::raise_index;
-use covariant::geom::integrate::{Method, SecondOrderSystem, integrate_with};
+use covariant::geom::integrate::{IntegrateOptions, Method, SecondOrderSystem, integrate_with};
 use covariant::geom::{Christoffel, LeviCivita, Metric, Real};
 use covariant::mechanics::sample_models::{paper_arm, random_spatial};
 use covariant::mechanics::urdf::chain_from_urdf_str;
@@ -407,12 +407,9 @@ fn closed_loop(c: &mut Criterion) {
             let mut end = Vector2::zeros();
             integrate_with(
                 &sys1,
-                &Method::dopri5(1e-10),
-                0.0,
                 &Vector2::zeros(),
                 &Vector2::zeros(),
-                10.0,
-                None,
+                &IntegrateOptions::new(Method::dopri5(1e-10), 10.0),
                 &mut |s| {
                     end = *s.q1;
                 },

@@ -11,7 +11,7 @@
 //!
 //! ```
 //! use covariant_control::{Tool, ToolRegulator};
-//! use covariant_geom::integrate::{Method, integrate};
+//! use covariant_geom::integrate::{IntegrateOptions, Method, integrate};
 //! use covariant_geom::SmoothMap;
 //! use covariant_mechanics::{Lagrangian, sample_models::paper_arm};
 //! use nalgebra::{Vector2, Vector3};
@@ -21,7 +21,7 @@
 //! // Simulation 1 of the paper: x_d = (0, 0.6), k₁ = 200, k = 30, from rest at θ = (0, 0).
 //! let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 200.0, 30.0).unwrap();
 //! let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v));
-//! let traj = integrate(&closed, &Method::dopri5(1e-9), 0.0, &Vector2::zeros(), &Vector2::zeros(), 10.0, None, None).unwrap();
+//! let traj = integrate(&closed, &Vector2::zeros(), &Vector2::zeros(), &IntegrateOptions::new(Method::dopri5(1e-9), 10.0)).unwrap();
 //! let (_, q, _) = traj.last();
 //! assert!((reg.tool.value(&q) - reg.target).norm() < 1e-3);
 //! ```

@@ -7,7 +7,9 @@ use crate::constrained::ConstrainedRegulator;
 use crate::error::ControlError;
 use crate::regulator::ToolRegulator;
 use crate::surface::{Plane, Surface, ToolConstraint};
-use covariant_geom::integrate::{self, IntegrateError, Method, Projection, SecondOrderSystem};
+use covariant_geom::integrate::{
+    self, IntegrateError, IntegrateOptions, Method, Projection, SecondOrderSystem,
+};
 use covariant_geom::{GeomError, LevelSet, Metric, ScalarField, SmoothMap};
 use covariant_mechanics::Lagrangian;
 use nalgebra::SVector;
@@ -333,13 +335,11 @@ where
     };
     let traj = integrate::integrate(
         &closed,
-        &options.method,
-        0.0,
         q0,
         v0,
-        horizon,
-        Some(options.sample_dt),
-        projection,
+        &IntegrateOptions::new(options.method, horizon)
+            .sampled_every(options.sample_dt)
+            .projection(projection),
     )
     .map_err(ControlError::from)?;
     let reg = controller.regulator();

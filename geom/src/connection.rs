@@ -20,7 +20,9 @@
 
 use crate::chart::SmoothMap;
 use crate::error::GeomError;
-use crate::integrate::{self, IntegrateError, Method, SecondOrderSystem, Trajectory};
+use crate::integrate::{
+    self, IntegrateError, IntegrateOptions, Method, SecondOrderSystem, Trajectory,
+};
 use crate::metric::{Metric, check_spd_factor};
 use crate::scalar::{SpdFactor, all_finite_fold, directional};
 use nalgebra::{SMatrix, SVector};
@@ -411,6 +413,9 @@ impl<G: Metric<N> + ?Sized, const N: usize> SecondOrderSystem<N> for Geodesic<'_
     ) -> Result<SVector<f64, N>, GeomError> {
         Ok(-self.0.gamma_vv(q, v)?)
     }
+    fn check_domain(&self, q: &SVector<f64, N>) -> Result<(), GeomError> {
+        self.0.check_domain(q)
+    }
 }
 
 /// The geodesic with `c(0) = q`, `c'(0) = v` over `t ∈ [0, t1]`, sampled every `sample_dt`.
@@ -425,7 +430,8 @@ pub fn geodesic<G: Metric<N> + ?Sized, const N: usize>(
     method: &Method,
     sample_dt: Option<f64>,
 ) -> Result<Trajectory<N>, IntegrateError<GeomError>> {
-    integrate::integrate(&Geodesic(metric), method, 0.0, q, v, t1, sample_dt, None)
+    let opts = IntegrateOptions::new(*method, t1).sampling(sample_dt);
+    integrate::integrate(&Geodesic(metric), q, v, &opts)
 }
 
 /// The exponential map `exp_q(v) = c(1)` for the geodesic with `c(0) = q`, `c'(0) = v`,
@@ -450,18 +456,10 @@ pub fn exp<G: Metric<N> + ?Sized, const N: usize>(
     rtol: f64,
 ) -> Result<SVector<f64, N>, IntegrateError<GeomError>> {
     let mut end = *q;
-    integrate::integrate_with(
-        &Geodesic(metric),
-        &Method::dopri5(rtol),
-        0.0,
-        q,
-        v,
-        1.0,
-        None,
-        &mut |s| {
-            end = *s.q1;
-        },
-    )?;
+    let opts = IntegrateOptions::new(Method::dopri5(rtol), 1.0);
+    integrate::integrate_with(&Geodesic(metric), q, v, &opts, &mut |s| {
+        end = *s.q1;
+    })?;
     Ok(end)
 }
 
@@ -489,19 +487,15 @@ where
             reason: "must be positive".into(),
         });
     }
-    let rhs = |t: f64, w: &SVector<f64, N>| -> Result<SVector<f64, N>, GeomError> {
+    let mut rhs = |t: f64, w: &SVector<f64, N>| -> Result<SVector<f64, N>, GeomError> {
         let (q, dq) = curve(t);
+        metric.check_domain(&q)?;
         Ok(-LeviCivita::at(metric, &q)?.gamma(&dq, w))
     };
     let h = (t1 - t0) / steps as f64;
     let mut w = *w0;
     for k in 0..steps {
-        let t = t0 + h * k as f64;
-        let k1 = rhs(t, &w)?;
-        let k2 = rhs(t + 0.5 * h, &(w + k1 * (0.5 * h)))?;
-        let k3 = rhs(t + 0.5 * h, &(w + k2 * (0.5 * h)))?;
-        let k4 = rhs(t + h, &(w + k3 * h))?;
-        w += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        w = integrate::rk4_first_order_step(&mut rhs, t0 + h * k as f64, &w, h)?;
     }
     Ok(w)
 }

@@ -19,6 +19,7 @@ use crate::error::GeomError;
 use nalgebra::SVector;
 use std::convert::Infallible;
 use std::fmt;
+use std::ops::ControlFlow;
 
 /// A second-order system `q'' = a(t, q, v)` with `v = q'`.
 pub trait SecondOrderSystem<const N: usize> {
@@ -32,17 +33,28 @@ pub trait SecondOrderSystem<const N: usize> {
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, Self::Error>;
+
+    /// `Ok` if `q` lies in the domain of the chart the system is written in, else the
+    /// [`GeomError::OutsideDomain`] that names the coordinate. The integrators check every
+    /// accepted step and stop with [`IntegrateError::OutsideDomain`] at the time the solution
+    /// leaves the domain, rather than return a point outside the chart. The default accepts
+    /// every point.
+    fn check_domain(&self, q: &SVector<f64, N>) -> Result<(), GeomError> {
+        let _ = q;
+        Ok(())
+    }
 }
 
 /// A second-order system from an infallible closure `(t, q, v) ↦ a`.
 ///
 /// # Example
 /// ```
-/// use covariant_geom::integrate::{FnSystem, Method, integrate};
+/// use covariant_geom::integrate::{FnSystem, IntegrateOptions, Method, integrate};
 /// use nalgebra::Vector1;
 /// // The harmonic oscillator q'' = -q, q(0) = 1, v(0) = 0: q(t) = cos t.
 /// let sys = FnSystem(|_t: f64, q: &Vector1<f64>, _v: &Vector1<f64>| -q);
-/// let traj = integrate(&sys, &Method::dopri5(1e-10), 0.0, &Vector1::new(1.0), &Vector1::new(0.0), 2.0, None, None).unwrap();
+/// let opts = IntegrateOptions::new(Method::dopri5(1e-10), 2.0);
+/// let traj = integrate(&sys, &Vector1::new(1.0), &Vector1::new(0.0), &opts).unwrap();
 /// assert!((traj.last().1[0] - 2.0f64.cos()).abs() < 1e-8);
 /// ```
 pub struct FnSystem<F>(pub F);
@@ -108,6 +120,21 @@ pub enum IntegrateError<E> {
     },
     /// The arguments were invalid (non-finite initial state, bad tolerances or horizon).
     InvalidArgument(String),
+    /// The solution left the domain of its chart at time `t` (the last time it was inside, to
+    /// round-off); integrate on an [`crate::atlas::Atlas`] to continue in another chart.
+    OutsideDomain {
+        /// Time at which the solution leaves the domain.
+        t: f64,
+        /// The domain error at the first point found outside.
+        source: GeomError,
+    },
+    /// Carrying the state to another chart of an atlas failed at time `t`.
+    ChartSwitch {
+        /// Time of the switch.
+        t: f64,
+        /// The transition's error.
+        source: GeomError,
+    },
 }
 
 impl<E: fmt::Display> fmt::Display for IntegrateError<E> {
@@ -125,6 +152,12 @@ impl<E: fmt::Display> fmt::Display for IntegrateError<E> {
                 write!(f, "projection failed at t = {t}: {source}")
             }
             IntegrateError::InvalidArgument(s) => write!(f, "invalid integration argument: {s}"),
+            IntegrateError::OutsideDomain { t, source } => {
+                write!(f, "the solution leaves its chart at t = {t}: {source}")
+            }
+            IntegrateError::ChartSwitch { t, source } => {
+                write!(f, "chart switch failed at t = {t}: {source}")
+            }
         }
     }
 }
@@ -134,6 +167,8 @@ impl<E: std::error::Error + 'static> std::error::Error for IntegrateError<E> {
         match self {
             IntegrateError::System { source, .. } => Some(source),
             IntegrateError::Projection { source, .. } => Some(source),
+            IntegrateError::OutsideDomain { source, .. }
+            | IntegrateError::ChartSwitch { source, .. } => Some(source),
             _ => None,
         }
     }
@@ -205,8 +240,77 @@ pub struct Trajectory<const N: usize> {
     pub v: Vec<SVector<f64, N>>,
     /// Accelerations `q''(tᵢ)`.
     pub a: Vec<SVector<f64, N>>,
+    /// The chart each sample is expressed in: an index into the atlas the integration ran on
+    /// (always 0 for a single chart).
+    pub chart: Vec<usize>,
     /// Counters.
     pub stats: Stats,
+}
+
+/// One sample of a trajectory: time, chart, position and velocity.
+///
+/// Compared with `approx`'s traits component-wise on `t`, `q` and `v` (samples in different
+/// charts are never equal).
+///
+/// # Example
+/// ```
+/// use approx::assert_relative_eq;
+/// use covariant_geom::integrate::{FnSystem, IntegrateOptions, Method, Sample, integrate};
+/// use nalgebra::Vector1;
+/// let sys = FnSystem(|_t: f64, q: &Vector1<f64>, _v: &Vector1<f64>| -q);
+/// let opts = IntegrateOptions::new(Method::dopri5(1e-11), std::f64::consts::TAU);
+/// let traj = integrate(&sys, &Vector1::new(1.0), &Vector1::new(0.0), &opts).unwrap();
+/// // after one period the oscillator is back where it started
+/// let start = Sample { t: std::f64::consts::TAU, ..traj.sample(0) };
+/// assert_relative_eq!(traj.sample(traj.len() - 1), start, epsilon = 1e-8);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample<const N: usize> {
+    /// Time.
+    pub t: f64,
+    /// The chart `q` and `v` are expressed in.
+    pub chart: usize,
+    /// Position.
+    pub q: SVector<f64, N>,
+    /// Velocity.
+    pub v: SVector<f64, N>,
+}
+
+impl<const N: usize> approx::AbsDiffEq for Sample<N> {
+    type Epsilon = f64;
+    fn default_epsilon() -> f64 {
+        f64::EPSILON
+    }
+    fn abs_diff_eq(&self, other: &Self, epsilon: f64) -> bool {
+        self.chart == other.chart
+            && self.t.abs_diff_eq(&other.t, epsilon)
+            && self.q.abs_diff_eq(&other.q, epsilon)
+            && self.v.abs_diff_eq(&other.v, epsilon)
+    }
+}
+
+impl<const N: usize> approx::RelativeEq for Sample<N> {
+    fn default_max_relative() -> f64 {
+        f64::EPSILON
+    }
+    fn relative_eq(&self, other: &Self, epsilon: f64, max_relative: f64) -> bool {
+        self.chart == other.chart
+            && self.t.relative_eq(&other.t, epsilon, max_relative)
+            && self.q.relative_eq(&other.q, epsilon, max_relative)
+            && self.v.relative_eq(&other.v, epsilon, max_relative)
+    }
+}
+
+impl<const N: usize> approx::UlpsEq for Sample<N> {
+    fn default_max_ulps() -> u32 {
+        4
+    }
+    fn ulps_eq(&self, other: &Self, epsilon: f64, max_ulps: u32) -> bool {
+        self.chart == other.chart
+            && self.t.ulps_eq(&other.t, epsilon, max_ulps)
+            && self.q.ulps_eq(&other.q, epsilon, max_ulps)
+            && self.v.ulps_eq(&other.v, epsilon, max_ulps)
+    }
 }
 
 impl<const N: usize> Trajectory<N> {
@@ -227,6 +331,19 @@ impl<const N: usize> Trajectory<N> {
     pub fn last(&self) -> (f64, SVector<f64, N>, SVector<f64, N>) {
         let i = self.t.len() - 1;
         (self.t[i], self.q[i], self.v[i])
+    }
+
+    /// Sample `i` (time, chart, position, velocity).
+    ///
+    /// # Panics
+    /// If `i >= self.len()`.
+    pub fn sample(&self, i: usize) -> Sample<N> {
+        Sample {
+            t: self.t[i],
+            chart: self.chart[i],
+            q: self.q[i],
+            v: self.v[i],
+        }
     }
 
     /// Position and velocity at any `t` in the sampled range, by Hermite interpolation between
@@ -289,90 +406,219 @@ fn hermite<const N: usize>(
     (q, v)
 }
 
-/// Integrates `q'' = a(t, q, v)` from `(t0, q0, v0)` to `t1 > t0`.
+/// Where and how to integrate: the method, the time span, the output grid and an optional
+/// per-step projection. Build it with [`IntegrateOptions::new`] and the chained setters.
 ///
-/// With `sample_dt = None` every step is recorded; with `Some(dt)` the output is on the grid
-/// `t0, t0 + dt, …` (and `t1`), by Hermite interpolation. `projection`, if given, is applied to
-/// the initial state and after every accepted step.
+/// # Example
+/// ```
+/// use covariant_geom::integrate::{FnSystem, IntegrateOptions, Method, integrate};
+/// use nalgebra::Vector1;
+/// let sys = FnSystem(|_t: f64, q: &Vector1<f64>, _v: &Vector1<f64>| -q);
+/// let opts = IntegrateOptions::new(Method::dopri5(1e-10), 2.0).starting_at(0.5).sampled_every(0.25);
+/// let traj = integrate(&sys, &Vector1::new(1.0), &Vector1::new(0.0), &opts).unwrap();
+/// assert_eq!(traj.len(), 7); // 0.5, 0.75, …, 2.0
+/// assert!((traj.last().1[0] - 1.5f64.cos()).abs() < 1e-8);
+/// ```
+#[derive(Clone, Copy)]
+pub struct IntegrateOptions<'a, const N: usize> {
+    /// The method.
+    pub method: Method,
+    /// Start time.
+    pub t0: f64,
+    /// End time, `t1 > t0`.
+    pub t1: f64,
+    /// `None`: record every step; `Some(dt)`: record on the grid `t0, t0 + dt, …` (and `t1`).
+    /// Ignored by [`integrate_with`], which hands over steps, not samples.
+    pub sample_dt: Option<f64>,
+    /// Applied to the initial state and after every accepted step.
+    pub projection: Option<&'a dyn Projection<N>>,
+}
+
+impl<const N: usize> fmt::Debug for IntegrateOptions<'_, N> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("IntegrateOptions")
+            .field("method", &self.method)
+            .field("t0", &self.t0)
+            .field("t1", &self.t1)
+            .field("sample_dt", &self.sample_dt)
+            .field("projection", &self.projection.is_some())
+            .finish()
+    }
+}
+
+impl<'a, const N: usize> IntegrateOptions<'a, N> {
+    /// Integrate with `method` from `t = 0` to `t1`, recording every step, with no projection.
+    pub fn new(method: Method, t1: f64) -> Self {
+        IntegrateOptions {
+            method,
+            t0: 0.0,
+            t1,
+            sample_dt: None,
+            projection: None,
+        }
+    }
+
+    /// Starts at `t0` instead of 0.
+    pub fn starting_at(mut self, t0: f64) -> Self {
+        self.t0 = t0;
+        self
+    }
+
+    /// Records samples on the grid `t0, t0 + dt, …` (and `t1`) by Hermite interpolation.
+    pub fn sampled_every(mut self, dt: f64) -> Self {
+        self.sample_dt = Some(dt);
+        self
+    }
+
+    /// Records samples as [`IntegrateOptions::sampled_every`] if `dt` is `Some`, else every step.
+    pub fn sampling(mut self, dt: Option<f64>) -> Self {
+        self.sample_dt = dt;
+        self
+    }
+
+    /// Applies `projection` to the initial state and after every accepted step.
+    pub fn projected_by(mut self, projection: &'a dyn Projection<N>) -> Self {
+        self.projection = Some(projection);
+        self
+    }
+
+    /// Applies `projection` if it is `Some`.
+    pub fn projection(mut self, projection: Option<&'a dyn Projection<N>>) -> Self {
+        self.projection = projection;
+        self
+    }
+}
+
+/// Integrates `q'' = a(t, q, v)` from `(opts.t0, q0, v0)` to `opts.t1 > opts.t0`.
+///
+/// With `opts.sample_dt = None` every step is recorded; with `Some(dt)` the output is on the
+/// grid `t0, t0 + dt, …` (and `t1`), by Hermite interpolation. `opts.projection`, if given, is
+/// applied to the initial state and after every accepted step (and to interpolated samples).
+///
+/// # Example
+/// ```
+/// use covariant_geom::integrate::{FnSystem, IntegrateOptions, Method, integrate};
+/// use nalgebra::Vector1;
+/// // The harmonic oscillator q'' = -q, q(0) = 1, v(0) = 0: q(t) = cos t.
+/// let sys = FnSystem(|_t: f64, q: &Vector1<f64>, _v: &Vector1<f64>| -q);
+/// let opts = IntegrateOptions::new(Method::dopri5(1e-10), 2.0);
+/// let traj = integrate(&sys, &Vector1::new(1.0), &Vector1::new(0.0), &opts).unwrap();
+/// assert!((traj.last().1[0] - 2.0f64.cos()).abs() < 1e-8);
+/// ```
 ///
 /// # Errors
 /// [`IntegrateError`] with the time reached, for a non-finite state, a collapsed step size, too
 /// many steps, a failing right-hand side or projection, or invalid arguments.
-#[allow(clippy::too_many_arguments)]
 pub fn integrate<S, const N: usize>(
     system: &S,
-    method: &Method,
-    t0: f64,
     q0: &SVector<f64, N>,
     v0: &SVector<f64, N>,
-    t1: f64,
-    sample_dt: Option<f64>,
-    projection: Option<&dyn Projection<N>>,
+    opts: &IntegrateOptions<'_, N>,
 ) -> Result<Trajectory<N>, IntegrateError<S::Error>>
 where
     S: SecondOrderSystem<N> + ?Sized,
 {
-    if let Some(dt) = sample_dt
-        && !(dt.is_finite() && dt > 0.0)
-    {
-        return Err(IntegrateError::InvalidArgument(format!(
-            "sample interval must be positive, got {dt}"
-        )));
-    }
-    let mut out = Trajectory::<N>::default();
-    let mut k = 0usize;
-    let mut sample_error = None;
-    let stats = integrate_with(system, method, t0, q0, v0, t1, projection, &mut |step| {
-        if out.t.is_empty() {
-            out.push(step.t0, step.q0, step.v0, step.a0);
-            k = 1;
+    let mut sampler = Sampler::new(opts)?;
+    let stats = integrate_with(system, q0, v0, opts, &mut |step| sampler.record(&step, 0))?;
+    sampler.finish(stats)
+}
+
+/// Collects the samples of a [`Trajectory`] from accepted steps: every step, or a uniform grid
+/// by Hermite interpolation (projected if the integration projects).
+pub(crate) struct Sampler<'a, const N: usize> {
+    out: Trajectory<N>,
+    t0: f64,
+    t1: f64,
+    sample_dt: Option<f64>,
+    projection: Option<&'a dyn Projection<N>>,
+    /// Index of the next grid point.
+    k: usize,
+    error: Option<(f64, GeomError)>,
+}
+
+impl<'a, const N: usize> Sampler<'a, N> {
+    pub(crate) fn new<E>(opts: &IntegrateOptions<'a, N>) -> Result<Self, IntegrateError<E>> {
+        if let Some(dt) = opts.sample_dt
+            && !(dt.is_finite() && dt > 0.0)
+        {
+            return Err(IntegrateError::InvalidArgument(format!(
+                "sample interval must be positive, got {dt}"
+            )));
         }
-        match sample_dt {
-            None => out.push(step.t1, step.q1, step.v1, step.a1),
-            Some(dt) => {
-                loop {
-                    let ts = t0 + dt * k as f64;
-                    if ts >= step.t1 - 1e-12 * dt {
-                        break;
-                    }
-                    let (mut q, mut v) = step.interpolate(ts);
-                    if let Some(p) = projection {
-                        // interpolants between projected steps leave the level set slightly
-                        if let Err(source) = p.project(&mut q, &mut v) {
-                            sample_error
-                                .get_or_insert(IntegrateError::Projection { t: ts, source });
-                        }
-                    }
-                    // The acceleration at an interpolated sample is interpolated linearly; it is
-                    // only used by later Hermite look-ups through [`Trajectory::at`].
-                    let s = (ts - step.t0) / (step.t1 - step.t0);
-                    let a = step.a0 * (1.0 - s) + step.a1 * s;
-                    out.push(ts, &q, &v, &a);
-                    k += 1;
-                }
-                let ts = t0 + dt * k as f64;
-                if (ts - step.t1).abs() <= 1e-12 * dt || step.t1 >= t1 {
-                    out.push(step.t1, step.q1, step.v1, step.a1);
-                    if (ts - step.t1).abs() <= 1e-12 * dt {
-                        k += 1;
-                    }
+        Ok(Sampler {
+            out: Trajectory::default(),
+            t0: opts.t0,
+            t1: opts.t1,
+            sample_dt: opts.sample_dt,
+            projection: opts.projection,
+            k: 0,
+            error: None,
+        })
+    }
+
+    /// Records the samples that `step` (taken in chart `chart`) covers.
+    pub(crate) fn record(&mut self, step: &Step<'_, N>, chart: usize) {
+        if self.out.t.is_empty() {
+            self.out.push(step.t0, step.q0, step.v0, step.a0, chart);
+            self.k = 1;
+        }
+        let Some(dt) = self.sample_dt else {
+            self.out.push(step.t1, step.q1, step.v1, step.a1, chart);
+            return;
+        };
+        loop {
+            let ts = self.t0 + dt * self.k as f64;
+            if ts >= step.t1 - 1e-12 * dt {
+                break;
+            }
+            let (mut q, mut v) = step.interpolate(ts);
+            if let Some(p) = self.projection {
+                // interpolants between projected steps leave the level set slightly
+                if let Err(source) = p.project(&mut q, &mut v) {
+                    self.error.get_or_insert((ts, source));
                 }
             }
+            // The acceleration at an interpolated sample is interpolated linearly; it is only
+            // used by later Hermite look-ups through [`Trajectory::at`].
+            let s = (ts - step.t0) / (step.t1 - step.t0);
+            let a = step.a0 * (1.0 - s) + step.a1 * s;
+            self.out.push(ts, &q, &v, &a, chart);
+            self.k += 1;
         }
-    })?;
-    if let Some(e) = sample_error {
-        return Err(e);
+        let ts = self.t0 + dt * self.k as f64;
+        let on_grid = (ts - step.t1).abs() <= 1e-12 * dt;
+        if on_grid || step.t1 >= self.t1 {
+            self.out.push(step.t1, step.q1, step.v1, step.a1, chart);
+            if on_grid {
+                self.k += 1;
+            }
+        }
     }
-    out.stats = stats;
-    Ok(out)
+
+    /// The trajectory, or the first projection error met while sampling.
+    pub(crate) fn finish<E>(mut self, stats: Stats) -> Result<Trajectory<N>, IntegrateError<E>> {
+        if let Some((t, source)) = self.error {
+            return Err(IntegrateError::Projection { t, source });
+        }
+        self.out.stats = stats;
+        Ok(self.out)
+    }
 }
 
 impl<const N: usize> Trajectory<N> {
-    fn push(&mut self, t: f64, q: &SVector<f64, N>, v: &SVector<f64, N>, a: &SVector<f64, N>) {
+    fn push(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+        a: &SVector<f64, N>,
+        chart: usize,
+    ) {
         self.t.push(t);
         self.q.push(*q);
         self.v.push(*v);
         self.a.push(*a);
+        self.chart.push(chart);
     }
 }
 
@@ -410,29 +656,122 @@ impl<const N: usize> Step<'_, N> {
     }
 }
 
+// The vector arithmetic of the steppers lives in these few helpers, so that the methods read as
+// their Butcher tableaux and a run-time-sized state can later be served by the same code.
+
+/// `y + h Σᵢ cᵢ kᵢ`: every stage and every update of an explicit Runge-Kutta method.
+#[inline(always)]
+fn combine<const N: usize, const K: usize>(
+    y: &SVector<f64, N>,
+    h: f64,
+    terms: [(f64, &SVector<f64, N>); K],
+) -> SVector<f64, N> {
+    let mut out = *y;
+    for (c, k) in terms {
+        out.axpy(h * c, k, 1.0);
+    }
+    out
+}
+
+/// One classical RK4 step of the first-order equation `w' = f(t, w)` from `(t, w)` over `h`
+/// (parallel transport along a given curve uses it).
+pub(crate) fn rk4_first_order_step<E, F, const N: usize>(
+    f: &mut F,
+    t: f64,
+    w: &SVector<f64, N>,
+    h: f64,
+) -> Result<SVector<f64, N>, E>
+where
+    F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+{
+    let k1 = f(t, w)?;
+    let k2 = f(t + 0.5 * h, &combine(w, h, [(0.5, &k1)]))?;
+    let k3 = f(t + 0.5 * h, &combine(w, h, [(0.5, &k2)]))?;
+    let k4 = f(t + h, &combine(w, h, [(1.0, &k3)]))?;
+    let sixth = 1.0 / 6.0;
+    Ok(combine(
+        w,
+        h,
+        [
+            (sixth, &k1),
+            (2.0 * sixth, &k2),
+            (2.0 * sixth, &k3),
+            (sixth, &k4),
+        ],
+    ))
+}
+
+/// Whether every component is finite.
+#[inline(always)]
 fn finite<const N: usize>(x: &SVector<f64, N>) -> bool {
     x.iter().all(|c| c.is_finite())
 }
 
+/// The sum of squares `Σᵢ (eᵢ / (atol + rtol max(|yᵢ|, |ŷᵢ|)))²` of an error estimate `e`
+/// scaled by the states `y`, `ŷ` at both ends of a step.
+#[inline(always)]
+fn scaled_sq<const N: usize>(
+    e: &SVector<f64, N>,
+    y: &SVector<f64, N>,
+    yn: &SVector<f64, N>,
+    rtol: f64,
+    atol: f64,
+) -> f64 {
+    let mut s = 0.0;
+    for i in 0..N {
+        s += (e[i] / (atol + rtol * y[i].abs().max(yn[i].abs()))).powi(2);
+    }
+    s
+}
+
 /// Integrates like [`integrate`] but hands every accepted step to `observer` instead of
-/// recording samples; allocation-free.
+/// recording samples; allocation-free. `opts.sample_dt` is ignored.
+///
+/// # Example
+/// ```
+/// use covariant_geom::integrate::{FnSystem, IntegrateOptions, Method, integrate_with};
+/// use nalgebra::Vector1;
+/// let sys = FnSystem(|_t: f64, q: &Vector1<f64>, _v: &Vector1<f64>| -q);
+/// let mut end = 0.0;
+/// let opts = IntegrateOptions::new(Method::Rk4 { step: 0.01 }, 1.0);
+/// let stats = integrate_with(&sys, &Vector1::new(1.0), &Vector1::new(0.0), &opts, &mut |s| end = s.q1[0]).unwrap();
+/// assert_eq!(stats.accepted, 100);
+/// assert!((end - 1.0f64.cos()).abs() < 1e-9);
+/// ```
 ///
 /// # Errors
 /// As [`integrate`].
-#[allow(clippy::too_many_arguments)]
 pub fn integrate_with<S, const N: usize>(
     system: &S,
-    method: &Method,
-    t0: f64,
     q0: &SVector<f64, N>,
     v0: &SVector<f64, N>,
-    t1: f64,
-    projection: Option<&dyn Projection<N>>,
+    opts: &IntegrateOptions<'_, N>,
     observer: &mut dyn FnMut(Step<'_, N>),
 ) -> Result<Stats, IntegrateError<S::Error>>
 where
     S: SecondOrderSystem<N> + ?Sized,
 {
+    drive(system, q0, v0, opts, &mut |step| {
+        observer(step);
+        ControlFlow::Continue(())
+    })
+    .map(|(stats, _)| stats)
+}
+
+/// The one integration loop behind [`integrate_with`] and the atlas integrators: validates the
+/// arguments, runs the method and hands each accepted step to `observer`, which may stop the
+/// integration early (`ControlFlow::Break`). Returns the counters and whether it was stopped.
+pub(crate) fn drive<S, const N: usize>(
+    system: &S,
+    q0: &SVector<f64, N>,
+    v0: &SVector<f64, N>,
+    opts: &IntegrateOptions<'_, N>,
+    observer: &mut dyn FnMut(Step<'_, N>) -> ControlFlow<()>,
+) -> Result<(Stats, bool), IntegrateError<S::Error>>
+where
+    S: SecondOrderSystem<N> + ?Sized,
+{
+    let (t0, t1) = (opts.t0, opts.t1);
     if !(t0.is_finite() && t1.is_finite() && t1 > t0) {
         return Err(IntegrateError::InvalidArgument(format!(
             "horizon [{t0}, {t1}] must be finite with t1 > t0"
@@ -443,79 +782,216 @@ where
             "initial state is not finite".into(),
         ));
     }
+    let mut core = Core {
+        system,
+        projection: opts.projection,
+        observer,
+        stats: Stats::default(),
+        stopped: false,
+    };
     let mut q = *q0;
     let mut v = *v0;
-    if let Some(p) = projection {
+    if let Some(p) = core.projection {
         p.project(&mut q, &mut v)
             .map_err(|source| IntegrateError::Projection { t: t0, source })?;
     }
-    let mut stats = Stats::default();
-    let eval = |t: f64, q: &SVector<f64, N>, v: &SVector<f64, N>, stats: &mut Stats| {
-        stats.evaluations += 1;
-        system
-            .acceleration(t, q, v)
-            .map_err(|source| IntegrateError::System { t, source })
-    };
-    let mut a = eval(t0, &q, &v, &mut stats)?;
+    system
+        .check_domain(&q)
+        .map_err(|source| IntegrateError::OutsideDomain { t: t0, source })?;
+    let a = core.eval(t0, &q, &v)?;
     if !finite(&a) {
         return Err(IntegrateError::NonFinite { t: t0 });
     }
-    match *method {
-        Method::Rk4 { step } => {
-            if !(step.is_finite() && step > 0.0) {
-                return Err(IntegrateError::InvalidArgument(format!(
-                    "RK4 step must be positive, got {step}"
-                )));
-            }
-            let n_steps = ((t1 - t0) / step).ceil().max(1.0) as usize;
-            let mut t = t0;
-            for k in 0..n_steps {
-                let tn = if k + 1 == n_steps {
-                    t1
-                } else {
-                    t0 + step * (k + 1) as f64
-                };
-                let h = tn - t;
-                let (k1q, k1v) = (v, a);
-                let (q2, v2) = (q + k1q * (0.5 * h), v + k1v * (0.5 * h));
-                let k2v = eval(t + 0.5 * h, &q2, &v2, &mut stats)?;
-                let k2q = v2;
-                let (q3, v3) = (q + k2q * (0.5 * h), v + k2v * (0.5 * h));
-                let k3v = eval(t + 0.5 * h, &q3, &v3, &mut stats)?;
-                let k3q = v3;
-                let (q4, v4) = (q + k3q * h, v + k3v * h);
-                let k4v = eval(t + h, &q4, &v4, &mut stats)?;
-                let k4q = v4;
-                let mut qn = q + (k1q + k2q * 2.0 + k3q * 2.0 + k4q) * (h / 6.0);
-                let mut vn = v + (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (h / 6.0);
-                if let Some(p) = projection {
-                    p.project(&mut qn, &mut vn)
-                        .map_err(|source| IntegrateError::Projection { t: tn, source })?;
-                }
-                if !(finite(&qn) && finite(&vn)) {
-                    return Err(IntegrateError::NonFinite { t });
-                }
-                let an = eval(tn, &qn, &vn, &mut stats)?;
-                if !finite(&an) {
-                    return Err(IntegrateError::NonFinite { t });
-                }
-                stats.accepted += 1;
-                observer(Step {
-                    t0: t,
-                    q0: &q,
-                    v0: &v,
-                    a0: &a,
-                    t1: tn,
-                    q1: &qn,
-                    v1: &vn,
-                    a1: &an,
-                });
-                (t, q, v, a) = (tn, qn, vn, an);
-            }
-            Ok(stats)
-        }
-        Method::Dopri5(opts) => dopri5(&eval, &opts, t0, q, v, a, t1, projection, observer, stats),
+    let start = State { t: t0, q, v, a };
+    match opts.method {
+        Method::Rk4 { step } => rk4(&mut core, step, start, t1)?,
+        Method::Dopri5(ref adaptive) => dopri5(&mut core, adaptive, start, t1)?,
     }
+    Ok((core.stats, core.stopped))
+}
+
+/// A state with its acceleration, at one time.
+#[derive(Clone, Copy, Debug)]
+struct State<const N: usize> {
+    t: f64,
+    q: SVector<f64, N>,
+    v: SVector<f64, N>,
+    a: SVector<f64, N>,
+}
+
+/// What every method shares: the counted, error-mapped right-hand side and the acceptance of a
+/// step (projection, finiteness, the chart's domain, the observer).
+struct Core<'a, S: ?Sized, const N: usize> {
+    system: &'a S,
+    projection: Option<&'a dyn Projection<N>>,
+    observer: &'a mut dyn FnMut(Step<'_, N>) -> ControlFlow<()>,
+    stats: Stats,
+    stopped: bool,
+}
+
+impl<S: SecondOrderSystem<N> + ?Sized, const N: usize> Core<'_, S, N> {
+    #[inline]
+    fn eval(
+        &mut self,
+        t: f64,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, IntegrateError<S::Error>> {
+        self.stats.evaluations += 1;
+        self.system
+            .acceleration(t, q, v)
+            .map_err(|source| IntegrateError::System { t, source })
+    }
+
+    /// Accepts the step from `from` to `(tn, qn, vn)`; `an` is the acceleration at the end if the
+    /// method has it (it is re-evaluated after a projection). Returns the new state, or `None`
+    /// if the observer stopped the integration.
+    #[inline]
+    fn accept(
+        &mut self,
+        from: &State<N>,
+        tn: f64,
+        mut qn: SVector<f64, N>,
+        mut vn: SVector<f64, N>,
+        an: Option<SVector<f64, N>>,
+    ) -> Result<Option<State<N>>, IntegrateError<S::Error>> {
+        let mut an = an;
+        if let Some(p) = self.projection {
+            p.project(&mut qn, &mut vn)
+                .map_err(|source| IntegrateError::Projection { t: tn, source })?;
+            an = None;
+        }
+        if !(finite(&qn) && finite(&vn)) {
+            return Err(IntegrateError::NonFinite { t: from.t });
+        }
+        if let Err(source) = self.system.check_domain(&qn) {
+            return Err(self.left_domain(from, tn, &qn, &vn, source));
+        }
+        let an = match an {
+            Some(a) => a,
+            None => self.eval(tn, &qn, &vn)?,
+        };
+        if !finite(&an) {
+            return Err(IntegrateError::NonFinite { t: from.t });
+        }
+        self.stats.accepted += 1;
+        let flow = (self.observer)(Step {
+            t0: from.t,
+            q0: &from.q,
+            v0: &from.v,
+            a0: &from.a,
+            t1: tn,
+            q1: &qn,
+            v1: &vn,
+            a1: &an,
+        });
+        if flow.is_break() {
+            self.stopped = true;
+            return Ok(None);
+        }
+        Ok(Some(State {
+            t: tn,
+            q: qn,
+            v: vn,
+            a: an,
+        }))
+    }
+
+    /// The error of a step that ended outside the chart's domain, at the time the step's
+    /// interpolant leaves it (by bisection, to round-off in `t`).
+    #[cold]
+    fn left_domain(
+        &mut self,
+        from: &State<N>,
+        tn: f64,
+        qn: &SVector<f64, N>,
+        vn: &SVector<f64, N>,
+        mut source: GeomError,
+    ) -> IntegrateError<S::Error> {
+        // the acceleration at the end, outside the domain, may not exist: then the start's
+        // stands in for it, which still locates the exit to the accuracy of the step
+        let a1 = match self.system.acceleration(tn, qn, vn) {
+            Ok(a) if finite(&a) => a,
+            _ => from.a,
+        };
+        let step = Step {
+            t0: from.t,
+            q0: &from.q,
+            v0: &from.v,
+            a0: &from.a,
+            t1: tn,
+            q1: qn,
+            v1: vn,
+            a1: &a1,
+        };
+        let (mut lo, mut hi) = (from.t, tn);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            match self.system.check_domain(&step.interpolate(mid).0) {
+                Ok(()) => lo = mid,
+                Err(e) => {
+                    hi = mid;
+                    source = e;
+                }
+            }
+        }
+        IntegrateError::OutsideDomain { t: lo, source }
+    }
+}
+
+/// Classical RK4 with a fixed step, the last one shortened to land on `t1`.
+fn rk4<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
+    core: &mut Core<'_, S, N>,
+    step: f64,
+    start: State<N>,
+    t1: f64,
+) -> Result<(), IntegrateError<S::Error>> {
+    if !(step.is_finite() && step > 0.0) {
+        return Err(IntegrateError::InvalidArgument(format!(
+            "RK4 step must be positive, got {step}"
+        )));
+    }
+    let t0 = start.t;
+    let n_steps = ((t1 - t0) / step).ceil().max(1.0) as usize;
+    let mut s = start;
+    for k in 0..n_steps {
+        let tn = if k + 1 == n_steps {
+            t1
+        } else {
+            t0 + step * (k + 1) as f64
+        };
+        let State { t, q, v, a } = s;
+        let h = tn - t;
+        let (k1q, k1v) = (v, a);
+        let (q2, v2) = (combine(&q, h, [(0.5, &k1q)]), combine(&v, h, [(0.5, &k1v)]));
+        let k2v = core.eval(t + 0.5 * h, &q2, &v2)?;
+        let k2q = v2;
+        let (q3, v3) = (combine(&q, h, [(0.5, &k2q)]), combine(&v, h, [(0.5, &k2v)]));
+        let k3v = core.eval(t + 0.5 * h, &q3, &v3)?;
+        let k3q = v3;
+        let (q4, v4) = (combine(&q, h, [(1.0, &k3q)]), combine(&v, h, [(1.0, &k3v)]));
+        let k4v = core.eval(t + h, &q4, &v4)?;
+        let k4q = v4;
+        let w = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0];
+        let qn = combine(
+            &q,
+            h,
+            [(w[0], &k1q), (w[1], &k2q), (w[2], &k3q), (w[3], &k4q)],
+        );
+        let vn = combine(
+            &v,
+            h,
+            [(w[0], &k1v), (w[1], &k2v), (w[2], &k3v), (w[3], &k4v)],
+        );
+        match core.accept(&s, tn, qn, vn, None)? {
+            Some(next) => s = next,
+            None => return Ok(()),
+        }
+    }
+    Ok(())
 }
 
 // Dormand-Prince 5(4) coefficients.
@@ -551,28 +1027,20 @@ const E5: f64 = -17253.0 / 339200.0;
 const E6: f64 = 22.0 / 525.0;
 const E7: f64 = -1.0 / 40.0;
 
-/// The counted, error-mapped acceleration used by the steppers.
-type Eval<'a, E, const N: usize> = dyn Fn(
-        f64,
-        &SVector<f64, N>,
-        &SVector<f64, N>,
-        &mut Stats,
-    ) -> Result<SVector<f64, N>, IntegrateError<E>>
-    + 'a;
-
-#[allow(clippy::too_many_arguments)]
-fn dopri5<E, const N: usize>(
-    eval: &Eval<'_, E, N>,
+/// Adaptive Dormand-Prince 5(4) (FSAL), with the standard step-size controller.
+fn dopri5<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
+    core: &mut Core<'_, S, N>,
     opts: &Adaptive,
-    t0: f64,
-    mut q: SVector<f64, N>,
-    mut v: SVector<f64, N>,
-    mut a: SVector<f64, N>,
+    start: State<N>,
     t1: f64,
-    projection: Option<&dyn Projection<N>>,
-    observer: &mut dyn FnMut(Step<'_, N>),
-    mut stats: Stats,
-) -> Result<Stats, IntegrateError<E>> {
+) -> Result<(), IntegrateError<S::Error>> {
+    let t0 = start.t;
+    let State {
+        t: _,
+        mut q,
+        mut v,
+        mut a,
+    } = start;
     if !(opts.rtol > 0.0 && opts.atol >= 0.0 && opts.h_min > 0.0 && opts.h_max > opts.h_min) {
         return Err(IntegrateError::InvalidArgument(format!(
             "need rtol > 0, atol >= 0 and 0 < h_min < h_max, got {opts:?}"
@@ -614,40 +1082,90 @@ fn dopri5<E, const N: usize>(
             h = t1 - t;
         }
         let (k1q, k1v) = (v, a);
-        let q2 = q + k1q * (h * A21);
-        let v2 = v + k1v * (h * A21);
-        let k2v = eval(t + C2 * h, &q2, &v2, &mut stats)?;
+        let q2 = combine(&q, h, [(A21, &k1q)]);
+        let v2 = combine(&v, h, [(A21, &k1v)]);
+        let k2v = core.eval(t + C2 * h, &q2, &v2)?;
         let k2q = v2;
-        let q3 = q + (k1q * A31 + k2q * A32) * h;
-        let v3 = v + (k1v * A31 + k2v * A32) * h;
-        let k3v = eval(t + C3 * h, &q3, &v3, &mut stats)?;
+        let q3 = combine(&q, h, [(A31, &k1q), (A32, &k2q)]);
+        let v3 = combine(&v, h, [(A31, &k1v), (A32, &k2v)]);
+        let k3v = core.eval(t + C3 * h, &q3, &v3)?;
         let k3q = v3;
-        let q4 = q + (k1q * A41 + k2q * A42 + k3q * A43) * h;
-        let v4 = v + (k1v * A41 + k2v * A42 + k3v * A43) * h;
-        let k4v = eval(t + C4 * h, &q4, &v4, &mut stats)?;
+        let q4 = combine(&q, h, [(A41, &k1q), (A42, &k2q), (A43, &k3q)]);
+        let v4 = combine(&v, h, [(A41, &k1v), (A42, &k2v), (A43, &k3v)]);
+        let k4v = core.eval(t + C4 * h, &q4, &v4)?;
         let k4q = v4;
-        let q5 = q + (k1q * A51 + k2q * A52 + k3q * A53 + k4q * A54) * h;
-        let v5 = v + (k1v * A51 + k2v * A52 + k3v * A53 + k4v * A54) * h;
-        let k5v = eval(t + C5 * h, &q5, &v5, &mut stats)?;
+        let q5 = combine(&q, h, [(A51, &k1q), (A52, &k2q), (A53, &k3q), (A54, &k4q)]);
+        let v5 = combine(&v, h, [(A51, &k1v), (A52, &k2v), (A53, &k3v), (A54, &k4v)]);
+        let k5v = core.eval(t + C5 * h, &q5, &v5)?;
         let k5q = v5;
-        let q6 = q + (k1q * A61 + k2q * A62 + k3q * A63 + k4q * A64 + k5q * A65) * h;
-        let v6 = v + (k1v * A61 + k2v * A62 + k3v * A63 + k4v * A64 + k5v * A65) * h;
-        let k6v = eval(t + h, &q6, &v6, &mut stats)?;
+        let q6 = combine(
+            &q,
+            h,
+            [
+                (A61, &k1q),
+                (A62, &k2q),
+                (A63, &k3q),
+                (A64, &k4q),
+                (A65, &k5q),
+            ],
+        );
+        let v6 = combine(
+            &v,
+            h,
+            [
+                (A61, &k1v),
+                (A62, &k2v),
+                (A63, &k3v),
+                (A64, &k4v),
+                (A65, &k5v),
+            ],
+        );
+        let k6v = core.eval(t + h, &q6, &v6)?;
         let k6q = v6;
-        let qn = q + (k1q * B1 + k3q * B3 + k4q * B4 + k5q * B5 + k6q * B6) * h;
-        let vn = v + (k1v * B1 + k3v * B3 + k4v * B4 + k5v * B5 + k6v * B6) * h;
-        let k7v = eval(t + h, &qn, &vn, &mut stats)?;
+        let qn = combine(
+            &q,
+            h,
+            [(B1, &k1q), (B3, &k3q), (B4, &k4q), (B5, &k5q), (B6, &k6q)],
+        );
+        let vn = combine(
+            &v,
+            h,
+            [(B1, &k1v), (B3, &k3v), (B4, &k4v), (B5, &k5v), (B6, &k6v)],
+        );
+        let k7v = core.eval(t + h, &qn, &vn)?;
         let k7q = vn;
-        let eq = (k1q * E1 + k3q * E3 + k4q * E4 + k5q * E5 + k6q * E6 + k7q * E7) * h;
-        let ev = (k1v * E1 + k3v * E3 + k4v * E4 + k5v * E5 + k6v * E6 + k7v * E7) * h;
-        let mut err = 0.0;
-        for i in 0..N {
-            err += (eq[i] / scale(q[i], qn[i])).powi(2) + (ev[i] / scale(v[i], vn[i])).powi(2);
-        }
-        let err = (err / (2 * N) as f64).sqrt();
+        let zero = SVector::<f64, N>::zeros();
+        let eq = combine(
+            &zero,
+            h,
+            [
+                (E1, &k1q),
+                (E3, &k3q),
+                (E4, &k4q),
+                (E5, &k5q),
+                (E6, &k6q),
+                (E7, &k7q),
+            ],
+        );
+        let ev = combine(
+            &zero,
+            h,
+            [
+                (E1, &k1v),
+                (E3, &k3v),
+                (E4, &k4v),
+                (E5, &k5v),
+                (E6, &k6v),
+                (E7, &k7v),
+            ],
+        );
+        let err = ((scaled_sq(&eq, &q, &qn, opts.rtol, opts.atol)
+            + scaled_sq(&ev, &v, &vn, opts.rtol, opts.atol))
+            / (2 * N) as f64)
+            .sqrt();
         if !err.is_finite() {
             // a stage went non-finite: retry with a much smaller step
-            stats.rejected += 1;
+            core.stats.rejected += 1;
             h *= 0.1;
             if h < opts.h_min {
                 return Err(IntegrateError::NonFinite { t });
@@ -657,27 +1175,11 @@ fn dopri5<E, const N: usize>(
         }
         if err <= 1.0 {
             let tn = if last { t1 } else { t + h };
-            let (mut qn, mut vn, mut an) = (qn, vn, k7v);
-            if let Some(p) = projection {
-                p.project(&mut qn, &mut vn)
-                    .map_err(|source| IntegrateError::Projection { t: tn, source })?;
-                an = eval(tn, &qn, &vn, &mut stats)?;
+            let from = State { t, q, v, a };
+            match core.accept(&from, tn, qn, vn, Some(k7v))? {
+                Some(next) => (t, q, v, a) = (next.t, next.q, next.v, next.a),
+                None => return Ok(()),
             }
-            if !(finite(&qn) && finite(&vn) && finite(&an)) {
-                return Err(IntegrateError::NonFinite { t });
-            }
-            stats.accepted += 1;
-            observer(Step {
-                t0: t,
-                q0: &q,
-                v0: &v,
-                a0: &a,
-                t1: tn,
-                q1: &qn,
-                v1: &vn,
-                a1: &an,
-            });
-            (t, q, v, a) = (tn, qn, vn, an);
             let mut fac = 0.9 * err.max(1e-10).powf(-0.2);
             fac = fac.clamp(0.2, 10.0);
             if last_rejected {
@@ -686,7 +1188,7 @@ fn dopri5<E, const N: usize>(
             last_rejected = false;
             h = (h * fac).min(opts.h_max);
         } else {
-            stats.rejected += 1;
+            core.stats.rejected += 1;
             last_rejected = true;
             h *= (0.9 * err.powf(-0.2)).max(0.2);
             if h < opts.h_min {
@@ -694,5 +1196,5 @@ fn dopri5<E, const N: usize>(
             }
         }
     }
-    Ok(stats)
+    Ok(())
 }

@@ -73,6 +73,15 @@ pub trait Metric<const N: usize> {
         Ok(crate::LeviCivita::at(self, q)?.gamma_vv(v))
     }
 
+    /// `Ok` if `q` lies in the domain of the chart this metric is written in, else the
+    /// [`GeomError::OutsideDomain`] naming the coordinate. The integrators of geodesics stop
+    /// with an error where the solution leaves the domain. The default accepts every point; a
+    /// metric that is also a [`crate::Chart`] overrides it with [`crate::Chart::check_point`].
+    fn check_domain(&self, q: &SVector<f64, N>) -> Result<(), GeomError> {
+        let _ = q;
+        Ok(())
+    }
+
     /// `G(q)` and its lower Cholesky factor `L` (`G = L Lᵀ`), checked as [`Metric::at`].
     fn factor(
         &self,

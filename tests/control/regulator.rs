@@ -2,7 +2,7 @@
 
 use covariant::control::{Tool, ToolRegulator};
 use covariant::geom::SmoothMap;
-use covariant::geom::integrate::{Method, integrate};
+use covariant::geom::integrate::{IntegrateOptions, Method, integrate};
 use covariant::mechanics::sample_models::{paper_arm, planar_rods};
 use covariant::mechanics::{AbsoluteFromRelative, Lagrangian};
 use nalgebra::{SVector, Vector2, Vector3};
@@ -47,13 +47,9 @@ fn simulation_1_converges_with_the_energy_identity() {
     let dt = 1e-4;
     let traj = integrate(
         &closed,
-        &Method::dopri5(1e-11),
-        0.0,
         &Vector2::zeros(),
         &Vector2::zeros(),
-        4.0,
-        Some(dt),
-        None,
+        &IntegrateOptions::new(Method::dopri5(1e-11), 4.0).sampled_every(dt),
     )
     .unwrap();
     let energy: Vec<f64> = traj
@@ -115,13 +111,9 @@ fn simulation_2_as_printed_starts_on_a_spurious_equilibrium() {
     let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v));
     let traj = integrate(
         &closed,
-        &Method::dopri5(1e-10),
-        0.0,
         &Vector2::new(1e-3, 0.0),
         &Vector2::zeros(),
-        10.0,
-        None,
-        None,
+        &IntegrateOptions::new(Method::dopri5(1e-10), 10.0),
     )
     .unwrap();
     let (_, q, _) = traj.last();
@@ -140,13 +132,9 @@ fn redundant_three_link_arm_reaches_a_target() {
     let q0 = SVector::<f64, 3>::new(0.2, 0.3, -0.4);
     let traj = integrate(
         &closed,
-        &Method::dopri5(1e-10),
-        0.0,
         &q0,
         &SVector::zeros(),
-        10.0,
-        Some(0.01),
-        None,
+        &IntegrateOptions::new(Method::dopri5(1e-10), 10.0).sampled_every(0.01),
     )
     .unwrap();
     let energy: Vec<f64> = traj

@@ -9,7 +9,7 @@
 //! The paper's printed kinetic energy has a typo: its rotational terms read `½ J₁ θ̇₁ + ½ J₂ θ̇₂`
 //! where they must be `½ J₁ θ̇₁² + ½ J₂ θ̇₂²`; its matrix `G` is right.
 
-use covariant::geom::integrate::{Method, integrate};
+use covariant::geom::integrate::{IntegrateOptions, Method, integrate};
 use covariant::geom::metric::Pullback;
 use covariant::geom::{LeviCivita, Metric, SmoothMap};
 use covariant::mechanics::sample_models::{planar_rods, random_spatial};
@@ -219,13 +219,9 @@ fn energy_is_conserved_without_control() {
     let free = sys.with_torque(|_, _, _| SVector::zeros());
     let traj = integrate(
         &free,
-        &Method::dopri5(1e-11),
-        0.0,
         &q0,
         &v0,
-        5.0,
-        Some(0.01),
-        None,
+        &IntegrateOptions::new(Method::dopri5(1e-11), 5.0).sampled_every(0.01),
     )
     .unwrap();
     let e0 = sys.total_energy(&q0, &v0);
@@ -258,13 +254,9 @@ fn energy_balance_with_control() {
     let dt = 1e-3;
     let traj = integrate(
         &driven,
-        &Method::dopri5(1e-12),
-        0.0,
         &q0,
         &v0,
-        2.0,
-        Some(dt),
-        None,
+        &IntegrateOptions::new(Method::dopri5(1e-12), 2.0).sampled_every(dt),
     )
     .unwrap();
     assert_eq!(traj.len(), 2001);

@@ -38,6 +38,9 @@ impl Chart<2> for Polar {
 }
 
 impl Metric<2> for Polar {
+    fn check_domain(&self, q: &SVector<f64, 2>) -> Result<(), crate::GeomError> {
+        self.check_point(q)
+    }
     fn matrix<T: Real>(&self, q: &SVector<T, 2>) -> SMatrix<T, 2, 2> {
         Matrix2::new(T::one(), T::zero(), T::zero(), q[0] * q[0])
     }

@@ -18,6 +18,9 @@ impl Chart<2> for PoincareHalfPlane {
 }
 
 impl Metric<2> for PoincareHalfPlane {
+    fn check_domain(&self, q: &SVector<f64, 2>) -> Result<(), crate::GeomError> {
+        self.check_point(q)
+    }
     fn matrix<T: Real>(&self, q: &SVector<T, 2>) -> SMatrix<T, 2, 2> {
         let w = (q[1] * q[1]).recip();
         Matrix2::new(w, T::zero(), T::zero(), w)

@@ -39,6 +39,9 @@ impl Chart<2> for SphereSpherical {
 }
 
 impl Metric<2> for SphereSpherical {
+    fn check_domain(&self, q: &SVector<f64, 2>) -> Result<(), crate::GeomError> {
+        self.check_point(q)
+    }
     fn matrix<T: Real>(&self, q: &SVector<T, 2>) -> SMatrix<T, 2, 2> {
         let r2 = T::from(self.radius * self.radius);
         let s = q[0].sin();

@@ -5,8 +5,8 @@
 use super::strategies::{point, random_metric};
 use covariant_geom::connection::geodesic;
 use covariant_geom::integrate::{
-    Adaptive, FnSystem, IntegrateError, Method, SecondOrderSystem, Trajectory, integrate,
-    integrate_with,
+    Adaptive, FnSystem, IntegrateError, IntegrateOptions, Method, SecondOrderSystem, Trajectory,
+    integrate, integrate_with,
 };
 use covariant_geom::metric::Flat;
 use covariant_geom::submanifold::LevelSet;
@@ -45,13 +45,19 @@ where
     let mut end = (*q0, *v0);
     let mut t_prev = t0;
     let mut steps = 0;
-    integrate_with(system, method, t0, q0, v0, t1, None, &mut |s| {
-        assert_eq!(s.t0, t_prev, "steps are not contiguous");
-        assert!(s.t1 > s.t0);
-        t_prev = s.t1;
-        end = (*s.q1, *s.v1);
-        steps += 1;
-    })
+    integrate_with(
+        system,
+        q0,
+        v0,
+        &IntegrateOptions::new(*method, t1).starting_at(t0),
+        &mut |s| {
+            assert_eq!(s.t0, t_prev, "steps are not contiguous");
+            assert!(s.t1 > s.t0);
+            t_prev = s.t1;
+            end = (*s.q1, *s.v1);
+            steps += 1;
+        },
+    )
     .unwrap();
     assert_eq!(t_prev, t1, "the last step must end at t1");
     (end.0, end.1, steps)
@@ -127,13 +133,9 @@ fn dopri5_converges_at_order_five_with_fixed_steps() {
         let h = t1 / n as f64;
         let traj = integrate(
             sys,
-            &dopri5_fixed(h),
-            0.0,
             &V1::new(q0),
             &V1::new(v0),
-            t1,
-            None,
-            None,
+            &IntegrateOptions::new(dopri5_fixed(h), t1),
         )
         .unwrap();
         assert_eq!(traj.stats.rejected, 0);
@@ -175,13 +177,9 @@ fn dopri5_converges_at_order_five_with_fixed_steps() {
         .map(|&h| {
             let traj = integrate(
                 &pinney(),
-                &dopri5_fixed(h),
-                0.0,
                 &V1::new(1.0),
                 &V1::new(0.0),
-                h,
-                None,
-                None,
+                &IntegrateOptions::new(dopri5_fixed(h), h),
             )
             .unwrap();
             assert_eq!(traj.stats.accepted, 1);
@@ -264,13 +262,11 @@ fn sampled_output_is_on_the_grid_and_accurate() {
     let v0 = V1::new(-t0.sin());
     let traj = integrate(
         &oscillator(),
-        &Method::dopri5(rtol),
-        t0,
         &q0,
         &v0,
-        t1,
-        Some(dt),
-        None,
+        &IntegrateOptions::new(Method::dopri5(rtol), t1)
+            .starting_at(t0)
+            .sampled_every(dt),
     )
     .unwrap();
     // t0, t0 + dt, …, t0 + 8 dt = 2.9, then t1
@@ -287,13 +283,9 @@ fn sampled_output_is_on_the_grid_and_accurate() {
     // the largest step taken, for the interpolation error bound
     let steps = integrate(
         &oscillator(),
-        &Method::dopri5(rtol),
-        t0,
         &q0,
         &v0,
-        t1,
-        None,
-        None,
+        &IntegrateOptions::new(Method::dopri5(rtol), t1).starting_at(t0),
     )
     .unwrap();
     let h_max = steps.t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
@@ -320,13 +312,9 @@ fn sampled_output_is_on_the_grid_and_accurate() {
     // a grid that divides the horizon: no duplicate final sample
     let traj = integrate(
         &oscillator(),
-        &Method::dopri5(1e-8),
-        0.0,
         &V1::new(1.0),
         &V1::new(0.0),
-        0.7,
-        Some(0.1),
-        None,
+        &IntegrateOptions::new(Method::dopri5(1e-8), 0.7).sampled_every(0.1),
     )
     .unwrap();
     assert_eq!(traj.len(), 8, "{:?}", traj.t);
@@ -340,13 +328,9 @@ fn sampled_output_is_on_the_grid_and_accurate() {
     // RK4 with a step that does not divide the sample interval
     let traj = integrate(
         &oscillator(),
-        &Method::Rk4 { step: 0.07 },
-        0.0,
         &V1::new(1.0),
         &V1::new(0.0),
-        1.0,
-        Some(0.25),
-        None,
+        &IntegrateOptions::new(Method::Rk4 { step: 0.07 }, 1.0).sampled_every(0.25),
     )
     .unwrap();
     assert_eq!(traj.t, vec![0.0, 0.25, 0.5, 0.75, 1.0]);
@@ -363,13 +347,9 @@ fn trajectory_at_interpolates() {
     let t1 = 4.0;
     let traj: Trajectory<1> = integrate(
         &oscillator(),
-        &Method::dopri5(rtol),
-        0.0,
         &V1::new(1.0),
         &V1::new(0.0),
-        t1,
-        None,
-        None,
+        &IntegrateOptions::new(Method::dopri5(rtol), t1),
     )
     .unwrap();
     assert!(traj.len() > 5);
@@ -433,13 +413,9 @@ fn nan_after_t1_is_reported_near_t1() {
     let sys = FnSystem(|t: f64, q: &V1, _v: &V1| if t > 1.0 { V1::new(f64::NAN) } else { -q });
     match integrate(
         &sys,
-        &Method::dopri5(1e-8),
-        0.0,
         &V1::new(1.0),
         &V1::new(0.0),
-        3.0,
-        None,
-        None,
+        &IntegrateOptions::new(Method::dopri5(1e-8), 3.0),
     ) {
         Err(IntegrateError::NonFinite { t }) | Err(IntegrateError::StepSizeCollapsed { t, .. }) => {
             assert!((1.0 - 1e-6..=1.0).contains(&t), "stopped at {t}");
@@ -448,13 +424,9 @@ fn nan_after_t1_is_reported_near_t1() {
     }
     match integrate(
         &sys,
-        &Method::Rk4 { step: 0.1 },
-        0.0,
         &V1::new(1.0),
         &V1::new(0.0),
-        3.0,
-        None,
-        None,
+        &IntegrateOptions::new(Method::Rk4 { step: 0.1 }, 3.0),
     ) {
         Err(IntegrateError::NonFinite { t }) => {
             assert!((0.9..=1.0 + 1e-12).contains(&t), "stopped at {t}")
@@ -497,12 +469,9 @@ fn finite_time_blowup_stops_before_the_blowup_time() {
     let mut last_t = 0.0;
     let result = integrate_with(
         &sys,
-        &method,
-        0.0,
         &V1::new(1.0),
         &V1::new(1.0),
-        5.0,
-        None,
+        &IntegrateOptions::new(method, 5.0),
         &mut |s| {
             // the energy is conserved while the solution is resolved
             if s.q1[0] < 1e3 {
@@ -543,92 +512,102 @@ fn invalid_arguments_are_rejected() {
     };
     let m = Method::dopri5(1e-8);
     assert!(
-        invalid(integrate(&sys, &m, 1.0, &q, &v, 1.0, None, None)),
+        invalid(integrate(
+            &sys,
+            &q,
+            &v,
+            &IntegrateOptions::new(m, 1.0).starting_at(1.0)
+        )),
         "t1 = t0"
     );
     assert!(
-        invalid(integrate(&sys, &m, 1.0, &q, &v, 0.5, None, None)),
+        invalid(integrate(
+            &sys,
+            &q,
+            &v,
+            &IntegrateOptions::new(m, 0.5).starting_at(1.0)
+        )),
         "t1 < t0"
     );
     assert!(
-        invalid(integrate(&sys, &m, 0.0, &q, &v, f64::INFINITY, None, None)),
+        invalid(integrate(
+            &sys,
+            &q,
+            &v,
+            &IntegrateOptions::new(m, f64::INFINITY)
+        )),
         "infinite t1"
     );
     assert!(
-        invalid(integrate(&sys, &m, f64::NAN, &q, &v, 1.0, None, None)),
+        invalid(integrate(
+            &sys,
+            &q,
+            &v,
+            &IntegrateOptions::new(m, 1.0).starting_at(f64::NAN)
+        )),
         "NaN t0"
     );
     assert!(
         invalid(integrate(
             &sys,
-            &m,
-            0.0,
             &V1::new(f64::NAN),
             &v,
-            1.0,
-            None,
-            None
+            &IntegrateOptions::new(m, 1.0)
         )),
         "NaN q0"
     );
     assert!(
         invalid(integrate(
             &sys,
-            &m,
-            0.0,
             &q,
             &V1::new(f64::INFINITY),
-            1.0,
-            None,
-            None
+            &IntegrateOptions::new(m, 1.0)
         )),
         "infinite v0"
     );
     assert!(
         invalid(integrate(
             &sys,
-            &Method::Rk4 { step: 0.0 },
-            0.0,
             &q,
             &v,
-            1.0,
-            None,
-            None
+            &IntegrateOptions::new(Method::Rk4 { step: 0.0 }, 1.0)
         )),
         "RK4 step 0"
     );
     assert!(
         invalid(integrate(
             &sys,
-            &Method::Rk4 { step: -0.1 },
-            0.0,
             &q,
             &v,
-            1.0,
-            None,
-            None
+            &IntegrateOptions::new(Method::Rk4 { step: -0.1 }, 1.0)
         )),
         "RK4 step < 0"
     );
     assert!(
         invalid(integrate(
             &sys,
-            &Method::Rk4 { step: f64::NAN },
-            0.0,
             &q,
             &v,
-            1.0,
-            None,
-            None
+            &IntegrateOptions::new(Method::Rk4 { step: f64::NAN }, 1.0)
         )),
         "RK4 NaN"
     );
     assert!(
-        invalid(integrate(&sys, &m, 0.0, &q, &v, 1.0, Some(0.0), None)),
+        invalid(integrate(
+            &sys,
+            &q,
+            &v,
+            &IntegrateOptions::new(m, 1.0).sampled_every(0.0)
+        )),
         "sample_dt 0"
     );
     assert!(
-        invalid(integrate(&sys, &m, 0.0, &q, &v, 1.0, Some(-1.0), None)),
+        invalid(integrate(
+            &sys,
+            &q,
+            &v,
+            &IntegrateOptions::new(m, 1.0).sampled_every(-1.0)
+        )),
         "sample_dt < 0"
     );
     let Method::Dopri5(base) = m else {
@@ -651,19 +630,15 @@ fn invalid_arguments_are_rejected() {
         assert!(
             invalid(integrate(
                 &sys,
-                &Method::Dopri5(bad),
-                0.0,
                 &q,
                 &v,
-                1.0,
-                None,
-                None
+                &IntegrateOptions::new(Method::Dopri5(bad), 1.0)
             )),
             "{bad:?}"
         );
     }
     // a valid call with the same system succeeds
-    assert!(integrate(&sys, &m, 0.0, &q, &v, 1.0, None, None).is_ok());
+    assert!(integrate(&sys, &q, &v, &IntegrateOptions::new(m, 1.0)).is_ok());
 }
 
 /// The error of a failing right-hand side, carrying the time at which it failed.
@@ -700,12 +675,9 @@ fn system_errors_propagate_with_their_time() {
         let mut last_t = 0.0;
         let result = integrate_with(
             &Fragile,
-            &method,
-            0.0,
             &V1::new(1.0),
             &V1::new(0.0),
-            3.0,
-            None,
+            &IntegrateOptions::new(method, 3.0),
             &mut |s| {
                 last_t = s.t1;
             },
@@ -731,13 +703,9 @@ fn system_errors_propagate_with_their_time() {
     // through `integrate` too, and its Display names the time
     let err = integrate(
         &Fragile,
-        &Method::Rk4 { step: 0.1 },
-        0.0,
         &V1::new(1.0),
         &V1::new(0.0),
-        3.0,
-        None,
-        None,
+        &IntegrateOptions::new(Method::Rk4 { step: 0.1 }, 3.0),
     )
     .unwrap_err();
     assert!(matches!(err, IntegrateError::System { .. }));
@@ -764,13 +732,9 @@ fn projection_keeps_free_motion_on_the_circle() {
     let h = 0.01;
     let traj = integrate(
         &free,
-        &Method::Rk4 { step: h },
-        0.0,
         &V2::new(1.0, 0.0),
         &V2::new(0.0, 1.0),
-        5.0,
-        None,
-        Some(&n),
+        &IntegrateOptions::new(Method::Rk4 { step: h }, 5.0).projected_by(&n),
     )
     .unwrap();
     assert_eq!(traj.len(), 501);
@@ -808,13 +772,9 @@ fn projection_with_dopri5_tracks_circular_motion() {
     let sys = FnSystem(|_t: f64, q: &V2, v: &V2| -q * (v.norm_squared() / q.norm_squared()));
     let traj = integrate(
         &sys,
-        &Method::dopri5(1e-10),
-        0.0,
         &V2::new(1.0, 0.0),
         &V2::new(0.0, 1.0),
-        6.0,
-        None,
-        Some(&n),
+        &IntegrateOptions::new(Method::dopri5(1e-10), 6.0).projected_by(&n),
     )
     .unwrap();
     assert!(traj.len() > 10);
@@ -833,13 +793,9 @@ fn projection_with_dopri5_tracks_circular_motion() {
     // the projection is also applied to the initial state
     let traj = integrate(
         &sys,
-        &Method::dopri5(1e-10),
-        0.0,
         &V2::new(2.0, 0.0),
         &V2::new(0.5, 1.0),
-        1.0,
-        None,
-        Some(&n),
+        &IntegrateOptions::new(Method::dopri5(1e-10), 1.0).projected_by(&n),
     )
     .unwrap();
     assert!((traj.q[0] - V2::new(1.0, 0.0)).norm() <= 1e-12);
@@ -848,13 +804,9 @@ fn projection_with_dopri5_tracks_circular_motion() {
     let bad = LevelSet::new(&Flat, &UnitCircle);
     let r = integrate(
         &sys,
-        &Method::dopri5(1e-10),
-        0.0,
         &V2::zeros(),
         &V2::new(0.0, 1.0),
-        1.0,
-        None,
-        Some(&bad),
+        &IntegrateOptions::new(Method::dopri5(1e-10), 1.0).projected_by(&bad),
     );
     assert!(
         matches!(r, Err(IntegrateError::Projection { t, .. }) if t == 0.0),
