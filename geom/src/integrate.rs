@@ -751,7 +751,7 @@ pub fn integrate_with<S, const N: usize>(
 where
     S: SecondOrderSystem<N> + ?Sized,
 {
-    drive(system, q0, v0, opts, &mut |step| {
+    drive(system, q0, v0, opts, false, &mut |step| {
         observer(step);
         ControlFlow::Continue(())
     })
@@ -761,11 +761,16 @@ where
 /// The one integration loop behind [`integrate_with`] and the atlas integrators: validates the
 /// arguments, runs the method and hands each accepted step to `observer`, which may stop the
 /// integration early (`ControlFlow::Break`). Returns the counters and whether it was stopped.
+///
+/// With `retry_outside`, an adaptive step that ends outside the chart's domain is rejected and
+/// retried with a smaller step (an atlas will switch charts before the boundary); otherwise it
+/// ends the integration with [`IntegrateError::OutsideDomain`].
 pub(crate) fn drive<S, const N: usize>(
     system: &S,
     q0: &SVector<f64, N>,
     v0: &SVector<f64, N>,
     opts: &IntegrateOptions<'_, N>,
+    retry_outside: bool,
     observer: &mut dyn FnMut(Step<'_, N>) -> ControlFlow<()>,
 ) -> Result<(Stats, bool), IntegrateError<S::Error>>
 where
@@ -788,6 +793,7 @@ where
         observer,
         stats: Stats::default(),
         stopped: false,
+        retry_outside,
     };
     let mut q = *q0;
     let mut v = *v0;
@@ -827,6 +833,17 @@ struct Core<'a, S: ?Sized, const N: usize> {
     observer: &'a mut dyn FnMut(Step<'_, N>) -> ControlFlow<()>,
     stats: Stats,
     stopped: bool,
+    retry_outside: bool,
+}
+
+/// The outcome of [`Core::accept`].
+enum Accepted<const N: usize> {
+    /// The step is taken; the state at its end.
+    Next(State<N>),
+    /// The observer stopped the integration.
+    Stopped,
+    /// The step ended outside the chart's domain and should be retried with a smaller one.
+    Retry,
 }
 
 impl<S: SecondOrderSystem<N> + ?Sized, const N: usize> Core<'_, S, N> {
@@ -844,8 +861,8 @@ impl<S: SecondOrderSystem<N> + ?Sized, const N: usize> Core<'_, S, N> {
     }
 
     /// Accepts the step from `from` to `(tn, qn, vn)`; `an` is the acceleration at the end if the
-    /// method has it (it is re-evaluated after a projection). Returns the new state, or `None`
-    /// if the observer stopped the integration.
+    /// method has it (it is re-evaluated after a projection). `adaptive`: the method can retry
+    /// the step with a smaller one.
     #[inline]
     fn accept(
         &mut self,
@@ -854,7 +871,8 @@ impl<S: SecondOrderSystem<N> + ?Sized, const N: usize> Core<'_, S, N> {
         mut qn: SVector<f64, N>,
         mut vn: SVector<f64, N>,
         an: Option<SVector<f64, N>>,
-    ) -> Result<Option<State<N>>, IntegrateError<S::Error>> {
+        adaptive: bool,
+    ) -> Result<Accepted<N>, IntegrateError<S::Error>> {
         let mut an = an;
         if let Some(p) = self.projection {
             p.project(&mut qn, &mut vn)
@@ -865,6 +883,9 @@ impl<S: SecondOrderSystem<N> + ?Sized, const N: usize> Core<'_, S, N> {
             return Err(IntegrateError::NonFinite { t: from.t });
         }
         if let Err(source) = self.system.check_domain(&qn) {
+            if adaptive && self.retry_outside {
+                return Ok(Accepted::Retry);
+            }
             return Err(self.left_domain(from, tn, &qn, &vn, source));
         }
         let an = match an {
@@ -887,9 +908,9 @@ impl<S: SecondOrderSystem<N> + ?Sized, const N: usize> Core<'_, S, N> {
         });
         if flow.is_break() {
             self.stopped = true;
-            return Ok(None);
+            return Ok(Accepted::Stopped);
         }
-        Ok(Some(State {
+        Ok(Accepted::Next(State {
             t: tn,
             q: qn,
             v: vn,
@@ -986,9 +1007,9 @@ fn rk4<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
             h,
             [(w[0], &k1v), (w[1], &k2v), (w[2], &k3v), (w[3], &k4v)],
         );
-        match core.accept(&s, tn, qn, vn, None)? {
-            Some(next) => s = next,
-            None => return Ok(()),
+        match core.accept(&s, tn, qn, vn, None, false)? {
+            Accepted::Next(next) => s = next,
+            Accepted::Stopped | Accepted::Retry => return Ok(()),
         }
     }
     Ok(())
@@ -1176,9 +1197,18 @@ fn dopri5<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
         if err <= 1.0 {
             let tn = if last { t1 } else { t + h };
             let from = State { t, q, v, a };
-            match core.accept(&from, tn, qn, vn, Some(k7v))? {
-                Some(next) => (t, q, v, a) = (next.t, next.q, next.v, next.a),
-                None => return Ok(()),
+            match core.accept(&from, tn, qn, vn, Some(k7v), true)? {
+                Accepted::Next(next) => (t, q, v, a) = (next.t, next.q, next.v, next.a),
+                Accepted::Stopped => return Ok(()),
+                Accepted::Retry => {
+                    core.stats.rejected += 1;
+                    last_rejected = true;
+                    h *= 0.5;
+                    if h < opts.h_min {
+                        return Err(IntegrateError::StepSizeCollapsed { t, h });
+                    }
+                    continue;
+                }
             }
             let mut fac = 0.9 * err.max(1e-10).powf(-0.2);
             fac = fac.clamp(0.2, 10.0);

@@ -34,6 +34,7 @@
 
 #![warn(missing_docs)]
 
+pub mod atlas;
 pub mod calculus;
 pub mod chart;
 pub mod connection;
@@ -49,6 +50,7 @@ pub mod testing;
 #[doc = include_str!("notation.md")]
 pub mod notation {}
 
+pub use atlas::Atlas;
 pub use chart::{Chart, Coordinate, ScalarField, SmoothMap, Transition};
 pub use connection::{Christoffel, LeviCivita};
 pub use curvature::Curvature;

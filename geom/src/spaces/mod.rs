@@ -2,11 +2,16 @@
 //! standard embedding (a [`SmoothMap`](crate::SmoothMap) into R³ whose pullback metric equals
 //! the closed-form metric, which the tests check).
 
+mod atlases;
 mod euclidean;
 mod hyperbolic;
 mod sphere;
 mod torus;
 
+pub use atlases::{
+    SphereSphericalAtlas, SphereStereographicAtlas, SphericalAxisChange, StereographicInversion,
+    TwoChartAtlas,
+};
 pub use euclidean::{Euclidean, Polar, PolarToCartesian};
 pub use hyperbolic::PoincareHalfPlane;
 pub use sphere::{SphereSpherical, SphereStereographic, SphericalToStereographic};

@@ -1,5 +1,6 @@
 //! Tests of the geometry layer against closed forms, identities and convergence orders.
 
+mod atlas;
 mod calculus;
 mod charts;
 mod connection;
