@@ -416,6 +416,11 @@ impl<G: Metric<N> + ?Sized, const N: usize> SecondOrderSystem<N> for Geodesic<'_
     fn check_domain(&self, q: &SVector<f64, N>) -> Result<(), GeomError> {
         self.0.check_domain(q)
     }
+    fn hamiltonian(
+        &self,
+    ) -> Option<&dyn crate::hamiltonian::HamiltonianSystem<N, Error = GeomError>> {
+        Some(self)
+    }
 }
 
 /// The geodesic with `c(0) = q`, `c'(0) = v` over `t ∈ [0, t1]`, sampled every `sample_dt`.

@@ -16,6 +16,7 @@
 //! directly, on stack-allocated `SVector`s, with no allocation per step.
 
 use crate::error::GeomError;
+use crate::hamiltonian::HamiltonianSystem;
 use nalgebra::SVector;
 use std::convert::Infallible;
 use std::fmt;
@@ -42,6 +43,12 @@ pub trait SecondOrderSystem<const N: usize> {
     fn check_domain(&self, q: &SVector<f64, N>) -> Result<(), GeomError> {
         let _ = q;
         Ok(())
+    }
+
+    /// The system in Hamiltonian form, if it has one; the symplectic methods
+    /// ([`Method::GaussLegendre`], [`Method::ConformalGaussLegendre`]) need it. `None` by default.
+    fn hamiltonian(&self) -> Option<&dyn HamiltonianSystem<N, Error = Self::Error>> {
+        None
     }
 }
 
@@ -128,6 +135,16 @@ pub enum IntegrateError<E> {
         /// The domain error at the first point found outside.
         source: GeomError,
     },
+    /// The implicit equations of a step from time `t` did not converge (the step is too large
+    /// for the fixed-point iteration, or the solution is not finite).
+    NotConverged {
+        /// Start time of the step.
+        t: f64,
+        /// Most iterations allowed.
+        iterations: usize,
+        /// Size of the last update (or constraint residual).
+        residual: f64,
+    },
     /// Carrying the state to another chart of an atlas failed at time `t`.
     ChartSwitch {
         /// Time of the switch.
@@ -155,6 +172,15 @@ impl<E: fmt::Display> fmt::Display for IntegrateError<E> {
             IntegrateError::OutsideDomain { t, source } => {
                 write!(f, "the solution leaves its chart at t = {t}: {source}")
             }
+            IntegrateError::NotConverged {
+                t,
+                iterations,
+                residual,
+            } => write!(
+                f,
+                "the implicit step from t = {t} did not converge in {iterations} iterations \
+                 (last update {residual:.3e}): reduce the step"
+            ),
             IntegrateError::ChartSwitch { t, source } => {
                 write!(f, "chart switch failed at t = {t}: {source}")
             }
@@ -201,9 +227,57 @@ pub enum Method {
     },
     /// Adaptive Dormand-Prince 5(4).
     Dopri5(Adaptive),
+    /// Implicit Gauss-Legendre collocation with `stages` stages (order `2 · stages`; 1 to 3
+    /// stages) and a fixed step, applied to the system's Hamiltonian form `(q, p)`
+    /// ([`SecondOrderSystem::hamiltonian`]). It is symplectic for any Hamiltonian, separable or
+    /// not, so the energy error stays bounded with no secular drift. A damping force is
+    /// integrated as part of the vector field.
+    GaussLegendre {
+        /// The step size.
+        step: f64,
+        /// The number of stages.
+        stages: usize,
+    },
+    /// The conformally symplectic method for a damped Hamiltonian system (damping `−k p`,
+    /// [`HamiltonianSystem::damping`]): the exact damping flow `p ↦ e^{−k h/2} p` around a
+    /// Gauss-Legendre step of the undamped system (Strang), composed by the Yoshida triple jump
+    /// to order 4 when `stages ≥ 2`. It maps the symplectic form to `e^{−k h}` times itself, as
+    /// the exact flow does, and reproduces the decay `dE/dt = −k |v|²_g` at that order.
+    ConformalGaussLegendre {
+        /// The step size.
+        step: f64,
+        /// The number of Gauss-Legendre stages of the inner step.
+        stages: usize,
+    },
 }
 
 impl Method {
+    /// Classical RK4 with a fixed step.
+    pub fn rk4(step: f64) -> Method {
+        Method::Rk4 { step }
+    }
+
+    /// Three-stage (sixth-order) Gauss-Legendre with a fixed step.
+    pub fn gauss_legendre(step: f64) -> Method {
+        Method::GaussLegendre { step, stages: 3 }
+    }
+
+    /// The conformally symplectic method around three-stage Gauss-Legendre (order 4 overall).
+    pub fn conformal_gauss_legendre(step: f64) -> Method {
+        Method::ConformalGaussLegendre { step, stages: 3 }
+    }
+
+    /// A short name of the method's kind, as a tagged serialization would use it:
+    /// `"rk4"`, `"dopri5"`, `"gauss_legendre"`, `"conformal_gauss_legendre"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Rk4 { .. } => "rk4",
+            Method::Dopri5(_) => "dopri5",
+            Method::GaussLegendre { .. } => "gauss_legendre",
+            Method::ConformalGaussLegendre { .. } => "conformal_gauss_legendre",
+        }
+    }
+
     /// Dormand-Prince 5(4) with relative tolerance `rtol`, absolute tolerance `rtol * 1e-2`, and
     /// generous step limits.
     pub fn dopri5(rtol: f64) -> Method {
@@ -812,6 +886,12 @@ where
     match opts.method {
         Method::Rk4 { step } => rk4(&mut core, step, start, t1)?,
         Method::Dopri5(ref adaptive) => dopri5(&mut core, adaptive, start, t1)?,
+        Method::GaussLegendre { step, stages } => {
+            gauss_legendre(&mut core, step, stages, false, start, t1)?
+        }
+        Method::ConformalGaussLegendre { step, stages } => {
+            gauss_legendre(&mut core, step, stages, true, start, t1)?
+        }
     }
     Ok((core.stats, core.stopped))
 }
@@ -1224,6 +1304,223 @@ fn dopri5<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
             if h < opts.h_min {
                 return Err(IntegrateError::StepSizeCollapsed { t, h });
             }
+        }
+    }
+    Ok(())
+}
+
+/// The Butcher tableau `(A, b, c)` of `s`-stage Gauss-Legendre collocation (`s ≤ 3`), stored in
+/// 3 × 3 arrays.
+fn gauss_tableau(s: usize) -> ([[f64; 3]; 3], [f64; 3], [f64; 3]) {
+    match s {
+        1 => (
+            [[0.5, 0.0, 0.0], [0.0; 3], [0.0; 3]],
+            [1.0, 0.0, 0.0],
+            [0.5, 0.0, 0.0],
+        ),
+        2 => {
+            let r = 3f64.sqrt() / 6.0;
+            (
+                [[0.25, 0.25 - r, 0.0], [0.25 + r, 0.25, 0.0], [0.0; 3]],
+                [0.5, 0.5, 0.0],
+                [0.5 - r, 0.5 + r, 0.0],
+            )
+        }
+        _ => {
+            let r = 15f64.sqrt();
+            (
+                [
+                    [5.0 / 36.0, 2.0 / 9.0 - r / 15.0, 5.0 / 36.0 - r / 30.0],
+                    [5.0 / 36.0 + r / 24.0, 2.0 / 9.0, 5.0 / 36.0 - r / 24.0],
+                    [5.0 / 36.0 + r / 30.0, 2.0 / 9.0 + r / 15.0, 5.0 / 36.0],
+                ],
+                [5.0 / 18.0, 4.0 / 9.0, 5.0 / 18.0],
+                [0.5 - r / 10.0, 0.5, 0.5 + r / 10.0],
+            )
+        }
+    }
+}
+
+/// The phase-space state `(q, p)` after an implicit step, or the size of the last update if its
+/// equations did not converge.
+type Implicit<const N: usize> = Result<(SVector<f64, N>, SVector<f64, N>), f64>;
+
+/// Most fixed-point sweeps of the Gauss-Legendre stage equations per step.
+const GL_MAX_SWEEPS: usize = 100;
+
+/// One Gauss-Legendre step of `(q, p)' = f(t, q, p)` (with `−k p` added to `p'` if `k ≠ 0`)
+/// over `h`, its stage equations solved by fixed-point iteration to round-off. Returns the new
+/// `(q, p)`, or the residual of the last sweep if it did not converge.
+#[allow(clippy::too_many_arguments)]
+fn gauss_step<E: std::error::Error + 'static, const N: usize>(
+    ham: &dyn HamiltonianSystem<N, Error = E>,
+    tableau: &([[f64; 3]; 3], [f64; 3], [f64; 3]),
+    stages: usize,
+    k: f64,
+    t: f64,
+    q: &SVector<f64, N>,
+    p: &SVector<f64, N>,
+    h: f64,
+    evaluations: &mut usize,
+) -> Result<Implicit<N>, IntegrateError<E>> {
+    let (a, b, c) = tableau;
+    let f = |tt: f64, qq: &SVector<f64, N>, pp: &SVector<f64, N>| {
+        ham.phase_velocity(tt, qq, pp)
+            .map(|(dq, dp)| (dq, combine(&dp, -k, [(1.0, pp)])))
+            .map_err(|source| IntegrateError::System { t: tt, source })
+    };
+    let f0 = f(t, q, p)?;
+    *evaluations += 1;
+    let mut kq = [f0.0; 3];
+    let mut kp = [f0.1; 3];
+    let scale = 1.0 + q.amax().max(p.amax());
+    let mut prev = f64::INFINITY;
+    let mut converged = false;
+    let mut delta = f64::INFINITY;
+    for sweep in 0..GL_MAX_SWEEPS {
+        delta = 0.0;
+        for i in 0..stages {
+            let qi = combine(
+                q,
+                h,
+                [(a[i][0], &kq[0]), (a[i][1], &kq[1]), (a[i][2], &kq[2])],
+            );
+            let pi = combine(
+                p,
+                h,
+                [(a[i][0], &kp[0]), (a[i][1], &kp[1]), (a[i][2], &kp[2])],
+            );
+            let (nq, np) = f(t + c[i] * h, &qi, &pi)?;
+            *evaluations += 1;
+            delta = delta.max(((nq - kq[i]).amax()).max((np - kp[i]).amax()) * h.abs());
+            kq[i] = nq;
+            kp[i] = np;
+        }
+        if !delta.is_finite() {
+            return Ok(Err(delta));
+        }
+        // converged to round-off: the update no longer shrinks, or is below it
+        if delta <= 1e-16 * scale || (sweep > 2 && delta >= prev) {
+            converged = delta <= 1e-10 * scale;
+            break;
+        }
+        prev = delta;
+    }
+    if !converged {
+        return Ok(Err(delta));
+    }
+    let qn = combine(q, h, [(b[0], &kq[0]), (b[1], &kq[1]), (b[2], &kq[2])]);
+    let pn = combine(p, h, [(b[0], &kp[0]), (b[1], &kp[1]), (b[2], &kp[2])]);
+    Ok(Ok((qn, pn)))
+}
+
+/// Gauss-Legendre with a fixed step on the Hamiltonian form; with `conformal`, the damping is
+/// split off and integrated exactly (Strang, triple jump for order 4).
+fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
+    core: &mut Core<'_, S, N>,
+    step: f64,
+    stages: usize,
+    conformal: bool,
+    start: State<N>,
+    t1: f64,
+) -> Result<(), IntegrateError<S::Error>> {
+    if !(step.is_finite() && step > 0.0) {
+        return Err(IntegrateError::InvalidArgument(format!(
+            "Gauss-Legendre step must be positive, got {step}"
+        )));
+    }
+    if !(1..=3).contains(&stages) {
+        return Err(IntegrateError::InvalidArgument(format!(
+            "Gauss-Legendre stages must be 1, 2 or 3, got {stages}"
+        )));
+    }
+    let Some(ham) = core.system.hamiltonian() else {
+        return Err(IntegrateError::InvalidArgument(
+            "the symplectic methods need the system's Hamiltonian form \
+             (SecondOrderSystem::hamiltonian returned None)"
+                .into(),
+        ));
+    };
+    let k = ham.damping();
+    if !(k.is_finite() && k >= 0.0) {
+        return Err(IntegrateError::InvalidArgument(format!(
+            "damping must be finite and non-negative, got {k}"
+        )));
+    }
+    let tableau = gauss_tableau(stages);
+    // Yoshida's triple jump: a symmetric order-2 step composed to order 4
+    let cbrt2 = 2f64.cbrt();
+    let jump = [
+        1.0 / (2.0 - cbrt2),
+        -cbrt2 / (2.0 - cbrt2),
+        1.0 / (2.0 - cbrt2),
+    ];
+    let momentum = |q: &SVector<f64, N>, v: &SVector<f64, N>, t: f64| {
+        ham.momentum(q, v)
+            .map_err(|source| IntegrateError::System { t, source })
+    };
+    let t0 = start.t;
+    let n_steps = ((t1 - t0) / step).ceil().max(1.0) as usize;
+    let mut s = start;
+    let mut p = momentum(&s.q, &s.v, s.t)?;
+    for n in 0..n_steps {
+        let tn = if n + 1 == n_steps {
+            t1
+        } else {
+            t0 + step * (n + 1) as f64
+        };
+        let h = tn - s.t;
+        let mut evaluations = 0;
+        let result = if conformal {
+            // e^{−k h/2} ∘ GL(h) ∘ e^{−k h/2}, composed by the triple jump for stages ≥ 2
+            let parts: &[f64] = if stages >= 2 { &jump } else { &[1.0] };
+            let (mut q, mut pp, mut t) = (s.q, p, s.t);
+            let mut out = Ok((q, pp));
+            for &g in parts {
+                let hg = h * g;
+                pp *= (-0.5 * k * hg).exp();
+                match gauss_step(ham, &tableau, stages, 0.0, t, &q, &pp, hg, &mut evaluations)? {
+                    Ok((qn, pn)) => {
+                        q = qn;
+                        pp = pn * (-0.5 * k * hg).exp();
+                        t += hg;
+                        out = Ok((q, pp));
+                    }
+                    Err(r) => {
+                        out = Err(r);
+                        break;
+                    }
+                }
+            }
+            out
+        } else {
+            gauss_step(ham, &tableau, stages, k, s.t, &s.q, &p, h, &mut evaluations)?
+        };
+        core.stats.evaluations += evaluations;
+        let (qn, pn) = match result {
+            Ok(x) => x,
+            Err(residual) => {
+                return Err(IntegrateError::NotConverged {
+                    t: s.t,
+                    iterations: GL_MAX_SWEEPS,
+                    residual,
+                });
+            }
+        };
+        let vn = ham
+            .velocity(&qn, &pn)
+            .map_err(|source| IntegrateError::System { t: tn, source })?;
+        match core.accept(&s, tn, qn, vn, None, false)? {
+            Accepted::Next(next) => {
+                // a projection changes (q, v): the momentum follows
+                p = if core.projection.is_some() {
+                    momentum(&next.q, &next.v, tn)?
+                } else {
+                    pn
+                };
+                s = next;
+            }
+            Accepted::Stopped | Accepted::Retry => return Ok(()),
         }
     }
     Ok(())

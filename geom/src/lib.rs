@@ -40,6 +40,7 @@ pub mod chart;
 pub mod connection;
 pub mod curvature;
 pub mod error;
+pub mod hamiltonian;
 pub mod integrate;
 pub mod metric;
 pub mod scalar;

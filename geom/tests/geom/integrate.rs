@@ -463,7 +463,7 @@ fn finite_time_blowup_stops_before_the_blowup_time() {
         max_steps: 100_000,
         ..match Method::dopri5(1e-10) {
             Method::Dopri5(a) => a,
-            Method::Rk4 { .. } => unreachable!(),
+            _ => unreachable!(),
         }
     });
     let mut last_t = 0.0;

@@ -8,3 +8,4 @@ mod curvature;
 mod integrate;
 mod strategies;
 mod submanifold;
+mod symplectic;

@@ -1,0 +1,230 @@
+//! Mechanical systems in Hamiltonian form, for the structure-preserving integrators.
+//!
+//! A mechanical system on a chart with metric `G` and potential `U` has the Hamiltonian
+//!
+//! ```text
+//! H(q, p) = ½ pᵀ G(q)⁻¹ p + U(q),     q' = ∂H/∂p = G⁻¹ p = v,
+//! p' = −∂H/∂q + F = ½ vᵀ (∂G/∂q) v − ∇U + F,
+//! ```
+//!
+//! with `p = G v` the momentum and `F` any further (non-conservative) force. It is not
+//! separable (`G` depends on `q`), so the symplectic methods for it are implicit
+//! ([`crate::integrate::Method::GaussLegendre`]). A linear damping force `−k v` (force `−k p`)
+//! is declared apart ([`HamiltonianSystem::damping`]), so that the conformally symplectic
+//! method can integrate it exactly.
+//!
+//! Only `G⁻¹ p` (the sharp map of the metric's factorization) and the metric's partial
+//! derivatives are used: the formulas hold for indefinite metrics wherever the factorization of
+//! [`LeviCivita`] exists.
+
+use crate::chart::ScalarField;
+use crate::connection::{Geodesic, LeviCivita};
+use crate::error::GeomError;
+use crate::integrate::SecondOrderSystem;
+use crate::metric::Metric;
+use nalgebra::SVector;
+
+/// A second-order system in Hamiltonian form `(q, p)`: the phase-space vector field and the
+/// Legendre map between velocity and momentum.
+///
+/// Object-safe and `f64`-only; the integrators reach it through
+/// [`SecondOrderSystem::hamiltonian`].
+pub trait HamiltonianSystem<const N: usize> {
+    /// The error the system can report.
+    type Error: std::error::Error + 'static;
+
+    /// The momentum `p = G(q) v` of the velocity `v` at `q`.
+    ///
+    /// # Errors
+    /// If the metric is invalid at `q`.
+    fn momentum(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, Self::Error>;
+
+    /// The velocity `v = ∂H/∂p = G(q)⁻¹ p` of the momentum `p` at `q`.
+    ///
+    /// # Errors
+    /// If the metric is invalid at `q`.
+    fn velocity(
+        &self,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, Self::Error>;
+
+    /// The phase-space velocity `(q', p') = (∂H/∂p, −∂H/∂q + F(t, q, v))` at `(t, q, p)`,
+    /// without the damping of [`HamiltonianSystem::damping`].
+    ///
+    /// # Errors
+    /// If the system cannot be evaluated there.
+    fn phase_velocity(
+        &self,
+        t: f64,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<(SVector<f64, N>, SVector<f64, N>), Self::Error>;
+
+    /// The energy `H(q, p)`.
+    ///
+    /// # Errors
+    /// If the metric is invalid at `q`.
+    fn energy(&self, q: &SVector<f64, N>, p: &SVector<f64, N>) -> Result<f64, Self::Error>;
+
+    /// The rate `k ≥ 0` of a linear damping force `−k p` (acceleration `−k v`), integrated
+    /// exactly by [`crate::integrate::Method::ConformalGaussLegendre`]; 0 by default.
+    fn damping(&self) -> f64 {
+        0.0
+    }
+}
+
+/// `p'` of the free motion: `½ vᵀ (∂ₗG) v` for each `l`, with `v = G⁻¹ p`.
+fn free_phase_velocity<const N: usize>(
+    lc: &LeviCivita<N>,
+    p: &SVector<f64, N>,
+) -> (SVector<f64, N>, SVector<f64, N>) {
+    let v = lc.sharp(p);
+    let dg = lc.partials();
+    let dp = SVector::from_fn(|l, _| 0.5 * (dg[l] * v).dot(&v));
+    (v, dp)
+}
+
+impl<G: Metric<N> + ?Sized, const N: usize> HamiltonianSystem<N> for Geodesic<'_, G> {
+    type Error = GeomError;
+    fn momentum(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, GeomError> {
+        Ok(self.0.at(q)? * v)
+    }
+    fn velocity(
+        &self,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, GeomError> {
+        Ok(LeviCivita::at(self.0, q)?.sharp(p))
+    }
+    fn phase_velocity(
+        &self,
+        _t: f64,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<(SVector<f64, N>, SVector<f64, N>), GeomError> {
+        Ok(free_phase_velocity(&LeviCivita::at(self.0, q)?, p))
+    }
+    fn energy(&self, q: &SVector<f64, N>, p: &SVector<f64, N>) -> Result<f64, GeomError> {
+        Ok(0.5 * LeviCivita::at(self.0, q)?.sharp(p).dot(p))
+    }
+}
+
+/// A mechanical system `q'' = −Γ(q', q') − G⁻¹ ∇U − k q'`: the motion in the metric `G` under
+/// the potential `U` with linear damping `k ≥ 0`, as a [`SecondOrderSystem`] with a
+/// Hamiltonian form `H = ½ pᵀ G⁻¹ p + U` (so every [`crate::integrate::Method`] applies).
+///
+/// # Example
+/// ```
+/// use covariant_geom::hamiltonian::Mechanical;
+/// use covariant_geom::integrate::{IntegrateOptions, Method, integrate};
+/// use covariant_geom::metric::Flat;
+/// use covariant_geom::{Real, ScalarField};
+/// use nalgebra::{SVector, Vector1};
+/// struct Spring;
+/// impl ScalarField<1> for Spring {
+///     fn eval<T: Real>(&self, q: &SVector<T, 1>) -> T { q[0] * q[0] * 0.5 }
+/// }
+/// // the harmonic oscillator, by the symplectic 6th-order Gauss-Legendre method
+/// let sys = Mechanical::new(&Flat, &Spring);
+/// let opts = IntegrateOptions::new(Method::gauss_legendre(0.1), 10.0);
+/// let traj = integrate(&sys, &Vector1::new(1.0), &Vector1::new(0.0), &opts).unwrap();
+/// assert!((traj.last().1[0] - 10.0f64.cos()).abs() < 1e-8);
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct Mechanical<'a, G: ?Sized, U: ?Sized> {
+    /// The metric (kinetic energy `½ vᵀ G v`).
+    pub metric: &'a G,
+    /// The potential energy.
+    pub potential: &'a U,
+    /// The damping rate `k ≥ 0`.
+    pub damping: f64,
+}
+
+impl<'a, G: ?Sized, U: ?Sized> Mechanical<'a, G, U> {
+    /// The undamped system.
+    pub fn new(metric: &'a G, potential: &'a U) -> Self {
+        Mechanical {
+            metric,
+            potential,
+            damping: 0.0,
+        }
+    }
+
+    /// With linear damping `−k v`.
+    pub fn damped(mut self, k: f64) -> Self {
+        self.damping = k;
+        self
+    }
+}
+
+impl<G, U, const N: usize> SecondOrderSystem<N> for Mechanical<'_, G, U>
+where
+    G: Metric<N> + ?Sized,
+    U: ScalarField<N> + ?Sized,
+{
+    type Error = GeomError;
+    fn acceleration(
+        &self,
+        _t: f64,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, GeomError> {
+        let lc = LeviCivita::at(self.metric, q)?;
+        let (_, du) = self.potential.differential(q);
+        Ok(-lc.gamma_vv(v) - lc.sharp(&du) - v * self.damping)
+    }
+    fn check_domain(&self, q: &SVector<f64, N>) -> Result<(), GeomError> {
+        self.metric.check_domain(q)
+    }
+    fn hamiltonian(&self) -> Option<&dyn HamiltonianSystem<N, Error = GeomError>> {
+        Some(self)
+    }
+}
+
+impl<G, U, const N: usize> HamiltonianSystem<N> for Mechanical<'_, G, U>
+where
+    G: Metric<N> + ?Sized,
+    U: ScalarField<N> + ?Sized,
+{
+    type Error = GeomError;
+    fn momentum(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, GeomError> {
+        Ok(self.metric.at(q)? * v)
+    }
+    fn velocity(
+        &self,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, GeomError> {
+        Ok(LeviCivita::at(self.metric, q)?.sharp(p))
+    }
+    fn phase_velocity(
+        &self,
+        _t: f64,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<(SVector<f64, N>, SVector<f64, N>), GeomError> {
+        let (v, dp) = free_phase_velocity(&LeviCivita::at(self.metric, q)?, p);
+        let (_, du) = self.potential.differential(q);
+        Ok((v, dp - du))
+    }
+    fn energy(&self, q: &SVector<f64, N>, p: &SVector<f64, N>) -> Result<f64, GeomError> {
+        let kinetic = 0.5 * LeviCivita::at(self.metric, q)?.sharp(p).dot(p);
+        Ok(kinetic + self.potential.value(q))
+    }
+    fn damping(&self) -> f64 {
+        self.damping
+    }
+}
