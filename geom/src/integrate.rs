@@ -17,7 +17,7 @@
 
 use crate::error::GeomError;
 use crate::hamiltonian::HamiltonianSystem;
-use nalgebra::SVector;
+use nalgebra::{SMatrix, SVector};
 use std::convert::Infallible;
 use std::fmt;
 use std::ops::ControlFlow;
@@ -87,6 +87,17 @@ where
 pub trait Projection<const N: usize> {
     /// Corrects `(q, v)` in place.
     fn project(&self, q: &mut SVector<f64, N>, v: &mut SVector<f64, N>) -> Result<(), GeomError>;
+}
+
+/// Holonomic constraints `Φ(q) = 0`, `Φ: Rᴺ → Rᶜ` with `1 ≤ c ≤ N`, as [`Method::Rattle`]
+/// needs them: the value and the differential at a point, in fixed-size buffers (object-safe,
+/// allocation-free for any `c`). [`crate::LevelSet`] implements it.
+pub trait Holonomic<const N: usize> {
+    /// The number of constraints `c`.
+    fn count(&self) -> usize;
+
+    /// `Φ(q)` in the first `c` entries and `DΦ(q)` in the first `c` rows (the rest zero).
+    fn jet(&self, q: &SVector<f64, N>) -> (SVector<f64, N>, SMatrix<f64, N, N>);
 }
 
 /// Why an integration stopped early.
@@ -238,6 +249,16 @@ pub enum Method {
         /// The number of stages.
         stages: usize,
     },
+    /// RATTLE for a mechanical system under holonomic constraints `Φ(q) = 0`
+    /// ([`IntegrateOptions::constrained_by`]), with a fixed step: the symmetric, symplectic,
+    /// second-order method of Andersen and Leimkuhler-Skeel, in its form for non-separable
+    /// `H(q, p)` (Leimkuhler & Reich, *Simulating Hamiltonian Dynamics*, §7.2.3). Each step
+    /// puts `q` on `Φ = 0` and the velocity on its tangent space `DΦ(q) v = 0` by solving for the
+    /// multipliers, to round-off, with no projection afterwards.
+    Rattle {
+        /// The step size.
+        step: f64,
+    },
     /// The conformally symplectic method for a damped Hamiltonian system (damping `−k p`,
     /// [`HamiltonianSystem::damping`]): the exact damping flow `p ↦ e^{−k h/2} p` around a
     /// Gauss-Legendre step of the undamped system (Strang), composed by the Yoshida triple jump
@@ -252,6 +273,11 @@ pub enum Method {
 }
 
 impl Method {
+    /// RATTLE with a fixed step.
+    pub fn rattle(step: f64) -> Method {
+        Method::Rattle { step }
+    }
+
     /// Classical RK4 with a fixed step.
     pub fn rk4(step: f64) -> Method {
         Method::Rk4 { step }
@@ -268,13 +294,14 @@ impl Method {
     }
 
     /// A short name of the method's kind, as a tagged serialization would use it:
-    /// `"rk4"`, `"dopri5"`, `"gauss_legendre"`, `"conformal_gauss_legendre"`.
+    /// `"rk4"`, `"dopri5"`, `"gauss_legendre"`, `"conformal_gauss_legendre"`, `"rattle"`.
     pub fn name(&self) -> &'static str {
         match self {
             Method::Rk4 { .. } => "rk4",
             Method::Dopri5(_) => "dopri5",
             Method::GaussLegendre { .. } => "gauss_legendre",
             Method::ConformalGaussLegendre { .. } => "conformal_gauss_legendre",
+            Method::Rattle { .. } => "rattle",
         }
     }
 
@@ -506,6 +533,8 @@ pub struct IntegrateOptions<'a, const N: usize> {
     pub sample_dt: Option<f64>,
     /// Applied to the initial state and after every accepted step.
     pub projection: Option<&'a dyn Projection<N>>,
+    /// The holonomic constraint `Φ(q) = 0` that [`Method::Rattle`] keeps.
+    pub constraint: Option<&'a dyn Holonomic<N>>,
 }
 
 impl<const N: usize> fmt::Debug for IntegrateOptions<'_, N> {
@@ -516,6 +545,7 @@ impl<const N: usize> fmt::Debug for IntegrateOptions<'_, N> {
             .field("t1", &self.t1)
             .field("sample_dt", &self.sample_dt)
             .field("projection", &self.projection.is_some())
+            .field("constraint", &self.constraint.is_some())
             .finish()
     }
 }
@@ -529,7 +559,14 @@ impl<'a, const N: usize> IntegrateOptions<'a, N> {
             t1,
             sample_dt: None,
             projection: None,
+            constraint: None,
         }
+    }
+
+    /// The holonomic constraint for [`Method::Rattle`].
+    pub fn constrained_by(mut self, constraint: &'a dyn Holonomic<N>) -> Self {
+        self.constraint = Some(constraint);
+        self
     }
 
     /// Starts at `t0` instead of 0.
@@ -892,6 +929,7 @@ where
         Method::ConformalGaussLegendre { step, stages } => {
             gauss_legendre(&mut core, step, stages, true, start, t1)?
         }
+        Method::Rattle { step } => rattle(&mut core, step, opts.constraint, start, t1)?,
     }
     Ok((core.stats, core.stopped))
 }
@@ -1519,6 +1557,214 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
                     pn
                 };
                 s = next;
+            }
+            Accepted::Stopped | Accepted::Retry => return Ok(()),
+        }
+    }
+    Ok(())
+}
+
+/// Solves `A x = b` for the leading `c × c` block of `a` and the first `c` entries of `b`, by
+/// Gaussian elimination with partial pivoting; `None` if the block is singular.
+fn solve_leading<const N: usize>(
+    a: &SMatrix<f64, N, N>,
+    b: &SVector<f64, N>,
+    c: usize,
+) -> Option<SVector<f64, N>> {
+    let mut m = *a;
+    let mut x = *b;
+    for k in 0..c {
+        let piv = (k..c).max_by(|&i, &j| m[(i, k)].abs().total_cmp(&m[(j, k)].abs()))?;
+        let pivot = m[(piv, k)].abs();
+        if pivot == 0.0 || pivot.is_nan() {
+            return None;
+        }
+        m.swap_rows(k, piv);
+        x.swap_rows(k, piv);
+        for i in (k + 1)..c {
+            let f = m[(i, k)] / m[(k, k)];
+            for j in k..c {
+                m[(i, j)] -= f * m[(k, j)];
+            }
+            x[i] -= f * x[k];
+        }
+    }
+    for k in (0..c).rev() {
+        let mut s = x[k];
+        for j in (k + 1)..c {
+            s -= m[(k, j)] * x[j];
+        }
+        x[k] = s / m[(k, k)];
+    }
+    for xi in x.iter_mut().skip(c) {
+        *xi = 0.0;
+    }
+    Some(x)
+}
+
+/// A system error at time `t`.
+fn sys<T, E>(r: Result<T, E>, t: f64) -> Result<T, IntegrateError<E>> {
+    r.map_err(|source| IntegrateError::System { t, source })
+}
+
+/// Most iterations of each of RATTLE's nonlinear solves per step.
+const RATTLE_MAX_ITERATIONS: usize = 100;
+
+/// RATTLE with a fixed step (see [`Method::Rattle`]). With `DΦ` written `J` and the multipliers
+/// `λ`, `μ`, one step is
+///
+/// ```text
+/// p½ = p₀ + h/2 [ṗ(q₀, p½) − J(q₀)ᵀ λ],      q₁ = q₀ + h/2 [v(q₀, p½) + v(q₁, p½)],   Φ(q₁) = 0,
+/// p₁ = p½ + h/2 [ṗ(q₁, p½) − J(q₁)ᵀ μ],      J(q₁) v(q₁, p₁) = 0,
+/// ```
+///
+/// with `v = G⁻¹ p` and `ṗ = −∂H/∂q` (plus forces). The implicit equations in `p½` and `q₁` are
+/// solved by fixed-point iteration, `λ` by a quasi-Newton iteration with the matrix
+/// `−h²/2 J G⁻¹ Jᵀ` at `q₀`, and `μ` exactly (the equation is linear).
+fn rattle<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
+    core: &mut Core<'_, S, N>,
+    step: f64,
+    constraint: Option<&dyn Holonomic<N>>,
+    start: State<N>,
+    t1: f64,
+) -> Result<(), IntegrateError<S::Error>> {
+    if !(step.is_finite() && step > 0.0) {
+        return Err(IntegrateError::InvalidArgument(format!(
+            "RATTLE step must be positive, got {step}"
+        )));
+    }
+    let Some(phi) = constraint else {
+        return Err(IntegrateError::InvalidArgument(
+            "RATTLE needs a constraint (IntegrateOptions::constrained_by)".into(),
+        ));
+    };
+    let c = phi.count();
+    if !(1..=N).contains(&c) {
+        return Err(IntegrateError::InvalidArgument(format!(
+            "the number of constraints must be in 1..={N}, got {c}"
+        )));
+    }
+    if core.projection.is_some() {
+        return Err(IntegrateError::InvalidArgument(
+            "RATTLE keeps the constraint itself: do not combine it with a projection".into(),
+        ));
+    }
+    let Some(ham) = core.system.hamiltonian() else {
+        return Err(IntegrateError::InvalidArgument(
+            "RATTLE needs the system's Hamiltonian form (SecondOrderSystem::hamiltonian)".into(),
+        ));
+    };
+    let k = ham.damping();
+    let evaluations = std::cell::Cell::new(0usize);
+    // (v, ṗ) at (q, p), with the damping force
+    let flow = |t: f64, q: &SVector<f64, N>, p: &SVector<f64, N>| {
+        evaluations.set(evaluations.get() + 1);
+        sys(ham.phase_velocity(t, q, p), t).map(|(v, dp)| (v, dp - p * k))
+    };
+    // G⁻¹ Jᵀ, column by column, and J G⁻¹ Jᵀ
+    let sharp_rows = |q: &SVector<f64, N>, j: &SMatrix<f64, N, N>, t: f64| {
+        let mut w = SMatrix::<f64, N, N>::zeros();
+        for a in 0..c {
+            let col = sys(ham.velocity(q, &j.row(a).transpose()), t)?;
+            w.set_column(a, &col);
+        }
+        Ok::<_, IntegrateError<S::Error>>((w, j * w))
+    };
+    let t0 = start.t;
+    let n_steps = ((t1 - t0) / step).ceil().max(1.0) as usize;
+    let mut s = start;
+    let mut p = sys(ham.momentum(&s.q, &s.v), s.t)?;
+    let not_converged = |t: f64, residual: f64| IntegrateError::NotConverged {
+        t,
+        iterations: RATTLE_MAX_ITERATIONS,
+        residual,
+    };
+    for n in 0..n_steps {
+        let tn = if n + 1 == n_steps {
+            t1
+        } else {
+            t0 + step * (n + 1) as f64
+        };
+        let (t, h) = (s.t, tn - s.t);
+        let (q0, p0) = (s.q, p);
+        let (_, j0) = phi.jet(&q0);
+        let (_, m0) = sharp_rows(&q0, &j0, t)?;
+        let scale = 1.0 + q0.amax();
+        let mut lambda = SVector::<f64, N>::zeros();
+        let mut best = f64::INFINITY;
+        let mut solved = None;
+        for _ in 0..RATTLE_MAX_ITERATIONS {
+            // p½ by fixed point
+            let force = j0.transpose() * lambda;
+            let mut half = p0;
+            let mut prev = f64::INFINITY;
+            for it in 0..RATTLE_MAX_ITERATIONS {
+                let (_, dp) = flow(t, &q0, &half)?;
+                let next = combine(&p0, 0.5 * h, [(1.0, &dp), (-1.0, &force)]);
+                let d = (next - half).amax();
+                half = next;
+                if d <= 1e-16 * (1.0 + half.amax()) || (it > 2 && d >= prev) {
+                    break;
+                }
+                prev = d;
+            }
+            // q₁ by fixed point
+            let (v0h, _) = flow(t, &q0, &half)?;
+            let mut q1 = combine(&q0, h, [(1.0, &v0h)]);
+            let mut prev = f64::INFINITY;
+            for it in 0..RATTLE_MAX_ITERATIONS {
+                let (v1h, _) = flow(tn, &q1, &half)?;
+                let next = combine(&q0, 0.5 * h, [(1.0, &v0h), (1.0, &v1h)]);
+                let d = (next - q1).amax();
+                q1 = next;
+                if d <= 1e-16 * scale || (it > 2 && d >= prev) {
+                    break;
+                }
+                prev = d;
+            }
+            let (r, _) = phi.jet(&q1);
+            let res = r.rows(0, c).amax();
+            if !res.is_finite() {
+                return Err(IntegrateError::NonFinite { t });
+            }
+            if res >= best && res <= 1e-12 * scale {
+                // no further progress at round-off
+                break;
+            }
+            if res < best {
+                best = res;
+                solved = Some((half, q1));
+            }
+            if res <= 4.0 * f64::EPSILON * scale {
+                break;
+            }
+            // Φ(q₁(λ)) ≈ Φ − h²/2 J G⁻¹ Jᵀ δλ
+            let Some(delta) = solve_leading(&(m0 * (0.5 * h * h)), &r, c) else {
+                return Err(not_converged(t, res));
+            };
+            lambda += delta;
+        }
+        let Some((half, q1)) = solved.filter(|_| best <= 1e-10 * scale) else {
+            return Err(not_converged(t, best));
+        };
+        // p₁ and μ: linear
+        let (_, j1) = phi.jet(&q1);
+        let (_, dp1) = flow(tn, &q1, &half)?;
+        let p_star = combine(&half, 0.5 * h, [(1.0, &dp1)]);
+        let (w1, m1) = sharp_rows(&q1, &j1, tn)?;
+        let v_star = sys(ham.velocity(&q1, &p_star), tn)?;
+        let Some(mu) = solve_leading(&m1, &(j1 * v_star), c) else {
+            return Err(not_converged(tn, f64::INFINITY));
+        };
+        let p1 = p_star - j1.transpose() * mu;
+        let v1 = v_star - w1 * mu;
+        core.stats.evaluations += evaluations.replace(0);
+        // the acceleration over the step, for the Hermite interpolation of samples
+        let a1 = (v1 - s.v) / h;
+        match core.accept(&s, tn, q1, v1, Some(a1), false)? {
+            Accepted::Next(next) => {
+                s = next;
+                p = p1;
             }
             Accepted::Stopped | Accepted::Retry => return Ok(()),
         }

@@ -18,7 +18,7 @@
 use crate::chart::{SmoothMap, second_jet};
 use crate::connection::LeviCivita;
 use crate::error::GeomError;
-use crate::integrate::Projection;
+use crate::integrate::{Holonomic, Projection};
 use crate::metric::Metric;
 use crate::scalar::cholesky_solve;
 use nalgebra::{SMatrix, SVector};
@@ -296,5 +296,26 @@ where
         *q = self.project_point(q)?;
         *v = self.project_tangent(q, v)?;
         Ok(())
+    }
+}
+
+impl<G, F, const N: usize, const C: usize> Holonomic<N> for LevelSet<'_, G, F, N, C>
+where
+    G: Metric<N> + ?Sized,
+    F: SmoothMap<N, C> + ?Sized,
+{
+    fn count(&self) -> usize {
+        C
+    }
+
+    fn jet(&self, q: &SVector<f64, N>) -> (SVector<f64, N>, SMatrix<f64, N, N>) {
+        let (value, jac) = self.constraint.jacobian(q);
+        let mut v = SVector::<f64, N>::zeros();
+        let mut j = SMatrix::<f64, N, N>::zeros();
+        for a in 0..C.min(N) {
+            v[a] = value[a];
+            j.set_row(a, &jac.row(a));
+        }
+        (v, j)
     }
 }

@@ -6,6 +6,7 @@ mod charts;
 mod connection;
 mod curvature;
 mod integrate;
+mod rattle;
 mod strategies;
 mod submanifold;
 mod symplectic;
