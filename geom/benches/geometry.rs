@@ -10,7 +10,7 @@
 //! Accuracy figures (log error, orbit energy drift) are printed once, outside the timing.
 
 use covariant_geom::connection::{ConstantSpeed, Geodesic, exp};
-use covariant_geom::integrate::{Method, integrate_with};
+use covariant_geom::integrate::{IntegrateOptions, Method, integrate_with};
 use covariant_geom::log::{LogOptions, log};
 use covariant_geom::spaces::{S2, Schwarzschild};
 use covariant_geom::{LeviCivita, Metric, metric_fn};
@@ -89,12 +89,9 @@ fn orbit(bh: &Schwarzschild, rtol: f64) -> (usize, f64, f64, f64, (f64, f64), f6
     let mut phi = 0.0;
     let stats = integrate_with(
         &Geodesic(bh),
-        &Method::dopri5(rtol),
-        0.0,
         &q0,
         &v0,
-        2500.0,
-        Some(&projection),
+        &IntegrateOptions::new(Method::dopri5(rtol), 2500.0).projected_by(&projection),
         &mut |s| {
             let (e, ll) = bh.energy_angular_momentum(s.q1, s.v1);
             de = de.max((e / e0 - 1.0).abs());

@@ -9,7 +9,7 @@
 //! (`tau,t,r,phi,x,y`) for plotting.
 
 use covariant_geom::connection::{ConstantSpeed, Geodesic};
-use covariant_geom::integrate::{Method, Step, integrate_with};
+use covariant_geom::integrate::{IntegrateOptions, Method, Step, integrate_with};
 use covariant_geom::spaces::Schwarzschild;
 use nalgebra::{Vector2, Vector4};
 use std::error::Error;
@@ -40,12 +40,10 @@ fn deflection(bh: &Schwarzschild, b: f64, r0: f64) -> Result<f64, Box<dyn Error>
     };
     integrate_with(
         &Geodesic(bh),
-        &Method::dopri5(1e-12),
-        0.0,
         &q0,
         &v0,
-        2.0 * (r0 * r0 - b * b).sqrt(),
-        Some(&projection),
+        &IntegrateOptions::new(Method::dopri5(1e-12), 2.0 * (r0 * r0 - b * b).sqrt())
+            .projected_by(&projection),
         &mut |s: Step<'_, 4>| end = (*s.q1, *s.v1),
     )?;
     let (d0, d1) = (direction(&q0, &v0), direction(&end.0, &end.1));
@@ -105,12 +103,9 @@ fn main() -> Result<(), Box<dyn Error>> {
         };
         integrate_with(
             &Geodesic(&bh),
-            &Method::dopri5(1e-12),
-            0.0,
             &q0,
             &v0,
-            tau,
-            Some(&projection),
+            &IntegrateOptions::new(Method::dopri5(1e-12), tau).projected_by(&projection),
             &mut |s: Step<'_, 4>| {
                 if s.v0[1] < 0.0 && s.v1[1] >= 0.0 {
                     // periapsis inside this step: bisect ṙ = 0 on the interpolant

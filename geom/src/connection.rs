@@ -20,7 +20,9 @@
 
 use crate::chart::SmoothMap;
 use crate::error::GeomError;
-use crate::integrate::{self, IntegrateError, Method, Projection, SecondOrderSystem, Trajectory};
+use crate::integrate::{
+    self, IntegrateError, IntegrateOptions, Method, Projection, SecondOrderSystem, Trajectory,
+};
 pub use crate::metric::metric_partials;
 use crate::metric::{
     CausalCharacter, Metric, Signature, check_jet, gamma_lowered, gamma_vv_lowered,
@@ -422,6 +424,14 @@ impl<G: Metric<N> + ?Sized, const N: usize> SecondOrderSystem<N> for Geodesic<'_
     ) -> Result<SVector<f64, N>, GeomError> {
         Ok(-self.0.gamma_vv(q, v)?)
     }
+    fn check_domain(&self, q: &SVector<f64, N>) -> Result<(), GeomError> {
+        self.0.check_domain(q)
+    }
+    fn hamiltonian(
+        &self,
+    ) -> Option<&dyn crate::hamiltonian::HamiltonianSystem<N, Error = GeomError>> {
+        Some(self)
+    }
 }
 
 /// The geodesic with `c(0) = q`, `c'(0) = v` over `t ∈ [0, t1]`, sampled every `sample_dt`.
@@ -436,7 +446,8 @@ pub fn geodesic<G: Metric<N> + ?Sized, const N: usize>(
     method: &Method,
     sample_dt: Option<f64>,
 ) -> Result<Trajectory<N>, IntegrateError<GeomError>> {
-    integrate::integrate(&Geodesic(metric), method, 0.0, q, v, t1, sample_dt, None)
+    let opts = IntegrateOptions::new(*method, t1).sampling(sample_dt);
+    integrate::integrate(&Geodesic(metric), q, v, &opts)
 }
 
 /// A [`Projection`] that keeps `g(v, v)` at `value` along a geodesic (the first integral every
@@ -522,16 +533,10 @@ pub fn geodesic_with_character<G: Metric<N> + ?Sized, const N: usize>(
         gvv
     };
     let projection = ConstantSpeed { metric, value };
-    let traj = integrate::integrate(
-        &Geodesic(metric),
-        method,
-        0.0,
-        q,
-        v,
-        t1,
-        sample_dt,
-        Some(&projection),
-    )?;
+    let opts = IntegrateOptions::new(*method, t1)
+        .sampling(sample_dt)
+        .projected_by(&projection);
+    let traj = integrate::integrate(&Geodesic(metric), q, v, &opts)?;
     Ok((kind, traj))
 }
 
@@ -557,18 +562,10 @@ pub fn exp<G: Metric<N> + ?Sized, const N: usize>(
     rtol: f64,
 ) -> Result<SVector<f64, N>, IntegrateError<GeomError>> {
     let mut end = *q;
-    integrate::integrate_with(
-        &Geodesic(metric),
-        &Method::dopri5(rtol),
-        0.0,
-        q,
-        v,
-        1.0,
-        None,
-        &mut |s| {
-            end = *s.q1;
-        },
-    )?;
+    let opts = IntegrateOptions::new(Method::dopri5(rtol), 1.0);
+    integrate::integrate_with(&Geodesic(metric), q, v, &opts, &mut |s| {
+        end = *s.q1;
+    })?;
     Ok(end)
 }
 
@@ -596,19 +593,15 @@ where
             reason: "must be positive".into(),
         });
     }
-    let rhs = |t: f64, w: &SVector<f64, N>| -> Result<SVector<f64, N>, GeomError> {
+    let mut rhs = |t: f64, w: &SVector<f64, N>| -> Result<SVector<f64, N>, GeomError> {
         let (q, dq) = curve(t);
+        metric.check_domain(&q)?;
         Ok(-LeviCivita::at(metric, &q)?.gamma(&dq, w))
     };
     let h = (t1 - t0) / steps as f64;
     let mut w = *w0;
     for k in 0..steps {
-        let t = t0 + h * k as f64;
-        let k1 = rhs(t, &w)?;
-        let k2 = rhs(t + 0.5 * h, &(w + k1 * (0.5 * h)))?;
-        let k3 = rhs(t + 0.5 * h, &(w + k2 * (0.5 * h)))?;
-        let k4 = rhs(t + h, &(w + k3 * h))?;
-        w += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        w = integrate::rk4_first_order_step(&mut rhs, t0 + h * k as f64, &w, h)?;
     }
     Ok(w)
 }

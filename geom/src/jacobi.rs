@@ -27,7 +27,7 @@
 
 use crate::connection::Geodesic;
 use crate::error::GeomError;
-use crate::integrate::{IntegrateError, Method, integrate_with};
+use crate::integrate::{IntegrateError, IntegrateOptions, Method, integrate_with};
 use crate::metric::{
     Metric, check_metric_factor, gamma_lowered, gamma_vv_lowered, metric_second_jet,
 };
@@ -199,12 +199,9 @@ fn propagate<G: Metric<N> + ?Sized, const N: usize, const K: usize>(
                dj: &SMatrix<f64, N, K>| (*dj, c.0 * j + c.1 * dj);
     let result = integrate_with(
         &Geodesic(metric),
-        &Method::dopri5(rtol),
-        0.0,
         q,
         v,
-        t1,
-        None,
+        &IntegrateOptions::new(Method::dopri5(rtol), t1),
         &mut |step| {
             if failure.is_some() {
                 return;

@@ -58,11 +58,13 @@
 
 #![warn(missing_docs)]
 
+pub mod atlas;
 pub mod calculus;
 pub mod chart;
 pub mod connection;
 pub mod curvature;
 pub mod error;
+pub mod hamiltonian;
 pub mod integrate;
 pub mod jacobi;
 pub mod log;
@@ -76,6 +78,7 @@ pub mod testing;
 #[doc = include_str!("notation.md")]
 pub mod notation {}
 
+pub use atlas::Atlas;
 pub use chart::{Chart, Coordinate, ScalarField, SmoothMap, Transition};
 pub use connection::{Christoffel, LeviCivita};
 pub use curvature::Curvature;

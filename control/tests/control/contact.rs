@@ -1,6 +1,7 @@
 //! The contact force (Theorem 3.3), constrained regulation (Theorem 3.4), the Lyapunov variant
 //! and closed-loop simulation on the paper's arm.
 
+use approx::assert_abs_diff_eq;
 use covariant_control::contact::{Stabilization, contact, contact_within};
 use covariant_control::{
     ConstrainedRegulator, ControlError, Ellipsoid, Posture, SimOptions, Sphere, Surface, Tool,
@@ -401,7 +402,7 @@ fn contact_force_off_the_constraint_is_a_typed_error() {
     let ControlError::OffConstraint { psi_dot, .. } = err else {
         panic!("{err}");
     };
-    assert!((psi_dot - normal.norm_squared()).abs() < 1e-12);
+    assert_abs_diff_eq!(psi_dot, normal.norm_squared(), epsilon = 1e-12);
     assert!(contact_within(sys.metric(), &psi, &off_q, &tangent, &none, 1e-2).is_ok());
     // the constrained regulator's right-hand side accepts its drift tolerance, and no more
     let reg = ToolRegulator::new(frame, Vector2::new(0.0, 0.6), 40.0, 30.0).unwrap();

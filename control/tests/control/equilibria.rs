@@ -2,6 +2,7 @@
 //! indices and the hypotheses of Theorems 3.2 and 3.4, against hand analysis, finite-difference
 //! Hessians and Morse theory on the torus.
 
+use approx::assert_abs_diff_eq;
 use covariant_control::equilibria::{
     Analysis, EquilibriumOptions, Kind, analyze, analyze_regulator, analyze_regulator_constrained,
     surface_condition,
@@ -95,7 +96,7 @@ fn simulation_1_equilibria_obey_morse_theory() {
         );
         assert!(e.q.iter().all(|x| *x > -PI && *x <= PI));
         assert!((e.tool - reg.tool.on(&arm).value(&e.q)).norm() < 1e-15);
-        assert!((e.value - reg.potential(&arm, &e.q)).abs() < 1e-12);
+        assert_abs_diff_eq!(e.value, reg.potential(&arm, &e.q), epsilon = 1e-12);
     }
     // the two minima are the closed-form IK branches, at x_d
     let minima: Vec<_> = a.minima().collect();
@@ -153,8 +154,8 @@ fn simulation_2_initial_state_is_a_spurious_maximum() {
     assert!(start.spurious && start.singular);
     assert_eq!((start.morse_index, start.kind), (2, Kind::Maximum));
     assert_eq!(fd_index(|q| reg.potential(&arm, q), &start.q), 2);
-    assert!((start.tool_error - 1.6).abs() < 1e-12);
-    assert!((start.value - 0.5 * 200.0 * 1.6 * 1.6).abs() < 1e-9);
+    assert_abs_diff_eq!(start.tool_error, 1.6, epsilon = 1e-12);
+    assert_abs_diff_eq!(start.value, 0.5 * 200.0 * 1.6 * 1.6, epsilon = 1e-9);
     assert_eq!(
         a.equilibria.last().unwrap().q,
         start.q,
@@ -273,7 +274,7 @@ fn constrained_equilibria_on_a_centred_circle() {
         let dpsi = j.transpose() * x * 2.0;
         let mu = e.multiplier.unwrap();
         assert!((reg.potential_differential(&arm, &e.q) - dpsi * mu).norm() < 1e-8);
-        assert!((e.q[1].abs() - alpha).abs() < 1e-8);
+        assert_abs_diff_eq!(e.q[1].abs(), alpha, epsilon = 1e-8);
         // V along N: q₁ ↦ V(q₁, q₂) with q₂ fixed
         let h = 1e-4;
         let v = |d: f64| reg.potential(&arm, &Vector2::new(e.q[0] + d, e.q[1]));

@@ -2,6 +2,7 @@
 //! standard embedding (a [`SmoothMap`](crate::SmoothMap) into R³ whose pullback metric equals
 //! the closed-form metric, which the tests check).
 
+mod atlases;
 mod euclidean;
 mod hyperbolic;
 mod lorentzian;
@@ -9,6 +10,10 @@ mod rotation;
 mod sphere;
 mod torus;
 
+pub use atlases::{
+    SphereSphericalAtlas, SphereStereographicAtlas, SphericalAxisChange, StereographicInversion,
+    TwoChartAtlas,
+};
 pub use euclidean::{Euclidean, Polar, PolarToCartesian};
 pub use hyperbolic::PoincareHalfPlane;
 pub use lorentzian::{

@@ -3,7 +3,7 @@
 
 use approx::{assert_abs_diff_eq, assert_relative_eq};
 use covariant_geom::connection::{ConstantSpeed, Geodesic, geodesic_with_character};
-use covariant_geom::integrate::{Method, integrate};
+use covariant_geom::integrate::{IntegrateOptions, Method, integrate};
 use covariant_geom::metric::{CausalCharacter, Pullback, Signature, check_metric_factor};
 use covariant_geom::scalar::{FactorError, SymFactor};
 use covariant_geom::spaces::{
@@ -360,20 +360,12 @@ fn minkowski_is_flat_and_its_geodesics_are_straight() {
         (4.0f64 - 0.26).sqrt(),
         max_relative = 1e-15
     );
-    let traj = integrate(
-        &Geodesic(&Minkowski::<4>),
-        &Method::dopri5(1e-10),
-        0.0,
-        &q,
-        &v,
-        3.0,
-        None,
-        Some(&ConstantSpeed {
-            metric: &Minkowski::<4>,
-            value: -3.74,
-        }),
-    )
-    .unwrap();
+    let speed = ConstantSpeed {
+        metric: &Minkowski::<4>,
+        value: -3.74,
+    };
+    let opts = IntegrateOptions::new(Method::dopri5(1e-10), 3.0).projected_by(&speed);
+    let traj = integrate(&Geodesic(&Minkowski::<4>), &q, &v, &opts).unwrap();
     assert_relative_eq!(traj.last().1, q + v * 3.0, max_relative = 1e-12);
 }
 

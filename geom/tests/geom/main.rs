@@ -1,12 +1,15 @@
 //! Tests of the geometry layer against closed forms, identities and convergence orders.
 
+mod atlas;
 mod calculus;
 mod charts;
 mod connection;
 mod curvature;
 mod integrate;
 mod lorentzian;
+mod rattle;
 mod rotations;
 mod shooting;
 mod strategies;
 mod submanifold;
+mod symplectic;

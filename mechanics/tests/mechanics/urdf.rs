@@ -2,6 +2,7 @@
 //! inertias combined by the parallel-axis theorem), continuous joints, inertial origins and the
 //! frame table.
 
+use approx::assert_abs_diff_eq;
 use super::data_dir;
 use covariant_geom::Metric;
 use covariant_mechanics::spatial::rpy;
@@ -439,8 +440,8 @@ fn fixed_children_merge_by_the_parallel_axis_theorem() {
     let model = UrdfModel::from_urdf_str(&xml).unwrap();
     let chain = &model.chain;
     assert_eq!(chain.dof(), 2);
-    assert!((chain.links()[0].body.mass - 2.2).abs() < 1e-15);
-    assert!((chain.links()[1].body.mass - 1.2).abs() < 1e-15);
+    assert_abs_diff_eq!(chain.links()[0].body.mass, 2.2, epsilon = 1e-15);
+    assert_abs_diff_eq!(chain.links()[1].body.mass, 1.2, epsilon = 1e-15);
     // each URDF body in its chain link's frame, from the frame table
     let part = |name: &str, mass: f64, xyz: [f64; 3], r: [f64; 3], diag: [f64; 3]| {
         let f = model.frame(name).unwrap();
