@@ -867,3 +867,26 @@ impl Chain {
         Ok(m)
     }
 }
+
+impl Chain {
+    /// Calls `f(k, subspace, inertia)` for every link `k` from the base, with joint `k`'s motion
+    /// subspace and link `k`'s spatial inertia about the world origin at configuration `q`: the
+    /// kinematics of [`Chain::forward_kinematics`] for recursions that need only these two
+    /// (the articulated-body algorithm), without storing link states.
+    #[inline(always)]
+    pub(crate) fn visit_kinematics<T: Real>(
+        &self,
+        q: &[T],
+        mut f: impl FnMut(usize, &Motion<T>, &SpatialInertia<T>),
+    ) {
+        debug_assert_eq!(q.len(), self.dof());
+        let mut g = Matrix3::<T>::identity();
+        let mut pos = Vector3::<T>::zeros();
+        for (k, (c, &qk)) in self.consts.iter().zip(q).enumerate() {
+            let kin = c.kinematics(k == 0, &g, &pos, qk, c.sin_cos(qk));
+            g = kin.aligned;
+            pos = kin.position;
+            f(k, &kin.subspace, &kin.inertia.spatial(c.mass));
+        }
+    }
+}

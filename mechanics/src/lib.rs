@@ -22,6 +22,7 @@
 
 #![warn(missing_docs)]
 
+pub mod aba;
 pub mod body;
 pub mod chain;
 pub mod charts;
@@ -38,6 +39,7 @@ pub mod sample_models;
 pub mod spatial;
 pub mod urdf;
 
+pub use aba::AbaLink;
 pub use body::RigidBody;
 pub use chain::{Chain, Link, LinkState};
 pub use charts::{AbsoluteFromRelative, RelativeFromAbsolute};

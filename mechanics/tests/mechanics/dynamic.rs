@@ -1,6 +1,6 @@
 //! The run-time-sized path (`DynamicLagrangian`, what the command line uses) against the
 //! Pinocchio fixtures, and against the fixed-size path where the fixture has no Christoffel
-//! symbols (spatial20).
+//! symbols (spatial20). `check_robot` is shared with the fixture suite's long chains.
 
 use super::{Worst, json, num, read, rel_err, vec1, vec2, vec3};
 use covariant_geom::LeviCivita;
@@ -17,7 +17,7 @@ fn rows(m: &DMatrix<f64>) -> Vec<f64> {
         .collect()
 }
 
-fn check_robot(name: &str) {
+pub(super) fn check_robot(name: &str) {
     let model = UrdfModel::from_urdf_str(&read(&format!("{name}.urdf"))).unwrap();
     let data = json(&format!("{name}.json"));
     let params = json(&format!("{name}.params.json"));

@@ -255,3 +255,61 @@ fn planar2_urdf_is_the_sample_rod_arm() {
 fn planar3_urdf_is_the_sample_rod_arm() {
     planar_matches_sample_model::<3>("planar3");
 }
+
+/// A long chain (no Christoffel symbols, `C_pin`, `C_chr` or `Minv` in its fixture): the URDF
+/// import against its parameters, then M, g, C(q, v) v, qdd, inverse dynamics, the energies,
+/// the last link's origin and the tool point with its Jacobian through the run-time-sized path
+/// (`DynamicLagrangian`, `Chain::mass_matrix_dyn`), and qdd through the articulated-body
+/// algorithm.
+fn check_long_chain(name: &str, states: usize) {
+    let (model, _) = load(name);
+    let data = json(&format!("{name}.json"));
+    let n = data["n"].as_u64().unwrap() as usize;
+    assert_eq!(model.chain.dof(), n);
+    let list = data["states"].as_array().unwrap();
+    assert_eq!(list.len(), states, "{name}: states in the fixture");
+    super::dynamic::check_robot(name);
+    let gravity = vec3_of(&data["gravity"]);
+    let mut worst = Worst::default();
+    for s in list {
+        let ctx = format!("{name} state `{}`", s["label"].as_str().unwrap());
+        let (q, v, tau) = (vec1(&s["q"]), vec1(&s["v"]), vec1(&s["tau"]));
+        let m = model.chain.mass_matrix_dyn(&q).unwrap();
+        let m_rows: Vec<f64> = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .map(|ij| m[ij])
+            .collect();
+        worst.check(
+            "M (mass_matrix_dyn)",
+            &ctx,
+            rel_err(&m_rows, &flat2(&s["M"])),
+            TOL,
+        );
+        let qdd = model
+            .chain
+            .forward_dynamics_aba(&q, &v, &tau, &gravity)
+            .unwrap();
+        worst.check(
+            "qdd (ABA)",
+            &ctx,
+            rel_err(qdd.as_slice(), &vec1(&s["qdd"])),
+            TOL,
+        );
+    }
+    worst.report(name);
+}
+
+#[test]
+fn spatial50_matches_pinocchio_at_run_time() {
+    check_long_chain("spatial50", 4);
+}
+
+#[test]
+fn spatial100_matches_pinocchio_at_run_time() {
+    check_long_chain("spatial100", 3);
+}
+
+#[test]
+fn spatial200_matches_pinocchio_at_run_time() {
+    check_long_chain("spatial200", 2);
+}

@@ -1,6 +1,7 @@
 //! Tests of the mechanics layer: URDF import, dynamics against Pinocchio reference values
 //! (`tests/data/pinocchio`, see its README), and the run-time-sized path.
 
+mod aba;
 mod derivatives;
 mod dynamic;
 mod fixtures;
