@@ -256,13 +256,17 @@ impl Chain {
     /// # Example
     /// ```
     /// use covariant_mechanics::{dynamic::DynamicLagrangian, sample_models::random_spatial};
-    /// use nalgebra::Vector3;
+    /// use nalgebra::{DVector, Vector3};
     /// let chain = random_spatial(30, 1);
     /// let gravity = Vector3::new(0.0, 0.0, -9.81);
     /// let (q, v, tau) = (vec![0.2; 30], vec![-0.1; 30], vec![1.0; 30]);
     /// let qdd = chain.forward_dynamics_aba(&q, &v, &tau, &gravity).unwrap();
-    /// let crba = DynamicLagrangian::new(chain.clone(), gravity).unwrap()
-    ///     .forward_dynamics(&q, &v, &tau).unwrap();
+    /// // the composite-rigid-body solve M⁻¹ (τ − C v − g)
+    /// let sys = DynamicLagrangian::new(chain.clone(), gravity).unwrap();
+    /// let rhs = DVector::from_vec(tau.clone())
+    ///     - sys.coriolis_torque(&q, &v).unwrap()
+    ///     - sys.gravity_torque(&q).unwrap();
+    /// let crba = sys.mass_matrix(&q).unwrap().cholesky().unwrap().solve(&rhs);
     /// assert!((&qdd - &crba).amax() < 1e-9 * crba.amax());
     /// assert!(chain.forward_dynamics_aba(&q[1..], &v, &tau, &gravity).is_err());
     /// ```

@@ -3,8 +3,8 @@
 //!
 //! [`DynamicLagrangian`] mirrors [`crate::Lagrangian`] on slices and `nalgebra` dynamic matrices:
 //! the same generic recursions of [`Chain`] (forward kinematics, composite-rigid-body mass matrix,
-//! recursive Newton-Euler) run on `Vec` scratch, the forward dynamics solve uses `nalgebra`'s
-//! dynamic Cholesky factorization, and the partial derivatives of the mass matrix (hence the
+//! recursive Newton-Euler) run on `Vec` scratch, the forward dynamics is the articulated-body
+//! algorithm ([`crate::aba`]), and the partial derivatives of the mass matrix (hence the
 //! Christoffel symbols) come from `n` directional passes of first-order dual numbers
 //! ([`num_dual::Dual64`]) through the kinematics and the composite-rigid-body algorithm, exactly
 //! as [`covariant_geom::LeviCivita::at`] does for a fixed size.
@@ -206,8 +206,10 @@ impl DynamicLagrangian {
         Ok(self.rnea(&self.links(q), v, Some(a), &self.gravity))
     }
 
-    /// Forward dynamics `q'' = M(q)⁻¹ (τ − C(q, v) v − g(q))`: one kinematics pass shared by the
-    /// composite-rigid-body and Newton-Euler recursions, then a Cholesky solve.
+    /// Forward dynamics `q'' = M(q)⁻¹ (τ − C(q, v) v − g(q))` by the articulated-body algorithm
+    /// ([`Chain::forward_dynamics_aba`]), which on this path is faster than the
+    /// composite-rigid-body solve at every size measured, n = 2 to 200 (`BENCHMARKS.md`,
+    /// "Long chains (mechanics)"), so there is no size below which the solve is chosen.
     ///
     /// # Errors
     /// If `q`, `v` or `tau` does not have `dof` finite entries; a geometric error if the mass
@@ -218,14 +220,7 @@ impl DynamicLagrangian {
         v: &[f64],
         tau: &[f64],
     ) -> Result<DVector<f64>, MechanicsError> {
-        self.chain.check_state("q", q)?;
-        self.chain.check_state("v", v)?;
-        self.chain.check_state("tau", tau)?;
-        let links = self.links(q);
-        let m = self.mass_matrix_from(&links);
-        let bias = self.rnea(&links, v, None, &self.gravity);
-        let rhs = DVector::from_column_slice(tau) - bias;
-        Ok(factor(m, q)?.solve(&rhs))
+        self.chain.forward_dynamics_aba(q, v, tau, &self.gravity)
     }
 
     /// The potential energy of gravity `U(q) = −Σₖ mₖ gravity · cₖ(q)` (zero with every centre

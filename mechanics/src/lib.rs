@@ -26,6 +26,7 @@ pub mod aba;
 pub mod body;
 pub mod chain;
 pub mod charts;
+pub mod dense;
 pub mod derivatives;
 pub mod dynamic;
 pub mod error;

@@ -16,7 +16,7 @@ use covariant_mechanics::dynamic::DynamicLagrangian;
 use covariant_mechanics::sample_models::{planar_rods, random_spatial};
 use covariant_mechanics::urdf::UrdfModel;
 use covariant_mechanics::{Chain, Joint, JointKind, Lagrangian, MechanicsError, RigidBody};
-use nalgebra::{Matrix3, SVector, Vector3};
+use nalgebra::{DVector, Matrix3, SVector, Vector3};
 use num_dual::Dual64;
 
 const TOL: f64 = 1e-9;
@@ -38,6 +38,17 @@ impl Lcg {
     }
 }
 
+/// The composite-rigid-body solve `M⁻¹ (τ − C v − g)` from the run-time-sized path's `M` (CRBA),
+/// `C v` and `g` (RNEA) and nalgebra's Cholesky factorization, whatever algorithm
+/// `DynamicLagrangian::forward_dynamics` picks for this size.
+fn crba_solve(sys: &DynamicLagrangian, q: &[f64], v: &[f64], tau: &[f64]) -> DVector<f64> {
+    let m = sys.mass_matrix(q).unwrap();
+    let rhs = DVector::from_column_slice(tau)
+        - sys.coriolis_torque(q, v).unwrap()
+        - sys.gravity_torque(q).unwrap();
+    m.cholesky().expect("M is positive definite").solve(&rhs)
+}
+
 /// ABA through the validated run-time-sized entry against the CRBA solve of
 /// `DynamicLagrangian` at `states` random states; returns the worst relative error.
 fn aba_vs_crba(chain: &Chain, gravity: Vector3<f64>, seed: u64, states: usize) -> f64 {
@@ -50,7 +61,7 @@ fn aba_vs_crba(chain: &Chain, gravity: Vector3<f64>, seed: u64, states: usize) -
         let v = rng.vec(n, -2.0, 2.0);
         let tau = rng.vec(n, -5.0, 5.0);
         let aba = chain.forward_dynamics_aba(&q, &v, &tau, &gravity).unwrap();
-        let crba = sys.forward_dynamics(&q, &v, &tau).unwrap();
+        let crba = crba_solve(&sys, &q, &v, &tau);
         let err = rel_err(aba.as_slice(), crba.as_slice());
         assert!(err < TOL, "n = {n}, q = {q:?}: relative error {err:.3e}");
         worst = worst.max(err);
@@ -247,27 +258,19 @@ fn dual_numbers_through_aba_match_central_differences() {
         assert!(re_err < 1e-12, "n = {n}: real part {re_err:.3e}");
         // central differences: truncation error O(h²) ≈ 1e-8 relative at h = 1e-4, round-off
         // about 1e-16 / h = 1e-12
+        let central = |h: f64| -> Vec<f64> {
+            let plus = aba_along(&chain, &gravity, x, dx, h);
+            let minus = aba_along(&chain, &gravity, x, dx, -h);
+            plus.iter()
+                .zip(&minus)
+                .map(|(p, m)| (p - m) / (2.0 * h))
+                .collect()
+        };
         let h = 1e-4;
-        let plus = aba_along(&chain, &gravity, x, dx, h);
-        let minus = aba_along(&chain, &gravity, x, dx, -h);
-        let fd: Vec<f64> = plus
-            .iter()
-            .zip(&minus)
-            .map(|(p, m)| (p - m) / (2.0 * h))
-            .collect();
-        let err = rel_err(&ad, &fd);
+        let err = rel_err(&ad, &central(h));
         assert!(err < 1e-6, "n = {n}: dual vs central differences {err:.3e}");
         // halving h divides the difference by about 4 (second order): the check can fail
-        let h2 = h / 2.0;
-        let (p2, m2) = (
-            aba_along(&chain, &gravity, x, dx, h2),
-            aba_along(&chain, &gravity, x, dx, -h2),
-        );
-        let fd2: Vec<f64> = p2
-            .iter()
-            .zip(&m2)
-            .map(|(p, m)| (p - m) / (2.0 * h2))
-            .collect();
+        let fd2 = central(h / 2.0);
         let err2 = rel_err(&ad, &fd2);
         assert!(
             err2 < err / 2.5,

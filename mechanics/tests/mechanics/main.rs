@@ -2,6 +2,7 @@
 //! (`tests/data/pinocchio`, see its README), and the run-time-sized path.
 
 mod aba;
+mod dense;
 mod derivatives;
 mod dynamic;
 mod fixtures;

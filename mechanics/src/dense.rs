@@ -1,0 +1,139 @@
+//! Dense linear algebra of run-time-sized mass matrices (`f64`): one entry point,
+//! [`spd_solve`], for the factorization of a symmetric positive-definite matrix and the solve
+//! against one or many right-hand sides, which picks the faster of nalgebra and faer for the
+//! size (measured, see `BENCHMARKS.md`, section "Long chains (mechanics)").
+//!
+//! Callers: the forward dynamics solve `M q̈ = τ − C v − g` (one right-hand side) and the raise
+//! of a Christoffel tensor `Γᵏᵢⱼ = (G⁻¹)ᵏˡ Γₗᵢⱼ` (an `n × n(n+1)/2` block of right-hand sides, one
+//! per symmetric pair `i ≤ j`). faer does not take dual-number scalars, so this is for `f64`
+//! only; dual-number code keeps nalgebra's generic factorizations.
+
+use nalgebra::DMatrix;
+use std::fmt;
+
+/// From this many rows on, faer's factorization and solve beat nalgebra's for a single
+/// right-hand side (measured: nalgebra faster at n = 6, 12, 20, 35, 50; faer at 75, 100, 200).
+pub const FAER_FROM: usize = 75;
+
+/// From this many rows on, faer beats nalgebra for a block of at least `n` right-hand sides
+/// (the Christoffel raise, `n(n+1)/2` columns; measured: faer faster at every n from 6 to 200).
+pub const FAER_FROM_BLOCK: usize = 6;
+
+/// Whether [`spd_solve`] uses faer for an `n × n` matrix and `cols` right-hand sides.
+///
+/// # Example
+/// ```
+/// use covariant_mechanics::dense::uses_faer;
+/// assert!(!uses_faer(20, 1) && uses_faer(100, 1));
+/// // the Christoffel raise of a 20-joint chain
+/// assert!(uses_faer(20, 210));
+/// ```
+pub fn uses_faer(n: usize, cols: usize) -> bool {
+    n >= FAER_FROM || (n >= FAER_FROM_BLOCK && cols >= n)
+}
+
+/// Why [`spd_solve`] failed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DenseError {
+    /// The matrix is not square or the right-hand side has a different number of rows.
+    Shape {
+        /// Rows and columns of the matrix.
+        matrix: (usize, usize),
+        /// Rows of the right-hand side.
+        rhs_rows: usize,
+    },
+    /// The matrix is not positive definite (or not finite): the factorization's pivot `pivot`
+    /// (0-based) is not positive.
+    NotPositiveDefinite {
+        /// The first failing pivot.
+        pivot: usize,
+    },
+}
+
+impl fmt::Display for DenseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DenseError::Shape { matrix, rhs_rows } => write!(
+                f,
+                "cannot solve with a {} x {} matrix and a right-hand side of {rhs_rows} rows",
+                matrix.0, matrix.1
+            ),
+            DenseError::NotPositiveDefinite { pivot } => {
+                write!(f, "matrix is not positive definite (pivot {pivot})")
+            }
+        }
+    }
+}
+
+impl std::error::Error for DenseError {}
+
+/// The `L Lᵀ` factorization of `m` by faer (the lower triangle is read), or the first
+/// non-positive pivot.
+fn faer_factor(m: &DMatrix<f64>) -> Result<faer::linalg::solvers::Llt<f64>, DenseError> {
+    let n = m.nrows();
+    faer::MatRef::from_column_major_slice(m.as_slice(), n, n)
+        .llt(faer::Side::Lower)
+        .map_err(|e| match e {
+            faer::linalg::solvers::LltError::NonPositivePivot { index } => {
+                DenseError::NotPositiveDefinite { pivot: index }
+            }
+        })
+}
+
+/// Solves `M X = B` in place (`rhs` holds `B` on entry and `X` on return) for a symmetric
+/// positive-definite `M` (its lower triangle is read), by faer's `L Lᵀ` factorization where
+/// it is the faster ([`uses_faer`]) and nalgebra's Cholesky factorization elsewhere.
+///
+/// # Errors
+/// [`DenseError::Shape`] for a non-square `m` or a right-hand side with a different number of
+/// rows; [`DenseError::NotPositiveDefinite`] with the first failing pivot if `m` is not positive
+/// definite or not finite.
+///
+/// # Example
+/// ```
+/// use covariant_mechanics::dense::{spd_solve, DenseError};
+/// use nalgebra::{DMatrix, DVector};
+/// for n in [3, 80] {
+///     // a symmetric positive-definite tridiagonal matrix
+///     let m = DMatrix::from_fn(n, n, |i, j| if i == j { 4.0 } else if i.abs_diff(j) == 1 { 1.0 } else { 0.0 });
+///     let x = DVector::from_fn(n, |i, _| i as f64 - 1.5);
+///     let mut b = DMatrix::from_column_slice(n, 1, (&m * &x).as_slice());
+///     spd_solve(&m, &mut b).unwrap();
+///     assert!((b.column(0) - &x).amax() < 1e-12);
+/// }
+/// let bad = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
+/// let mut b = DMatrix::zeros(2, 1);
+/// assert_eq!(spd_solve(&bad, &mut b), Err(DenseError::NotPositiveDefinite { pivot: 1 }));
+/// ```
+pub fn spd_solve(m: &DMatrix<f64>, rhs: &mut DMatrix<f64>) -> Result<(), DenseError> {
+    let n = m.nrows();
+    if m.ncols() != n || rhs.nrows() != n {
+        return Err(DenseError::Shape {
+            matrix: m.shape(),
+            rhs_rows: rhs.nrows(),
+        });
+    }
+    if !uses_faer(n, rhs.ncols()) {
+        match nalgebra::Cholesky::new(m.clone()) {
+            Some(chol) => {
+                chol.solve_mut(rhs);
+                Ok(())
+            }
+            // nalgebra does not say where it failed: faer names the pivot.
+            None => Err(faer_factor(m)
+                .err()
+                .unwrap_or(DenseError::NotPositiveDefinite {
+                    pivot: n.saturating_sub(1),
+                })),
+        }
+    } else {
+        use faer::linalg::solvers::Solve;
+        let cols = rhs.ncols();
+        faer_factor(m)?.solve_in_place(faer::MatMut::from_column_major_slice_mut(
+            rhs.as_mut_slice(),
+            n,
+            cols,
+        ));
+        Ok(())
+    }
+}
