@@ -1,41 +1,15 @@
-//! Hot paths of fixed-size problems do not allocate: a counting global allocator (per thread,
-//! so concurrently running tests do not disturb each other) around single evaluations.
+//! Hot paths of fixed-size problems do not allocate: the counting global allocator (per thread,
+//! so concurrently running tests do not disturb each other) of mechanics'
+//! `tests/support/counting_alloc.rs` around single evaluations.
 
 use covariant_control::{Tool, ToolRegulator};
 use covariant_geom::{LeviCivita, Metric};
 use covariant_mechanics::Lagrangian;
 use covariant_mechanics::sample_models::{paper_arm, random_spatial};
 use nalgebra::{SVector, Vector2, Vector3};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Number of allocations made by `f` on this thread.
-fn allocations<R>(f: impl FnOnce() -> R) -> usize {
-    let before = ALLOCATIONS.with(|c| c.get());
-    let r = f();
-    let after = ALLOCATIONS.with(|c| c.get());
-    std::hint::black_box(r);
-    after - before
-}
+#[path = "../../mechanics/tests/support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 fn check_chain<const N: usize>(sys: &Lagrangian<N>) {
     let q = SVector::<f64, N>::from_fn(|i, _| 0.3 + 0.1 * i as f64);
