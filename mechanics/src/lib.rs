@@ -22,9 +22,11 @@
 
 #![warn(missing_docs)]
 
+pub mod aba;
 pub mod body;
 pub mod chain;
 pub mod charts;
+pub mod dense;
 pub mod derivatives;
 pub mod dynamic;
 pub mod error;
@@ -39,6 +41,7 @@ pub mod spatial;
 #[cfg(feature = "urdf")]
 pub mod urdf;
 
+pub use aba::AbaLink;
 pub use body::RigidBody;
 pub use chain::{Chain, Link, LinkState};
 pub use charts::{AbsoluteFromRelative, RelativeFromAbsolute};
