@@ -228,3 +228,109 @@ where
         self.damping
     }
 }
+
+/// Any second-order system `q'' = a(t, q, v)` written in the momenta `p = G(q) v` of a metric
+/// `G`: `q' = G⁻¹ p`, `p' = (D_v G) v + G a(t, q, v)`, so that the Gauss-Legendre and RATTLE
+/// methods apply to it.
+///
+/// This is exact for any `a`. The methods are symplectic (and their energy error bounded) when
+/// `a` is the mechanical `−Γ(v, v) − G⁻¹ ∇U`, for which `p' = ½ vᵀ (∂G) v − ∇U`; a control
+/// torque or other force enters as the non-conservative part of `p'`. Prefer [`Mechanical`]
+/// when the potential is at hand: it evaluates `p'` without the acceleration. `energy` is the
+/// kinetic energy only (the adapter does not know the potential).
+///
+/// # Example
+/// ```
+/// use covariant_geom::connection::Geodesic;
+/// use covariant_geom::hamiltonian::InMomenta;
+/// use covariant_geom::integrate::{IntegrateOptions, Method, integrate};
+/// use covariant_geom::spaces::EmbeddedTorus;
+/// use nalgebra::Vector2;
+/// // A torus geodesic given only by its acceleration, in the momenta of the torus metric,
+/// // agrees with the geodesic's own Hamiltonian form.
+/// let torus = EmbeddedTorus::new(2.0, 1.0);
+/// let (q0, v0) = (Vector2::new(0.0, 0.3), Vector2::new(0.3, 0.8));
+/// let opts = IntegrateOptions::new(Method::gauss_legendre(0.2), 5.0);
+/// let a = integrate(&InMomenta::new(&Geodesic(&torus), &torus), &q0, &v0, &opts).unwrap();
+/// let b = integrate(&Geodesic(&torus), &q0, &v0, &opts).unwrap();
+/// assert!((a.last().1 - b.last().1).norm() < 1e-12);
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct InMomenta<'a, S: ?Sized, G: ?Sized> {
+    /// The system.
+    pub system: &'a S,
+    /// The metric that defines the momenta.
+    pub metric: &'a G,
+}
+
+impl<'a, S: ?Sized, G: ?Sized> InMomenta<'a, S, G> {
+    /// `system` in the momenta of `metric`.
+    pub fn new(system: &'a S, metric: &'a G) -> Self {
+        InMomenta { system, metric }
+    }
+}
+
+impl<S, G, const N: usize> SecondOrderSystem<N> for InMomenta<'_, S, G>
+where
+    S: SecondOrderSystem<N> + ?Sized,
+    S::Error: From<GeomError>,
+    G: Metric<N> + ?Sized,
+{
+    type Error = S::Error;
+    fn acceleration(
+        &self,
+        t: f64,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, S::Error> {
+        self.system.acceleration(t, q, v)
+    }
+    fn check_domain(&self, q: &SVector<f64, N>) -> Result<(), GeomError> {
+        self.system.check_domain(q)?;
+        self.metric.check_domain(q)
+    }
+    fn hamiltonian(&self) -> Option<&dyn HamiltonianSystem<N, Error = S::Error>> {
+        Some(self)
+    }
+}
+
+impl<S, G, const N: usize> HamiltonianSystem<N> for InMomenta<'_, S, G>
+where
+    S: SecondOrderSystem<N> + ?Sized,
+    S::Error: From<GeomError>,
+    G: Metric<N> + ?Sized,
+{
+    type Error = S::Error;
+    fn momentum(
+        &self,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, S::Error> {
+        Ok(self.metric.at(q)? * v)
+    }
+    fn velocity(
+        &self,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, S::Error> {
+        Ok(LeviCivita::at(self.metric, q)?.sharp(p))
+    }
+    fn phase_velocity(
+        &self,
+        t: f64,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<(SVector<f64, N>, SVector<f64, N>), S::Error> {
+        let lc = LeviCivita::at(self.metric, q)?;
+        let v = lc.sharp(p);
+        let a = self.system.acceleration(t, q, &v)?;
+        let mut dvg = nalgebra::SMatrix::<f64, N, N>::zeros();
+        for (l, dgl) in lc.partials().iter().enumerate() {
+            dvg += dgl * v[l];
+        }
+        Ok((v, dvg * v + lc.metric() * a))
+    }
+    fn energy(&self, q: &SVector<f64, N>, p: &SVector<f64, N>) -> Result<f64, S::Error> {
+        Ok(0.5 * LeviCivita::at(self.metric, q)?.sharp(p).dot(p))
+    }
+}

@@ -1081,6 +1081,23 @@ impl<S: SecondOrderSystem<N> + ?Sized, const N: usize> Core<'_, S, N> {
     }
 }
 
+/// The end times of the fixed steps of size `step` from `t0` to `t1`, the last one shortened
+/// to land on `t1`; an error names `method` if the step is not positive.
+fn fixed_steps<E>(
+    method: &str,
+    step: f64,
+    t0: f64,
+    t1: f64,
+) -> Result<impl Iterator<Item = f64>, IntegrateError<E>> {
+    if !(step.is_finite() && step > 0.0) {
+        return Err(IntegrateError::InvalidArgument(format!(
+            "{method} step must be positive, got {step}"
+        )));
+    }
+    let n = ((t1 - t0) / step).ceil().max(1.0) as usize;
+    Ok((1..=n).map(move |k| if k == n { t1 } else { t0 + step * k as f64 }))
+}
+
 /// Classical RK4 with a fixed step, the last one shortened to land on `t1`.
 fn rk4<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
     core: &mut Core<'_, S, N>,
@@ -1088,20 +1105,8 @@ fn rk4<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
     start: State<N>,
     t1: f64,
 ) -> Result<(), IntegrateError<S::Error>> {
-    if !(step.is_finite() && step > 0.0) {
-        return Err(IntegrateError::InvalidArgument(format!(
-            "RK4 step must be positive, got {step}"
-        )));
-    }
-    let t0 = start.t;
-    let n_steps = ((t1 - t0) / step).ceil().max(1.0) as usize;
     let mut s = start;
-    for k in 0..n_steps {
-        let tn = if k + 1 == n_steps {
-            t1
-        } else {
-            t0 + step * (k + 1) as f64
-        };
+    for tn in fixed_steps("RK4", step, start.t, t1)? {
         let State { t, q, v, a } = s;
         let h = tn - t;
         let (k1q, k1v) = (v, a);
@@ -1462,11 +1467,7 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
     start: State<N>,
     t1: f64,
 ) -> Result<(), IntegrateError<S::Error>> {
-    if !(step.is_finite() && step > 0.0) {
-        return Err(IntegrateError::InvalidArgument(format!(
-            "Gauss-Legendre step must be positive, got {step}"
-        )));
-    }
+    let grid = fixed_steps("Gauss-Legendre", step, start.t, t1)?;
     if !(1..=3).contains(&stages) {
         return Err(IntegrateError::InvalidArgument(format!(
             "Gauss-Legendre stages must be 1, 2 or 3, got {stages}"
@@ -1497,16 +1498,9 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
         ham.momentum(q, v)
             .map_err(|source| IntegrateError::System { t, source })
     };
-    let t0 = start.t;
-    let n_steps = ((t1 - t0) / step).ceil().max(1.0) as usize;
     let mut s = start;
     let mut p = momentum(&s.q, &s.v, s.t)?;
-    for n in 0..n_steps {
-        let tn = if n + 1 == n_steps {
-            t1
-        } else {
-            t0 + step * (n + 1) as f64
-        };
+    for tn in grid {
         let h = tn - s.t;
         let mut evaluations = 0;
         let result = if conformal {
@@ -1628,11 +1622,7 @@ fn rattle<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
     start: State<N>,
     t1: f64,
 ) -> Result<(), IntegrateError<S::Error>> {
-    if !(step.is_finite() && step > 0.0) {
-        return Err(IntegrateError::InvalidArgument(format!(
-            "RATTLE step must be positive, got {step}"
-        )));
-    }
+    let grid = fixed_steps("RATTLE", step, start.t, t1)?;
     let Some(phi) = constraint else {
         return Err(IntegrateError::InvalidArgument(
             "RATTLE needs a constraint (IntegrateOptions::constrained_by)".into(),
@@ -1670,8 +1660,6 @@ fn rattle<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
         }
         Ok::<_, IntegrateError<S::Error>>((w, j * w))
     };
-    let t0 = start.t;
-    let n_steps = ((t1 - t0) / step).ceil().max(1.0) as usize;
     let mut s = start;
     let mut p = sys(ham.momentum(&s.q, &s.v), s.t)?;
     let not_converged = |t: f64, residual: f64| IntegrateError::NotConverged {
@@ -1679,12 +1667,7 @@ fn rattle<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
         iterations: RATTLE_MAX_ITERATIONS,
         residual,
     };
-    for n in 0..n_steps {
-        let tn = if n + 1 == n_steps {
-            t1
-        } else {
-            t0 + step * (n + 1) as f64
-        };
+    for tn in grid {
         let (t, h) = (s.t, tn - s.t);
         let (q0, p0) = (s.q, p);
         let (_, j0) = phi.jet(&q0);

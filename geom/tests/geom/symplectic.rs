@@ -214,3 +214,36 @@ fn symplectic_methods_report_bad_use() {
         "{r:?}"
     );
 }
+
+/// `U = sin v` on the torus.
+struct TubePotential;
+impl ScalarField<2> for TubePotential {
+    fn eval<T: Real>(&self, q: &SVector<T, 2>) -> T {
+        q[1].sin()
+    }
+}
+
+/// A damped mechanical system on the torus given only by its acceleration, in the momenta of
+/// the metric (`p' = (D_v G) v + G a`), follows the same Gauss-Legendre
+/// trajectory as its Hamiltonian form `p' = ½ vᵀ ∂G v − ∇U − k p`: two formulas for `p'`.
+#[test]
+fn in_momenta_agrees_with_the_mechanical_hamiltonian_form() {
+    use covariant_geom::hamiltonian::InMomenta;
+    let torus = EmbeddedTorus::new(2.0, 1.0);
+    let mech = Mechanical::new(&torus, &TubePotential).damped(0.3);
+    let adapted = InMomenta::new(&mech, &torus);
+    let (q0, v0) = (V2::new(0.1, 0.3), V2::new(0.3, -0.8));
+    let opts = IntegrateOptions::new(
+        Method::GaussLegendre {
+            step: 0.05,
+            stages: 2,
+        },
+        5.0,
+    );
+    let a = integrate(&mech, &q0, &v0, &opts).unwrap();
+    let b = integrate(&adapted, &q0, &v0, &opts).unwrap();
+    assert_eq!(a.len(), b.len());
+    for i in 0..a.len() {
+        assert_relative_eq!(a.sample(i), b.sample(i), epsilon = 1e-11);
+    }
+}
