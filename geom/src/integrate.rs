@@ -1388,6 +1388,10 @@ fn gauss_tableau(s: usize) -> ([[f64; 3]; 3], [f64; 3], [f64; 3]) {
 /// equations did not converge.
 type Implicit<const N: usize> = Result<(SVector<f64, N>, SVector<f64, N>), f64>;
 
+/// The stage derivatives `(h, K_q, K_p)` of the last Gauss-Legendre step, from which the next
+/// step's starting guess is extrapolated.
+type StageGuess<const N: usize> = (f64, [SVector<f64, N>; 3], [SVector<f64, N>; 3]);
+
 /// Most fixed-point sweeps of the Gauss-Legendre stage equations per step.
 const GL_MAX_SWEEPS: usize = 100;
 
@@ -1405,6 +1409,7 @@ fn gauss_step<E: std::error::Error + 'static, const N: usize>(
     p: &SVector<f64, N>,
     h: f64,
     evaluations: &mut usize,
+    guess: &mut Option<StageGuess<N>>,
 ) -> Result<Implicit<N>, IntegrateError<E>> {
     let (a, b, c) = tableau;
     let f = |tt: f64, qq: &SVector<f64, N>, pp: &SVector<f64, N>| {
@@ -1412,10 +1417,31 @@ fn gauss_step<E: std::error::Error + 'static, const N: usize>(
             .map(|(dq, dp)| (dq, combine(&dp, -k, [(1.0, pp)])))
             .map_err(|source| IntegrateError::System { t: tt, source })
     };
-    let f0 = f(t, q, p)?;
-    *evaluations += 1;
-    let mut kq = [f0.0; 3];
-    let mut kp = [f0.1; 3];
+    let (mut kq, mut kp) = match guess.take() {
+        // the previous step's collocation polynomial, extrapolated: its derivative at
+        // t + cᵢ h is Σⱼ Kⱼ ℓⱼ(1 + cᵢ h / h_prev), with ℓⱼ the Lagrange basis on the nodes
+        Some((h_prev, gq, gp)) => {
+            let zero = SVector::<f64, N>::zeros();
+            let (mut kq, mut kp) = ([zero; 3], [zero; 3]);
+            for i in 0..stages {
+                let theta = 1.0 + c[i] * h / h_prev;
+                for j in 0..stages {
+                    let mut l = 1.0;
+                    for m in (0..stages).filter(|&m| m != j) {
+                        l *= (theta - c[m]) / (c[j] - c[m]);
+                    }
+                    kq[i] += gq[j] * l;
+                    kp[i] += gp[j] * l;
+                }
+            }
+            (kq, kp)
+        }
+        None => {
+            let f0 = f(t, q, p)?;
+            *evaluations += 1;
+            ([f0.0; 3], [f0.1; 3])
+        }
+    };
     let scale = 1.0 + q.amax().max(p.amax());
     let mut prev = f64::INFINITY;
     let mut converged = false;
@@ -1454,6 +1480,7 @@ fn gauss_step<E: std::error::Error + 'static, const N: usize>(
     }
     let qn = combine(q, h, [(b[0], &kq[0]), (b[1], &kq[1]), (b[2], &kq[2])]);
     let pn = combine(p, h, [(b[0], &kp[0]), (b[1], &kp[1]), (b[2], &kp[2])]);
+    *guess = Some((h, kq, kp));
     Ok(Ok((qn, pn)))
 }
 
@@ -1500,6 +1527,7 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
     };
     let mut s = start;
     let mut p = momentum(&s.q, &s.v, s.t)?;
+    let mut guess = None;
     for tn in grid {
         let h = tn - s.t;
         let mut evaluations = 0;
@@ -1511,7 +1539,19 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
             for &g in parts {
                 let hg = h * g;
                 pp *= (-0.5 * k * hg).exp();
-                match gauss_step(ham, &tableau, stages, 0.0, t, &q, &pp, hg, &mut evaluations)? {
+                let mut fresh = None;
+                match gauss_step(
+                    ham,
+                    &tableau,
+                    stages,
+                    0.0,
+                    t,
+                    &q,
+                    &pp,
+                    hg,
+                    &mut evaluations,
+                    &mut fresh,
+                )? {
                     Ok((qn, pn)) => {
                         q = qn;
                         pp = pn * (-0.5 * k * hg).exp();
@@ -1526,7 +1566,18 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
             }
             out
         } else {
-            gauss_step(ham, &tableau, stages, k, s.t, &s.q, &p, h, &mut evaluations)?
+            gauss_step(
+                ham,
+                &tableau,
+                stages,
+                k,
+                s.t,
+                &s.q,
+                &p,
+                h,
+                &mut evaluations,
+                &mut guess,
+            )?
         };
         core.stats.evaluations += evaluations;
         let (qn, pn) = match result {
