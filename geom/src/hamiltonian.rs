@@ -78,6 +78,33 @@ pub trait HamiltonianSystem<const N: usize> {
     }
 }
 
+/// The Legendre map `p = G(q) v`.
+fn momentum_of<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+) -> Result<SVector<f64, N>, GeomError> {
+    Ok(metric.at(q)? * v)
+}
+
+/// Its inverse `v = G(q)⁻¹ p`.
+fn velocity_of<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    p: &SVector<f64, N>,
+) -> Result<SVector<f64, N>, GeomError> {
+    Ok(LeviCivita::at(metric, q)?.sharp(p))
+}
+
+/// The kinetic energy `½ pᵀ G(q)⁻¹ p`.
+fn kinetic_of<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    p: &SVector<f64, N>,
+) -> Result<f64, GeomError> {
+    Ok(0.5 * velocity_of(metric, q, p)?.dot(p))
+}
+
 /// `p'` of the free motion: `½ vᵀ (∂ₗG) v` for each `l`, with `v = G⁻¹ p`.
 fn free_phase_velocity<const N: usize>(
     lc: &LeviCivita<N>,
@@ -96,14 +123,14 @@ impl<G: Metric<N> + ?Sized, const N: usize> HamiltonianSystem<N> for Geodesic<'_
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, GeomError> {
-        Ok(self.0.at(q)? * v)
+        momentum_of(self.0, q, v)
     }
     fn velocity(
         &self,
         q: &SVector<f64, N>,
         p: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, GeomError> {
-        Ok(LeviCivita::at(self.0, q)?.sharp(p))
+        velocity_of(self.0, q, p)
     }
     fn phase_velocity(
         &self,
@@ -114,7 +141,7 @@ impl<G: Metric<N> + ?Sized, const N: usize> HamiltonianSystem<N> for Geodesic<'_
         Ok(free_phase_velocity(&LeviCivita::at(self.0, q)?, p))
     }
     fn energy(&self, q: &SVector<f64, N>, p: &SVector<f64, N>) -> Result<f64, GeomError> {
-        Ok(0.5 * LeviCivita::at(self.0, q)?.sharp(p).dot(p))
+        kinetic_of(self.0, q, p)
     }
 }
 
@@ -201,14 +228,14 @@ where
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, GeomError> {
-        Ok(self.metric.at(q)? * v)
+        momentum_of(self.metric, q, v)
     }
     fn velocity(
         &self,
         q: &SVector<f64, N>,
         p: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, GeomError> {
-        Ok(LeviCivita::at(self.metric, q)?.sharp(p))
+        velocity_of(self.metric, q, p)
     }
     fn phase_velocity(
         &self,
@@ -221,7 +248,7 @@ where
         Ok((v, dp - du))
     }
     fn energy(&self, q: &SVector<f64, N>, p: &SVector<f64, N>) -> Result<f64, GeomError> {
-        let kinetic = 0.5 * LeviCivita::at(self.metric, q)?.sharp(p).dot(p);
+        let kinetic = kinetic_of(self.metric, q, p)?;
         Ok(kinetic + self.potential.value(q))
     }
     fn damping(&self) -> f64 {
@@ -306,14 +333,14 @@ where
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, S::Error> {
-        Ok(self.metric.at(q)? * v)
+        Ok(momentum_of(self.metric, q, v)?)
     }
     fn velocity(
         &self,
         q: &SVector<f64, N>,
         p: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, S::Error> {
-        Ok(LeviCivita::at(self.metric, q)?.sharp(p))
+        Ok(velocity_of(self.metric, q, p)?)
     }
     fn phase_velocity(
         &self,
@@ -331,6 +358,6 @@ where
         Ok((v, dvg * v + lc.metric() * a))
     }
     fn energy(&self, q: &SVector<f64, N>, p: &SVector<f64, N>) -> Result<f64, S::Error> {
-        Ok(0.5 * LeviCivita::at(self.metric, q)?.sharp(p).dot(p))
+        Ok(kinetic_of(self.metric, q, p)?)
     }
 }
