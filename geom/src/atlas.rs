@@ -327,6 +327,21 @@ pub fn exp_on_atlas<const N: usize>(
 /// changes). The curve is given as `t ↦ (chart, c(t), c'(t))`, in any chart at each `t`; it is
 /// carried into the transport's chart. Returns the final chart and vector.
 ///
+/// # Example
+/// ```
+/// use covariant_geom::atlas::parallel_transport_on_atlas;
+/// use covariant_geom::spaces::TwoChartAtlas;
+/// use nalgebra::Vector2;
+/// use std::f64::consts::{FRAC_PI_2, TAU};
+/// // Around the equator (a geodesic) a vector comes back unchanged.
+/// let s2 = TwoChartAtlas::sphere_spherical(1.0);
+/// let curve = |t: f64| (0, Vector2::new(FRAC_PI_2, t), Vector2::new(0.0, 1.0));
+/// let w0 = Vector2::new(1.0, 0.0);
+/// let (chart, w) = parallel_transport_on_atlas(&s2, curve, 0.0, TAU, 0, &w0, 200).unwrap();
+/// assert_eq!(chart, 0);
+/// assert!((w - w0).norm() < 1e-10);
+/// ```
+///
 /// # Errors
 /// If a transition or the metric fails on the curve, or `steps == 0`.
 pub fn parallel_transport_on_atlas<C, const N: usize>(

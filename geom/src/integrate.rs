@@ -228,7 +228,42 @@ pub struct Adaptive {
     pub max_steps: usize,
 }
 
+impl Adaptive {
+    /// Relative tolerance `rtol`, absolute tolerance `rtol * 1e-2`, no step limit but
+    /// `h_min = 1e-14`, at most 10⁷ steps.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::integrate::{Adaptive, Method};
+    /// let a = Adaptive::with_rtol(1e-8);
+    /// assert_eq!((a.rtol, a.atol), (1e-8, 1e-10));
+    /// assert_eq!(Method::dopri5(1e-8), Method::Dopri5(a));
+    /// assert_eq!(Adaptive::default(), Adaptive::with_rtol(1e-9));
+    /// ```
+    pub fn with_rtol(rtol: f64) -> Adaptive {
+        Adaptive {
+            rtol,
+            atol: rtol * 1e-2,
+            h0: None,
+            h_max: f64::INFINITY,
+            h_min: 1e-14,
+            max_steps: 10_000_000,
+        }
+    }
+}
+
+impl Default for Adaptive {
+    /// [`Adaptive::with_rtol`] at `rtol = 1e-9`.
+    fn default() -> Self {
+        Adaptive::with_rtol(1e-9)
+    }
+}
+
 /// An integration method.
+///
+/// Every variant carries named plain-data fields (or [`Adaptive`], which has a [`Default`]), so
+/// that a tagged serialization (`{ "method": "gauss_legendre", "step": 0.01, "stages": 3 }`,
+/// tag [`Method::name`]) can be derived for it where serde is available.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Method {
     /// Classical RK4 with a fixed step (the last step is shortened to land on the horizon).
@@ -295,6 +330,16 @@ impl Method {
 
     /// A short name of the method's kind, as a tagged serialization would use it:
     /// `"rk4"`, `"dopri5"`, `"gauss_legendre"`, `"conformal_gauss_legendre"`, `"rattle"`.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::integrate::Method;
+    /// assert_eq!(Method::gauss_legendre(0.1), Method::GaussLegendre { step: 0.1, stages: 3 });
+    /// assert_eq!(Method::gauss_legendre(0.1).name(), "gauss_legendre");
+    /// assert_eq!(Method::rattle(0.01).name(), "rattle");
+    /// assert_eq!(Method::conformal_gauss_legendre(0.1).name(), "conformal_gauss_legendre");
+    /// assert_eq!(Method::rk4(0.1).name(), "rk4");
+    /// ```
     pub fn name(&self) -> &'static str {
         match self {
             Method::Rk4 { .. } => "rk4",
@@ -308,14 +353,7 @@ impl Method {
     /// Dormand-Prince 5(4) with relative tolerance `rtol`, absolute tolerance `rtol * 1e-2`, and
     /// generous step limits.
     pub fn dopri5(rtol: f64) -> Method {
-        Method::Dopri5(Adaptive {
-            rtol,
-            atol: rtol * 1e-2,
-            h0: None,
-            h_max: f64::INFINITY,
-            h_min: 1e-14,
-            max_steps: 10_000_000,
-        })
+        Method::Dopri5(Adaptive::with_rtol(rtol))
     }
 }
 
