@@ -228,7 +228,42 @@ pub struct Adaptive {
     pub max_steps: usize,
 }
 
+impl Adaptive {
+    /// Relative tolerance `rtol`, absolute tolerance `rtol * 1e-2`, no step limit but
+    /// `h_min = 1e-14`, at most 10⁷ steps.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::integrate::{Adaptive, Method};
+    /// let a = Adaptive::with_rtol(1e-8);
+    /// assert_eq!((a.rtol, a.atol), (1e-8, 1e-10));
+    /// assert_eq!(Method::dopri5(1e-8), Method::Dopri5(a));
+    /// assert_eq!(Adaptive::default(), Adaptive::with_rtol(1e-9));
+    /// ```
+    pub fn with_rtol(rtol: f64) -> Adaptive {
+        Adaptive {
+            rtol,
+            atol: rtol * 1e-2,
+            h0: None,
+            h_max: f64::INFINITY,
+            h_min: 1e-14,
+            max_steps: 10_000_000,
+        }
+    }
+}
+
+impl Default for Adaptive {
+    /// [`Adaptive::with_rtol`] at `rtol = 1e-9`.
+    fn default() -> Self {
+        Adaptive::with_rtol(1e-9)
+    }
+}
+
 /// An integration method.
+///
+/// Every variant carries named plain-data fields (or [`Adaptive`], which has a [`Default`]), so
+/// that a tagged serialization (`{ "method": "gauss_legendre", "step": 0.01, "stages": 3 }`,
+/// tag [`Method::name`]) can be derived for it where serde is available.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Method {
     /// Classical RK4 with a fixed step (the last step is shortened to land on the horizon).
@@ -295,6 +330,16 @@ impl Method {
 
     /// A short name of the method's kind, as a tagged serialization would use it:
     /// `"rk4"`, `"dopri5"`, `"gauss_legendre"`, `"conformal_gauss_legendre"`, `"rattle"`.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::integrate::Method;
+    /// assert_eq!(Method::gauss_legendre(0.1), Method::GaussLegendre { step: 0.1, stages: 3 });
+    /// assert_eq!(Method::gauss_legendre(0.1).name(), "gauss_legendre");
+    /// assert_eq!(Method::rattle(0.01).name(), "rattle");
+    /// assert_eq!(Method::conformal_gauss_legendre(0.1).name(), "conformal_gauss_legendre");
+    /// assert_eq!(Method::rk4(0.1).name(), "rk4");
+    /// ```
     pub fn name(&self) -> &'static str {
         match self {
             Method::Rk4 { .. } => "rk4",
@@ -308,14 +353,7 @@ impl Method {
     /// Dormand-Prince 5(4) with relative tolerance `rtol`, absolute tolerance `rtol * 1e-2`, and
     /// generous step limits.
     pub fn dopri5(rtol: f64) -> Method {
-        Method::Dopri5(Adaptive {
-            rtol,
-            atol: rtol * 1e-2,
-            h0: None,
-            h_max: f64::INFINITY,
-            h_min: 1e-14,
-            max_steps: 10_000_000,
-        })
+        Method::Dopri5(Adaptive::with_rtol(rtol))
     }
 }
 
@@ -1081,6 +1119,23 @@ impl<S: SecondOrderSystem<N> + ?Sized, const N: usize> Core<'_, S, N> {
     }
 }
 
+/// The end times of the fixed steps of size `step` from `t0` to `t1`, the last one shortened
+/// to land on `t1`; an error names `method` if the step is not positive.
+fn fixed_steps<E>(
+    method: &str,
+    step: f64,
+    t0: f64,
+    t1: f64,
+) -> Result<impl Iterator<Item = f64>, IntegrateError<E>> {
+    if !(step.is_finite() && step > 0.0) {
+        return Err(IntegrateError::InvalidArgument(format!(
+            "{method} step must be positive, got {step}"
+        )));
+    }
+    let n = ((t1 - t0) / step).ceil().max(1.0) as usize;
+    Ok((1..=n).map(move |k| if k == n { t1 } else { t0 + step * k as f64 }))
+}
+
 /// Classical RK4 with a fixed step, the last one shortened to land on `t1`.
 fn rk4<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
     core: &mut Core<'_, S, N>,
@@ -1088,20 +1143,8 @@ fn rk4<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
     start: State<N>,
     t1: f64,
 ) -> Result<(), IntegrateError<S::Error>> {
-    if !(step.is_finite() && step > 0.0) {
-        return Err(IntegrateError::InvalidArgument(format!(
-            "RK4 step must be positive, got {step}"
-        )));
-    }
-    let t0 = start.t;
-    let n_steps = ((t1 - t0) / step).ceil().max(1.0) as usize;
     let mut s = start;
-    for k in 0..n_steps {
-        let tn = if k + 1 == n_steps {
-            t1
-        } else {
-            t0 + step * (k + 1) as f64
-        };
+    for tn in fixed_steps("RK4", step, start.t, t1)? {
         let State { t, q, v, a } = s;
         let h = tn - t;
         let (k1q, k1v) = (v, a);
@@ -1383,6 +1426,10 @@ fn gauss_tableau(s: usize) -> ([[f64; 3]; 3], [f64; 3], [f64; 3]) {
 /// equations did not converge.
 type Implicit<const N: usize> = Result<(SVector<f64, N>, SVector<f64, N>), f64>;
 
+/// The stage derivatives `(h, K_q, K_p)` of the last Gauss-Legendre step, from which the next
+/// step's starting guess is extrapolated.
+type StageGuess<const N: usize> = (f64, [SVector<f64, N>; 3], [SVector<f64, N>; 3]);
+
 /// Most fixed-point sweeps of the Gauss-Legendre stage equations per step.
 const GL_MAX_SWEEPS: usize = 100;
 
@@ -1400,6 +1447,7 @@ fn gauss_step<E: std::error::Error + 'static, const N: usize>(
     p: &SVector<f64, N>,
     h: f64,
     evaluations: &mut usize,
+    guess: &mut Option<StageGuess<N>>,
 ) -> Result<Implicit<N>, IntegrateError<E>> {
     let (a, b, c) = tableau;
     let f = |tt: f64, qq: &SVector<f64, N>, pp: &SVector<f64, N>| {
@@ -1407,10 +1455,31 @@ fn gauss_step<E: std::error::Error + 'static, const N: usize>(
             .map(|(dq, dp)| (dq, combine(&dp, -k, [(1.0, pp)])))
             .map_err(|source| IntegrateError::System { t: tt, source })
     };
-    let f0 = f(t, q, p)?;
-    *evaluations += 1;
-    let mut kq = [f0.0; 3];
-    let mut kp = [f0.1; 3];
+    let (mut kq, mut kp) = match guess.take() {
+        // the previous step's collocation polynomial, extrapolated: its derivative at
+        // t + cᵢ h is Σⱼ Kⱼ ℓⱼ(1 + cᵢ h / h_prev), with ℓⱼ the Lagrange basis on the nodes
+        Some((h_prev, gq, gp)) => {
+            let zero = SVector::<f64, N>::zeros();
+            let (mut kq, mut kp) = ([zero; 3], [zero; 3]);
+            for i in 0..stages {
+                let theta = 1.0 + c[i] * h / h_prev;
+                for j in 0..stages {
+                    let mut l = 1.0;
+                    for m in (0..stages).filter(|&m| m != j) {
+                        l *= (theta - c[m]) / (c[j] - c[m]);
+                    }
+                    kq[i] += gq[j] * l;
+                    kp[i] += gp[j] * l;
+                }
+            }
+            (kq, kp)
+        }
+        None => {
+            let f0 = f(t, q, p)?;
+            *evaluations += 1;
+            ([f0.0; 3], [f0.1; 3])
+        }
+    };
     let scale = 1.0 + q.amax().max(p.amax());
     let mut prev = f64::INFINITY;
     let mut converged = false;
@@ -1449,6 +1518,7 @@ fn gauss_step<E: std::error::Error + 'static, const N: usize>(
     }
     let qn = combine(q, h, [(b[0], &kq[0]), (b[1], &kq[1]), (b[2], &kq[2])]);
     let pn = combine(p, h, [(b[0], &kp[0]), (b[1], &kp[1]), (b[2], &kp[2])]);
+    *guess = Some((h, kq, kp));
     Ok(Ok((qn, pn)))
 }
 
@@ -1462,11 +1532,7 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
     start: State<N>,
     t1: f64,
 ) -> Result<(), IntegrateError<S::Error>> {
-    if !(step.is_finite() && step > 0.0) {
-        return Err(IntegrateError::InvalidArgument(format!(
-            "Gauss-Legendre step must be positive, got {step}"
-        )));
-    }
+    let grid = fixed_steps("Gauss-Legendre", step, start.t, t1)?;
     if !(1..=3).contains(&stages) {
         return Err(IntegrateError::InvalidArgument(format!(
             "Gauss-Legendre stages must be 1, 2 or 3, got {stages}"
@@ -1497,16 +1563,10 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
         ham.momentum(q, v)
             .map_err(|source| IntegrateError::System { t, source })
     };
-    let t0 = start.t;
-    let n_steps = ((t1 - t0) / step).ceil().max(1.0) as usize;
     let mut s = start;
     let mut p = momentum(&s.q, &s.v, s.t)?;
-    for n in 0..n_steps {
-        let tn = if n + 1 == n_steps {
-            t1
-        } else {
-            t0 + step * (n + 1) as f64
-        };
+    let mut guess = None;
+    for tn in grid {
         let h = tn - s.t;
         let mut evaluations = 0;
         let result = if conformal {
@@ -1517,7 +1577,19 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
             for &g in parts {
                 let hg = h * g;
                 pp *= (-0.5 * k * hg).exp();
-                match gauss_step(ham, &tableau, stages, 0.0, t, &q, &pp, hg, &mut evaluations)? {
+                let mut fresh = None;
+                match gauss_step(
+                    ham,
+                    &tableau,
+                    stages,
+                    0.0,
+                    t,
+                    &q,
+                    &pp,
+                    hg,
+                    &mut evaluations,
+                    &mut fresh,
+                )? {
                     Ok((qn, pn)) => {
                         q = qn;
                         pp = pn * (-0.5 * k * hg).exp();
@@ -1532,7 +1604,18 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
             }
             out
         } else {
-            gauss_step(ham, &tableau, stages, k, s.t, &s.q, &p, h, &mut evaluations)?
+            gauss_step(
+                ham,
+                &tableau,
+                stages,
+                k,
+                s.t,
+                &s.q,
+                &p,
+                h,
+                &mut evaluations,
+                &mut guess,
+            )?
         };
         core.stats.evaluations += evaluations;
         let (qn, pn) = match result {
@@ -1628,11 +1711,7 @@ fn rattle<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
     start: State<N>,
     t1: f64,
 ) -> Result<(), IntegrateError<S::Error>> {
-    if !(step.is_finite() && step > 0.0) {
-        return Err(IntegrateError::InvalidArgument(format!(
-            "RATTLE step must be positive, got {step}"
-        )));
-    }
+    let grid = fixed_steps("RATTLE", step, start.t, t1)?;
     let Some(phi) = constraint else {
         return Err(IntegrateError::InvalidArgument(
             "RATTLE needs a constraint (IntegrateOptions::constrained_by)".into(),
@@ -1670,8 +1749,6 @@ fn rattle<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
         }
         Ok::<_, IntegrateError<S::Error>>((w, j * w))
     };
-    let t0 = start.t;
-    let n_steps = ((t1 - t0) / step).ceil().max(1.0) as usize;
     let mut s = start;
     let mut p = sys(ham.momentum(&s.q, &s.v), s.t)?;
     let not_converged = |t: f64, residual: f64| IntegrateError::NotConverged {
@@ -1679,12 +1756,7 @@ fn rattle<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
         iterations: RATTLE_MAX_ITERATIONS,
         residual,
     };
-    for n in 0..n_steps {
-        let tn = if n + 1 == n_steps {
-            t1
-        } else {
-            t0 + step * (n + 1) as f64
-        };
+    for tn in grid {
         let (t, h) = (s.t, tn - s.t);
         let (q0, p0) = (s.q, p);
         let (_, j0) = phi.jet(&q0);
