@@ -32,11 +32,13 @@ mod workspace;
 pub use basin::basin_map;
 pub use series::time_series;
 pub use torus::{flat_torus, torus_donut};
+// `EquilibriumMark` is defined below, next to its styles.
 pub use workspace::{MAX_ANIMATION_FRAMES, arm_animation, arm_snapshots};
 
 /// Colours, re-exported from plotters so that callers of [`basin_map`] need no direct dependency.
 pub use plotters::style::RGBColor;
 
+use covariant_control::equilibria::Kind;
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -319,30 +321,64 @@ where
     Ok(())
 }
 
-/// Marker and colour for an equilibrium of the given kind ("min", "saddle", "max", "spurious");
-/// other labels get palette colours by their index among the distinct labels.
-fn equilibrium_style(label: &str, index: usize) -> (Marker, RGBColor) {
-    let l = label.to_lowercase();
-    if l.contains("spurious") {
-        (Marker::Cross, RGBColor(148, 103, 189))
-    } else if l.contains("saddle") {
-        (Marker::Triangle, RGBColor(255, 127, 14))
-    } else if l.contains("max") {
-        (Marker::Square, RGBColor(214, 39, 40))
-    } else if l.contains("min") {
-        (Marker::Disc, RGBColor(44, 160, 44))
-    } else {
-        (Marker::Diamond, palette(index + 5))
+/// An equilibrium marked on a torus figure: where it is (absolute angles), the library's
+/// classification and whether the tool misses the target there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EquilibriumMark {
+    /// `(θ₁, θ₂)`, rad.
+    pub at: [f64; 2],
+    /// Minimum, saddle, maximum or degenerate.
+    pub kind: Kind,
+    /// Whether `x(q) ≠ x_d` there.
+    pub spurious: bool,
+}
+
+impl EquilibriumMark {
+    /// The legend label: `min at x_d`, `spurious (saddle)`, …
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_app::figures::EquilibriumMark;
+    /// use covariant_control::equilibria::Kind;
+    /// let e = EquilibriumMark { at: [0.0, 0.0], kind: Kind::Saddle(1), spurious: true };
+    /// assert_eq!(e.label(), "spurious (saddle)");
+    /// ```
+    pub fn label(&self) -> String {
+        let kind = match self.kind {
+            Kind::Minimum => "min",
+            Kind::Maximum => "max",
+            Kind::Saddle(_) => "saddle",
+            Kind::Degenerate => "degenerate",
+        };
+        if self.spurious {
+            format!("spurious ({kind})")
+        } else {
+            format!("{kind} at x_d")
+        }
+    }
+
+    /// Marker and colour: spurious equilibria are purple crosses, the others follow the kind.
+    fn style(&self) -> (Marker, RGBColor) {
+        if self.spurious {
+            return (Marker::Cross, RGBColor(148, 103, 189));
+        }
+        match self.kind {
+            Kind::Saddle(_) => (Marker::Triangle, RGBColor(255, 127, 14)),
+            Kind::Maximum => (Marker::Square, RGBColor(214, 39, 40)),
+            Kind::Minimum => (Marker::Disc, RGBColor(44, 160, 44)),
+            Kind::Degenerate => (Marker::Diamond, palette(5)),
+        }
     }
 }
 
 /// The distinct equilibrium labels in order of first appearance, with their styles.
-fn equilibrium_classes(equilibria: &[([f64; 2], String)]) -> Vec<(String, Marker, RGBColor)> {
+fn equilibrium_classes(equilibria: &[EquilibriumMark]) -> Vec<(String, Marker, RGBColor)> {
     let mut out: Vec<(String, Marker, RGBColor)> = Vec::new();
-    for (_, label) in equilibria {
-        if !out.iter().any(|(l, _, _)| l == label) {
-            let (m, c) = equilibrium_style(label, out.len());
-            out.push((label.clone(), m, c));
+    for e in equilibria {
+        let label = e.label();
+        if !out.iter().any(|(l, _, _)| *l == label) {
+            let (m, c) = e.style();
+            out.push((label, m, c));
         }
     }
     out
@@ -594,9 +630,11 @@ fn pi_label(v: f64) -> String {
     }
 }
 
-/// Formats a tick value without trailing zeros, with a true minus sign.
-fn tick_label(v: f64) -> String {
-    let s = if v == 0.0 {
+/// Formats a tick value without trailing zeros, with a true minus sign. `step` is the spacing
+/// of the axis's ticks (an estimate is enough): a value within `10⁻⁶ step` of zero is round-off
+/// of a zero tick and prints as `0`, not `−1.1e-16`.
+fn tick_label(v: f64, step: f64) -> String {
+    let s = if v == 0.0 || v.abs() <= 1e-6 * step.abs() {
         "0".to_string()
     } else if v.abs() >= 1e4 || v.abs() < 1e-3 {
         format!("{v:.1e}")
@@ -606,6 +644,11 @@ fn tick_label(v: f64) -> String {
         s.to_string()
     };
     s.replace('-', "−")
+}
+
+/// The tick step of an axis over `lo..hi` with about `labels` ticks, for [`tick_label`].
+fn tick_step(lo: f64, hi: f64, labels: usize) -> f64 {
+    (hi - lo).abs() / labels.max(1) as f64
 }
 
 /// Draws the singular set θ₁ = θ₂ and θ₁ = θ₂ + π (mod 2π) on the square `[-π, π]²`.
@@ -785,10 +828,10 @@ fn check_positive(what: &'static str, v: f64) -> Result<(), FigureError> {
     }
 }
 
-fn check_equilibria(equilibria: &[([f64; 2], String)]) -> Result<(), FigureError> {
+fn check_equilibria(equilibria: &[EquilibriumMark]) -> Result<(), FigureError> {
     match equilibria
         .iter()
-        .position(|(p, _)| !(p[0].is_finite() && p[1].is_finite()))
+        .position(|e| !(e.at[0].is_finite() && e.at[1].is_finite()))
     {
         Some(index) => Err(FigureError::NonFinite {
             what: "equilibria",
@@ -807,8 +850,24 @@ mod tests {
         assert_eq!(pi_label(-PI), "−π");
         assert_eq!(pi_label(PI / 2.0), "π/2");
         assert_eq!(pi_label(0.0), "0");
-        assert_eq!(tick_label(-0.5), "−0.5");
-        assert_eq!(tick_label(1.25), "1.25");
+        assert_eq!(tick_label(-0.5, 0.1), "−0.5");
+        assert_eq!(tick_label(1.25, 0.25), "1.25");
+    }
+
+    /// A tick that should be zero but carries round-off (−e + k·step for e = 0.69) prints `0`;
+    /// small ticks that are really there keep their value.
+    #[test]
+    fn tick_labels_snap_round_off_to_zero() {
+        let e = 0.69_f64;
+        let step = 0.23;
+        let ticks: Vec<f64> = (0..7).map(|k| -e + f64::from(k) * step).collect();
+        let near_zero = ticks[3];
+        assert!(near_zero != 0.0 && near_zero.abs() < 1e-15, "{near_zero}");
+        assert_eq!(tick_label(near_zero, step), "0");
+        assert_eq!(tick_label(-1.1e-16, tick_step(-0.6, 0.6, 10)), "0");
+        assert_eq!(tick_label(2e-4, 1e-4), "2.0e−4");
+        assert_eq!(tick_label(-2e-4, 1e-4), "−2.0e−4");
+        assert!((tick_step(-0.6, 0.6, 12) - 0.1).abs() < 1e-15);
     }
 
     #[test]

@@ -10,9 +10,9 @@
 
 pub mod figures;
 
-/// Scenario files: one closed-loop run in TOML, the code path of `covariant simulate` and
-/// `covariant reproduce`.
 pub mod scenario;
+
+pub mod tool_frame;
 
 /// Figures of runs and basin maps, drawn with [`figures`].
 pub mod report;

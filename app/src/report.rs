@@ -2,8 +2,8 @@
 //! animation, drawn from a [`RunReport`](crate::scenario::RunReport) with [`crate::figures`].
 
 use crate::figures::{
-    FigureError, RGBColor, arm_animation, arm_snapshots, basin_map, flat_torus, time_series,
-    torus_donut,
+    EquilibriumMark, FigureError, RGBColor, arm_animation, arm_snapshots, basin_map, flat_torus,
+    time_series, torus_donut,
 };
 use crate::scenario::{BasinMap, Outcome, RunReport};
 use std::path::{Path, PathBuf};
@@ -12,20 +12,6 @@ use std::path::{Path, PathBuf};
 const SNAPSHOTS: usize = 8;
 /// Frames of the animation (at most).
 const FRAMES: usize = 100;
-
-fn label(e: &crate::scenario::EquilibriumRow) -> String {
-    let kind = match e.kind.as_str() {
-        "minimum" => "min",
-        "maximum" => "max",
-        k if k.starts_with("saddle") => "saddle",
-        k => k,
-    };
-    if e.spurious {
-        format!("spurious ({kind})")
-    } else {
-        format!("{kind} at x_d")
-    }
-}
 
 /// Writes the figures of one run into `dir`, named after the run, and returns their paths
 /// (without extension; SVG and PNG are written for each, and a GIF for the animation).
@@ -170,10 +156,14 @@ pub fn write_figures(report: &RunReport, dir: &Path) -> Result<Vec<PathBuf>, Fig
     // the torus, for two-link arms
     if dof == 2 {
         let angle_path: Vec<[f64; 2]> = tr.q.iter().map(|q| [q[0], q[1]]).collect();
-        let eq: Vec<([f64; 2], String)> = report
+        let eq: Vec<EquilibriumMark> = report
             .equilibria
             .iter()
-            .map(|e| ([e.q[0], e.q[1]], label(e)))
+            .map(|e| EquilibriumMark {
+                at: [e.q[0], e.q[1]],
+                kind: e.kind,
+                spurious: e.spurious,
+            })
             .collect();
         let p = path("torus-flat");
         flat_torus(

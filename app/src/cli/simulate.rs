@@ -60,10 +60,10 @@ fn write_outputs(out: &Path, reports: &[RunReport]) -> Result<(), CliError> {
     for r in reports {
         println!("{}", r.table_row());
     }
-    println!("\nFindings (also in summary.json):");
+    println!("\nFindings (a summary; the full lists are in summary.json):");
     for r in reports {
-        for n in &r.notes {
-            println!("- {}: {n}", r.name);
+        for line in r.findings() {
+            println!("- {line}");
         }
     }
     for r in reports {

@@ -2,7 +2,8 @@
 
 use super::{
     AXIS_DESC_SIZE, Entry, FigureError, GRID_BOLD, GRID_LIGHT, Key, KeyedAxis, Plot, TICK_SIZE,
-    check_at_least, check_nonempty, check_values, draw_legend, font, palette, tick_label, titled,
+    check_at_least, check_nonempty, check_values, draw_legend, font, palette, tick_label,
+    tick_step, titled,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -131,7 +132,7 @@ impl Plot for TimeSeries<'_> {
                 .y_desc(self.y_label)
                 .axis_desc_style(font(AXIS_DESC_SIZE))
                 .label_style(font(TICK_SIZE))
-                .x_label_formatter(&|v| tick_label(*v))
+                .x_label_formatter(&|v| tick_label(*v, tick_step(t0, t1, 10)))
                 .y_label_formatter(&|v| power_of_ten(v.round() as i32))
                 .bold_line_style(GRID_BOLD)
                 .light_line_style(GRID_LIGHT)
@@ -151,8 +152,8 @@ impl Plot for TimeSeries<'_> {
                 .y_desc(self.y_label)
                 .axis_desc_style(font(AXIS_DESC_SIZE))
                 .label_style(font(TICK_SIZE))
-                .x_label_formatter(&|v| tick_label(*v))
-                .y_label_formatter(&|v| tick_label(*v))
+                .x_label_formatter(&|v| tick_label(*v, tick_step(t0, t1, 10)))
+                .y_label_formatter(&|v| tick_label(*v, tick_step(y0, y1, 10)))
                 .bold_line_style(GRID_BOLD)
                 .light_line_style(GRID_LIGHT)
                 .x_labels(10)

@@ -1,10 +1,10 @@
 //! Joint-space figures: the configuration torus of the two-link arm, embedded and flat.
 
 use super::{
-    AXIS_DESC_SIZE, Entry, FigureError, GRID_BOLD, GRID_LIGHT, Key, Marker, NOTE_SIZE, Plot,
-    TICK_SIZE, check_equilibria, check_nonempty, check_points, check_positive, draw_legend,
-    draw_marker, draw_singular_lines, equilibrium_classes, font, mix, pi_axis, pi_label,
-    square_chart, titled,
+    AXIS_DESC_SIZE, Entry, EquilibriumMark, FigureError, GRID_BOLD, GRID_LIGHT, Key, Marker,
+    NOTE_SIZE, Plot, TICK_SIZE, check_equilibria, check_nonempty, check_points, check_positive,
+    draw_legend, draw_marker, draw_singular_lines, equilibrium_classes, font, mix, pi_axis,
+    pi_label, square_chart, titled,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -99,7 +99,7 @@ fn edge_copies(p: [f64; 2]) -> Vec<(f64, f64)> {
 }
 
 /// Legend entries for the trajectory, its ends and the equilibria.
-fn path_entries(equilibria: &[([f64; 2], String)]) -> Vec<Entry> {
+fn path_entries(equilibria: &[EquilibriumMark]) -> Vec<Entry> {
     let mut entries = vec![
         Entry::new(
             Key::Line {
@@ -135,7 +135,7 @@ fn path_entries(equilibria: &[([f64; 2], String)]) -> Vec<Entry> {
 struct FlatTorus<'a> {
     title: &'a str,
     path: &'a [[f64; 2]],
-    equilibria: &'a [([f64; 2], String)],
+    equilibria: &'a [EquilibriumMark],
 }
 
 impl Plot for FlatTorus<'_> {
@@ -178,8 +178,9 @@ impl Plot for FlatTorus<'_> {
             }
         }
         let classes = equilibrium_classes(self.equilibria);
-        for (p, label) in self.equilibria {
-            let Some((_, marker, color)) = classes.iter().find(|(l, _, _)| l == label) else {
+        for e in self.equilibria {
+            let (p, label) = (&e.at, e.label());
+            let Some((_, marker, color)) = classes.iter().find(|(l, _, _)| *l == label) else {
                 continue;
             };
             for (copy, at) in edge_copies(*p).into_iter().enumerate() {
@@ -231,9 +232,9 @@ impl Plot for FlatTorus<'_> {
 /// The start is marked with a ring and the end with a disc.
 ///
 /// The singular set of the two-link arm, θ₁ = θ₂ and θ₁ = θ₂ + π (mod 2π), is drawn dashed.
-/// Each equilibrium `(point, label)` is marked and labelled; the marker follows the label:
-/// labels containing "min" (disc, green), "saddle" (triangle, orange), "max" (square, red),
-/// "spurious" (cross, purple), others get further colours (diamonds). Points on an edge of the square
+/// Each equilibrium is marked and labelled ([`EquilibriumMark::label`]); the marker follows its
+/// kind: minima (disc, green), saddles (triangle, orange), maxima (square, red), spurious
+/// equilibria of any kind (cross, purple), degenerate ones (diamond). Points on an edge of the square
 /// are drawn on both edges.
 ///
 /// # Errors
@@ -244,7 +245,7 @@ pub fn flat_torus(
     out: &Path,
     title: &str,
     angle_path: &[[f64; 2]],
-    equilibria: &[([f64; 2], String)],
+    equilibria: &[EquilibriumMark],
 ) -> Result<(), FigureError> {
     check_nonempty("angle_path", angle_path)?;
     check_points("angle_path", angle_path)?;
@@ -265,7 +266,7 @@ pub fn flat_torus(
 struct Donut<'a> {
     title: &'a str,
     path: &'a [[f64; 2]],
-    equilibria: &'a [([f64; 2], String)],
+    equilibria: &'a [EquilibriumMark],
     major: f64,
     minor: f64,
 }
@@ -414,8 +415,8 @@ impl Plot for Donut<'_> {
             prims.push((quad_of(first[0], first[1]), 2, Prim::End(false)));
             prims.push((quad_of(last[0], last[1]), 2, Prim::End(true)));
         }
-        for (k, (p, _)) in self.equilibria.iter().enumerate() {
-            prims.push((quad_of(p[0], p[1]), 3, Prim::Equilibrium(k)));
+        for (k, e) in self.equilibria.iter().enumerate() {
+            prims.push((quad_of(e.at[0], e.at[1]), 3, Prim::Equilibrium(k)));
         }
         // Far first (larger depth is farther from the viewer); within a patch, the patch first.
         prims.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
@@ -455,10 +456,11 @@ impl Plot for Donut<'_> {
                     }
                 }
                 Prim::Equilibrium(k) => {
-                    let Some((p, label)) = self.equilibria.get(*k) else {
+                    let Some(e) = self.equilibria.get(*k) else {
                         continue;
                     };
-                    let Some((_, marker, color)) = classes.iter().find(|(l, _, _)| l == label)
+                    let (p, label) = (&e.at, e.label());
+                    let Some((_, marker, color)) = classes.iter().find(|(l, _, _)| *l == label)
                     else {
                         continue;
                     };
@@ -469,14 +471,15 @@ impl Plot for Donut<'_> {
         }
         // Labels last, so that they stay readable; points on the far side of the surface
         // (outward normal pointing away from the viewer) say so.
-        for (p, label) in self.equilibria {
+        for e in self.equilibria {
+            let (p, label) = (&e.at, e.label());
             let at = self.embed(p[0], p[1], lift);
             let out = self.embed(p[0], p[1], lift + 0.2);
             let behind = depth(&out) > depth(&at);
             let (text, color) = if behind {
                 (format!("{label} (far side)"), RGBColor(110, 110, 110))
             } else {
-                (label.clone(), BLACK)
+                (label, BLACK)
             };
             area.draw(
                 &(EmptyElement::at(at)
@@ -540,7 +543,7 @@ pub fn torus_donut(
     out: &Path,
     title: &str,
     angle_path: &[[f64; 2]],
-    equilibria: &[([f64; 2], String)],
+    equilibria: &[EquilibriumMark],
     major: f64,
     minor: f64,
 ) -> Result<(), FigureError> {

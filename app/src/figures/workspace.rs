@@ -4,7 +4,7 @@ use super::{
     AXIS_DESC_SIZE, Chart2d, Entry, FigureError, GRID_BOLD, GRID_LIGHT, Key, Marker, NOTE_SIZE,
     Plot, TICK_SIZE, check_at_least, check_nonempty, check_points, check_positive, check_values,
     create_parent, draw_legend, draw_marker, ensure_font, font, mix, square_chart, tick_label,
-    titled, with_ext,
+    tick_step, titled, with_ext,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -81,8 +81,8 @@ impl Scene<'_> {
             .y_desc("y [m]")
             .axis_desc_style(font(desc))
             .label_style(font(tick))
-            .x_label_formatter(&|v| tick_label(*v))
-            .y_label_formatter(&|v| tick_label(*v))
+            .x_label_formatter(&|v| tick_label(*v, tick_step(-e, e, 9)))
+            .y_label_formatter(&|v| tick_label(*v, tick_step(-e, e, 9)))
             .bold_line_style(GRID_BOLD)
             .light_line_style(if fine_grid {
                 GRID_LIGHT.into()

@@ -4,9 +4,10 @@
 //! unless `COVARIANT_KEEP_FIGURES` is set (then the directory is printed, to look at them).
 
 use covariant_app::figures::{
-    FigureError, MAX_ANIMATION_FRAMES, RGBColor, arm_animation, arm_snapshots, basin_map,
-    flat_torus, time_series, torus_donut,
+    EquilibriumMark, FigureError, MAX_ANIMATION_FRAMES, RGBColor, arm_animation, arm_snapshots,
+    basin_map, flat_torus, time_series, torus_donut,
 };
+use covariant_control::equilibria::Kind;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -151,13 +152,17 @@ fn ellipse() -> Vec<[f64; 2]> {
         .collect()
 }
 
-fn equilibria() -> Vec<([f64; 2], String)> {
+fn mark(at: [f64; 2], kind: Kind, spurious: bool) -> EquilibriumMark {
+    EquilibriumMark { at, kind, spurious }
+}
+
+fn equilibria() -> Vec<EquilibriumMark> {
     vec![
-        ([0.0, 0.0], "min".to_string()),
-        ([PI, 0.0], "saddle".to_string()),
-        ([0.0, PI], "saddle".to_string()),
-        ([PI, PI], "max".to_string()),
-        ([1.2, -2.0], "spurious".to_string()),
+        mark([0.0, 0.0], Kind::Minimum, false),
+        mark([PI, 0.0], Kind::Saddle(1), false),
+        mark([0.0, PI], Kind::Saddle(1), false),
+        mark([PI, PI], Kind::Maximum, false),
+        mark([1.2, -2.0], Kind::Saddle(1), true),
     ]
 }
 
@@ -621,7 +626,7 @@ fn torus_errors() {
         matches!(err, FigureError::NonFinite { index: 1, .. }),
         "{err}"
     );
-    let bad_eq = vec![([f64::INFINITY, 0.0], "min".to_string())];
+    let bad_eq = vec![mark([f64::INFINITY, 0.0], Kind::Minimum, false)];
     let err = flat_torus(&out, "t", &[[0.0, 0.0]], &bad_eq).unwrap_err();
     assert!(
         matches!(

@@ -1,9 +1,11 @@
 //! Scenario files and `summary.json` against the control layer's own results.
 
+mod format;
+
+use covariant_app::scenario::{PAPER_SCENARIOS, Scenario, ScenarioError, basins, run};
 use covariant_control::{SimOptions, Tool, ToolRegulator, simulate};
 use covariant_mechanics::Lagrangian;
 use covariant_mechanics::sample_models::paper_arm;
-use covariant_app::scenario::{PAPER_SCENARIOS, Scenario, ScenarioError, basins, run};
 use nalgebra::{Vector2, Vector3};
 
 fn paper(name: &str) -> Scenario {
@@ -146,8 +148,14 @@ fn errors_name_the_field() {
             .and_then(|s| run(&s))
             .unwrap_err();
         assert!(err.to_string().contains(field), "{to}: {err}");
-        if field.contains('.') && !matches!(err, ScenarioError::Parse(_)) {
-            assert!(matches!(err, ScenarioError::Invalid { .. }), "{err:?}");
+        if field.contains('.') && !matches!(err, ScenarioError::Parse { .. }) {
+            assert!(
+                matches!(
+                    err,
+                    ScenarioError::Invalid { .. } | ScenarioError::Rejected { .. }
+                ),
+                "{err:?}"
+            );
         }
     }
 }
@@ -185,4 +193,38 @@ fn small_basin_map_is_mirror_symmetric() {
         json["rows_theta2_columns_theta1"].as_array().unwrap().len(),
         n
     );
+}
+
+/// The basin map's fast path (the closed loop built once, only final states kept) agrees cell
+/// by cell with full runs of the scenario from the same starts through the report path.
+#[test]
+fn basin_cells_agree_with_full_runs() {
+    use covariant_app::scenario::{AngleKind, InitialSpec, Outcome};
+    let n = 4;
+    let s = paper("simulation-1");
+    let map = basins(&s, n, Some(1e-7)).unwrap();
+    for i in 0..n {
+        for j in 0..n {
+            let mut cell = s.clone();
+            cell.analysis.equilibria = false;
+            cell.simulation.sample_dt = cell.simulation.horizon;
+            cell.simulation.rtol = 1e-7;
+            cell.simulation.atol = None;
+            cell.initial = InitialSpec {
+                q: map.start(i, j).to_vec(),
+                v: None,
+                angles: Some(AngleKind::Absolute),
+            };
+            let r = run(&cell).unwrap();
+            let q = r.trajectory.q.last().unwrap();
+            let v = r.trajectory.v.last().unwrap();
+            let want = Outcome::classify(
+                [q[0], q[1]],
+                [v[0], v[1]],
+                r.final_error.unwrap(),
+                s.simulation.settle_tol,
+            );
+            assert_eq!(map.outcomes[i][j], want, "cell ({i}, {j})");
+        }
+    }
 }

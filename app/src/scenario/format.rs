@@ -1,0 +1,415 @@
+//! The file format: the serde types of a scenario file, parsing, and the checks that need no
+//! model (the run's name).
+
+use super::error::{NameProblem, ScenarioError};
+use serde::{Deserialize, Deserializer};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A scenario file.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// The run's name, a plain file stem: the output files are named after it (see
+    /// [`check_name`]).
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// The robot.
+    pub robot: RobotSpec,
+    /// The controller and its gains.
+    pub controller: ControllerSpec,
+    /// The tool target.
+    pub target: TargetSpec,
+    /// The constraint surface (constrained controllers only).
+    #[serde(default)]
+    pub surface: Option<SurfaceSpec>,
+    /// The initial state.
+    pub initial: InitialSpec,
+    /// Horizon, integrator and tolerances.
+    #[serde(default)]
+    pub simulation: SimulationSpec,
+    /// Post-run analysis.
+    #[serde(default)]
+    pub analysis: AnalysisSpec,
+}
+
+/// The robot of a scenario.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "lowercase")]
+pub enum RobotSpec {
+    /// A planar arm of uniform rods in the x-y plane (the tool at the far end of the last rod).
+    Planar {
+        /// Rod masses, kg.
+        masses: Vec<f64>,
+        /// Rod lengths, m.
+        lengths: Vec<f64>,
+        /// Gravity, m/s² (default `(0, -9.81, 0)`).
+        #[serde(default = "planar_gravity")]
+        gravity: [f64; 3],
+    },
+    /// A serial chain from a URDF file (the tool a point on a link, in 3-D).
+    Urdf {
+        /// Path of the URDF file, relative to the scenario file.
+        urdf: PathBuf,
+        /// The link carrying the tool (default: the last link); links merged by fixed joints
+        /// are allowed.
+        #[serde(default)]
+        tool_link: Option<String>,
+        /// The tool point in that link's frame, m.
+        #[serde(default)]
+        tool_offset: [f64; 3],
+        /// Gravity, m/s² (default `(0, 0, -9.81)`).
+        #[serde(default = "spatial_gravity")]
+        gravity: [f64; 3],
+    },
+}
+
+fn planar_gravity() -> [f64; 3] {
+    [0.0, -9.81, 0.0]
+}
+
+fn spatial_gravity() -> [f64; 3] {
+    [0.0, 0.0, -9.81]
+}
+
+/// The controller of a scenario.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// Which law.
+    pub kind: ControllerKind,
+    /// Stiffness `k₁` of `V = k₁/2 |x − x_d|²`.
+    pub k1: f64,
+    /// Damping `k`.
+    pub k: f64,
+    /// Posture stiffnesses `kᵢ` (Lyapunov variant), one per joint.
+    #[serde(default)]
+    pub posture_stiffness: Option<Vec<f64>>,
+    /// Posture targets `qᵢ*` in relative joint angles (Lyapunov variant).
+    #[serde(default)]
+    pub posture_target: Option<Vec<f64>>,
+    /// For a two-link planar arm: the elbow branch whose relative angle becomes the posture
+    /// target (`δ_d` of the paper's variant), instead of `posture_target`.
+    #[serde(default)]
+    pub elbow: Option<Elbow>,
+    /// Baumgarte stabilization `[α, β]` of the constraint (constrained only).
+    #[serde(default)]
+    pub baumgarte: Option<[f64; 2]>,
+}
+
+/// The control laws.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum ControllerKind {
+    /// Theorem 3.2: `u = grad U − k v − grad V`.
+    Regulator,
+    /// Theorem 3.4: `u = u⊥ − k P v − P grad V` on a surface.
+    Constrained,
+    /// The Lyapunov variant: the regulator with a posture term.
+    Lyapunov,
+}
+
+/// An elbow branch of the two-link arm.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Elbow {
+    /// `θ₂ − θ₁ > 0`.
+    Up,
+    /// `θ₂ − θ₁ < 0`.
+    Down,
+}
+
+/// The target.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSpec {
+    /// `x_d` (2 entries for planar arms, 3 for URDF chains).
+    pub x: Vec<f64>,
+}
+
+/// A built-in surface `Φ⁻¹(0)`, tagged by `kind`. The planar and spatial names are
+/// synonyms: `line` = `plane`, `circle` = `sphere`, `ellipse` = `ellipsoid`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "lowercase")]
+pub enum SurfaceSpec {
+    /// `n · x = c`.
+    #[serde(alias = "line")]
+    Plane {
+        /// The normal `n` (need not be a unit vector).
+        normal: Vec<f64>,
+        /// The offset `c` (default 0).
+        #[serde(default)]
+        offset: f64,
+    },
+    /// `|x − center| = radius`.
+    #[serde(alias = "circle")]
+    Sphere {
+        /// The centre (default: the origin).
+        #[serde(default)]
+        center: Option<Vec<f64>>,
+        /// The radius.
+        radius: f64,
+    },
+    /// `Σᵢ ((xᵢ − centerᵢ) / semi_axesᵢ)² = 1`.
+    #[serde(alias = "ellipse")]
+    Ellipsoid {
+        /// The centre (default: the origin).
+        #[serde(default)]
+        center: Option<Vec<f64>>,
+        /// The semi-axes.
+        semi_axes: Vec<f64>,
+    },
+}
+
+/// The initial state.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSpec {
+    /// Configuration.
+    pub q: Vec<f64>,
+    /// Velocity (default zero).
+    #[serde(default)]
+    pub v: Option<Vec<f64>>,
+    /// `absolute` (default for planar arms: the paper's θ) or `relative` joint angles.
+    #[serde(default)]
+    pub angles: Option<AngleKind>,
+}
+
+/// How planar arm angles are given.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum AngleKind {
+    /// Link angles from the horizontal (the paper's θ).
+    Absolute,
+    /// Joint angles relative to the previous link.
+    Relative,
+}
+
+/// The integrators a scenario can ask for (`simulation.integrator`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Integrator {
+    /// Dormand-Prince 5(4) with step-size control (`rtol`, `atol`).
+    Dopri5,
+    /// Classical Runge-Kutta with the fixed `step`.
+    Rk4,
+}
+
+impl Integrator {
+    /// All integrators, with their names in scenario files.
+    pub const ALL: [(Integrator, &'static str); 2] =
+        [(Integrator::Dopri5, "dopri5"), (Integrator::Rk4, "rk4")];
+
+    /// The name in scenario files.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_app::scenario::Integrator;
+    /// assert_eq!(Integrator::Rk4.name(), "rk4");
+    /// ```
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Dopri5 => "dopri5",
+            Integrator::Rk4 => "rk4",
+        }
+    }
+}
+
+impl fmt::Display for Integrator {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for Integrator {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        Integrator::ALL
+            .iter()
+            .find(|(_, n)| *n == name)
+            .map(|(i, _)| *i)
+            .ok_or_else(|| {
+                serde::de::Error::custom(format!(
+                    "unknown integrator `{name}` in `simulation.integrator` (use \"dopri5\" or \"rk4\")"
+                ))
+            })
+    }
+}
+
+/// Horizon, integrator and tolerances.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationSpec {
+    /// Simulated time, s.
+    pub horizon: f64,
+    /// Output sampling interval, s.
+    pub sample_dt: f64,
+    /// The integrator (default `dopri5`).
+    pub integrator: Integrator,
+    /// Relative tolerance (dopri5).
+    pub rtol: f64,
+    /// Absolute tolerance (dopri5; default `rtol / 100`).
+    pub atol: Option<f64>,
+    /// Step (rk4).
+    pub step: f64,
+    /// Project onto the constraint after each step.
+    pub project: bool,
+    /// Tolerance on `Ψ(q₀)` and `dΨ(v₀)` for a constrained start.
+    pub start_tol: f64,
+    /// Settling tolerance on `|x − x_d|`, m.
+    pub settle_tol: f64,
+}
+
+impl Default for SimulationSpec {
+    fn default() -> Self {
+        SimulationSpec {
+            horizon: 10.0,
+            sample_dt: 0.01,
+            integrator: Integrator::Dopri5,
+            rtol: 1e-10,
+            atol: None,
+            step: 1e-3,
+            project: false,
+            start_tol: 1e-9,
+            settle_tol: 1e-3,
+        }
+    }
+}
+
+/// Post-run analysis.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct AnalysisSpec {
+    /// Find and classify the closed loop's equilibria.
+    pub equilibria: bool,
+    /// Multi-start grid size per angle for the equilibrium search.
+    pub grid: usize,
+}
+
+impl Default for AnalysisSpec {
+    fn default() -> Self {
+        AnalysisSpec {
+            equilibria: true,
+            grid: 12,
+        }
+    }
+}
+
+/// Checks that a run's name is a plain file stem, so that the files named after it stay in the
+/// output folder: not empty, no path separator (`/` or `\`), not `.` or `..`, no NUL.
+///
+/// # Errors
+/// [`ScenarioError::Name`] with the name and what is wrong with it.
+///
+/// # Example
+/// ```
+/// use covariant_app::scenario::{NameProblem, ScenarioError, check_name};
+/// assert!(check_name("simulation-1").is_ok());
+/// let err = check_name("../../x").unwrap_err();
+/// assert!(matches!(err, ScenarioError::Name { problem: NameProblem::PathSeparator, .. }));
+/// assert!(err.to_string().contains("field `name`"));
+/// ```
+pub fn check_name(name: &str) -> Result<(), ScenarioError> {
+    let problem = if name.is_empty() {
+        Some(NameProblem::Empty)
+    } else if name.contains(['/', '\\']) {
+        Some(NameProblem::PathSeparator)
+    } else if name == "." || name == ".." {
+        Some(NameProblem::Dots)
+    } else if name.contains('\0') {
+        Some(NameProblem::Nul)
+    } else {
+        None
+    };
+    match problem {
+        Some(problem) => Err(ScenarioError::Name {
+            name: name.into(),
+            problem,
+        }),
+        None => Ok(()),
+    }
+}
+
+impl Scenario {
+    /// Parses a scenario from TOML text and checks its name ([`check_name`]).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Parse`] naming the offending key, or [`ScenarioError::Name`].
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_app::scenario::{PAPER_SCENARIOS, Scenario, SurfaceSpec};
+    /// let s = Scenario::from_toml(PAPER_SCENARIOS[3].1).unwrap();
+    /// assert_eq!(s.name, "constrained-consistent");
+    /// assert!(matches!(s.surface, Some(SurfaceSpec::Ellipsoid { .. })));
+    /// ```
+    pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
+        let s: Scenario =
+            toml::from_str(text).map_err(|source| ScenarioError::Parse { path: None, source })?;
+        check_name(&s.name)?;
+        Ok(s)
+    }
+
+    /// Reads a scenario file; a relative URDF path is resolved against the file's folder.
+    ///
+    /// # Errors
+    /// I/O and parse errors, and the errors of [`Scenario::from_toml`].
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_app::scenario::Scenario;
+    /// let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    /// let s = Scenario::from_file(&dir.join("simulation-2.toml")).unwrap();
+    /// assert_eq!(s.target.x, vec![-0.6, 0.0]);
+    /// ```
+    pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: path.into(),
+            source,
+        })?;
+        let mut s = Scenario::from_toml(&text).map_err(|e| match e {
+            ScenarioError::Parse { source, .. } => ScenarioError::Parse {
+                path: Some(path.into()),
+                source,
+            },
+            other => other,
+        })?;
+        if let RobotSpec::Urdf { urdf, .. } = &mut s.robot
+            && urdf.is_relative()
+            && let Some(dir) = path.parent()
+        {
+            *urdf = dir.join(&*urdf);
+        }
+        Ok(s)
+    }
+}
+
+/// The paper's runs, as shipped in `app/scenarios/` (embedded, so `reproduce` runs from any
+/// folder), in the order of the paper.
+pub const PAPER_SCENARIOS: [(&str, &str); 6] = [
+    (
+        "simulation-1.toml",
+        include_str!("../../scenarios/simulation-1.toml"),
+    ),
+    (
+        "simulation-2.toml",
+        include_str!("../../scenarios/simulation-2.toml"),
+    ),
+    (
+        "constrained-as-printed.toml",
+        include_str!("../../scenarios/constrained-as-printed.toml"),
+    ),
+    (
+        "constrained-consistent.toml",
+        include_str!("../../scenarios/constrained-consistent.toml"),
+    ),
+    (
+        "lyapunov-elbow-up.toml",
+        include_str!("../../scenarios/lyapunov-elbow-up.toml"),
+    ),
+    (
+        "lyapunov-elbow-down.toml",
+        include_str!("../../scenarios/lyapunov-elbow-down.toml"),
+    ),
+];

@@ -1,0 +1,62 @@
+//! Scenario files: one closed-loop run described in TOML (robot, controller and gains, target,
+//! surface, initial state, horizon, integrator and tolerances), parsed, validated and run on the
+//! same code path as `covariant reproduce`.
+//!
+//! ```toml
+//! name = "simulation-1"
+//!
+//! [robot]                 # planar rods (the paper's arm) ...
+//! kind = "planar"
+//! masses = [1.0, 1.0]
+//! lengths = [0.5, 0.5]
+//! gravity = [0.0, -9.81, 0.0]
+//! # ... or kind = "urdf", urdf = "robot.urdf", tool_link = "link6", tool_offset = [0, 0, 0.1]
+//!
+//! [controller]
+//! kind = "regulator"      # "regulator" (Theorem 3.2), "constrained" (3.4) or "lyapunov"
+//! k1 = 200.0
+//! k = 30.0
+//! # lyapunov: posture_stiffness = [0.0, 50.0] with posture_target = [...] or elbow = "up"
+//!
+//! [target]
+//! x = [0.0, 0.6]
+//!
+//! # [surface]            # required by "constrained"
+//! # kind = "ellipse"      # "line"/"plane", "circle"/"sphere", "ellipse"/"ellipsoid"
+//! # center = [0.0, 0.0]
+//! # semi_axes = [0.3, 0.6]
+//!
+//! [initial]
+//! q = [0.0, 0.0]          # planar arms: the paper's absolute angles unless angles = "relative"
+//! v = [0.0, 0.0]
+//!
+//! [simulation]
+//! horizon = 10.0
+//! sample_dt = 0.01
+//! integrator = "dopri5"   # or "rk4" with step = 1e-3
+//! rtol = 1e-10
+//! ```
+//!
+//! Angles reported by a run are the paper's absolute link angles for planar arms
+//! (`θₖ = q₁ + … + qₖ`, wrapped to `(-π, π]`) and the joint coordinates for URDF chains.
+//!
+//! The modules follow the jobs: [`format`](mod@format) (the file format), [`build`] (the robot, tool,
+//! surface, controller and integrator), [`run`](mod@run) (integrating and analysing),
+//! [`summary`] (the table, the findings and `summary.json`) and [`basins`](mod@basins).
+
+pub mod basins;
+pub mod build;
+pub mod error;
+pub mod format;
+pub mod run;
+pub mod summary;
+
+pub use basins::{BasinMap, Outcome, basins};
+pub use build::AnySurface;
+pub use error::{NameProblem, ScenarioError};
+pub use format::{
+    AnalysisSpec, AngleKind, ControllerKind, ControllerSpec, Elbow, InitialSpec, Integrator,
+    PAPER_SCENARIOS, RobotSpec, Scenario, SimulationSpec, SurfaceSpec, TargetSpec, check_name,
+};
+pub use run::run;
+pub use summary::{EquilibriumRow, Finding, RunReport, Trajectory};

@@ -1,0 +1,279 @@
+//! The report of a run: its row in the printed table and in `summary.json`, the printed
+//! findings (a summary: counts per kind and a few examples; the full lists are in
+//! `summary.json`), and the sampled trajectory the figures and the CSV file are drawn from.
+
+use super::format::{RobotSpec, Scenario};
+use covariant_control::equilibria::Kind;
+use std::fmt::Write as _;
+
+/// How many example points the printed findings show per list.
+pub const EXAMPLES: usize = 3;
+
+/// One equilibrium of the closed loop, as reported.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EquilibriumRow {
+    /// Configuration (absolute angles for planar arms), wrapped.
+    pub q: Vec<f64>,
+    /// Tool position.
+    pub tool: Vec<f64>,
+    /// Morse index (number of descending directions).
+    pub morse_index: usize,
+    /// Minimum, saddle, maximum or degenerate (the library's classification).
+    pub kind: Kind,
+    /// Whether the tool is not at the target there.
+    pub spurious: bool,
+}
+
+/// A failed hypothesis of Theorem 3.2 or 3.4: the sentence to print (with at most a few example
+/// points) and every point it concerns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Finding {
+    /// The sentence.
+    pub summary: String,
+    /// All the configurations concerned (the library's joint coordinates: relative angles for
+    /// planar arms); empty for a failure without points.
+    pub points: Vec<Vec<f64>>,
+}
+
+/// The outcome of one run: its summary row, or its error, plus the trajectory for figures.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunReport {
+    /// The scenario's name.
+    pub name: String,
+    /// The target.
+    pub x_d: Vec<f64>,
+    /// The parameters used, in words.
+    pub parameters: String,
+    /// What went wrong, for an invalid setup (then the other results are empty).
+    pub error: Option<String>,
+    /// Findings about the setup that do not stop the run (e.g. a target off the surface).
+    pub notes: Vec<String>,
+    /// The hypotheses of Theorems 3.2 and 3.4 that fail, found by the equilibrium analysis.
+    pub hypotheses: Vec<Finding>,
+    /// Final configuration (absolute angles for planar arms, wrapped to (-π, π]).
+    pub final_q: Vec<f64>,
+    /// Final tool position.
+    pub final_tool: Vec<f64>,
+    /// `|x − x_d|` at the end of the horizon.
+    pub final_error: Option<f64>,
+    /// First time after which `|x − x_d|` stays below the settling tolerance.
+    pub settling_time: Option<f64>,
+    /// `max |Ψ|` (constrained runs only).
+    pub max_constraint_drift: Option<f64>,
+    /// Whether `E` was non-increasing.
+    pub energy_monotone: Option<bool>,
+    /// The closed loop's equilibria (critical points of `V`, or of `V|N`).
+    pub equilibria: Vec<EquilibriumRow>,
+    /// The sampled trajectory (empty for an invalid setup).
+    pub trajectory: Trajectory,
+}
+
+/// A sampled closed-loop trajectory in plain vectors, for figures and CSV.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trajectory {
+    /// Times, s.
+    pub t: Vec<f64>,
+    /// Configurations (absolute angles for planar arms, unwrapped).
+    pub q: Vec<Vec<f64>>,
+    /// Velocities (in the same chart as `q`).
+    pub v: Vec<Vec<f64>>,
+    /// Tool positions.
+    pub tool: Vec<Vec<f64>>,
+    /// Joint positions base → … → tool at each sample (workspace polylines).
+    pub joints: Vec<Vec<[f64; 3]>>,
+    /// `V(q)`.
+    pub potential: Vec<f64>,
+    /// `E = ½|v|²_g + V`.
+    pub energy: Vec<f64>,
+    /// `Ψ(q)` (zero when unconstrained).
+    pub psi: Vec<f64>,
+    /// `|u|_g`.
+    pub control: Vec<f64>,
+    /// The CSV text of the run (`Simulation::write_csv`).
+    pub csv: String,
+    /// Sampled points of the constraint curve in the plane (planar constrained runs).
+    pub surface_curve: Vec<[f64; 2]>,
+}
+
+/// The parameters of a scenario in words (the `parameters` entry of `summary.json`).
+pub(crate) fn parameters(s: &Scenario) -> String {
+    let robot = match &s.robot {
+        RobotSpec::Planar {
+            masses,
+            lengths,
+            gravity,
+        } => format!(
+            "planar rods m = {masses:?} kg, l = {lengths:?} m, J = m l^2/12, gravity {gravity:?} m/s^2 (compensated)"
+        ),
+        RobotSpec::Urdf { urdf, .. } => format!("URDF {}", urdf.display()),
+    };
+    let c = &s.controller;
+    format!(
+        "{robot}; {:?} k1 = {}, k = {}{}",
+        c.kind,
+        c.k1,
+        c.k,
+        match (&c.posture_stiffness, c.elbow) {
+            (Some(k), Some(e)) => format!(", posture {k:?} toward the {e:?} elbow"),
+            (Some(k), None) => format!(", posture {k:?} toward {:?}", c.posture_target),
+            _ => String::new(),
+        }
+    )
+}
+
+fn opt_num(x: Option<f64>) -> serde_json::Value {
+    match x {
+        Some(v) if v.is_finite() => serde_json::json!(v),
+        _ => serde_json::Value::Null,
+    }
+}
+
+/// `(1.571, −0.5)`: a point with 3 decimals.
+fn point(x: &[f64]) -> String {
+    let parts: Vec<String> = x.iter().map(|v| format!("{v:.3}")).collect();
+    format!("({})", parts.join(", "))
+}
+
+/// Counts per kind in order of first appearance: `[(Kind::Minimum, 2), (Kind::Saddle(1), 1)]`.
+pub fn kind_counts<'a>(kinds: impl IntoIterator<Item = &'a Kind>) -> Vec<(Kind, usize)> {
+    let mut counts: Vec<(Kind, usize)> = Vec::new();
+    for k in kinds {
+        match counts.iter_mut().find(|(c, _)| c == k) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((*k, 1)),
+        }
+    }
+    counts
+}
+
+impl RunReport {
+    /// The row of `summary.json`: `name`, `x_d`, `final_q`, `final_tool`, `final_error`,
+    /// `settling_time`, `max_constraint_drift` (null if unconstrained), `energy_monotone`,
+    /// `equilibria` (each with `q`, `tool`, `morse_index`, `kind`, `spurious`; every one found),
+    /// `equilibrium_counts` (per kind), `hypotheses` (each failure with its sentence and all its
+    /// points), plus `error` (null for a valid run), `notes` and `parameters`.
+    pub fn summary_json(&self) -> serde_json::Value {
+        let eq: Vec<serde_json::Value> = self
+            .equilibria
+            .iter()
+            .map(|e| {
+                serde_json::json!({
+                    "q": e.q, "tool": e.tool, "morse_index": e.morse_index,
+                    "kind": e.kind.to_string(), "spurious": e.spurious,
+                })
+            })
+            .collect();
+        let counts: serde_json::Map<String, serde_json::Value> =
+            kind_counts(self.equilibria.iter().map(|e| &e.kind))
+                .into_iter()
+                .map(|(k, n)| (k.to_string(), serde_json::json!(n)))
+                .collect();
+        let hypotheses: Vec<serde_json::Value> = self
+            .hypotheses
+            .iter()
+            .map(|f| serde_json::json!({"summary": f.summary, "points": f.points}))
+            .collect();
+        serde_json::json!({
+            "name": self.name,
+            "x_d": self.x_d,
+            "final_q": self.final_q,
+            "final_tool": self.final_tool,
+            "final_error": opt_num(self.final_error),
+            "settling_time": opt_num(self.settling_time),
+            "max_constraint_drift": opt_num(self.max_constraint_drift),
+            "energy_monotone": self.energy_monotone,
+            "equilibria": eq,
+            "equilibrium_counts": counts,
+            "hypotheses": hypotheses,
+            "error": self.error,
+            "notes": self.notes,
+            "parameters": self.parameters,
+        })
+    }
+
+    /// The printed findings of the run, one line each, prefixed by the run's name: the notes,
+    /// the equilibria as counts per kind with at most [`EXAMPLES`] spurious ones, and the
+    /// failed hypotheses (each sentence names at most a few points). The full lists are in
+    /// [`RunReport::summary_json`].
+    pub fn findings(&self) -> Vec<String> {
+        let name = &self.name;
+        let mut out: Vec<String> = self.notes.iter().map(|n| format!("{name}: {n}")).collect();
+        if !self.equilibria.is_empty() {
+            let counts: Vec<String> = kind_counts(self.equilibria.iter().map(|e| &e.kind))
+                .into_iter()
+                .map(|(k, n)| format!("{n} {k}"))
+                .collect();
+            let mut line = format!(
+                "{name}: {} equilibria ({})",
+                self.equilibria.len(),
+                counts.join(", ")
+            );
+            let spurious: Vec<&EquilibriumRow> =
+                self.equilibria.iter().filter(|e| e.spurious).collect();
+            if !spurious.is_empty() {
+                let _ = write!(line, ", {} spurious", spurious.len());
+                let examples: Vec<String> = spurious
+                    .iter()
+                    .take(EXAMPLES)
+                    .map(|e| format!("q = {} ({})", point(&e.q), e.kind))
+                    .collect();
+                let more = if spurious.len() > EXAMPLES {
+                    ", …"
+                } else {
+                    ""
+                };
+                let _ = write!(line, ": {}{more}", examples.join("; "));
+            }
+            out.push(line);
+        }
+        let chart = if self.x_d.len() == 2 {
+            " (q in relative joint angles)"
+        } else {
+            ""
+        };
+        for f in &self.hypotheses {
+            out.push(format!("{name}: hypothesis fails{chart}: {}", f.summary));
+        }
+        out
+    }
+
+    /// One row of the printed table: target, final tool error, settling time to the tolerance,
+    /// max |Ψ|, whether E was non-increasing, and the number of spurious equilibria.
+    pub fn table_row(&self) -> String {
+        let num = |x: Option<f64>, prec: usize| match x {
+            Some(v) => format!("{v:.prec$e}"),
+            None => "-".into(),
+        };
+        let target: Vec<String> = self.x_d.iter().map(|x| format!("{x}")).collect();
+        match &self.error {
+            Some(e) => format!(
+                "{:<24} ({:<10}) INVALID SETUP: {e}",
+                self.name,
+                target.join(", ")
+            ),
+            None => format!(
+                "{:<24} ({:<10}) {:>10} {:>10} {:>10} {:>8} {:>9}",
+                self.name,
+                target.join(", "),
+                num(self.final_error, 2),
+                self.settling_time
+                    .map_or("never".into(), |t| format!("{t:.2} s")),
+                num(self.max_constraint_drift, 1),
+                match self.energy_monotone {
+                    Some(true) => "yes",
+                    Some(false) => "no",
+                    None => "-",
+                },
+                self.equilibria.iter().filter(|e| e.spurious).count(),
+            ),
+        }
+    }
+
+    /// The header matching [`RunReport::table_row`].
+    pub fn table_header() -> String {
+        format!(
+            "{:<24} ({:<10}) {:>10} {:>10} {:>10} {:>8} {:>9}",
+            "run", "target", "error [m]", "settling", "max|Psi|", "E down", "spurious"
+        )
+    }
+}
