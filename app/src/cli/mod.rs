@@ -28,7 +28,7 @@ pub struct Cli {
 pub enum Command {
     /// Mass matrix, gravity and Coriolis torques, forward dynamics, Christoffel symbols and a
     /// tool point's position and Jacobian of a URDF serial chain at one state, as one JSON
-    /// object.
+    /// object (choose the keys with `--keys`).
     Dynamics(dynamics::DynamicsArgs),
     /// Reproduce the paper's simulations: a table, `summary.json`, CSV files and figures.
     Reproduce(simulate::ReproduceArgs),

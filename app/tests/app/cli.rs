@@ -229,3 +229,151 @@ fn dynamics_errors_are_one_line_with_nonzero_exit() {
         );
     }
 }
+
+fn keys_of(v: &Value) -> Vec<String> {
+    let mut k: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
+    k.sort();
+    k
+}
+
+fn sorted(keys: &[&str]) -> Vec<String> {
+    let mut k: Vec<String> = keys.iter().map(|s| s.to_string()).collect();
+    k.sort();
+    k
+}
+
+/// `--keys` prints only the keys asked for, with the values of the full output (here against
+/// Pinocchio's on the largest fixture chain, 20 joints).
+#[test]
+fn dynamics_keys_select_the_output() {
+    let data = json("spatial20.json");
+    let s = &data["states"][1];
+    let urdf = data_dir().join("spatial20.urdf");
+    let (q, v, tau) = (
+        csv(&vec1(&s["q"])),
+        csv(&vec1(&s["v"])),
+        csv(&vec1(&s["tau"])),
+    );
+    let out = covariant(&[
+        "dynamics",
+        "--urdf",
+        urdf.to_str().unwrap(),
+        &format!("--q={q}"),
+        &format!("--v={v}"),
+        &format!("--tau={tau}"),
+        "--keys",
+        "mass_matrix,forward_dynamics",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        keys_of(&got),
+        sorted(&["dof", "q", "v", "tau", "mass_matrix", "forward_dynamics"])
+    );
+    assert!(rel_err(&flat2(&got["mass_matrix"]), &flat2(&s["M"])) < TOL);
+    assert!(rel_err(&vec1(&got["forward_dynamics"]), &vec1(&s["qdd"])) < TOL);
+    // 20 joints: the default is every key, Christoffel symbols included
+    let out = covariant(&[
+        "dynamics",
+        "--urdf",
+        urdf.to_str().unwrap(),
+        &format!("--q={q}"),
+    ]);
+    let all: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(vec3(&all["christoffel"]).len(), 20);
+    assert_eq!(keys_of(&all).len(), 11);
+}
+
+/// A generated serial chain of `n` revolute joints with cycling axes.
+fn long_chain_urdf(n: usize) -> String {
+    let axes = ["0 0 1", "0 1 0", "1 0 0"];
+    let mut s =
+        String::from("<?xml version=\"1.0\"?>\n<robot name=\"long\">\n<link name=\"link0\"/>\n");
+    for i in 1..=n {
+        s += &format!(
+            "<joint name=\"j{i}\" type=\"revolute\"><parent link=\"link{}\"/><child link=\"link{i}\"/>\
+             <origin xyz=\"0 0.05 0.1\" rpy=\"0.1 0 0.2\"/><axis xyz=\"{}\"/>\
+             <limit lower=\"-3\" upper=\"3\" effort=\"1\" velocity=\"1\"/></joint>\n\
+             <link name=\"link{i}\"><inertial><origin xyz=\"0 0 0.05\"/><mass value=\"{}\"/>\
+             <inertia ixx=\"0.01\" iyy=\"0.012\" izz=\"0.008\" ixy=\"0\" ixz=\"0\" iyz=\"0\"/></inertial></link>\n",
+            i - 1,
+            axes[i % 3],
+            1.0 + 0.01 * i as f64
+        );
+    }
+    s + "</robot>\n"
+}
+
+/// On a chain above 32 joints the default leaves out the n³ Christoffel numbers; naming them
+/// brings them back. The selected keys still satisfy M q̈ + C v + g = τ (forward dynamics
+/// against CRBA and RNEA).
+#[test]
+fn dynamics_long_chain_default_keys_and_identity() {
+    let n = 40;
+    let dir = std::env::temp_dir().join(format!("covariant-cli-long-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("long40.urdf");
+    std::fs::write(&urdf, long_chain_urdf(n)).unwrap();
+    let urdf = urdf.to_str().unwrap();
+    let q: Vec<f64> = (0..n).map(|i| 0.3 * ((i as f64) * 0.7).sin()).collect();
+    let v: Vec<f64> = (0..n).map(|i| 0.2 * ((i as f64) * 1.3).cos()).collect();
+    let tau: Vec<f64> = (0..n).map(|i| 0.1 * (i as f64 % 5.0 - 2.0)).collect();
+    let (qs, vs, ts) = (
+        format!("--q={}", csv(&q)),
+        format!("--v={}", csv(&v)),
+        format!("--tau={}", csv(&tau)),
+    );
+    let run = |extra: &[&str]| -> Value {
+        let mut args = vec!["dynamics", "--urdf", urdf, &qs, &vs, &ts];
+        args.extend_from_slice(extra);
+        let out = covariant(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let default = run(&[]);
+    assert!(default.get("christoffel").is_none());
+    assert_eq!(keys_of(&default).len(), 10);
+    let m = vec2(&default["mass_matrix"]);
+    let (qdd, cv, g) = (
+        vec1(&default["forward_dynamics"]),
+        vec1(&default["coriolis_torque"]),
+        vec1(&default["gravity_torque"]),
+    );
+    let lhs: Vec<f64> = (0..n)
+        .map(|i| (0..n).map(|j| m[i][j] * qdd[j]).sum::<f64>() + cv[i] + g[i])
+        .collect();
+    assert!(rel_err(&lhs, &tau) < 1e-9, "{}", rel_err(&lhs, &tau));
+    let gamma = run(&["--keys", "christoffel"]);
+    assert_eq!(
+        keys_of(&gamma),
+        sorted(&["dof", "q", "v", "tau", "christoffel"])
+    );
+    let c = vec3(&gamma["christoffel"]);
+    assert_eq!((c.len(), c[0].len(), c[0][0].len()), (n, n, n));
+    let all = run(&["--keys", "all"]);
+    assert_eq!(keys_of(&all).len(), 11);
+    // an unknown key is a usage error listing the known ones
+    let out = covariant(&[
+        "dynamics",
+        "--urdf",
+        urdf,
+        &qs,
+        "--keys",
+        "mass,christoffel",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        stderr.contains("mass") && stderr.contains("mass_matrix"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
