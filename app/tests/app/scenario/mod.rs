@@ -228,3 +228,39 @@ fn basin_cells_agree_with_full_runs() {
         }
     }
 }
+
+/// A URDF scenario's tool at a link merged by a fixed joint (`tip` of spatial6) starts where
+/// Pinocchio puts that frame: the scenario and the command line share one tool-frame lookup.
+#[test]
+fn urdf_scenario_tool_at_a_merged_frame_matches_pinocchio() {
+    use crate::fixture_io::{data_dir, json, rel_err, vec1};
+    let data = json("spatial6.json");
+    let params = json("spatial6.params.json");
+    let state = &data["states"][1];
+    let q = vec1(&state["q"]);
+    let xyz = vec1(&params["tip"]["xyz"]);
+    let text = format!(
+        "name = \"spatial6-tip\"\n[robot]\nkind = \"urdf\"\nurdf = {:?}\ntool_link = \"link6\"\n\
+         tool_offset = {xyz:?}\n[controller]\nkind = \"regulator\"\nk1 = 10.0\nk = 5.0\n\
+         [target]\nx = [0.3, 0.2, 0.5]\n[initial]\nq = {q:?}\nv = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n\
+         [simulation]\nhorizon = 0.01\n[analysis]\nequilibria = false\n",
+        data_dir().join("spatial6.urdf")
+    );
+    let report = run(&Scenario::from_toml(&text).unwrap()).unwrap();
+    let tip = &report.trajectory.tool[0];
+    assert!(rel_err(tip, &vec1(&state["tip_pos"])) < 1e-9, "{tip:?}");
+    // the same point named by the merged `tip` link, zero offset
+    let merged = text
+        .replace("tool_link = \"link6\"", "tool_link = \"tip\"")
+        .replace(&format!("tool_offset = {xyz:?}\n"), "");
+    let report = run(&Scenario::from_toml(&merged).unwrap()).unwrap();
+    assert!(rel_err(&report.trajectory.tool[0], &vec1(&state["tip_pos"])) < 1e-9);
+    // an unknown link is an error naming the field and listing the URDF's links
+    let bad = merged.replace("tool_link = \"tip\"", "tool_link = \"gripper\"");
+    let err = run(&Scenario::from_toml(&bad).unwrap()).unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.contains("robot.tool_link") && msg.contains("link6"),
+        "{msg}"
+    );
+}
