@@ -59,4 +59,4 @@ pub use format::{
     PAPER_SCENARIOS, RobotSpec, Scenario, SimulationSpec, SurfaceSpec, TargetSpec, check_name,
 };
 pub use run::run;
-pub use summary::{EquilibriumRow, Finding, RunReport, Trajectory};
+pub use summary::{ComponentRow, EquilibriumRow, Finding, RunReport, Trajectory};

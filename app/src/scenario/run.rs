@@ -57,6 +57,7 @@ impl WithSetup for RunJob {
             max_constraint_drift: None,
             energy_monotone: None,
             equilibria: Vec::new(),
+            components: Vec::new(),
             trajectory: Trajectory::default(),
         };
         let mut surface_curve = Vec::new();

@@ -24,6 +24,47 @@ pub struct EquilibriumRow {
     pub spurious: bool,
 }
 
+/// A connected set of equilibria (one point, or samples of one critical manifold such as a
+/// self-motion manifold of a redundant arm), as reported.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ComponentRow {
+    /// The dimension of the critical manifold (0 for an isolated point).
+    pub dimension: usize,
+    /// The number of negative Hessian eigenvalues on it (the Morse–Bott index).
+    pub morse_index: usize,
+    /// `V` on the component.
+    pub value: f64,
+    /// Whether the tool misses the target there.
+    pub spurious: bool,
+    /// Its samples: indices into [`RunReport::equilibria`].
+    pub members: Vec<usize>,
+}
+
+impl ComponentRow {
+    /// `isolated point` or `1-dimensional manifold`, with the index and whether spurious.
+    fn describe(&self) -> String {
+        let what = if self.dimension == 0 {
+            "isolated critical point".to_string()
+        } else {
+            format!("{}-dimensional critical manifold", self.dimension)
+        };
+        let samples = if self.members.len() == 1 {
+            String::new()
+        } else {
+            format!(" ({} samples)", self.members.len())
+        };
+        format!(
+            "{what}{samples}, index {}, V = {:.4}, {}",
+            self.morse_index,
+            self.value,
+            if self.spurious { "spurious" } else { "at x_d" }
+        )
+    }
+}
+
+/// How many connected components the printed findings describe one by one.
+pub const COMPONENTS_PRINTED: usize = 5;
+
 /// A failed hypothesis of Theorem 3.2 or 3.4: the sentence to print (with at most a few example
 /// points) and every point it concerns.
 #[derive(Clone, Debug, PartialEq)]
@@ -64,6 +105,9 @@ pub struct RunReport {
     pub energy_monotone: Option<bool>,
     /// The closed loop's equilibria (critical points of `V`, or of `V|N`).
     pub equilibria: Vec<EquilibriumRow>,
+    /// The equilibria grouped into connected components (empty if the analysis did not group
+    /// them).
+    pub components: Vec<ComponentRow>,
     /// The sampled trajectory (empty for an invalid setup).
     pub trajectory: Trajectory,
 }
@@ -150,7 +194,8 @@ impl RunReport {
     /// The row of `summary.json`: `name`, `x_d`, `final_q`, `final_tool`, `final_error`,
     /// `settling_time`, `max_constraint_drift` (null if unconstrained), `energy_monotone`,
     /// `equilibria` (each with `q`, `tool`, `morse_index`, `kind`, `spurious`; every one found),
-    /// `equilibrium_counts` (per kind), `hypotheses` (each failure with its sentence and all its
+    /// `equilibrium_counts` (per kind), `components` (each with `dimension`, `morse_index`,
+    /// `value`, `spurious` and its `members`, indices into `equilibria`), `hypotheses` (each failure with its sentence and all its
     /// points), plus `error` (null for a valid run), `notes` and `parameters`.
     pub fn summary_json(&self) -> serde_json::Value {
         let eq: Vec<serde_json::Value> = self
@@ -168,6 +213,17 @@ impl RunReport {
                 .into_iter()
                 .map(|(k, n)| (k.to_string(), serde_json::json!(n)))
                 .collect();
+        let components: Vec<serde_json::Value> = self
+            .components
+            .iter()
+            .map(|c| {
+                serde_json::json!({
+                    "dimension": c.dimension, "morse_index": c.morse_index,
+                    "value": opt_num(Some(c.value)), "spurious": c.spurious,
+                    "members": c.members,
+                })
+            })
+            .collect();
         let hypotheses: Vec<serde_json::Value> = self
             .hypotheses
             .iter()
@@ -184,6 +240,7 @@ impl RunReport {
             "energy_monotone": self.energy_monotone,
             "equilibria": eq,
             "equilibrium_counts": counts,
+            "components": components,
             "hypotheses": hypotheses,
             "error": self.error,
             "notes": self.notes,
@@ -208,23 +265,47 @@ impl RunReport {
                 self.equilibria.len(),
                 counts.join(", ")
             );
-            let spurious: Vec<&EquilibriumRow> =
-                self.equilibria.iter().filter(|e| e.spurious).collect();
-            if !spurious.is_empty() {
-                let _ = write!(line, ", {} spurious", spurious.len());
-                let examples: Vec<String> = spurious
-                    .iter()
-                    .take(EXAMPLES)
-                    .map(|e| format!("q = {} ({})", point(&e.q), e.kind))
-                    .collect();
-                let more = if spurious.len() > EXAMPLES {
-                    ", …"
-                } else {
-                    ""
-                };
-                let _ = write!(line, ": {}{more}", examples.join("; "));
+            if self.components.is_empty() {
+                let spurious: Vec<&EquilibriumRow> =
+                    self.equilibria.iter().filter(|e| e.spurious).collect();
+                if !spurious.is_empty() {
+                    let _ = write!(line, ", {} spurious", spurious.len());
+                    let examples: Vec<String> = spurious
+                        .iter()
+                        .take(EXAMPLES)
+                        .map(|e| format!("q = {} ({})", point(&e.q), e.kind))
+                        .collect();
+                    let more = if spurious.len() > EXAMPLES {
+                        ", …"
+                    } else {
+                        ""
+                    };
+                    let _ = write!(line, ": {}{more}", examples.join("; "));
+                }
+                out.push(line);
+            } else {
+                let _ = write!(line, " in {} connected component(s)", self.components.len());
+                out.push(line);
+                for (k, c) in self.components.iter().take(COMPONENTS_PRINTED).enumerate() {
+                    let example = c
+                        .members
+                        .first()
+                        .and_then(|&i| self.equilibria.get(i))
+                        .map(|e| format!(", e.g. q = {}", point(&e.q)))
+                        .unwrap_or_default();
+                    out.push(format!(
+                        "{name}: component {}: {}{example}",
+                        k + 1,
+                        c.describe()
+                    ));
+                }
+                if self.components.len() > COMPONENTS_PRINTED {
+                    out.push(format!(
+                        "{name}: … and {} more component(s) (summary.json)",
+                        self.components.len() - COMPONENTS_PRINTED
+                    ));
+                }
             }
-            out.push(line);
         }
         let chart = if self.x_d.len() == 2 {
             " (q in relative joint angles)"
