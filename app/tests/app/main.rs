@@ -7,3 +7,4 @@ mod scenario;
 
 #[path = "../../../mechanics/tests/fixture_io.rs"]
 mod fixture_io;
+mod long_chain;
