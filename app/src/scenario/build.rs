@@ -143,9 +143,10 @@ impl Robot {
 
     fn tool<const N: usize, const D: usize>(&self) -> Result<Tool<N, D>, ScenarioError> {
         match &self.tool {
-            None => Tool::end_of_planar_arm(self.chain.clone()).map_err(|e| rejected("robot", e)),
-            Some((link, offset)) => Tool::new(self.chain.clone(), *link, *offset)
-                .map_err(|e| rejected("robot.tool_link", e)),
+            None => Tool::end_of_planar_arm(&self.chain).map_err(|e| rejected("robot", e)),
+            Some((link, offset)) => {
+                Tool::new(&self.chain, *link, *offset).map_err(|e| rejected("robot.tool_link", e))
+            }
         }
     }
 }

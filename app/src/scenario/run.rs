@@ -4,7 +4,7 @@
 use super::build::{AnySurface, Setup, WithSetup, is_planar, reported, with_setup};
 use super::error::ScenarioError;
 use super::format::{ControllerKind, Scenario, check_name};
-use super::summary::{EquilibriumRow, Finding, RunReport, Trajectory, parameters};
+use super::summary::{ComponentRow, EquilibriumRow, Finding, RunReport, Trajectory, parameters};
 use covariant_control::{Simulation, Surface, ToolRegulator};
 use covariant_geom::SmoothMap;
 use covariant_geom::chart::wrap_angle;
@@ -163,7 +163,7 @@ fn trajectory<const N: usize, const D: usize>(
                 .skip(1)
                 .map(|l| [l.position[0], l.position[1], l.position[2]]),
         );
-        let x = reg.tool.value(&sample.q);
+        let x = reg.tool.on(system.metric()).value(&sample.q);
         let mut tip = [0.0; 3];
         for (i, t) in tip.iter_mut().enumerate().take(D) {
             *t = x[i];
@@ -206,9 +206,9 @@ fn analyze_equilibria<const N: usize, const D: usize>(
     };
     let analysis = match (s.controller.kind, &setup.surface) {
         (ControllerKind::Constrained, Some(surface)) => {
-            analyze_regulator_constrained(&setup.reg, surface, &options)
+            analyze_regulator_constrained(&setup.reg, setup.system.metric(), surface, &options)
         }
-        _ => analyze_regulator(&setup.reg, &options),
+        _ => analyze_regulator(&setup.reg, setup.system.metric(), &options),
     };
     let analysis = match analysis {
         Ok(a) => a,
@@ -236,7 +236,18 @@ fn analyze_equilibria<const N: usize, const D: usize>(
         .iter()
         .map(|f| Finding {
             summary: f.to_string(),
-            points: Vec::new(),
+            points: f.points().iter().map(|q| q.as_slice().to_vec()).collect(),
+        })
+        .collect();
+    report.components = analysis
+        .components
+        .iter()
+        .map(|c| ComponentRow {
+            dimension: c.dimension,
+            morse_index: c.morse_index,
+            value: c.value,
+            spurious: c.spurious,
+            members: c.members.clone(),
         })
         .collect();
 }

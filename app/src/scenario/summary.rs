@@ -254,6 +254,8 @@ impl RunReport {
     /// [`RunReport::summary_json`].
     pub fn findings(&self) -> Vec<String> {
         let name = &self.name;
+        // reported configurations: the paper's absolute angles θ for planar arms
+        let q = if self.x_d.len() == 2 { "θ" } else { "q" };
         let mut out: Vec<String> = self.notes.iter().map(|n| format!("{name}: {n}")).collect();
         if !self.equilibria.is_empty() {
             let counts: Vec<String> = kind_counts(self.equilibria.iter().map(|e| &e.kind))
@@ -273,7 +275,7 @@ impl RunReport {
                     let examples: Vec<String> = spurious
                         .iter()
                         .take(EXAMPLES)
-                        .map(|e| format!("q = {} ({})", point(&e.q), e.kind))
+                        .map(|e| format!("{q} = {} ({})", point(&e.q), e.kind))
                         .collect();
                     let more = if spurious.len() > EXAMPLES {
                         ", …"
@@ -291,7 +293,7 @@ impl RunReport {
                         .members
                         .first()
                         .and_then(|&i| self.equilibria.get(i))
-                        .map(|e| format!(", e.g. q = {}", point(&e.q)))
+                        .map(|e| format!(", e.g. {q} = {}", point(&e.q)))
                         .unwrap_or_default();
                     out.push(format!(
                         "{name}: component {}: {}{example}",

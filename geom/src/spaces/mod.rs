@@ -4,10 +4,16 @@
 
 mod euclidean;
 mod hyperbolic;
+mod lorentzian;
+mod rotation;
 mod sphere;
 mod torus;
 
 pub use euclidean::{Euclidean, Polar, PolarToCartesian};
 pub use hyperbolic::PoincareHalfPlane;
-pub use sphere::{SphereSpherical, SphereStereographic, SphericalToStereographic};
+pub use lorentzian::{
+    DeSitter, EddingtonFinkelstein, Minkowski, Schwarzschild, SchwarzschildToEddingtonFinkelstein,
+};
+pub use rotation::SO3;
+pub use sphere::{S2, SphereSpherical, SphereStereographic, SphericalToStereographic};
 pub use torus::{Circle, EmbeddedTorus, FlatTorus};

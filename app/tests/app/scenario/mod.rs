@@ -38,7 +38,7 @@ fn summary_of_simulation_1_matches_the_control_layer() {
     let report = run(&paper("simulation-1")).unwrap();
     let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
     let reg = ToolRegulator::new(
-        Tool::end_of_planar_arm(paper_arm()).unwrap(),
+        Tool::end_of_planar_arm(&paper_arm()).unwrap(),
         Vector2::new(0.0, 0.6),
         200.0,
         30.0,
@@ -264,4 +264,51 @@ fn urdf_scenario_tool_at_a_merged_frame_matches_pinocchio() {
         msg.contains("robot.tool_link") && msg.contains("link6"),
         "{msg}"
     );
+}
+/// The redundant three-link arm on a circle: the printed findings are a summary (at most a few
+/// example points per line), while `summary.json` keeps every equilibrium and every point.
+#[test]
+fn findings_of_the_redundant_arm_are_a_summary() {
+    use covariant_app::scenario::summary::EXAMPLES;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join("three-link-circle.toml");
+    let mut s = Scenario::from_file(&path).unwrap();
+    s.simulation.horizon = 1.0;
+    let report = run(&s).unwrap();
+    assert!(report.error.is_none());
+    // numeric tuples "(-0.9, …" or "(1.2, …" in a line
+    let tuples = |line: &str| {
+        line.as_bytes()
+            .windows(2)
+            .filter(|w| w[0] == b'(' && (w[1] == b'-' || w[1].is_ascii_digit()))
+            .count()
+    };
+    let findings = report.findings();
+    assert!(!findings.is_empty());
+    for line in &findings {
+        assert!(
+            tuples(line) <= 2 * EXAMPLES,
+            "{} tuples: {line}",
+            tuples(line)
+        );
+    }
+    let json = report.summary_json();
+    let listed = json["equilibria"].as_array().unwrap().len();
+    assert_eq!(listed, report.equilibria.len());
+    assert!(listed > EXAMPLES, "{listed}");
+    let counted: u64 = json["equilibrium_counts"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(counted as usize, listed);
+    let points: usize = json["hypotheses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|h| h["points"].as_array().unwrap().len())
+        .sum();
+    assert!(points > EXAMPLES, "{points}");
 }

@@ -104,7 +104,7 @@ fn long_lists_are_cut_to_examples() {
     let lines = r.findings();
     assert_eq!(lines.len(), 2);
     assert!(lines[1].contains("40 spurious"), "{}", lines[1]);
-    assert_eq!(lines[1].matches("q = (").count(), 3, "{}", lines[1]);
+    assert_eq!(lines[1].matches("θ = (").count(), 3, "{}", lines[1]);
     assert!(lines[1].ends_with(", …"));
     let components: Vec<ComponentRow> = (0..40)
         .map(|i| ComponentRow {
