@@ -62,7 +62,8 @@ impl ComponentRow {
     }
 }
 
-/// How many connected components the printed findings describe one by one.
+/// How many connected components that are not isolated points (manifolds, or joined samples) the
+/// printed findings describe one by one.
 pub const COMPONENTS_PRINTED: usize = 5;
 
 /// A failed hypothesis of Theorem 3.2 or 3.4: the sentence to print (with at most a few example
@@ -286,9 +287,20 @@ impl RunReport {
                 }
                 out.push(line);
             } else {
-                let _ = write!(line, " in {} connected component(s)", self.components.len());
+                // isolated points are in the counts; manifolds (or joined samples) get a line
+                let extended: Vec<&ComponentRow> = self
+                    .components
+                    .iter()
+                    .filter(|c| c.dimension > 0 || c.members.len() > 1)
+                    .collect();
+                let _ = write!(
+                    line,
+                    " in {} connected component(s), {} of them isolated points",
+                    self.components.len(),
+                    self.components.len() - extended.len()
+                );
                 out.push(line);
-                for (k, c) in self.components.iter().take(COMPONENTS_PRINTED).enumerate() {
+                for (k, c) in extended.iter().take(COMPONENTS_PRINTED).enumerate() {
                     let example = c
                         .members
                         .first()
@@ -301,10 +313,10 @@ impl RunReport {
                         c.describe()
                     ));
                 }
-                if self.components.len() > COMPONENTS_PRINTED {
+                if extended.len() > COMPONENTS_PRINTED {
                     out.push(format!(
                         "{name}: … and {} more component(s) (summary.json)",
-                        self.components.len() - COMPONENTS_PRINTED
+                        extended.len() - COMPONENTS_PRINTED
                     ));
                 }
             }

@@ -71,11 +71,12 @@ fn a_manifold_is_printed_once_with_its_dimension() {
     ];
     let r = report(eq, components);
     let lines = r.findings();
-    assert_eq!(lines.len(), 1 + 1 + 3, "{lines:#?}");
+    // the note, the counts, the manifold (isolated points are in the counts)
+    assert_eq!(lines.len(), 1 + 1 + 1, "{lines:#?}");
     assert_eq!(lines[0], "arm: a note");
     assert_eq!(
         lines[1],
-        "arm: 32 equilibria (30 degenerate, 1 minimum, 1 saddle (index 1)) in 3 connected component(s)"
+        "arm: 32 equilibria (30 degenerate, 1 minimum, 1 saddle (index 1)) in 3 connected component(s), 2 of them isolated points"
     );
     let manifold: Vec<&String> = lines.iter().filter(|l| l.contains("dimensional")).collect();
     assert_eq!(manifold.len(), 1, "{lines:#?}");
@@ -106,18 +107,19 @@ fn long_lists_are_cut_to_examples() {
     assert!(lines[1].contains("40 spurious"), "{}", lines[1]);
     assert_eq!(lines[1].matches("θ = (").count(), 3, "{}", lines[1]);
     assert!(lines[1].ends_with(", …"));
-    let components: Vec<ComponentRow> = (0..40)
+    // 20 manifolds of two samples each
+    let components: Vec<ComponentRow> = (0..20)
         .map(|i| ComponentRow {
-            dimension: 0,
+            dimension: 1,
             morse_index: 1,
             value: i as f64,
             spurious: true,
-            members: vec![i],
+            members: vec![2 * i, 2 * i + 1],
         })
         .collect();
     let lines = report(eq, components).findings();
     assert_eq!(lines.len(), 2 + COMPONENTS_PRINTED + 1, "{lines:#?}");
-    assert!(lines.last().unwrap().contains("35 more"));
+    assert!(lines.last().unwrap().contains("15 more"), "{lines:#?}");
 }
 
 #[test]
