@@ -1,5 +1,8 @@
 //! Scenario files and `summary.json` against the control layer's own results.
 
+mod format;
+mod summary;
+
 use covariant_app::scenario::{PAPER_SCENARIOS, Scenario, ScenarioError, basins, run};
 use covariant_control::{SimOptions, Tool, ToolRegulator, simulate};
 use covariant_mechanics::Lagrangian;
@@ -146,8 +149,14 @@ fn errors_name_the_field() {
             .and_then(|s| run(&s))
             .unwrap_err();
         assert!(err.to_string().contains(field), "{to}: {err}");
-        if field.contains('.') && !matches!(err, ScenarioError::Parse(_)) {
-            assert!(matches!(err, ScenarioError::Invalid { .. }), "{err:?}");
+        if field.contains('.') && !matches!(err, ScenarioError::Parse { .. }) {
+            assert!(
+                matches!(
+                    err,
+                    ScenarioError::Invalid { .. } | ScenarioError::Rejected { .. }
+                ),
+                "{err:?}"
+            );
         }
     }
 }
@@ -185,4 +194,121 @@ fn small_basin_map_is_mirror_symmetric() {
         json["rows_theta2_columns_theta1"].as_array().unwrap().len(),
         n
     );
+}
+
+/// The basin map's fast path (the closed loop built once, only final states kept) agrees cell
+/// by cell with full runs of the scenario from the same starts through the report path.
+#[test]
+fn basin_cells_agree_with_full_runs() {
+    use covariant_app::scenario::{AngleKind, InitialSpec, Outcome};
+    let n = 4;
+    let s = paper("simulation-1");
+    let map = basins(&s, n, Some(1e-7)).unwrap();
+    for i in 0..n {
+        for j in 0..n {
+            let mut cell = s.clone();
+            cell.analysis.equilibria = false;
+            cell.simulation.sample_dt = cell.simulation.horizon;
+            cell.simulation.rtol = 1e-7;
+            cell.simulation.atol = None;
+            cell.initial = InitialSpec {
+                q: map.start(i, j).to_vec(),
+                v: None,
+                angles: Some(AngleKind::Absolute),
+            };
+            let r = run(&cell).unwrap();
+            let q = r.trajectory.q.last().unwrap();
+            let v = r.trajectory.v.last().unwrap();
+            let want = Outcome::classify(
+                [q[0], q[1]],
+                [v[0], v[1]],
+                r.final_error.unwrap(),
+                s.simulation.settle_tol,
+            );
+            assert_eq!(map.outcomes[i][j], want, "cell ({i}, {j})");
+        }
+    }
+}
+
+/// A URDF scenario's tool at a link merged by a fixed joint (`tip` of spatial6) starts where
+/// Pinocchio puts that frame: the scenario and the command line share one tool-frame lookup.
+#[test]
+fn urdf_scenario_tool_at_a_merged_frame_matches_pinocchio() {
+    use crate::fixture_io::{data_dir, json, rel_err, vec1};
+    let data = json("spatial6.json");
+    let params = json("spatial6.params.json");
+    let state = &data["states"][1];
+    let q = vec1(&state["q"]);
+    let xyz = vec1(&params["tip"]["xyz"]);
+    let text = format!(
+        "name = \"spatial6-tip\"\n[robot]\nkind = \"urdf\"\nurdf = {:?}\ntool_link = \"link6\"\n\
+         tool_offset = {xyz:?}\n[controller]\nkind = \"regulator\"\nk1 = 10.0\nk = 5.0\n\
+         [target]\nx = [0.3, 0.2, 0.5]\n[initial]\nq = {q:?}\nv = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n\
+         [simulation]\nhorizon = 0.01\n[analysis]\nequilibria = false\n",
+        data_dir().join("spatial6.urdf")
+    );
+    let report = run(&Scenario::from_toml(&text).unwrap()).unwrap();
+    let tip = &report.trajectory.tool[0];
+    assert!(rel_err(tip, &vec1(&state["tip_pos"])) < 1e-9, "{tip:?}");
+    // the same point named by the merged `tip` link, zero offset
+    let merged = text
+        .replace("tool_link = \"link6\"", "tool_link = \"tip\"")
+        .replace(&format!("tool_offset = {xyz:?}\n"), "");
+    let report = run(&Scenario::from_toml(&merged).unwrap()).unwrap();
+    assert!(rel_err(&report.trajectory.tool[0], &vec1(&state["tip_pos"])) < 1e-9);
+    // an unknown link is an error naming the field and listing the URDF's links
+    let bad = merged.replace("tool_link = \"tip\"", "tool_link = \"gripper\"");
+    let err = run(&Scenario::from_toml(&bad).unwrap()).unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.contains("robot.tool_link") && msg.contains("link6"),
+        "{msg}"
+    );
+}
+/// The redundant three-link arm on a circle: the printed findings are a summary (at most a few
+/// example points per line), while `summary.json` keeps every equilibrium and every point.
+#[test]
+fn findings_of_the_redundant_arm_are_a_summary() {
+    use covariant_app::scenario::summary::EXAMPLES;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join("three-link-circle.toml");
+    let mut s = Scenario::from_file(&path).unwrap();
+    s.simulation.horizon = 1.0;
+    let report = run(&s).unwrap();
+    assert!(report.error.is_none());
+    // numeric tuples "(-0.9, …" or "(1.2, …" in a line
+    let tuples = |line: &str| {
+        line.as_bytes()
+            .windows(2)
+            .filter(|w| w[0] == b'(' && (w[1] == b'-' || w[1].is_ascii_digit()))
+            .count()
+    };
+    let findings = report.findings();
+    assert!(!findings.is_empty());
+    for line in &findings {
+        assert!(
+            tuples(line) <= 2 * EXAMPLES,
+            "{} tuples: {line}",
+            tuples(line)
+        );
+    }
+    let json = report.summary_json();
+    let listed = json["equilibria"].as_array().unwrap().len();
+    assert_eq!(listed, report.equilibria.len());
+    assert!(listed > EXAMPLES, "{listed}");
+    let counted: u64 = json["equilibrium_counts"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(counted as usize, listed);
+    let points: usize = json["hypotheses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|h| h["points"].as_array().unwrap().len())
+        .sum();
+    assert!(points > EXAMPLES, "{points}");
 }
