@@ -74,12 +74,9 @@ pub fn tool_point(
             offset: *offset,
         });
     };
-    let frame = model.frame(name).ok_or_else(|| UnknownLink {
+    let (link, offset) = model.locate(name, offset).map_err(|_| UnknownLink {
         name: name.into(),
         known: model.frames.iter().map(|f| f.name.clone()).collect(),
     })?;
-    Ok(ToolPoint {
-        link: frame.link,
-        offset: frame.point_in_link(offset),
-    })
+    Ok(ToolPoint { link, offset })
 }

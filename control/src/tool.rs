@@ -123,14 +123,12 @@ impl<const N: usize, const D: usize> Tool<N, D> {
         name: &str,
         offset: Vector3<f64>,
     ) -> Result<Self, ControlError> {
-        let frame = model
-            .frame(name)
-            .ok_or_else(|| MechanicsError::UnknownLink(name.into()))?;
-        let link = frame.link.ok_or_else(|| ControlError::InvalidParameter {
+        let (link, point) = model.locate(name, &offset)?;
+        let link = link.ok_or_else(|| ControlError::InvalidParameter {
             name: "tool frame",
             reason: format!("URDF link `{name}` is fixed to the base, so it does not move"),
         })?;
-        Tool::new(&model.chain, link, frame.point_in_link(&offset))
+        Tool::new(&model.chain, link, point)
     }
 
     /// The far end of the last rod of a planar arm built by

@@ -133,6 +133,23 @@ impl UrdfModel {
     pub fn frame(&self, name: &str) -> Option<&UrdfFrame> {
         self.frames.iter().find(|f| f.name == name)
     }
+
+    /// Where the point `offset` of the URDF link `name`'s frame sits on the chain: the chain
+    /// link carrying it (`None` for the base and links fixed to it) and its coordinates in that
+    /// link's frame ([`UrdfFrame::point_in_link`]). The one lookup behind a tool at a named frame.
+    ///
+    /// # Errors
+    /// [`MechanicsError::UnknownLink`] if the URDF has no link of that name.
+    pub fn locate(
+        &self,
+        name: &str,
+        offset: &Vector3<f64>,
+    ) -> Result<(Option<usize>, Vector3<f64>), MechanicsError> {
+        let frame = self
+            .frame(name)
+            .ok_or_else(|| MechanicsError::UnknownLink(name.into()))?;
+        Ok((frame.link, frame.point_in_link(offset)))
+    }
 }
 
 /// Imports the serial chain of a URDF robot; see [`UrdfModel::from_urdf_str`] (which also keeps

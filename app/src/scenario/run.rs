@@ -5,7 +5,9 @@ use super::build::{AnySurface, Setup, WithSetup, is_planar, reported, with_setup
 use super::error::ScenarioError;
 use super::format::{ControllerKind, Scenario, check_name};
 use super::summary::{ComponentRow, EquilibriumRow, Finding, RunReport, Trajectory, parameters};
-use covariant_control::{Simulation, Surface, ToolRegulator};
+use covariant_control::{
+    ControlError, PreimageOptions, Simulation, Surface, ToolRegulator, preimage,
+};
 use covariant_geom::SmoothMap;
 use covariant_geom::chart::wrap_angle;
 use covariant_mechanics::{Lagrangian, LinkState};
@@ -53,6 +55,7 @@ impl WithSetup for RunJob {
             final_q: Vec::new(),
             final_tool: Vec::new(),
             final_error: None,
+            target_distance: None,
             settling_time: None,
             max_constraint_drift: None,
             energy_monotone: None,
@@ -74,6 +77,17 @@ impl WithSetup for RunJob {
                 ));
             }
         }
+        let tool = setup.reg.tool.on(setup.system.metric());
+        if let Err(ControlError::OutsideWorkspace { distance, .. }) =
+            preimage(tool, &setup.reg.target, &PreimageOptions::default())
+        {
+            report.target_distance = Some(distance);
+            report.notes.push(format!(
+                "the target {:?} is outside the workspace: the closest reachable point is \
+                 {distance:.3e} m away, so the tool cannot reach it",
+                s.target.x
+            ));
+        }
         let result = setup.simulate_from(&setup.q0, &setup.v0);
         if s.analysis.equilibria {
             analyze_equilibria(s, &setup, &mut report);
@@ -92,6 +106,14 @@ impl WithSetup for RunJob {
             .collect();
         report.final_tool = last.tool.iter().copied().collect();
         report.final_error = Some(sim.final_error());
+        if let Some(d) = report.target_distance {
+            report.notes.push(format!(
+                "the tool ended {:.3e} m from the unreachable target, {:.3e} m beyond the \
+                 workspace's closest point ({d:.3e} m away)",
+                sim.final_error(),
+                sim.final_error() - d
+            ));
+        }
         report.settling_time = sim.settling();
         report.max_constraint_drift = sim.max_constraint_drift();
         report.energy_monotone = Some(sim.energy_monotone());

@@ -98,6 +98,11 @@ pub struct RunReport {
     pub final_tool: Vec<f64>,
     /// `|x − x_d|` at the end of the horizon.
     pub final_error: Option<f64>,
+    /// For a target outside the workspace `x(M)`: its distance to the workspace, the smallest
+    /// `|x(q) − x_d|` the preimage search found before the run (a lower bound on any final
+    /// error). `None` for a reachable target, or where the search does not apply (prismatic
+    /// joints).
+    pub target_distance: Option<f64>,
     /// First time after which `|x − x_d|` stays below the settling tolerance.
     pub settling_time: Option<f64>,
     /// `max |Ψ|` (constrained runs only).
@@ -193,6 +198,7 @@ pub fn kind_counts<'a>(kinds: impl IntoIterator<Item = &'a Kind>) -> Vec<(Kind, 
 
 impl RunReport {
     /// The row of `summary.json`: `name`, `x_d`, `final_q`, `final_tool`, `final_error`,
+    /// `target_distance` (null for a reachable target),
     /// `settling_time`, `max_constraint_drift` (null if unconstrained), `energy_monotone`,
     /// `equilibria` (each with `q`, `tool`, `morse_index`, `kind`, `spurious`; every one found),
     /// `equilibrium_counts` (per kind), `components` (each with `dimension`, `morse_index`,
@@ -236,6 +242,7 @@ impl RunReport {
             "final_q": self.final_q,
             "final_tool": self.final_tool,
             "final_error": opt_num(self.final_error),
+            "target_distance": opt_num(self.target_distance),
             "settling_time": opt_num(self.settling_time),
             "max_constraint_drift": opt_num(self.max_constraint_drift),
             "energy_monotone": self.energy_monotone,
@@ -332,8 +339,19 @@ impl RunReport {
         out
     }
 
+    /// The number of spurious equilibria, a connected manifold of them counted once (the
+    /// number of spurious points where the analysis did not group them).
+    pub fn spurious_components(&self) -> usize {
+        if self.components.is_empty() {
+            self.equilibria.iter().filter(|e| e.spurious).count()
+        } else {
+            self.components.iter().filter(|c| c.spurious).count()
+        }
+    }
+
     /// One row of the printed table: target, final tool error, settling time to the tolerance,
-    /// max |Ψ|, whether E was non-increasing, and the number of spurious equilibria.
+    /// max |Ψ|, whether E was non-increasing, and the number of spurious equilibria (connected
+    /// components of them).
     pub fn table_row(&self) -> String {
         let num = |x: Option<f64>, prec: usize| match x {
             Some(v) => format!("{v:.prec$e}"),
@@ -359,7 +377,7 @@ impl RunReport {
                     Some(false) => "no",
                     None => "-",
                 },
-                self.equilibria.iter().filter(|e| e.spurious).count(),
+                self.spurious_components(),
             ),
         }
     }

@@ -2,8 +2,8 @@
 //! inertias combined by the parallel-axis theorem), continuous joints, inertial origins and the
 //! frame table.
 
-use approx::assert_abs_diff_eq;
 use super::data_dir;
+use approx::assert_abs_diff_eq;
 use covariant_geom::Metric;
 use covariant_mechanics::spatial::rpy;
 use covariant_mechanics::urdf::{UrdfModel, chain_from_urdf_file, chain_from_urdf_str};

@@ -312,3 +312,39 @@ fn findings_of_the_redundant_arm_are_a_summary() {
         .sum();
     assert!(points > EXAMPLES, "{points}");
 }
+
+/// A target outside the workspace is reported as such, with its distance, before the run (a
+/// note and `target_distance`) and after it (the final error against that distance). For the
+/// paper's arm (reach l₁ + l₂ = 1) and x_d = (2, 0) the distance is exactly 1, and the regulated
+/// arm stretches towards the target, ending (almost) at the closest point (1, 0).
+#[test]
+fn an_unreachable_target_is_reported_with_its_distance() {
+    let mut s = paper("simulation-1");
+    s.target.x = vec![2.0, 0.0];
+    s.analysis.equilibria = false;
+    let r = run(&s).unwrap();
+    let d = r
+        .target_distance
+        .expect("reported as outside the workspace");
+    assert!((d - 1.0).abs() < 1e-9, "distance {d}");
+    let e = r.final_error.unwrap();
+    assert!(e >= d - 1e-12 && e < d + 1e-3, "final error {e}");
+    assert!(
+        r.notes.iter().any(|n| n.contains("outside the workspace")),
+        "{:?}",
+        r.notes
+    );
+    assert!(
+        r.notes.iter().any(|n| n.contains("unreachable target")),
+        "{:?}",
+        r.notes
+    );
+    assert_eq!(r.summary_json()["target_distance"], serde_json::json!(d));
+    // a reachable target has none
+    let r = run(&Scenario {
+        analysis: s.analysis.clone(),
+        ..paper("simulation-1")
+    })
+    .unwrap();
+    assert!(r.target_distance.is_none());
+}

@@ -28,6 +28,7 @@ fn report(equilibria: Vec<EquilibriumRow>, components: Vec<ComponentRow>) -> Run
         hypotheses: Vec::new(),
         final_q: Vec::new(),
         final_tool: Vec::new(),
+        target_distance: None,
         final_error: None,
         settling_time: None,
         max_constraint_drift: None,
