@@ -24,12 +24,14 @@ pub const FAER_FROM_BLOCK: usize = 6;
 /// # Example
 /// ```
 /// use covariant_mechanics::dense::uses_faer;
-/// assert!(!uses_faer(20, 1) && uses_faer(100, 1));
+/// // with the default feature `faer`; without it, always nalgebra
+/// assert!(!uses_faer(20, 1));
+/// assert_eq!(uses_faer(100, 1), cfg!(feature = "faer"));
 /// // the Christoffel raise of a 20-joint chain
-/// assert!(uses_faer(20, 210));
+/// assert_eq!(uses_faer(20, 210), cfg!(feature = "faer"));
 /// ```
 pub fn uses_faer(n: usize, cols: usize) -> bool {
-    n >= FAER_FROM || (n >= FAER_FROM_BLOCK && cols >= n)
+    cfg!(feature = "faer") && (n >= FAER_FROM || (n >= FAER_FROM_BLOCK && cols >= n))
 }
 
 /// Why [`spd_solve`] failed.
@@ -69,6 +71,7 @@ impl std::error::Error for DenseError {}
 
 /// The `L Lᵀ` factorization of `m` by faer (the lower triangle is read), or the first
 /// non-positive pivot.
+#[cfg(feature = "faer")]
 fn faer_factor(m: &DMatrix<f64>) -> Result<faer::linalg::solvers::Llt<f64>, DenseError> {
     let n = m.nrows();
     faer::MatRef::from_column_major_slice(m.as_slice(), n, n)
@@ -113,27 +116,49 @@ pub fn spd_solve(m: &DMatrix<f64>, rhs: &mut DMatrix<f64>) -> Result<(), DenseEr
             rhs_rows: rhs.nrows(),
         });
     }
-    if !uses_faer(n, rhs.ncols()) {
-        match nalgebra::Cholesky::new(m.clone()) {
-            Some(chol) => {
-                chol.solve_mut(rhs);
-                Ok(())
-            }
-            // nalgebra does not say where it failed: faer names the pivot.
-            None => Err(faer_factor(m)
-                .err()
-                .unwrap_or(DenseError::NotPositiveDefinite {
-                    pivot: n.saturating_sub(1),
-                })),
-        }
-    } else {
-        use faer::linalg::solvers::Solve;
-        let cols = rhs.ncols();
-        faer_factor(m)?.solve_in_place(faer::MatMut::from_column_major_slice_mut(
-            rhs.as_mut_slice(),
-            n,
-            cols,
-        ));
-        Ok(())
+    #[cfg(feature = "faer")]
+    if uses_faer(n, rhs.ncols()) {
+        return faer_solve(m, rhs);
     }
+    match nalgebra::Cholesky::new(m.clone()) {
+        Some(chol) => {
+            chol.solve_mut(rhs);
+            Ok(())
+        }
+        // nalgebra does not say where it failed
+        None => Err(DenseError::NotPositiveDefinite {
+            pivot: failing_pivot(m).unwrap_or(n.saturating_sub(1)),
+        }),
+    }
+}
+
+#[cfg(feature = "faer")]
+fn faer_solve(m: &DMatrix<f64>, rhs: &mut DMatrix<f64>) -> Result<(), DenseError> {
+    use faer::linalg::solvers::Solve;
+    let (n, cols) = (m.nrows(), rhs.ncols());
+    faer_factor(m)?.solve_in_place(faer::MatMut::from_column_major_slice_mut(
+        rhs.as_mut_slice(),
+        n,
+        cols,
+    ));
+    Ok(())
+}
+
+/// The first pivot (row) at which the Cholesky factorization of the symmetric `m` (lower
+/// triangle read) meets a non-positive or NaN value, or `None` if `m` is positive definite.
+pub(crate) fn failing_pivot(m: &DMatrix<f64>) -> Option<usize> {
+    let n = m.nrows();
+    let mut l = DMatrix::<f64>::zeros(n, n);
+    for j in 0..n {
+        let d = m[(j, j)] - (0..j).map(|k| l[(j, k)] * l[(j, k)]).sum::<f64>();
+        if d.is_nan() || d <= 0.0 {
+            return Some(j);
+        }
+        l[(j, j)] = d.sqrt();
+        for i in j + 1..n {
+            l[(i, j)] =
+                (m[(i, j)] - (0..j).map(|k| l[(i, k)] * l[(j, k)]).sum::<f64>()) / l[(j, j)];
+        }
+    }
+    None
 }

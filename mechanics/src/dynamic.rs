@@ -26,6 +26,7 @@
 //! ```
 
 use crate::chain::{Chain, LinkState};
+use crate::dense::failing_pivot;
 use crate::error::MechanicsError;
 use crate::spatial::{Force, SpatialInertia};
 use covariant_geom::{GeomError, Real};
@@ -306,23 +307,6 @@ fn factor(m: DMatrix<f64>, q: &[f64]) -> Result<nalgebra::Cholesky<f64, nalgebra
 }
 
 /// The index of the first non-positive pivot of the Cholesky factorization of `m`.
-fn failing_pivot(m: &DMatrix<f64>) -> Option<usize> {
-    let n = m.nrows();
-    let mut l = DMatrix::<f64>::zeros(n, n);
-    for j in 0..n {
-        let d = m[(j, j)] - (0..j).map(|k| l[(j, k)] * l[(j, k)]).sum::<f64>();
-        if d.is_nan() || d <= 0.0 {
-            return Some(j);
-        }
-        l[(j, j)] = d.sqrt();
-        for i in j + 1..n {
-            l[(i, j)] =
-                (m[(i, j)] - (0..j).map(|k| l[(i, k)] * l[(j, k)]).sum::<f64>()) / l[(j, j)];
-        }
-    }
-    None
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -326,7 +326,7 @@ mod tests {
     use crate::body::RigidBody;
     use crate::chain::Chain;
     use crate::joint::{Joint, JointKind};
-    use crate::sample_models::{paper_arm, random_spatial};
+    use crate::sample_models::paper_arm;
     use crate::spatial::rpy;
     use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
     use num_dual::Dual64;
@@ -443,7 +443,7 @@ mod tests {
         check::<2>(&fixture("planar2"), 3);
         check::<3>(&fixture("planar3"), 4);
         assert!(!fixture("spatial6").is_planar());
-        assert!(!random_spatial(3, 1).is_planar());
+        assert!(!crate::sample_models::random_spatial(3, 1).is_planar());
         // no revolute joint: the plane is undetermined, the 3-D path runs
         assert!(!random_planar(&[P, P], 2).is_planar());
         // tilting one axis out of the plane's normal, or a slide out of the plane
