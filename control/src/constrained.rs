@@ -13,21 +13,30 @@
 //! the preimages of `x_d`; where it fails there are spurious constrained equilibria (see the
 //! equilibrium analysis). In torque form `τ = dU + G u`.
 
-use crate::contact::{Contact, Stabilization, contact_from_jet};
+use crate::contact::{ContactOf, GRADIENT_TOL, Stabilization, normal_contact};
 use crate::error::ControlError;
-use crate::regulator::ToolRegulator;
-use crate::surface::{Surface, ToolConstraint};
-use covariant_geom::{LeviCivita, ScalarField};
-use covariant_mechanics::derivatives::mass_matrix_partials;
-use covariant_mechanics::{KineticMetric, Lagrangian};
-use nalgebra::SVector;
+use crate::regulator::ToolRegulatorOf;
+use crate::surface::{Surface, ToolConstraint, constraint_jet};
+use covariant_geom::GeomError;
+use covariant_geom::integrate::Projection;
+use covariant_mechanics::model::JointAllocator;
+use covariant_mechanics::{KineticMetric, Model};
+use nalgebra::{Const, DefaultAllocator, Dim, Dyn, OVector, SVector};
 
-/// The constrained tool regulator of Theorem 3.4: a [`ToolRegulator`] (target on the surface,
-/// gains) and the surface `S = Φ⁻¹(0)`.
+/// The constrained tool regulator of Theorem 3.4: a [`ToolRegulatorOf`] (target on the surface,
+/// gains) and the surface `S = Φ⁻¹(0)`, for `Q` joints: see the aliases
+/// [`ConstrainedRegulator`] (size fixed at compile time) and [`DynConstrainedRegulator`] (size
+/// known at run time).
+///
+/// Its control is computed from the tool's jet, one factorization of `M` and the geodesic
+/// spray `Γ(v, v)` ([`Model::spray_and_sharps`]): no `∂M`, so one code serves both sizes.
 #[derive(Clone, Debug, PartialEq)]
-pub struct ConstrainedRegulator<const N: usize, const D: usize, S> {
+pub struct ConstrainedRegulatorOf<Q: Dim, const D: usize, S>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     /// The unconstrained regulator supplying `x`, `x_d`, `V`, `k₁` and `k`.
-    pub regulator: ToolRegulator<N, D>,
+    pub regulator: ToolRegulatorOf<Q, D>,
     /// The surface function `Φ`.
     pub surface: S,
     /// Baumgarte stabilization of the constraint (default: none).
@@ -44,10 +53,19 @@ pub struct ConstrainedRegulator<const N: usize, const D: usize, S> {
     pub drift_tol: f64,
 }
 
-impl<const N: usize, const D: usize, S: Surface<D>> ConstrainedRegulator<N, D, S> {
+/// The constrained regulator of a chain whose size `N` is fixed at compile time.
+pub type ConstrainedRegulator<const N: usize, const D: usize, S> =
+    ConstrainedRegulatorOf<Const<N>, D, S>;
+/// The constrained regulator of a chain whose size is known at run time.
+pub type DynConstrainedRegulator<const D: usize, S> = ConstrainedRegulatorOf<Dyn, D, S>;
+
+impl<Q: Dim, const D: usize, S: Surface<D>> ConstrainedRegulatorOf<Q, D, S>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     /// The constrained regulator.
-    pub fn new(regulator: ToolRegulator<N, D>, surface: S) -> Self {
-        ConstrainedRegulator {
+    pub fn new(regulator: ToolRegulatorOf<Q, D>, surface: S) -> Self {
+        ConstrainedRegulatorOf {
             regulator,
             surface,
             stabilization: Stabilization::default(),
@@ -55,7 +73,7 @@ impl<const N: usize, const D: usize, S: Surface<D>> ConstrainedRegulator<N, D, S
         }
     }
 
-    /// Sets the drift from `N` the closed loop accepts ([`ConstrainedRegulator::drift_tol`]).
+    /// Sets the drift from `N` the closed loop accepts ([`ConstrainedRegulatorOf::drift_tol`]).
     ///
     /// # Errors
     /// If `tol` is not positive (it may be infinite: no check).
@@ -87,7 +105,111 @@ impl<const N: usize, const D: usize, S: Surface<D>> ConstrainedRegulator<N, D, S
         Ok(self)
     }
 
-    /// The constraint `Ψ = Φ ∘ x` on the configuration space.
+    /// `Ψ(q) = Φ(x(q))` on `system` (any size).
+    ///
+    /// # Errors
+    /// If `q` does not fit `system`.
+    pub fn constraint_value<M: Model<Dim = Q>>(
+        &self,
+        system: &M,
+        q: &OVector<f64, Q>,
+    ) -> Result<f64, ControlError> {
+        Ok(self.surface.phi(&self.regulator.tool.position(system, q)?))
+    }
+
+    /// The control acceleration `u = λ grad Ψ − k P v − P grad V`, the contact terms and the
+    /// geodesic spray `Γ(v, v)` at `(q, v)`, from one kinematics pass (the tool's jet) and one
+    /// factorization of `M` (any size).
+    ///
+    /// # Errors
+    /// [`covariant_geom::GeomError::RankDeficient`] (wrapped) where `grad_g Ψ` vanishes;
+    /// [`ControlError::OffConstraint`] beyond [`ConstrainedRegulatorOf::drift_tol`]; a state
+    /// that does not fit `system`; a mass matrix that is not positive definite.
+    #[allow(clippy::type_complexity)]
+    pub fn control<M: Model<Dim = Q>>(
+        &self,
+        system: &M,
+        q: &OVector<f64, Q>,
+        v: &OVector<f64, Q>,
+    ) -> Result<(OVector<f64, Q>, ContactOf<Q>, OVector<f64, Q>), ControlError> {
+        let tool = self.regulator.tool.jet(system, q, v)?;
+        let jet = constraint_jet(&self.surface, &tool, v);
+        let dv = self.regulator.potential_differential_from(&tool, q)?;
+        let (gamma, [grad_psi, grad_v]) = system.spray_and_sharps(q, v, [&jet.differential, &dv])?;
+        let c = normal_contact(
+            q,
+            &jet,
+            v,
+            grad_psi,
+            &gamma,
+            &self.stabilization,
+            self.drift_tol,
+        )?;
+        let u = &c.normal_force - c.tangent_part(v) * self.regulator.k - c.tangent_part(&grad_v);
+        Ok((u, c, gamma))
+    }
+
+    /// The control acceleration `u = λ grad Ψ − k P v − P grad V` and the contact terms.
+    ///
+    /// # Errors
+    /// As [`ConstrainedRegulatorOf::control`].
+    pub fn acceleration<M: Model<Dim = Q>>(
+        &self,
+        system: &M,
+        q: &OVector<f64, Q>,
+        v: &OVector<f64, Q>,
+    ) -> Result<(OVector<f64, Q>, ContactOf<Q>), ControlError> {
+        let (u, c, _) = self.control(system, q, v)?;
+        Ok((u, c))
+    }
+
+    /// The closed-loop acceleration `q'' = u − Γ(v, v)`: the torque `dU + G u` makes the
+    /// plant's equation `D q'/dt = u`.
+    ///
+    /// # Errors
+    /// As [`ConstrainedRegulatorOf::control`].
+    #[inline]
+    pub fn closed_loop_acceleration<M: Model<Dim = Q>>(
+        &self,
+        system: &M,
+        q: &OVector<f64, Q>,
+        v: &OVector<f64, Q>,
+    ) -> Result<OVector<f64, Q>, ControlError> {
+        let (u, _, gamma) = self.control(system, q, v)?;
+        Ok(u - gamma)
+    }
+
+    /// The joint torque `τ = dU + G u`.
+    ///
+    /// # Errors
+    /// As [`ConstrainedRegulatorOf::control`].
+    pub fn torque<M: Model<Dim = Q>>(
+        &self,
+        system: &M,
+        q: &OVector<f64, Q>,
+        v: &OVector<f64, Q>,
+    ) -> Result<OVector<f64, Q>, ControlError> {
+        let (u, _) = self.acceleration(system, q, v)?;
+        Ok(system.gravity_torque(q)? + system.mass_matrix(q)? * u)
+    }
+
+    /// The projection of `(q, v)` onto `N` and `T N` on `system`, against drift.
+    pub fn projection<'a, M: Model<Dim = Q>>(
+        &'a self,
+        system: &'a M,
+    ) -> SurfaceProjection<'a, M, D, S> {
+        SurfaceProjection {
+            regulator: self,
+            system,
+            tol: 1e-12,
+            max_iterations: 50,
+        }
+    }
+}
+
+impl<const N: usize, const D: usize, S: Surface<D>> ConstrainedRegulatorOf<Const<N>, D, S> {
+    /// The constraint `Ψ = Φ ∘ x` on the configuration space, as a smooth map (for geom's
+    /// level sets and the equilibrium analysis).
     pub fn constraint<'a>(&'a self, model: &'a KineticMetric<N>) -> ToolConstraint<'a, N, D, S> {
         ToolConstraint::new(self.regulator.tool.on(model), &self.surface)
     }
@@ -99,60 +221,96 @@ impl<const N: usize, const D: usize, S: Surface<D>> ConstrainedRegulator<N, D, S
             q,
         ))
     }
+}
 
-    /// The control acceleration `u = λ grad Ψ − k P v − P grad V` and the contact terms.
-    ///
-    /// # Errors
-    /// [`covariant_geom::GeomError::RankDeficient`] (wrapped) where `grad_g Ψ` vanishes; metric
-    /// errors.
-    pub fn acceleration<P: ScalarField<N>>(
+/// The projection of a state onto `N = Ψ⁻¹(0)` and its tangent bundle, for a chain of either
+/// size: Newton's iteration `q ← q − grad_g Ψ Ψ / |grad_g Ψ|²` (g-orthogonal steps) until
+/// `|Ψ| ≤ 1e-12`, then `v ← P v`, the g-orthogonal projection onto `T_q N`. Made by
+/// [`ConstrainedRegulatorOf::projection`]; it is the codimension-one case of
+/// [`covariant_geom::LevelSet`]'s projection, with the gradient from the plant model so that it
+/// serves run-time sizes.
+pub struct SurfaceProjection<'a, M: Model, const D: usize, S>
+where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
+    regulator: &'a ConstrainedRegulatorOf<M::Dim, D, S>,
+    system: &'a M,
+    tol: f64,
+    max_iterations: usize,
+}
+
+impl<M: Model, const D: usize, S: Surface<D>> SurfaceProjection<'_, M, D, S>
+where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
+    /// `Ψ(q)`, `dΨ(q)` and `grad_g Ψ(q)`, or the typed errors of a vanishing gradient.
+    #[allow(clippy::type_complexity)]
+    fn normal(
         &self,
-        system: &Lagrangian<N, P>,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<(SVector<f64, N>, Contact<N>), ControlError> {
-        let (u, c, _) = self.acceleration_with_connection(system, q, v)?;
-        Ok((u, c))
+        q: &OVector<f64, M::Dim>,
+    ) -> Result<(f64, OVector<f64, M::Dim>, OVector<f64, M::Dim>), GeomError> {
+        let tool = &self.regulator.regulator.tool;
+        let (x, j) = tool
+            .position_and_jacobian(self.system, q)
+            .map_err(projection_error)?;
+        let (value, grad_phi, _) = self.regulator.surface.jet(&x);
+        let differential = j.tr_mul(&grad_phi);
+        let gradient = self
+            .system
+            .sharp(q, &differential)
+            .map_err(projection_error)?;
+        let norm2 = differential.dot(&gradient);
+        if norm2.is_nan() || norm2 <= GRADIENT_TOL * GRADIENT_TOL {
+            return Err(GeomError::RankDeficient {
+                q: q.iter().copied().collect(),
+                constraint: 0,
+            });
+        }
+        Ok((value, differential, gradient / norm2))
     }
+}
 
-    /// [`ConstrainedRegulator::acceleration`] and the Levi-Civita connection at `q` it used.
-    ///
-    /// The connection comes from the analytic `∂M` of one kinematics pass, and the constraint's
-    /// Hessian from the tool's jet ([`ToolConstraint::jet_from`]), so no second-order dual
-    /// numbers run through the kinematics.
-    ///
-    /// # Errors
-    /// As [`ConstrainedRegulator::acceleration`].
-    pub fn acceleration_with_connection<P: ScalarField<N>>(
+impl<M: Model, const D: usize, S: Surface<D>> Projection<OVector<f64, M::Dim>>
+    for SurfaceProjection<'_, M, D, S>
+where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+    OVector<f64, M::Dim>: covariant_geom::integrate::StateVector,
+{
+    fn project(
         &self,
-        system: &Lagrangian<N, P>,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<(SVector<f64, N>, Contact<N>, LeviCivita<N>), ControlError> {
-        // One kinematics pass for the connection (analytic ∂M) and the tool's jet.
-        let metric = system.metric();
-        let links = metric.links(q);
-        let (g, dg) = mass_matrix_partials(&links);
-        let lc = LeviCivita::from_partials(q, g, dg)?;
-        let tool = self.regulator.tool.jet_from(metric.chain(), &links, v);
-        let jet = self.constraint(metric).jet_from(&tool, v);
-        let c = contact_from_jet(&lc, &jet, v, &self.stabilization, self.drift_tol)?;
-        let grad_v = lc.sharp(&self.regulator.potential_differential_from(&tool, q));
-        let u = c.normal_force - c.tangent_part(v) * self.regulator.k - c.tangent_part(&grad_v);
-        Ok((u, c, lc))
+        q: &mut OVector<f64, M::Dim>,
+        v: &mut OVector<f64, M::Dim>,
+    ) -> Result<(), GeomError> {
+        let mut best = (f64::INFINITY, q.clone());
+        for it in 0..=self.max_iterations {
+            let (value, differential, scaled_gradient) = self.normal(q)?;
+            if value.abs() < best.0 {
+                best = (value.abs(), q.clone());
+            }
+            if value.abs() <= self.tol {
+                // v ← v − grad Ψ dΨ(v) / |grad Ψ|²
+                let rate = differential.dot(v);
+                *v -= scaled_gradient * rate;
+                return Ok(());
+            }
+            if it == self.max_iterations {
+                break;
+            }
+            *q -= scaled_gradient * value;
+        }
+        Err(GeomError::NotConverged {
+            what: "projection onto the constraint surface",
+            iterations: self.max_iterations,
+            residual: best.0,
+            estimate: best.1.iter().copied().collect(),
+        })
     }
+}
 
-    /// The joint torque `τ = dU + G u`.
-    ///
-    /// # Errors
-    /// As [`ConstrainedRegulator::acceleration`].
-    pub fn torque<P: ScalarField<N>>(
-        &self,
-        system: &Lagrangian<N, P>,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, ControlError> {
-        let (u, _) = self.acceleration(system, q, v)?;
-        Ok(system.gravity_torque(q) + system.flat(q, &u))
+/// A plant or tool error met while projecting, as the geometric error the integrators report.
+fn projection_error(e: impl std::fmt::Display) -> GeomError {
+    GeomError::InvalidArgument {
+        name: "projection onto the constraint surface",
+        reason: e.to_string(),
     }
 }

@@ -17,6 +17,10 @@
 //! point of `Φ`) λ is undefined: that is a [`GeomError::RankDeficient`], not the paper's
 //! `ε₁ = 10⁻²⁸` in the denominator.
 //!
+//! The controllers compute `g(D_v grad Ψ, v)` as that covariant Hessian,
+//! `Hess Ψ(v, v) = vᵀ ∇²Ψ v − dΨ(Γ(v, v))`, from the tool's jet and the geodesic spray alone, so
+//! the same code serves chains of any size (one factorization of `M`, no `∂M`).
+//!
 //! Numerical integration drifts off `N`; [`Stabilization`] adds Baumgarte terms,
 //! `Ψ'' = −2α Ψ' − β² Ψ`, i.e. `λ = (−g(D_v grad Ψ, v) − 2α Ψ' − β² Ψ) / |grad Ψ|²`, which leave
 //! the exact solution (`Ψ = Ψ' = 0`) unchanged and make the constraint attractive.
@@ -24,7 +28,8 @@
 use crate::error::ControlError;
 use covariant_geom::chart::second_jet;
 use covariant_geom::{GeomError, LeviCivita, Metric, SmoothMap};
-use nalgebra::{SMatrix, SVector};
+use covariant_mechanics::model::JointAllocator;
+use nalgebra::{Const, DefaultAllocator, Dim, Dyn, OVector, SMatrix, SVector};
 
 /// Baumgarte constraint stabilization `Ψ'' + 2α Ψ' + β² Ψ = 0` (`α = β = 0`: none).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -35,44 +40,126 @@ pub struct Stabilization {
     pub beta: f64,
 }
 
-/// The normal geometry of the constraint at `(q, v)` and the contact force.
+/// The normal geometry of the constraint at `(q, v)` and the contact force, for `Q` joints:
+/// see the aliases [`Contact`] and [`DynContact`].
 #[derive(Clone, Debug, PartialEq)]
-pub struct Contact<const N: usize> {
+pub struct ContactOf<Q: Dim>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     /// `Ψ(q)`.
     pub psi: f64,
     /// `Ψ' = dΨ(v)`.
     pub psi_dot: f64,
     /// `dΨ(q)` (a covector).
-    pub differential: SVector<f64, N>,
+    pub differential: OVector<f64, Q>,
     /// `grad_g Ψ(q)`.
-    pub gradient: SVector<f64, N>,
+    pub gradient: OVector<f64, Q>,
     /// `|grad_g Ψ|²_g`.
     pub gradient_norm2: f64,
-    /// `D_v grad_g Ψ`, the covariant derivative of the gradient along `v`.
-    pub covariant_derivative: SVector<f64, N>,
+    /// The covariant Hessian along `v`, `Hess Ψ(v, v) = g(D_v grad_g Ψ, v)`: the curvature
+    /// term of `λ`.
+    pub hessian_vv: f64,
+    /// `D_v grad_g Ψ`, the covariant derivative of the gradient along `v`, where the
+    /// connection's `∂G` was at hand ([`contact_from_jet`]); `None` from the controllers'
+    /// one-factorization path.
+    pub covariant_derivative: Option<OVector<f64, Q>>,
     /// The multiplier `λ` (with the stabilization terms, if any).
     pub lambda: f64,
     /// The normal control `u⊥ = λ grad_g Ψ`.
-    pub normal_force: SVector<f64, N>,
+    pub normal_force: OVector<f64, Q>,
 }
 
-impl<const N: usize> Contact<N> {
+/// The contact force for a chain whose size `N` is fixed at compile time.
+pub type Contact<const N: usize> = ContactOf<Const<N>>;
+/// The contact force for a chain whose size is known at run time.
+pub type DynContact = ContactOf<Dyn>;
+
+impl<Q: Dim> ContactOf<Q>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     /// The g-orthogonal projection of `w` onto `T_q N = (grad_g Ψ)^⊥`:
     /// `w − grad Ψ dΨ(w) / |grad Ψ|²`.
-    pub fn tangent_part(&self, w: &SVector<f64, N>) -> SVector<f64, N> {
-        w - self.gradient * (self.differential.dot(w) / self.gradient_norm2)
+    pub fn tangent_part(&self, w: &OVector<f64, Q>) -> OVector<f64, Q> {
+        w - &self.gradient * (self.differential.dot(w) / self.gradient_norm2)
     }
 }
 
-/// `Ψ(q)`, `dΨ(q)` and `∇²Ψ(q) v` of a scalar constraint at `q` along `v`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ConstraintJet<const N: usize> {
+/// `Ψ(q)`, `dΨ(q)` and `∇²Ψ(q) v` of a scalar constraint at `q` along `v`, for `Q` joints: see
+/// the alias [`ConstraintJet`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConstraintJetOf<Q: Dim>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     /// `Ψ(q)`.
     pub value: f64,
     /// `dΨ(q)` (a covector, the coordinate gradient).
-    pub differential: SVector<f64, N>,
+    pub differential: OVector<f64, Q>,
     /// The coordinate Hessian applied to `v`, `∇²Ψ(q) v` (`(∂ᵢ∂ⱼΨ) vʲ`).
-    pub hessian_v: SVector<f64, N>,
+    pub hessian_v: OVector<f64, Q>,
+}
+
+/// A constraint's jet for a chain whose size `N` is fixed at compile time.
+pub type ConstraintJet<const N: usize> = ConstraintJetOf<Const<N>>;
+
+impl<const N: usize> Copy for ConstraintJetOf<Const<N>> {}
+
+/// The one home of Theorem 3.3's multiplier: the contact at `(q, v)` from the constraint's jet,
+/// `grad_g Ψ = G⁻¹ dΨ` and the geodesic spray `Γ(v, v)`, with
+/// `λ = −(Hess Ψ(v, v) + 2α Ψ' + β² Ψ) / |grad Ψ|²` and `Hess Ψ(v, v) = vᵀ ∇²Ψ v − dΨ(Γ(v, v))`.
+pub(crate) fn normal_contact<Q: Dim>(
+    q: &OVector<f64, Q>,
+    jet: &ConstraintJetOf<Q>,
+    v: &OVector<f64, Q>,
+    gradient: OVector<f64, Q>,
+    gamma_vv: &OVector<f64, Q>,
+    stabilization: &Stabilization,
+    tol: f64,
+) -> Result<ContactOf<Q>, ControlError>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    let value = jet.value;
+    if !(value.is_finite()
+        && jet.differential.iter().all(|x| x.is_finite())
+        && jet.hessian_v.iter().all(|x| x.is_finite()))
+    {
+        return Err(GeomError::NonFinite {
+            what: "constraint",
+            q: q.iter().copied().collect(),
+        }
+        .into());
+    }
+    let psi_dot = jet.differential.dot(v);
+    if !(value.abs() <= tol && psi_dot.abs() <= tol) {
+        return Err(off_constraint(q.as_slice(), value, psi_dot, tol));
+    }
+    let gradient_norm2 = jet.differential.dot(&gradient);
+    if gradient_norm2.is_nan() || gradient_norm2 <= GRADIENT_TOL * GRADIENT_TOL {
+        return Err(GeomError::RankDeficient {
+            q: q.iter().copied().collect(),
+            constraint: 0,
+        }
+        .into());
+    }
+    let hessian_vv = jet.hessian_v.dot(v) - jet.differential.dot(gamma_vv);
+    let lambda = (-hessian_vv
+        - 2.0 * stabilization.alpha * psi_dot
+        - stabilization.beta * stabilization.beta * value)
+        / gradient_norm2;
+    Ok(ContactOf {
+        psi: value,
+        psi_dot,
+        differential: jet.differential.clone(),
+        normal_force: &gradient * lambda,
+        gradient,
+        gradient_norm2,
+        hessian_vv,
+        covariant_derivative: None,
+        lambda,
+    })
 }
 
 /// The default bound on `|Ψ(q)|` and `|dΨ_q(v)|` for [`contact`]: the force of Theorem 3.3 is
@@ -130,53 +217,24 @@ pub fn contact_from_jet<const N: usize>(
     stabilization: &Stabilization,
     tol: f64,
 ) -> Result<Contact<N>, ControlError> {
-    let q = lc.point();
-    let (value, differential) = (jet.value, jet.differential);
-    if !(value.is_finite()
-        && differential.iter().all(|x| x.is_finite())
-        && jet.hessian_v.iter().all(|x| x.is_finite()))
-    {
-        return Err(GeomError::NonFinite {
-            what: "constraint",
-            q: q.iter().copied().collect(),
-        }
-        .into());
-    }
-    let psi_dot = differential.dot(v);
-    if !(value.abs() <= tol && psi_dot.abs() <= tol) {
-        return Err(off_constraint(q, value, psi_dot, tol));
-    }
-    let gradient = lc.sharp(&differential);
-    let gradient_norm2 = differential.dot(&gradient);
-    if gradient_norm2.is_nan() || gradient_norm2 <= GRADIENT_TOL * GRADIENT_TOL {
-        return Err(GeomError::RankDeficient {
-            q: q.iter().copied().collect(),
-            constraint: 0,
-        }
-        .into());
-    }
+    let gradient = lc.sharp(&jet.differential);
+    let mut c = normal_contact(
+        lc.point(),
+        jet,
+        v,
+        gradient,
+        &lc.gamma_vv(v),
+        stabilization,
+        tol,
+    )?;
     // D(grad Ψ)·v = G⁻¹ (∂²Ψ v − (D_v G) grad Ψ)
     let mut dvg = SMatrix::<f64, N, N>::zeros();
     for (l, dgl) in lc.partials().iter().enumerate() {
         dvg += dgl * v[l];
     }
-    let derivative = lc.sharp(&(jet.hessian_v - dvg * gradient));
-    let covariant_derivative = derivative + lc.gamma(v, &gradient);
-    let curvature_term = (lc.metric() * covariant_derivative).dot(v);
-    let lambda = (-curvature_term
-        - 2.0 * stabilization.alpha * psi_dot
-        - stabilization.beta * stabilization.beta * value)
-        / gradient_norm2;
-    Ok(Contact {
-        psi: value,
-        psi_dot,
-        differential,
-        gradient,
-        gradient_norm2,
-        covariant_derivative,
-        lambda,
-        normal_force: gradient * lambda,
-    })
+    let derivative = lc.sharp(&(jet.hessian_v - dvg * c.gradient));
+    c.covariant_derivative = Some(derivative + lc.gamma(v, &c.gradient));
+    Ok(c)
 }
 
 /// The contact force of Theorem 3.3 at a state `(q, v)` on the constraint: `|Ψ(q)|` and
@@ -239,14 +297,9 @@ where
 }
 
 #[cold]
-fn off_constraint<const N: usize>(
-    q: &SVector<f64, N>,
-    psi: f64,
-    psi_dot: f64,
-    tol: f64,
-) -> ControlError {
+fn off_constraint(q: &[f64], psi: f64, psi_dot: f64, tol: f64) -> ControlError {
     ControlError::OffConstraint {
-        q: q.iter().copied().collect(),
+        q: q.to_vec(),
         psi,
         psi_dot,
         tol,

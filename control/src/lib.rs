@@ -10,8 +10,7 @@
 //! and what the code checks.
 //!
 //! ```
-//! use covariant_control::{Tool, ToolRegulator};
-//! use covariant_geom::integrate::{IntegrateOptions, Method, integrate};
+//! use covariant_control::{SimOptions, Tool, ToolRegulator, simulate};
 //! use covariant_mechanics::{Lagrangian, sample_models::paper_arm};
 //! use nalgebra::{Vector2, Vector3};
 //!
@@ -19,11 +18,16 @@
 //! let tool = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
 //! // Simulation 1 of the paper: x_d = (0, 0.6), k₁ = 200, k = 30, from rest at θ = (0, 0).
 //! let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 200.0, 30.0).unwrap();
-//! let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v));
-//! let traj = integrate(&closed, &Vector2::zeros(), &Vector2::zeros(), &IntegrateOptions::new(Method::dopri5(1e-9), 10.0)).unwrap();
-//! let (_, q, _) = traj.last();
-//! assert!(reg.tool_error(arm.metric(), &q) < 1e-3);
+//! let sim = simulate(&arm, &reg, &Vector2::zeros(), &Vector2::zeros(), 10.0, &SimOptions::default()).unwrap();
+//! assert!(sim.final_error() < 1e-3);
+//! assert!(reg.tool_error(&arm, &sim.last().q).unwrap() < 1e-3);
 //! ```
+//!
+//! The same types serve a chain whose size is known only at run time (a URDF the user picks):
+//! `DynTool`, `DynToolRegulator`, `DynConstrainedRegulator` and [`simulate`] on a
+//! [`DynamicLagrangian`](covariant_mechanics::DynamicLagrangian), with `DVector` states. Both
+//! sizes run one implementation, written against [`covariant_mechanics::Model`] (see the
+//! example in [`simulation`]).
 
 #![warn(missing_docs)]
 
@@ -41,19 +45,30 @@ pub mod tool;
 #[doc = include_str!("theorems.md")]
 pub mod theorems {}
 
-pub use constrained::ConstrainedRegulator;
-pub use contact::{ConstraintJet, Contact, Stabilization, contact, contact_within};
+pub use constrained::{
+    ConstrainedRegulator, ConstrainedRegulatorOf, DynConstrainedRegulator, SurfaceProjection,
+};
+pub use contact::{
+    ConstraintJet, ConstraintJetOf, Contact, ContactOf, DynContact, Stabilization, contact,
+    contact_within,
+};
 pub use covariant_mechanics as mechanics;
 pub use equilibria::{
     Analysis, Equilibrium, EquilibriumOptions, Failure, Hypotheses, Kind, analyze_regulator,
     analyze_regulator_constrained,
 };
 pub use error::ControlError;
-pub use regulator::{Posture, RegulatorPotential, ToolRegulator};
-pub use simulation::{Controller, Sample, SimOptions, Simulation, simulate};
+pub use regulator::{
+    DynPosture, DynToolRegulator, Posture, PostureOf, RegulatorPotential, ToolRegulator,
+    ToolRegulatorOf,
+};
+pub use simulation::{
+    Controller, DynSample, DynSimulation, Sample, SampleOf, SimOptions, Simulation, SimulationOf,
+    simulate,
+};
 pub use singular::{Preimage, PreimageOptions, Starts, is_regular_value, preimage};
-pub use surface::{Ellipsoid, Plane, Sphere, Surface, ToolConstraint};
-pub use tool::{Tool, ToolJet, ToolMap};
+pub use surface::{Ellipsoid, Plane, Sphere, Surface, ToolConstraint, constraint_jet};
+pub use tool::{DynTool, DynToolJet, Tool, ToolJet, ToolJetOf, ToolMap, ToolOf};
 
 /// The items a controller script reaches for, for `use covariant_control::prelude::*`: tools,
 /// regulators, surfaces, the contact force, simulation and the equilibrium analysis.

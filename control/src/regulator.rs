@@ -18,30 +18,85 @@
 //! spurious equilibria; the equilibrium analysis of this crate finds and classifies them.
 
 use crate::error::ControlError;
-use crate::tool::{Tool, ToolJet};
+use crate::tool::{ToolJetOf, ToolOf};
 use covariant_geom::{Real, ScalarField, SmoothMap};
-use covariant_mechanics::{KineticMetric, Lagrangian};
-use nalgebra::{SMatrix, SVector};
+use covariant_mechanics::model::JointAllocator;
+use covariant_mechanics::{Kinematics, KineticMetric, Model};
+use nalgebra::{Const, DefaultAllocator, Dim, Dyn, OMatrix, OVector, SVector};
 
 /// A posture term `V_p(q) = Σᵢ kᵢ (1 − cos(qᵢ − qᵢ*))` on revolute joint coordinates: the
 /// Lyapunov variant of the paper's abstract. For the two-link arm in relative angles,
 /// `q₂ = θ₂ − θ₁`, so `k = (0, k₂)`, `q* = (0, δ_d)` is the paper's
 /// `V₂ = V + k₂ (1 − cos(θ₂ − θ₁ − δ_d))`, which selects the elbow branch `sign δ_d`. For
 /// redundant chains it picks a posture within the self-motion manifold.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Posture<const N: usize> {
+///
+/// `Q` is the joint dimension: see the aliases [`Posture`] (fixed size) and [`DynPosture`].
+pub struct PostureOf<Q: Dim>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     /// Stiffness per joint, `kᵢ ≥ 0` (zero leaves the joint free).
-    pub stiffness: SVector<f64, N>,
+    pub stiffness: OVector<f64, Q>,
     /// Target joint angles `qᵢ*`.
-    pub target: SVector<f64, N>,
+    pub target: OVector<f64, Q>,
 }
 
-impl<const N: usize> Posture<N> {
+/// A posture term for a chain whose size `N` is fixed at compile time.
+pub type Posture<const N: usize> = PostureOf<Const<N>>;
+/// A posture term for a chain whose size is known at run time.
+pub type DynPosture = PostureOf<Dyn>;
+
+impl<Q: Dim> Clone for PostureOf<Q>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    fn clone(&self) -> Self {
+        PostureOf {
+            stiffness: self.stiffness.clone(),
+            target: self.target.clone(),
+        }
+    }
+}
+impl<const N: usize> Copy for PostureOf<Const<N>> {}
+impl<Q: Dim> std::fmt::Debug for PostureOf<Q>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Posture")
+            .field("stiffness", &self.stiffness)
+            .field("target", &self.target)
+            .finish()
+    }
+}
+impl<Q: Dim> PartialEq for PostureOf<Q>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    fn eq(&self, other: &Self) -> bool {
+        self.stiffness == other.stiffness && self.target == other.target
+    }
+}
+
+impl<Q: Dim> PostureOf<Q>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     /// A validated posture term.
     ///
     /// # Errors
-    /// If a stiffness is negative or anything is not finite.
-    pub fn new(stiffness: SVector<f64, N>, target: SVector<f64, N>) -> Result<Self, ControlError> {
+    /// If a stiffness is negative, anything is not finite, or the two vectors differ in length.
+    pub fn new(stiffness: OVector<f64, Q>, target: OVector<f64, Q>) -> Result<Self, ControlError> {
+        if stiffness.len() != target.len() {
+            return Err(ControlError::InvalidParameter {
+                name: "posture",
+                reason: format!(
+                    "{} stiffnesses but {} target angles",
+                    stiffness.len(),
+                    target.len()
+                ),
+            });
+        }
         if !(stiffness.iter().all(|k| k.is_finite() && *k >= 0.0)
             && target.iter().all(|x| x.is_finite()))
         {
@@ -50,9 +105,43 @@ impl<const N: usize> Posture<N> {
                 reason: "stiffnesses must be finite and non-negative, targets finite".into(),
             });
         }
-        Ok(Posture { stiffness, target })
+        Ok(PostureOf { stiffness, target })
     }
 
+    /// `V_p(q)` at a configuration of the right length.
+    fn value(&self, q: &OVector<f64, Q>) -> f64 {
+        (0..q.len())
+            .map(|i| self.stiffness[i] * (1.0 - (q[i] - self.target[i]).cos()))
+            .sum()
+    }
+
+    /// `dV_p(q)ᵢ = kᵢ sin(qᵢ − qᵢ*)`.
+    ///
+    /// # Panics
+    /// Never for a fixed size; for a run-time size `q` must have the posture's length (the
+    /// regulator checks it, see [`ToolRegulatorOf::potential_differential`]).
+    pub fn differential(&self, q: &OVector<f64, Q>) -> OVector<f64, Q> {
+        OVector::from_fn_generic(Q::from_usize(q.len()), Const::<1>, |i, _| {
+            self.stiffness[i] * (q[i] - self.target[i]).sin()
+        })
+    }
+
+    fn check(&self, q: &OVector<f64, Q>) -> Result<(), ControlError> {
+        if self.stiffness.len() == q.len() {
+            return Ok(());
+        }
+        Err(ControlError::InvalidParameter {
+            name: "posture",
+            reason: format!(
+                "the posture has {} joints but the chain has {}",
+                self.stiffness.len(),
+                q.len()
+            ),
+        })
+    }
+}
+
+impl<const N: usize> PostureOf<Const<N>> {
     /// `V_p(q)`, generic over the scalar.
     pub fn eval<T: Real>(&self, q: &SVector<T, N>) -> T {
         let mut s = T::zero();
@@ -63,18 +152,19 @@ impl<const N: usize> Posture<N> {
         }
         s
     }
-
-    /// `dV_p(q)ᵢ = kᵢ sin(qᵢ − qᵢ*)`.
-    pub fn differential(&self, q: &SVector<f64, N>) -> SVector<f64, N> {
-        SVector::from_fn(|i, _| self.stiffness[i] * (q[i] - self.target[i]).sin())
-    }
 }
 
 /// The tool regulator of Theorem 3.2: target `x_d`, stiffness `k₁ > 0`, damping `k > 0`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ToolRegulator<const N: usize, const D: usize> {
+///
+/// Written once for both sizes of chain: `Q` is the joint dimension, see the aliases
+/// [`ToolRegulator`] (size fixed at compile time) and [`DynToolRegulator`] (size known at run
+/// time). Its methods take the model they act on, any [`Model`] of the right size.
+pub struct ToolRegulatorOf<Q: Dim, const D: usize>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     /// The tool map.
-    pub tool: Tool<N, D>,
+    pub tool: ToolOf<Q, D>,
     /// The target `x_d`.
     pub target: SVector<f64, D>,
     /// The stiffness `k₁` of `V = k₁/2 |x − x_d|²`.
@@ -82,17 +172,66 @@ pub struct ToolRegulator<const N: usize, const D: usize> {
     /// The damping `k`.
     pub k: f64,
     /// An optional posture term added to `V` (the Lyapunov variant).
-    pub posture: Option<Posture<N>>,
+    pub posture: Option<PostureOf<Q>>,
 }
 
-impl<const N: usize, const D: usize> ToolRegulator<N, D> {
+/// The tool regulator of a chain whose size `N` is fixed at compile time.
+pub type ToolRegulator<const N: usize, const D: usize> = ToolRegulatorOf<Const<N>, D>;
+/// The tool regulator of a chain whose size is known at run time.
+pub type DynToolRegulator<const D: usize> = ToolRegulatorOf<Dyn, D>;
+
+impl<Q: Dim, const D: usize> Clone for ToolRegulatorOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    fn clone(&self) -> Self {
+        ToolRegulatorOf {
+            tool: self.tool,
+            target: self.target,
+            k1: self.k1,
+            k: self.k,
+            posture: self.posture.clone(),
+        }
+    }
+}
+impl<Q: Dim, const D: usize> std::fmt::Debug for ToolRegulatorOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ToolRegulator")
+            .field("tool", &self.tool)
+            .field("target", &self.target)
+            .field("k1", &self.k1)
+            .field("k", &self.k)
+            .field("posture", &self.posture)
+            .finish()
+    }
+}
+impl<Q: Dim, const D: usize> PartialEq for ToolRegulatorOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    fn eq(&self, other: &Self) -> bool {
+        self.tool == other.tool
+            && self.target == other.target
+            && self.k1 == other.k1
+            && self.k == other.k
+            && self.posture == other.posture
+    }
+}
+
+impl<Q: Dim, const D: usize> ToolRegulatorOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     /// A regulator with validated gains.
     ///
     /// # Errors
     /// [`ControlError::InvalidParameter`] for non-positive or non-finite gains or a non-finite
     /// target.
     pub fn new(
-        tool: Tool<N, D>,
+        tool: ToolOf<Q, D>,
         target: SVector<f64, D>,
         k1: f64,
         k: f64,
@@ -111,7 +250,7 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
                 reason: "not finite".into(),
             });
         }
-        Ok(ToolRegulator {
+        Ok(ToolRegulatorOf {
             tool,
             target,
             k1,
@@ -121,16 +260,151 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
     }
 
     /// Adds the posture term `V_p` to the artificial potential (the Lyapunov variant).
-    pub fn with_posture(mut self, posture: Posture<N>) -> Self {
+    pub fn with_posture(mut self, posture: PostureOf<Q>) -> Self {
         self.posture = Some(posture);
         self
     }
 
     /// The artificial potential `V(q) = k₁/2 |x(q) − x_d|²` (plus `V_p(q)` with a posture term).
-    pub fn potential(&self, model: &KineticMetric<N>, q: &SVector<f64, N>) -> f64 {
-        self.potential_on(model).eval(q)
+    ///
+    /// # Errors
+    /// If `q` does not fit `model` (or the posture term).
+    pub fn potential<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<f64, ControlError> {
+        let x = self.tool.position(model, q)?;
+        let v = 0.5 * self.k1 * (x - self.target).norm_squared();
+        match &self.posture {
+            Some(p) => {
+                p.check(q)?;
+                Ok(v + p.value(q))
+            }
+            None => Ok(v),
+        }
     }
 
+    /// The differential `dV = k₁ dxᵀ (x − x_d)` (+ `dV_p`), a covector.
+    ///
+    /// # Errors
+    /// If `q` does not fit `model` (or the posture term).
+    pub fn potential_differential<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<OVector<f64, Q>, ControlError> {
+        let (x, j) = self.tool.position_and_jacobian(model, q)?;
+        self.differential_at(q, &x, &j)
+    }
+
+    /// [`ToolRegulatorOf::potential_differential`] from the tool's jet at `q` (already computed).
+    ///
+    /// # Errors
+    /// If `q` does not fit the posture term.
+    pub fn potential_differential_from(
+        &self,
+        tool: &ToolJetOf<Q, D>,
+        q: &OVector<f64, Q>,
+    ) -> Result<OVector<f64, Q>, ControlError> {
+        self.differential_at(q, &tool.position, &tool.jacobian)
+    }
+
+    #[inline]
+    fn differential_at(
+        &self,
+        q: &OVector<f64, Q>,
+        x: &SVector<f64, D>,
+        j: &OMatrix<f64, Const<D>, Q>,
+    ) -> Result<OVector<f64, Q>, ControlError> {
+        let dv = j.tr_mul(&((x - self.target) * self.k1));
+        match &self.posture {
+            Some(p) => {
+                p.check(q)?;
+                Ok(dv + p.differential(q))
+            }
+            None => Ok(dv),
+        }
+    }
+
+    /// The tool error `|x(q) − x_d|`.
+    ///
+    /// # Errors
+    /// If `q` does not fit `model`.
+    pub fn tool_error<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<f64, ControlError> {
+        Ok((self.tool.position(model, q)? - self.target).norm())
+    }
+
+    /// The control torque `τ = dU − k G v − dV` (a covector), for `system`.
+    ///
+    /// # Errors
+    /// If `q` or `v` does not fit `system`.
+    pub fn torque<M: Model<Dim = Q>>(
+        &self,
+        system: &M,
+        q: &OVector<f64, Q>,
+        v: &OVector<f64, Q>,
+    ) -> Result<OVector<f64, Q>, ControlError> {
+        system.check_vector("v", v)?;
+        Ok(system.gravity_torque(q)?
+            - system.mass_matrix(q)? * v * self.k
+            - self.potential_differential(system, q)?)
+    }
+
+    /// The control acceleration `u = grad_g U − k v − grad_g V` (a vector), the paper's form.
+    ///
+    /// # Errors
+    /// If `q` or `v` does not fit `system`, or the mass matrix is not positive definite at `q`.
+    pub fn acceleration<M: Model<Dim = Q>>(
+        &self,
+        system: &M,
+        q: &OVector<f64, Q>,
+        v: &OVector<f64, Q>,
+    ) -> Result<OVector<f64, Q>, ControlError> {
+        system.check_vector("v", v)?;
+        let grad = system.sharp(
+            q,
+            &(system.gravity_torque(q)? - self.potential_differential(system, q)?),
+        )?;
+        Ok(grad - v * self.k)
+    }
+
+    /// The closed-loop acceleration `q'' = −k v − M⁻¹ (C(q, v) v + dV)`: the plant under
+    /// [`ToolRegulatorOf::torque`], whose gravity compensation cancels the plant's potential
+    /// exactly, so one dynamics pass without gravity and the tool Jacobian suffice.
+    ///
+    /// # Errors
+    /// If `q` or `v` does not fit `system`, or the mass matrix is not positive definite at `q`.
+    #[inline]
+    pub fn closed_loop_acceleration<M: Model<Dim = Q>>(
+        &self,
+        system: &M,
+        q: &OVector<f64, Q>,
+        v: &OVector<f64, Q>,
+    ) -> Result<OVector<f64, Q>, ControlError> {
+        let dv = self.potential_differential(system, q)?;
+        Ok(system.compensated_dynamics(q, v, &(-dv))? - v * self.k)
+    }
+
+    /// The closed-loop energy `E = ½ |v|²_g + V`, non-increasing along the motion.
+    ///
+    /// # Errors
+    /// If `q` or `v` does not fit `system`.
+    pub fn energy<M: Model<Dim = Q>>(
+        &self,
+        system: &M,
+        q: &OVector<f64, Q>,
+        v: &OVector<f64, Q>,
+    ) -> Result<f64, ControlError> {
+        Ok(system.kinetic_energy(q, v)? + self.potential(system, q)?)
+    }
+}
+
+impl<const N: usize, const D: usize> ToolRegulatorOf<Const<N>, D> {
     /// The potential `V` on `model` as a scalar field (for gradients, Hessians and the
     /// equilibrium analysis).
     pub fn potential_on<'a>(&'a self, model: &'a KineticMetric<N>) -> RegulatorPotential<'a, N, D> {
@@ -139,84 +413,7 @@ impl<const N: usize, const D: usize> ToolRegulator<N, D> {
             model,
         }
     }
-
-    /// The differential `dV = k₁ dxᵀ (x − x_d)` (+ `dV_p`), a covector.
-    pub fn potential_differential(
-        &self,
-        model: &KineticMetric<N>,
-        q: &SVector<f64, N>,
-    ) -> SVector<f64, N> {
-        let (x, j) = self.tool.on(model).value_and_jacobian(q);
-        self.differential_at(q, &x, &j)
-    }
-
-    /// [`ToolRegulator::potential_differential`] from the tool's jet at `q` (already computed).
-    pub fn potential_differential_from(
-        &self,
-        tool: &ToolJet<N, D>,
-        q: &SVector<f64, N>,
-    ) -> SVector<f64, N> {
-        self.differential_at(q, &tool.position, &tool.jacobian)
-    }
-
-    fn differential_at(
-        &self,
-        q: &SVector<f64, N>,
-        x: &SVector<f64, D>,
-        j: &SMatrix<f64, D, N>,
-    ) -> SVector<f64, N> {
-        let dv = j.transpose() * (x - self.target) * self.k1;
-        match &self.posture {
-            Some(p) => dv + p.differential(q),
-            None => dv,
-        }
-    }
-
-    /// The tool error `|x(q) − x_d|`.
-    pub fn tool_error(&self, model: &KineticMetric<N>, q: &SVector<f64, N>) -> f64 {
-        (self.tool.on(model).value(q) - self.target).norm()
-    }
-
-    /// The control torque `τ = dU − k G v − dV` (a covector), for `system`.
-    pub fn torque<P: ScalarField<N>>(
-        &self,
-        system: &Lagrangian<N, P>,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> SVector<f64, N> {
-        system.gravity_torque(q)
-            - system.mass_matrix(q) * v * self.k
-            - self.potential_differential(system.metric(), q)
-    }
-
-    /// The control acceleration `u = grad_g U − k v − grad_g V` (a vector), the paper's form.
-    ///
-    /// # Errors
-    /// If the mass matrix is not positive definite at `q`.
-    pub fn acceleration<P: ScalarField<N>>(
-        &self,
-        system: &Lagrangian<N, P>,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, ControlError> {
-        let grad = system.sharp(
-            q,
-            &(system.gravity_torque(q) - self.potential_differential(system.metric(), q)),
-        )?;
-        Ok(grad - v * self.k)
-    }
-
-    /// The closed-loop energy `E = ½ |v|²_g + V`, non-increasing along the motion.
-    pub fn energy<P: ScalarField<N>>(
-        &self,
-        system: &Lagrangian<N, P>,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> f64 {
-        system.kinetic_energy(q, v) + self.potential(system.metric(), q)
-    }
 }
-
 /// The regulator's potential `V = k₁/2 |x(q) − x_d|²` (plus the posture term) on a model, as a
 /// scalar field generic over the scalar, so that geom's gradients and covariant Hessians apply
 /// to it: made by [`ToolRegulator::potential_on`].

@@ -2,34 +2,61 @@
 //! give a sampled trajectory with the quantities of the paper's figures (tool position, `V`,
 //! the closed-loop energy `E = ½|v|²_g + V`, the constraint value `Ψ`, the control size) and
 //! summary metrics.
+//!
+//! Written once for both sizes of chain: the plant is any [`Model`] (a
+//! [`Lagrangian`](covariant_mechanics::Lagrangian) of size
+//! fixed at compile time, or a [`covariant_mechanics::DynamicLagrangian`] sized at run time),
+//! and the state is its joint-space vector (`SVector<f64, N>` or `DVector<f64>`), which the
+//! integrators of `covariant-geom` serve through the same code.
+//!
+//! # Example: a robot chosen at run time
+//! ```
+//! use covariant_control::{DynTool, DynToolRegulator, SimOptions, simulate};
+//! use covariant_mechanics::{DynamicLagrangian, sample_models::planar_rods};
+//! use nalgebra::{DVector, Vector2, Vector3};
+//! // a planar arm whose number of links is read at run time (here 5 rods of 0.3 m, 1 kg)
+//! let n = "5".parse::<usize>().unwrap();
+//! let chain = planar_rods(&vec![1.0; n], &vec![0.3; n]).unwrap();
+//! let arm = DynamicLagrangian::new(chain, Vector3::new(0.0, -9.81, 0.0)).unwrap();
+//! let tool = DynTool::<2>::end_of_planar_arm(arm.chain()).unwrap();
+//! let reg = DynToolRegulator::new(tool, Vector2::new(0.6, 0.6), 200.0, 30.0).unwrap();
+//! let q0 = DVector::from_fn(n, |i, _| if i == 0 { 0.3 } else { 0.2 });
+//! let sim = simulate(&arm, &reg, &q0, &DVector::zeros(n), 10.0, &SimOptions::default()).unwrap();
+//! assert!(sim.final_error() < 1e-3);
+//! assert!(sim.energy_monotone());
+//! ```
 
-use crate::constrained::ConstrainedRegulator;
+use crate::constrained::ConstrainedRegulatorOf;
 use crate::error::ControlError;
-use crate::regulator::ToolRegulator;
-use crate::surface::{Plane, Surface, ToolConstraint};
+use crate::regulator::ToolRegulatorOf;
+use crate::surface::{Surface, constraint_jet};
 use covariant_geom::integrate::{
-    self, IntegrateError, IntegrateOptions, Method, Projection, SecondOrderSystem,
+    self, IntegrateError, IntegrateOptions, Method, Projection, SecondOrderSystem, StateVector,
 };
-use covariant_geom::{GeomError, LevelSet, Metric, ScalarField, SmoothMap};
-use covariant_mechanics::{KineticMetric, Lagrangian};
-use nalgebra::SVector;
+use covariant_geom::GeomError;
+use covariant_mechanics::model::JointAllocator;
+use covariant_mechanics::Model;
+use nalgebra::{Const, DefaultAllocator, Dim, Dyn, OVector, SVector};
 use std::io::Write;
 
-/// A feedback law `τ(q, v)` for a chain with `N` joints regulating a tool in `R^D`.
-pub trait Controller<const N: usize, const D: usize> {
-    /// The surface function type of the constraint (unused when there is none).
-    type Surface: Surface<D>;
-
+/// A feedback law `τ(q, v)` for the plant model `M`, regulating a tool in `R^D`.
+///
+/// The built-in laws: [`ToolRegulatorOf`] for any model (either size), and
+/// [`ConstrainedRegulatorOf`] likewise.
+pub trait Controller<M: Model, const D: usize>
+where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
     /// The joint torque.
     ///
     /// # Errors
     /// Whatever makes the law undefined at `(q, v)`.
-    fn torque<P: ScalarField<N>>(
+    fn torque(
         &self,
-        system: &Lagrangian<N, P>,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, ControlError>;
+        system: &M,
+        q: &OVector<f64, M::Dim>,
+        v: &OVector<f64, M::Dim>,
+    ) -> Result<OVector<f64, M::Dim>, ControlError>;
 
     /// The closed-loop acceleration `q'' = M⁻¹(τ(q, v) − C(q, v) v − dU(q))`.
     ///
@@ -39,115 +66,146 @@ pub trait Controller<const N: usize, const D: usize> {
     ///
     /// # Errors
     /// As [`Controller::torque`] and the forward dynamics.
-    fn acceleration<P: ScalarField<N>>(
+    fn acceleration(
         &self,
-        system: &Lagrangian<N, P>,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, ControlError> {
+        system: &M,
+        q: &OVector<f64, M::Dim>,
+        v: &OVector<f64, M::Dim>,
+    ) -> Result<OVector<f64, M::Dim>, ControlError> {
         let tau = self.torque(system, q, v)?;
         Ok(system.forward_dynamics(q, v, &tau)?)
     }
 
     /// The tool regulator (tool map, target, potential `V`, gains).
-    fn regulator(&self) -> &ToolRegulator<N, D>;
+    fn regulator(&self) -> &ToolRegulatorOf<M::Dim, D>;
 
-    /// The configuration constraint `Ψ`, if the tool is constrained to a surface.
-    fn constraint<'a>(
-        &'a self,
-        model: &'a KineticMetric<N>,
-    ) -> Option<ToolConstraint<'a, N, D, Self::Surface>> {
-        let _ = model;
-        None
+    /// The constraint value `Ψ(q)` and its rate `dΨ_q(v)`, if the tool is constrained to a
+    /// surface (`None` by default).
+    ///
+    /// # Errors
+    /// If the constraint is undefined at `q`.
+    fn constraint_jet(
+        &self,
+        system: &M,
+        q: &OVector<f64, M::Dim>,
+        v: &OVector<f64, M::Dim>,
+    ) -> Result<Option<(f64, f64)>, ControlError> {
+        let _ = (system, q, v);
+        Ok(None)
+    }
+
+    /// Runs `f` with the projection of `(q, v)` onto `N` and `T N`, if the controller has a
+    /// constraint (`None` by default).
+    fn with_projection<R>(
+        &self,
+        system: &M,
+        f: impl FnOnce(Option<&dyn Projection<OVector<f64, M::Dim>>>) -> R,
+    ) -> R {
+        let _ = system;
+        f(None)
     }
 }
 
-impl<const N: usize, const D: usize> Controller<N, D> for ToolRegulator<N, D> {
-    type Surface = Plane<D>;
-    fn torque<P: ScalarField<N>>(
+impl<M: Model, const D: usize> Controller<M, D> for ToolRegulatorOf<M::Dim, D>
+where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
+    fn torque(
         &self,
-        system: &Lagrangian<N, P>,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, ControlError> {
-        Ok(ToolRegulator::torque(self, system, q, v))
+        system: &M,
+        q: &OVector<f64, M::Dim>,
+        v: &OVector<f64, M::Dim>,
+    ) -> Result<OVector<f64, M::Dim>, ControlError> {
+        ToolRegulatorOf::torque(self, system, q, v)
     }
     /// `q'' = −k v − M⁻¹ (C(q, v) v + dV)`: the gravity compensation cancels the plant's
     /// potential, so one dynamics pass without gravity and the tool Jacobian suffice.
-    fn acceleration<P: ScalarField<N>>(
+    #[inline]
+    fn acceleration(
         &self,
-        system: &Lagrangian<N, P>,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, ControlError> {
+        system: &M,
+        q: &OVector<f64, M::Dim>,
+        v: &OVector<f64, M::Dim>,
+    ) -> Result<OVector<f64, M::Dim>, ControlError> {
         // The fused fixed-size dynamics kernel (planar when the chain is) and the tool's own
         // kinematics measured faster than sharing one general kinematics pass.
-        let (m, cv) = system.mass_factor_and_coriolis(q, v)?;
-        let dv = self.potential_differential(system.metric(), q);
-        Ok(-(v * self.k) - m.solve(&(cv + dv)))
+        self.closed_loop_acceleration(system, q, v)
     }
-    fn regulator(&self) -> &ToolRegulator<N, D> {
+    fn regulator(&self) -> &ToolRegulatorOf<M::Dim, D> {
         self
     }
 }
 
-impl<const N: usize, const D: usize, S: Surface<D>> Controller<N, D>
-    for ConstrainedRegulator<N, D, S>
+impl<M: Model, const D: usize, S: Surface<D>> Controller<M, D>
+    for ConstrainedRegulatorOf<M::Dim, D, S>
+where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+    OVector<f64, M::Dim>: StateVector,
 {
-    type Surface = S;
-    fn torque<P: ScalarField<N>>(
+    fn torque(
         &self,
-        system: &Lagrangian<N, P>,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, ControlError> {
-        ConstrainedRegulator::torque(self, system, q, v)
+        system: &M,
+        q: &OVector<f64, M::Dim>,
+        v: &OVector<f64, M::Dim>,
+    ) -> Result<OVector<f64, M::Dim>, ControlError> {
+        ConstrainedRegulatorOf::torque(self, system, q, v)
     }
-    /// `q'' = u − Γ(v, v)` with `u` of [`ConstrainedRegulator::acceleration`]: the torque
+    /// `q'' = u − Γ(v, v)` with `u` of [`ConstrainedRegulatorOf::acceleration`]: the torque
     /// `dU + G u` makes the plant's equation `D q'/dt = u`.
-    fn acceleration<P: ScalarField<N>>(
+    #[inline]
+    fn acceleration(
         &self,
-        system: &Lagrangian<N, P>,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, ControlError> {
-        if !(q.iter().chain(v.iter()).all(|x| x.is_finite())) {
-            return Err(covariant_mechanics::MechanicsError::NonFinite { what: "state" }.into());
-        }
-        let (u, _, lc) = self.acceleration_with_connection(system, q, v)?;
-        Ok(u - lc.gamma_vv(v))
+        system: &M,
+        q: &OVector<f64, M::Dim>,
+        v: &OVector<f64, M::Dim>,
+    ) -> Result<OVector<f64, M::Dim>, ControlError> {
+        self.closed_loop_acceleration(system, q, v)
     }
-    fn regulator(&self) -> &ToolRegulator<N, D> {
+    fn regulator(&self) -> &ToolRegulatorOf<M::Dim, D> {
         &self.regulator
     }
-    fn constraint<'a>(
-        &'a self,
-        model: &'a KineticMetric<N>,
-    ) -> Option<ToolConstraint<'a, N, D, S>> {
-        Some(ConstrainedRegulator::constraint(self, model))
+    fn constraint_jet(
+        &self,
+        system: &M,
+        q: &OVector<f64, M::Dim>,
+        v: &OVector<f64, M::Dim>,
+    ) -> Result<Option<(f64, f64)>, ControlError> {
+        let tool = self.regulator.tool.jet(system, q, v)?;
+        let jet = constraint_jet(&self.surface, &tool, v);
+        Ok(Some((jet.value, jet.differential.dot(v))))
+    }
+    fn with_projection<R>(
+        &self,
+        system: &M,
+        f: impl FnOnce(Option<&dyn Projection<OVector<f64, M::Dim>>>) -> R,
+    ) -> R {
+        f(Some(&self.projection(system)))
     }
 }
 
 /// A system in closed loop with a controller, as a second-order system for the integrators.
-pub struct ClosedLoop<'a, const N: usize, const D: usize, P, C> {
+pub struct ClosedLoop<'a, M, C, const D: usize> {
     /// The plant.
-    pub system: &'a Lagrangian<N, P>,
+    pub system: &'a M,
     /// The controller.
     pub controller: &'a C,
 }
 
-impl<const N: usize, const D: usize, P, C> SecondOrderSystem<N> for ClosedLoop<'_, N, D, P, C>
+impl<M, C, const D: usize> SecondOrderSystem<OVector<f64, M::Dim>> for ClosedLoop<'_, M, C, D>
 where
-    P: ScalarField<N>,
-    C: Controller<N, D>,
+    M: Model,
+    C: Controller<M, D>,
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+    OVector<f64, M::Dim>: StateVector,
 {
     type Error = ControlError;
+    #[inline]
     fn acceleration(
         &self,
         _t: f64,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, ControlError> {
+        q: &OVector<f64, M::Dim>,
+        v: &OVector<f64, M::Dim>,
+    ) -> Result<OVector<f64, M::Dim>, ControlError> {
         self.controller.acceleration(self.system, q, v)
     }
 }
@@ -181,15 +239,19 @@ impl Default for SimOptions {
     }
 }
 
-/// One output sample of a closed-loop simulation.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sample<const N: usize, const D: usize> {
+/// One output sample of a closed-loop simulation, for `Q` joints: see the aliases [`Sample`]
+/// and [`DynSample`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampleOf<Q: Dim, const D: usize>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     /// Time, s.
     pub t: f64,
     /// Joint coordinates.
-    pub q: SVector<f64, N>,
+    pub q: OVector<f64, Q>,
     /// Joint velocities.
-    pub v: SVector<f64, N>,
+    pub v: OVector<f64, Q>,
     /// Tool position `x(q)`.
     pub tool: SVector<f64, D>,
     /// Artificial potential `V(q)`.
@@ -203,11 +265,22 @@ pub struct Sample<const N: usize, const D: usize> {
     pub control: f64,
 }
 
-/// A closed-loop trajectory and its summary.
+/// A sample of a chain whose size `N` is fixed at compile time.
+pub type Sample<const N: usize, const D: usize> = SampleOf<Const<N>, D>;
+/// A sample of a chain whose size is known at run time.
+pub type DynSample<const D: usize> = SampleOf<Dyn, D>;
+
+impl<const N: usize, const D: usize> Copy for SampleOf<Const<N>, D> {}
+
+/// A closed-loop trajectory and its summary, for `Q` joints: see the aliases [`Simulation`] and
+/// [`DynSimulation`].
 #[derive(Clone, Debug, PartialEq)]
-pub struct Simulation<const N: usize, const D: usize> {
+pub struct SimulationOf<Q: Dim, const D: usize>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     /// The samples.
-    pub samples: Vec<Sample<N, D>>,
+    pub samples: Vec<SampleOf<Q, D>>,
     /// The target `x_d`.
     pub target: SVector<f64, D>,
     /// Whether the controller was constrained to a surface.
@@ -217,9 +290,17 @@ pub struct Simulation<const N: usize, const D: usize> {
     settle_tol: f64,
 }
 
-impl<const N: usize, const D: usize> Simulation<N, D> {
+/// The simulation of a chain whose size `N` is fixed at compile time.
+pub type Simulation<const N: usize, const D: usize> = SimulationOf<Const<N>, D>;
+/// The simulation of a chain whose size is known at run time.
+pub type DynSimulation<const D: usize> = SimulationOf<Dyn, D>;
+
+impl<Q: Dim, const D: usize> SimulationOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     /// The last sample.
-    pub fn last(&self) -> &Sample<N, D> {
+    pub fn last(&self) -> &SampleOf<Q, D> {
         self.samples
             .last()
             .expect("a simulation records its initial state")
@@ -268,9 +349,10 @@ impl<const N: usize, const D: usize> Simulation<N, D> {
     /// # Errors
     /// I/O errors of the writer.
     pub fn write_csv<W: Write>(&self, mut w: W) -> std::io::Result<()> {
+        let n = self.samples.first().map_or(0, |s| s.q.len());
         let mut header = vec!["t".to_string()];
-        header.extend((1..=N).map(|i| format!("q{i}")));
-        header.extend((1..=N).map(|i| format!("v{i}")));
+        header.extend((1..=n).map(|i| format!("q{i}")));
+        header.extend((1..=n).map(|i| format!("v{i}")));
         header.extend((1..=D).map(|i| format!("x{i}")));
         header.extend(["V", "E", "psi", "u"].map(String::from));
         writeln!(w, "{}", header.join(","))?;
@@ -287,45 +369,45 @@ impl<const N: usize, const D: usize> Simulation<N, D> {
     }
 }
 
-/// Simulates `system` under `controller` from `(q0, v0)` over `[0, horizon]`.
+/// Simulates `system` under `controller` from `(q0, v0)` over `[0, horizon]`, for a plant of
+/// either size.
 ///
 /// # Errors
-/// [`ControlError::InvalidParameter`] for a non-finite initial state, a constrained start off the
-/// constraint (`|Ψ(q₀)| > start_tol`) or with a non-tangent velocity (`|dΨ(v₀)| > start_tol`);
-/// [`ControlError::Integration`] when the integration fails (with the time), including a
-/// controller that becomes undefined along the way.
-pub fn simulate<const N: usize, const D: usize, P, C>(
-    system: &Lagrangian<N, P>,
+/// [`ControlError::InvalidParameter`] for a non-finite initial state or one that does not fit
+/// the plant, a constrained start off the constraint (`|Ψ(q₀)| > start_tol`) or with a
+/// non-tangent velocity (`|dΨ(v₀)| > start_tol`); [`ControlError::Integration`] when the
+/// integration fails (with the time), including a controller that becomes undefined along the
+/// way.
+pub fn simulate<M, C, const D: usize>(
+    system: &M,
     controller: &C,
-    q0: &SVector<f64, N>,
-    v0: &SVector<f64, N>,
+    q0: &OVector<f64, M::Dim>,
+    v0: &OVector<f64, M::Dim>,
     horizon: f64,
     options: &SimOptions,
-) -> Result<Simulation<N, D>, ControlError>
+) -> Result<SimulationOf<M::Dim, D>, ControlError>
 where
-    P: ScalarField<N>,
-    C: Controller<N, D>,
+    M: Model,
+    C: Controller<M, D>,
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+    OVector<f64, M::Dim>: StateVector,
 {
-    if !(q0.iter().chain(v0.iter()).all(|x| x.is_finite())) {
-        return Err(ControlError::InvalidParameter {
-            name: "initial state",
-            reason: "not finite".into(),
-        });
+    for (what, x) in [("q0", q0), ("v0", v0)] {
+        system
+            .check_vector(what, x)
+            .map_err(|e| ControlError::InvalidParameter {
+                name: "initial state",
+                reason: e.to_string(),
+            })?;
     }
-    let constraint = controller.constraint(system.metric());
-    let level_set = constraint
-        .as_ref()
-        .map(|c| LevelSet::new(system.metric(), c));
-    if let Some(n) = &level_set {
-        let psi = n.value(q0)[0];
+    let jet = controller.constraint_jet(system, q0, v0)?;
+    if let Some((psi, dpsi_v)) = jet {
         if psi.is_nan() || psi.abs() > options.start_tol {
             return Err(ControlError::InvalidParameter {
                 name: "initial state",
                 reason: format!("the tool starts off the constraint surface: Psi(q0) = {psi:.3e}"),
             });
         }
-        let ns = n.normal_space(q0)?;
-        let dpsi_v = (ns.differential * v0)[0];
         if dpsi_v.abs() > options.start_tol {
             return Err(ControlError::InvalidParameter {
                 name: "initial state",
@@ -335,42 +417,46 @@ where
             });
         }
     }
-    let closed = ClosedLoop::<N, D, P, C> { system, controller };
-    let projection: Option<&dyn Projection<N>> = match (&level_set, options.project) {
-        (Some(n), true) => Some(n),
-        _ => None,
-    };
-    let traj = integrate::integrate(
-        &closed,
-        q0,
-        v0,
-        &IntegrateOptions::new(options.method, horizon)
-            .sampled_every(options.sample_dt)
-            .projection(projection),
-    )
-    .map_err(ControlError::from)?;
+    let closed = ClosedLoop::<M, C, D> { system, controller };
+    let traj = controller
+        .with_projection(system, |projection| {
+            let projection = if options.project { projection } else { None };
+            integrate::integrate(
+                &closed,
+                q0,
+                v0,
+                &IntegrateOptions::new(options.method, horizon)
+                    .sampled_every(options.sample_dt)
+                    .projection(projection),
+            )
+        })
+        .map_err(ControlError::from)?;
     let reg = controller.regulator();
     let mut samples = Vec::with_capacity(traj.len());
     for i in 0..traj.len() {
-        let (q, v) = (traj.q[i], traj.v[i]);
-        let tau = controller.torque(system, &q, &v)?;
-        let u = system.sharp(&q, &(tau - system.gravity_torque(&q)))?;
-        let potential = reg.potential(system.metric(), &q);
-        samples.push(Sample {
+        let (q, v) = (&traj.q[i], &traj.v[i]);
+        let tau = controller.torque(system, q, v)?;
+        let w = tau - system.gravity_torque(q)?;
+        let u = system.sharp(q, &w)?;
+        let potential = reg.potential(system, q)?;
+        let psi = controller
+            .constraint_jet(system, q, v)?
+            .map_or(0.0, |(psi, _)| psi);
+        samples.push(SampleOf {
             t: traj.t[i],
-            q,
-            v,
-            tool: reg.tool.on(system.metric()).value(&q),
+            q: q.clone(),
+            v: v.clone(),
+            tool: reg.tool.position(system, q)?,
             potential,
-            energy: system.kinetic_energy(&q, &v) + potential,
-            psi: constraint.as_ref().map_or(0.0, |c| c.value(&q)[0]),
-            control: system.metric().norm(&q, &u),
+            energy: system.kinetic_energy(q, v)? + potential,
+            psi,
+            control: w.dot(&u).max(0.0).sqrt(),
         });
     }
-    Ok(Simulation {
+    Ok(SimulationOf {
         samples,
         target: reg.target,
-        constrained: constraint.is_some(),
+        constrained: jet.is_some(),
         stats: traj.stats,
         settle_tol: options.settle_tol,
     })

@@ -5,14 +5,15 @@
 //! plane), the sphere (a circle) and the axis-aligned ellipsoid (an ellipse, the paper's
 //! example). The tool's constraint on the configuration space is `N = Ψ⁻¹(0) = x⁻¹(S)`.
 
-use crate::contact::ConstraintJet;
+use crate::contact::{ConstraintJet, ConstraintJetOf};
 use crate::error::ControlError;
 #[cfg(doc)]
 use crate::tool::Tool;
-use crate::tool::{ToolJet, ToolMap};
+use crate::tool::{ToolJet, ToolJetOf, ToolMap};
 use covariant_geom::chart::second_jet;
 use covariant_geom::{Real, SmoothMap};
-use nalgebra::{SMatrix, SVector, Vector1};
+use covariant_mechanics::model::JointAllocator;
+use nalgebra::{DefaultAllocator, Dim, OVector, SMatrix, SVector, Vector1};
 
 /// A function `Φ: R^D → R` whose zero set is a surface (curve, for `D = 2`) in the workspace.
 pub trait Surface<const D: usize> {
@@ -213,14 +214,26 @@ impl<'a, const N: usize, const D: usize, S: Surface<D>> ToolConstraint<'a, N, D,
     ///
     /// with `J = dx_q` and `D_v J` from [`Tool::jet_from`].
     pub fn jet_from(&self, tool: &ToolJet<N, D>, v: &SVector<f64, N>) -> ConstraintJet<N> {
-        let (value, grad_phi, hess_phi) = self.surface.jet(&tool.position);
-        let j = &tool.jacobian;
-        ConstraintJet {
-            value,
-            differential: j.transpose() * grad_phi,
-            hessian_v: j.transpose() * (hess_phi * (j * v))
-                + tool.jacobian_rate.transpose() * grad_phi,
-        }
+        constraint_jet(self.surface, tool, v)
+    }
+}
+
+/// The jet of `Ψ = Φ ∘ x` at `q` along `v` from the tool's jet there, for a chain of either size
+/// (see [`ToolConstraint::jet_from`] for the formula).
+pub fn constraint_jet<Q: Dim, const D: usize, S: Surface<D>>(
+    surface: &S,
+    tool: &ToolJetOf<Q, D>,
+    v: &OVector<f64, Q>,
+) -> ConstraintJetOf<Q>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    let (value, grad_phi, hess_phi) = surface.jet(&tool.position);
+    let j = &tool.jacobian;
+    ConstraintJetOf {
+        value,
+        differential: j.tr_mul(&grad_phi),
+        hessian_v: j.tr_mul(&(hess_phi * (j * v))) + tool.jacobian_rate.tr_mul(&grad_phi),
     }
 }
 

@@ -6,18 +6,67 @@
 
 use crate::error::ControlError;
 use covariant_geom::{Real, SmoothMap};
-use covariant_mechanics::{Chain, KineticMetric, LinkState, MechanicsError};
-use nalgebra::{SMatrix, SVector, Vector3};
+use covariant_mechanics::model::JointAllocator;
+use covariant_mechanics::{Chain, Kinematics, KineticMetric, LinkState, MechanicsError};
+use nalgebra::{Const, DefaultAllocator, Dim, Dyn, OMatrix, OVector, SMatrix, SVector, U3, Vector3};
+use std::marker::PhantomData;
 
-/// The first jet of the tool map at `q` along a joint velocity `v`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ToolJet<const N: usize, const D: usize> {
+/// The first jet of the tool map at `q` along a joint velocity `v`, for `Q` joints
+/// (`Const<N>` or `Dyn`): see the aliases [`ToolJet`] and [`DynToolJet`].
+pub struct ToolJetOf<Q: Dim, const D: usize>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     /// The tool position `x(q)`.
     pub position: SVector<f64, D>,
     /// The Jacobian `dx_q` (D × N).
-    pub jacobian: SMatrix<f64, D, N>,
+    pub jacobian: OMatrix<f64, Const<D>, Q>,
     /// Its rate along `v`, `D_v(dx) = Σₖ vₖ ∂ₖ(dx)` (D × N).
-    pub jacobian_rate: SMatrix<f64, D, N>,
+    pub jacobian_rate: OMatrix<f64, Const<D>, Q>,
+}
+
+/// The tool's jet for a chain whose size `N` is fixed at compile time.
+pub type ToolJet<const N: usize, const D: usize> = ToolJetOf<Const<N>, D>;
+/// The tool's jet for a chain whose size is known at run time.
+pub type DynToolJet<const D: usize> = ToolJetOf<Dyn, D>;
+
+impl<Q: Dim, const D: usize> Clone for ToolJetOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    fn clone(&self) -> Self {
+        ToolJetOf {
+            position: self.position,
+            jacobian: self.jacobian.clone(),
+            jacobian_rate: self.jacobian_rate.clone(),
+        }
+    }
+}
+
+impl<const N: usize, const D: usize> Copy for ToolJetOf<Const<N>, D> {}
+
+impl<Q: Dim, const D: usize> std::fmt::Debug for ToolJetOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ToolJet")
+            .field("position", &self.position)
+            .field("jacobian", &self.jacobian)
+            .field("jacobian_rate", &self.jacobian_rate)
+            .finish()
+    }
+}
+
+impl<Q: Dim, const D: usize> PartialEq for ToolJetOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    fn eq(&self, other: &Self) -> bool {
+        self.position == other.position
+            && self.jacobian == other.jacobian
+            && self.jacobian_rate == other.jacobian_rate
+    }
 }
 
 /// A point fixed on a link of a chain with `N` joints, seen in `D` world coordinates: a frame of
@@ -39,18 +88,64 @@ pub struct ToolJet<const N: usize, const D: usize> {
 /// let x = tool.on(&arm).value(&Vector2::new(0.0, std::f64::consts::FRAC_PI_2));
 /// assert!((x - Vector2::new(0.5, 0.5)).norm() < 1e-15);
 /// ```
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Tool<const N: usize, const D: usize> {
+///
+/// The same frame serves a chain whose size is known only at run time ([`DynTool`]): its
+/// methods taking a [`Kinematics`] model ([`ToolOf::position`], [`ToolOf::position_and_jacobian`],
+/// [`ToolOf::jet`]) are written once for both sizes.
+///
+/// ```
+/// use covariant_control::DynTool;
+/// use covariant_mechanics::{DynamicLagrangian, sample_models::planar_rods};
+/// use nalgebra::{DVector, Vector3};
+/// // a 12-link planar arm of unit rods, chosen at run time
+/// let arm = DynamicLagrangian::new(planar_rods(&[1.0; 12], &[1.0; 12]), Vector3::zeros()).unwrap();
+/// let tool = DynTool::<2>::end_of_planar_arm(arm.chain()).unwrap();
+/// let x = tool.position(&arm, &DVector::zeros(12)).unwrap();
+/// assert!((x[0] - 12.0).abs() < 1e-12 && x[1].abs() < 1e-12);
+/// // a configuration of the wrong length is an error
+/// assert!(tool.position(&arm, &DVector::zeros(3)).is_err());
+/// ```
+pub struct ToolOf<Q: Dim, const D: usize> {
     link: usize,
     offset: Vector3<f64>,
+    dim: PhantomData<Q>,
 }
 
-impl<const N: usize, const D: usize> Tool<N, D> {
+/// A tool on a chain whose size `N` is fixed at compile time.
+pub type Tool<const N: usize, const D: usize> = ToolOf<Const<N>, D>;
+/// A tool on a chain whose size is known at run time.
+pub type DynTool<const D: usize> = ToolOf<Dyn, D>;
+
+impl<Q: Dim, const D: usize> Clone for ToolOf<Q, D> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<Q: Dim, const D: usize> Copy for ToolOf<Q, D> {}
+impl<Q: Dim, const D: usize> PartialEq for ToolOf<Q, D> {
+    fn eq(&self, other: &Self) -> bool {
+        self.link == other.link && self.offset == other.offset
+    }
+}
+impl<Q: Dim, const D: usize> std::fmt::Debug for ToolOf<Q, D> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Tool")
+            .field("link", &self.link)
+            .field("offset", &self.offset)
+            .finish()
+    }
+}
+
+impl<Q: Dim, const D: usize> ToolOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     /// The point `offset` (in the frame of link `link`, by index from the base) of `chain`.
     ///
     /// # Errors
-    /// If the chain does not have `N` joints, `link` is out of range
-    /// ([`MechanicsError::LinkIndexOutOfRange`]), the offset is not finite, or `D` is not 2 or 3.
+    /// If the chain does not have `N` joints (for a size fixed at compile time), `link` is out
+    /// of range ([`MechanicsError::LinkIndexOutOfRange`]), the offset is not finite, or `D` is
+    /// not 2 or 3.
     pub fn new(chain: &Chain, link: usize, offset: Vector3<f64>) -> Result<Self, ControlError> {
         if !(D == 2 || D == 3) {
             return Err(ControlError::InvalidParameter {
@@ -58,10 +153,12 @@ impl<const N: usize, const D: usize> Tool<N, D> {
                 reason: format!("tool dimension must be 2 (planar) or 3, got {D}"),
             });
         }
-        if chain.dof() != N {
+        if let Some(n) = Q::try_to_usize()
+            && chain.dof() != n
+        {
             return Err(MechanicsError::Dimension {
                 what: "chain",
-                expected: N,
+                expected: n,
                 found: chain.dof(),
             }
             .into());
@@ -79,7 +176,11 @@ impl<const N: usize, const D: usize> Tool<N, D> {
                 reason: "not finite".into(),
             });
         }
-        Ok(Tool { link, offset })
+        Ok(ToolOf {
+            link,
+            offset,
+            dim: PhantomData,
+        })
     }
 
     /// The point `offset` in the frame of the chain link called `name`.
@@ -87,7 +188,7 @@ impl<const N: usize, const D: usize> Tool<N, D> {
     /// # Errors
     /// [`MechanicsError::UnknownLink`] if no link has that name; otherwise as [`Tool::new`].
     pub fn at_link(chain: &Chain, name: &str, offset: Vector3<f64>) -> Result<Self, ControlError> {
-        Tool::new(chain, chain.link_index(name)?, offset)
+        Self::new(chain, chain.link_index(name)?, offset)
     }
 
     /// The point `offset` in the frame of the URDF link `name` of an imported model, in one call:
@@ -128,7 +229,7 @@ impl<const N: usize, const D: usize> Tool<N, D> {
             name: "tool frame",
             reason: format!("URDF link `{name}` is fixed to the base, so it does not move"),
         })?;
-        Tool::new(&model.chain, link, point)
+        Self::new(&model.chain, link, point)
     }
 
     /// The far end of the last rod of a planar arm built by
@@ -146,7 +247,7 @@ impl<const N: usize, const D: usize> Tool<N, D> {
                 reason: "empty chain".into(),
             })?;
         let l = 2.0 * chain.links()[last].body.com[0];
-        Tool::new(chain, last, Vector3::new(l, 0.0, 0.0))
+        Self::new(chain, last, Vector3::new(l, 0.0, 0.0))
     }
 
     /// The link the tool is fixed to (index from the base).
@@ -159,52 +260,120 @@ impl<const N: usize, const D: usize> Tool<N, D> {
         self.offset
     }
 
-    /// The tool map `x: M → R^D` of this frame on `model`.
-    pub fn on<'a>(&'a self, model: &'a KineticMetric<N>) -> ToolMap<'a, N, D> {
-        ToolMap { tool: self, model }
-    }
-
     /// Value and Jacobian `dx_q` (D × N) from link states of `chain` already computed at `q`.
     pub fn value_and_jacobian_from(
         &self,
         chain: &Chain,
-        links: &[LinkState<f64>; N],
-    ) -> (SVector<f64, D>, SMatrix<f64, D, N>) {
+        links: &[LinkState<f64>],
+    ) -> (SVector<f64, D>, OMatrix<f64, Const<D>, Q>) {
+        let n = Q::from_usize(links.len());
         let p = chain.point_position(links, self.link, &self.offset);
-        let mut jac = [[0.0; N]; 3];
-        let jac = jac.as_flattened_mut();
-        chain.point_jacobian(links, self.link, &self.offset, jac);
-        let j = SMatrix::<f64, D, N>::from_fn(|r, c| jac[r * N + c]);
+        // the 3 × N row-major Jacobian is the N × 3 column-major matrix (stack for a fixed size)
+        let mut jac = OMatrix::<f64, Q, U3>::zeros_generic(n, U3);
+        chain.point_jacobian(links, self.link, &self.offset, jac.as_mut_slice());
+        let j = OMatrix::<f64, Const<D>, Q>::from_fn_generic(Const::<D>, n, |r, c| jac[(c, r)]);
         (SVector::from_fn(|r, _| p[r]), j)
     }
 
     /// The tool's first jet along `v` from link states of `chain` already computed at `q` (by
-    /// [`KineticMetric::links`]), to share one kinematics pass with the dynamics.
+    /// [`Kinematics::with_links`] or [`KineticMetric::links`]), to share one kinematics pass
+    /// with the dynamics.
     pub fn jet_from(
         &self,
         chain: &Chain,
-        links: &[LinkState<f64>; N],
-        v: &SVector<f64, N>,
-    ) -> ToolJet<N, D> {
-        let mut jet = ToolJet {
-            position: SVector::zeros(),
-            jacobian: SMatrix::zeros(),
-            jacobian_rate: SMatrix::zeros(),
-        };
-        // 3 × N row-major scratch on the stack (`[[f64; N]; 3]` flattened)
-        let mut jac = [[0.0; N]; 3];
-        let mut jac_dot = [[0.0; N]; 3];
-        let (jac, jac_dot) = (jac.as_flattened_mut(), jac_dot.as_flattened_mut());
-        let x =
-            chain.point_jacobian_rate(links, self.link, &self.offset, v.as_slice(), jac, jac_dot);
-        for r in 0..D {
-            jet.position[r] = x[r];
-            for c in 0..N {
-                jet.jacobian[(r, c)] = jac[r * N + c];
-                jet.jacobian_rate[(r, c)] = jac_dot[r * N + c];
-            }
+        links: &[LinkState<f64>],
+        v: &OVector<f64, Q>,
+    ) -> ToolJetOf<Q, D> {
+        let n = Q::from_usize(links.len());
+        // 3 × N row-major scratch = N × 3 column-major (on the stack for a fixed size)
+        let mut jac = OMatrix::<f64, Q, U3>::zeros_generic(n, U3);
+        let mut jac_dot = OMatrix::<f64, Q, U3>::zeros_generic(n, U3);
+        let x = chain.point_jacobian_rate(
+            links,
+            self.link,
+            &self.offset,
+            v.as_slice(),
+            jac.as_mut_slice(),
+            jac_dot.as_mut_slice(),
+        );
+        ToolJetOf {
+            position: SVector::from_fn(|r, _| x[r]),
+            jacobian: OMatrix::from_fn_generic(Const::<D>, n, |r, c| jac[(c, r)]),
+            jacobian_rate: OMatrix::from_fn_generic(Const::<D>, n, |r, c| jac_dot[(c, r)]),
         }
-        jet
+    }
+
+    /// `Ok` if this frame's link exists on `model` and `q` fits it.
+    fn check_on<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<(), ControlError> {
+        let links = model.chain().dof();
+        if self.link >= links {
+            return Err(MechanicsError::LinkIndexOutOfRange {
+                index: self.link,
+                links,
+            }
+            .into());
+        }
+        Ok(model.check_vector("q", q)?)
+    }
+
+    /// The tool position `x(q)` on `model` (any size).
+    ///
+    /// # Errors
+    /// If `q` does not fit the model or the frame's link is not on it.
+    pub fn position<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<SVector<f64, D>, ControlError> {
+        self.check_on(model, q)?;
+        let p = model.with_links(q, |links| {
+            model
+                .chain()
+                .point_position(links, self.link, &self.offset)
+        });
+        Ok(SVector::from_fn(|r, _| p[r]))
+    }
+
+    /// The tool position and Jacobian `dx_q` (D × N) on `model` (any size).
+    ///
+    /// # Errors
+    /// As [`ToolOf::position`].
+    pub fn position_and_jacobian<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<(SVector<f64, D>, OMatrix<f64, Const<D>, Q>), ControlError> {
+        self.check_on(model, q)?;
+        Ok(model.with_links(q, |links| {
+            self.value_and_jacobian_from(model.chain(), links)
+        }))
+    }
+
+    /// The tool's first jet along `v` on `model` (any size): position, Jacobian and Jacobian
+    /// rate `D_v(dx)`, from one forward-kinematics pass.
+    ///
+    /// # Errors
+    /// As [`ToolOf::position`], and if `v` does not fit the model.
+    pub fn jet<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+        v: &OVector<f64, Q>,
+    ) -> Result<ToolJetOf<Q, D>, ControlError> {
+        self.check_on(model, q)?;
+        model.check_vector("v", v)?;
+        Ok(model.with_links(q, |links| self.jet_from(model.chain(), links, v)))
+    }
+}
+
+impl<const N: usize, const D: usize> ToolOf<Const<N>, D> {
+    /// The tool map `x: M → R^D` of this frame on `model`.
+    pub fn on<'a>(&'a self, model: &'a KineticMetric<N>) -> ToolMap<'a, N, D> {
+        ToolMap { tool: self, model }
     }
 }
 

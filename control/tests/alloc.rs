@@ -73,11 +73,11 @@ fn closed_loop_right_hand_sides_do_not_allocate() {
     // the state below is off the ellipse: the default drift tolerance (none) runs the full path
     let ctrl = ConstrainedRegulator::new(reg.clone(), ellipse);
     let (q, v) = (Vector2::new(-1.2, 2.4), Vector2::new(0.3, 0.1));
-    let free = ClosedLoop::<2, 2, _, _> {
+    let free = ClosedLoop::<_, _, 2> {
         system: &arm,
         controller: &reg,
     };
-    let constrained = ClosedLoop::<2, 2, _, _> {
+    let constrained = ClosedLoop::<_, _, 2> {
         system: &arm,
         controller: &ctrl,
     };

@@ -24,19 +24,40 @@ pub struct AbsoluteFromRelative<const N: usize>;
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RelativeFromAbsolute<const N: usize>;
 
+/// Absolute link angles from relative joint angles in place, `θₖ = q₁ + … + qₖ`, for a chain of
+/// any size (the chart change [`AbsoluteFromRelative`] on a slice).
+///
+/// # Example
+/// ```
+/// let mut q = vec![0.3, 0.4, -0.2];
+/// covariant_mechanics::charts::absolute_from_relative(&mut q);
+/// assert!((q[2] - 0.5).abs() < 1e-15);
+/// covariant_mechanics::charts::relative_from_absolute(&mut q);
+/// assert!((q[1] - 0.4).abs() < 1e-15 && (q[2] + 0.2).abs() < 1e-15);
+/// ```
+pub fn absolute_from_relative<T: Real>(q: &mut [T]) {
+    for k in 1..q.len() {
+        q[k] = q[k - 1] + q[k];
+    }
+}
+
+/// Relative joint angles from absolute link angles in place, `qₖ = θₖ − θₖ₋₁` (the chart
+/// change [`RelativeFromAbsolute`] on a slice).
+pub fn relative_from_absolute<T: Real>(theta: &mut [T]) {
+    for k in (1..theta.len()).rev() {
+        theta[k] = theta[k] - theta[k - 1];
+    }
+}
+
 fn cumulative<T: Real, const N: usize>(q: &SVector<T, N>) -> SVector<T, N> {
     let mut out = *q;
-    for k in 1..N {
-        out[k] = out[k - 1] + q[k];
-    }
+    absolute_from_relative(out.as_mut_slice());
     out
 }
 
 fn differences<T: Real, const N: usize>(theta: &SVector<T, N>) -> SVector<T, N> {
     let mut out = *theta;
-    for k in 1..N {
-        out[k] = theta[k] - theta[k - 1];
-    }
+    relative_from_absolute(out.as_mut_slice());
     out
 }
 

@@ -2,10 +2,13 @@
 //! cell needs only the final state of its run, so the closed loop is built once and each cell
 //! integrates it without samples, figures, analysis or CSV text.
 
-use super::build::{Setup, WithSetup, reported, to_relative, with_setup};
+use super::build::{Plant, Setup, WithSetup, reported, to_relative, with_setup};
 use super::error::{ScenarioError, invalid};
 use super::format::{AngleKind, RobotSpec, Scenario};
-use nalgebra::SVector;
+use covariant_geom::integrate::StateVector;
+use covariant_mechanics::Kinematics;
+use covariant_mechanics::model::JointAllocator;
+use nalgebra::{Const, DefaultAllocator, OVector};
 
 /// Where one start of a basin map ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -167,11 +170,15 @@ struct BasinJob {
 impl WithSetup for BasinJob {
     type Output = BasinMap;
 
-    fn call<const N: usize, const D: usize>(
+    fn call<M: Plant, const D: usize>(
         self,
         s: &Scenario,
-        setup: Setup<N, D>,
-    ) -> Result<BasinMap, ScenarioError> {
+        setup: Setup<M, D>,
+    ) -> Result<BasinMap, ScenarioError>
+    where
+        DefaultAllocator: JointAllocator<M::Dim, D>,
+        OVector<f64, M::Dim>: StateVector,
+    {
         use rayon::prelude::*;
         let grid = self.grid;
         let settle_tol = s.simulation.settle_tol;
@@ -181,12 +188,13 @@ impl WithSetup for BasinJob {
         let results: Vec<Outcome> = cells
             .par_iter()
             .map(|&(i, j)| {
-                let mut theta = SVector::<f64, N>::zeros();
+                let dim = setup.system.dim();
+                let mut theta = OVector::<f64, M::Dim>::zeros_generic(dim, Const::<1>);
                 let [t1, t2] = start(grid, i, j);
                 theta[0] = t1;
                 theta[1] = t2;
                 let q0 = to_relative(s, Some(AngleKind::Absolute), theta);
-                match setup.simulate_from(&q0, &SVector::zeros()) {
+                match setup.simulate_from(&q0, &OVector::zeros_generic(dim, Const::<1>)) {
                     Ok(sim) => {
                         let last = sim.last();
                         let (q, v) = (reported(s, &last.q), reported(s, &last.v));

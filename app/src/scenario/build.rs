@@ -6,17 +6,20 @@ use super::error::{ScenarioError, invalid, rejected};
 use super::format::{
     AngleKind, ControllerKind, Elbow, Integrator, RobotSpec, Scenario, SimulationSpec, SurfaceSpec,
 };
+use super::summary::RunReport;
 use crate::tool_frame::tool_point;
 use covariant_control::{
-    ConstrainedRegulator, ControlError, Ellipsoid, Plane, Posture, SimOptions, Simulation, Sphere,
-    Surface, Tool, ToolRegulator, simulate,
+    ConstrainedRegulatorOf, ControlError, Ellipsoid, Plane, PostureOf, SimOptions, SimulationOf,
+    Sphere, Surface, ToolOf, ToolRegulatorOf, simulate,
 };
-use covariant_geom::integrate::{Adaptive, Method};
-use covariant_geom::{Real, SmoothMap, Transition};
+use covariant_geom::Real;
+use covariant_geom::integrate::{Adaptive, Method, StateVector};
+use covariant_mechanics::charts::{absolute_from_relative, relative_from_absolute};
+use covariant_mechanics::model::JointAllocator;
 use covariant_mechanics::sample_models::planar_rods;
 use covariant_mechanics::urdf::UrdfModel;
-use covariant_mechanics::{AbsoluteFromRelative, Chain, Lagrangian};
-use nalgebra::{SVector, Vector3};
+use covariant_mechanics::{Chain, DynamicLagrangian, Lagrangian, MechanicsError, Model};
+use nalgebra::{Const, DefaultAllocator, Dim, OVector, SVector, Vector3};
 
 /// A built-in surface in `R^D`, chosen at run time.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,6 +40,29 @@ impl<const D: usize> Surface<D> for AnySurface<D> {
             AnySurface::Ellipsoid(s) => s.phi(x),
         }
     }
+}
+
+/// A list of numbers of a field as a joint-space vector of dimension `dim` (one number per
+/// joint).
+pub(crate) fn joint_vector<Q: Dim>(
+    field: &str,
+    x: &[f64],
+    dim: Q,
+) -> Result<OVector<f64, Q>, ScenarioError>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    let n = dim.value();
+    if x.len() != n {
+        return Err(invalid(
+            field,
+            format!("expected {n} numbers (one per joint), got {}", x.len()),
+        ));
+    }
+    if !x.iter().all(|v| v.is_finite()) {
+        return Err(invalid(field, "numbers must be finite"));
+    }
+    Ok(OVector::from_column_slice_generic(dim, Const::<1>, x))
 }
 
 /// A list of numbers of a field as a `D`-vector.
@@ -141,12 +167,14 @@ impl Robot {
         }
     }
 
-    fn tool<const N: usize, const D: usize>(&self) -> Result<Tool<N, D>, ScenarioError> {
+    fn tool<Q: Dim, const D: usize>(&self) -> Result<ToolOf<Q, D>, ScenarioError>
+    where
+        DefaultAllocator: JointAllocator<Q, D>,
+    {
         match &self.tool {
-            None => Tool::end_of_planar_arm(&self.chain).map_err(|e| rejected("robot", e)),
-            Some((link, offset)) => {
-                Tool::new(&self.chain, *link, *offset).map_err(|e| rejected("robot.tool_link", e))
-            }
+            None => ToolOf::end_of_planar_arm(&self.chain).map_err(|e| rejected("robot", e)),
+            Some((link, offset)) => ToolOf::new(&self.chain, *link, *offset)
+                .map_err(|e| rejected("robot.tool_link", e)),
         }
     }
 }
@@ -164,25 +192,30 @@ pub(crate) fn is_planar(s: &Scenario) -> bool {
 }
 
 /// Relative joint angles from angles given in the scenario's chart (`initial.angles`).
-pub(crate) fn to_relative<const N: usize>(
+pub(crate) fn to_relative<Q: Dim>(
     s: &Scenario,
     angles: Option<AngleKind>,
-    q: SVector<f64, N>,
-) -> SVector<f64, N> {
+    mut q: OVector<f64, Q>,
+) -> OVector<f64, Q>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     if is_planar(s) && angles != Some(AngleKind::Relative) {
-        AbsoluteFromRelative::<N>.inverse(&q)
-    } else {
-        q
+        relative_from_absolute(q.as_mut_slice());
     }
+    q
 }
 
 /// The reported angles: absolute link angles for planar arms.
-pub(crate) fn reported<const N: usize>(s: &Scenario, q: &SVector<f64, N>) -> SVector<f64, N> {
+pub(crate) fn reported<Q: Dim>(s: &Scenario, q: &OVector<f64, Q>) -> Vec<f64>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    let mut out = q.as_slice().to_vec();
     if is_planar(s) {
-        AbsoluteFromRelative::<N>.value(q)
-    } else {
-        *q
+        absolute_from_relative(&mut out);
     }
+    out
 }
 
 /// The integration method of `[simulation]`.
@@ -232,10 +265,14 @@ fn elbow_angle(lengths: &[f64], x: &[f64], elbow: Elbow) -> Result<f64, Scenario
     })
 }
 
-fn regulator<const N: usize, const D: usize>(
+fn regulator<Q: Dim, const D: usize>(
     s: &Scenario,
-    tool: Tool<N, D>,
-) -> Result<ToolRegulator<N, D>, ScenarioError> {
+    tool: ToolOf<Q, D>,
+    dim: Q,
+) -> Result<ToolRegulatorOf<Q, D>, ScenarioError>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     let c = &s.controller;
     let target = vector::<D>("target.x", &s.target.x)?;
     let field = |e: ControlError| match &e {
@@ -245,7 +282,7 @@ fn regulator<const N: usize, const D: usize>(
         }
         _ => rejected("controller", e),
     };
-    let reg = ToolRegulator::new(tool, target, c.k1, c.k).map_err(field)?;
+    let reg = ToolRegulatorOf::new(tool, target, c.k1, c.k).map_err(field)?;
     if c.kind != ControllerKind::Lyapunov {
         if c.posture_stiffness.is_some() || c.posture_target.is_some() || c.elbow.is_some() {
             return Err(invalid(
@@ -255,16 +292,17 @@ fn regulator<const N: usize, const D: usize>(
         }
         return Ok(reg);
     }
-    let stiffness = vector::<N>(
+    let stiffness = joint_vector(
         "controller.posture_stiffness",
         c.posture_stiffness
             .as_ref()
             .ok_or_else(|| invalid("controller.posture_stiffness", "required by lyapunov"))?,
+        dim,
     )?;
     let target_q = match (&c.posture_target, c.elbow, &s.robot) {
-        (Some(t), None, _) => vector::<N>("controller.posture_target", t)?,
-        (None, Some(elbow), RobotSpec::Planar { lengths, .. }) if N == 2 => {
-            let mut t = SVector::<f64, N>::zeros();
+        (Some(t), None, _) => joint_vector("controller.posture_target", t, dim)?,
+        (None, Some(elbow), RobotSpec::Planar { lengths, .. }) if dim.value() == 2 => {
+            let mut t = OVector::<f64, Q>::zeros_generic(dim, Const::<1>);
             t[1] = elbow_angle(lengths, &s.target.x, elbow)?;
             t
         }
@@ -281,33 +319,104 @@ fn regulator<const N: usize, const D: usize>(
             ));
         }
     };
-    let posture = Posture::new(stiffness, target_q).map_err(field)?;
+    let posture = PostureOf::new(stiffness, target_q).map_err(field)?;
     Ok(reg.with_posture(posture))
+}
+
+/// The plant model of a scenario: a [`Lagrangian`] when the chain's size is one the app
+/// compiles a fixed-size path for (planar arms of 1 to 4 links, chains of 1 to 7 joints: the
+/// fastest kernels, and the equilibrium analysis), a [`DynamicLagrangian`] for every other size.
+/// Everything else — the regulators, the contact force, the closed loop, the report — is the
+/// same code for both, generic over [`Model`].
+pub(crate) trait Plant: Model + Sync + Sized
+where
+    DefaultAllocator: JointAllocator<Self::Dim>,
+{
+    /// The plant of `chain` under `gravity`.
+    fn build(chain: Chain, gravity: Vector3<f64>) -> Result<Self, MechanicsError>;
+
+    /// The equilibrium analysis of the scenario's closed loop into `report`, where this size
+    /// has one (a note otherwise).
+    fn analyze<const D: usize>(s: &Scenario, setup: &Setup<Self, D>, report: &mut RunReport)
+    where
+        DefaultAllocator: JointAllocator<Self::Dim, D>;
+
+    /// The distance from the target to the workspace when the preimage search finds the target
+    /// unreachable (`None` when it is reachable or this size has no search).
+    fn unreachable<const D: usize>(setup: &Setup<Self, D>) -> Option<f64>
+    where
+        DefaultAllocator: JointAllocator<Self::Dim, D>;
+}
+
+impl<const N: usize> Plant for Lagrangian<N> {
+    fn build(chain: Chain, gravity: Vector3<f64>) -> Result<Self, MechanicsError> {
+        Lagrangian::<N>::new(chain, gravity)
+    }
+    fn analyze<const D: usize>(s: &Scenario, setup: &Setup<Self, D>, report: &mut RunReport) {
+        super::run::analyze_equilibria(s, setup, report);
+    }
+    fn unreachable<const D: usize>(setup: &Setup<Self, D>) -> Option<f64> {
+        use covariant_control::{PreimageOptions, preimage};
+        let tool = setup.reg.tool.on(setup.system.metric());
+        match preimage(tool, &setup.reg.target, &PreimageOptions::default()) {
+            Err(ControlError::OutsideWorkspace { distance, .. }) => Some(distance),
+            _ => None,
+        }
+    }
+}
+
+impl Plant for DynamicLagrangian {
+    fn build(chain: Chain, gravity: Vector3<f64>) -> Result<Self, MechanicsError> {
+        DynamicLagrangian::new(chain, gravity)
+    }
+    fn analyze<const D: usize>(s: &Scenario, setup: &Setup<Self, D>, report: &mut RunReport) {
+        let _ = s;
+        report.notes.push(format!(
+            "the equilibrium analysis runs for sizes fixed at compile time (planar arms of 1 to 4 \
+             links, chains of 1 to 7 joints); it was skipped for this {}-joint chain",
+            setup.system.dof()
+        ));
+    }
+    fn unreachable<const D: usize>(_setup: &Setup<Self, D>) -> Option<f64> {
+        None
+    }
 }
 
 /// The closed loop of a scenario, typed: the plant, the regulator, the surface and constrained
 /// controller (constrained runs), the initial state in the library's chart and the options.
-pub(crate) struct Setup<const N: usize, const D: usize> {
-    pub system: Lagrangian<N>,
-    pub reg: ToolRegulator<N, D>,
+pub(crate) struct Setup<M: Model, const D: usize>
+where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
+    pub system: M,
+    pub reg: ToolRegulatorOf<M::Dim, D>,
     pub surface: Option<AnySurface<D>>,
-    pub constrained: Option<ConstrainedRegulator<N, D, AnySurface<D>>>,
-    pub q0: SVector<f64, N>,
-    pub v0: SVector<f64, N>,
+    pub constrained: Option<ConstrainedRegulatorOf<M::Dim, D, AnySurface<D>>>,
+    pub q0: OVector<f64, M::Dim>,
+    pub v0: OVector<f64, M::Dim>,
     pub horizon: f64,
     pub options: SimOptions,
 }
 
-impl<const N: usize, const D: usize> Setup<N, D> {
+impl<M: Plant, const D: usize> Setup<M, D>
+where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+    OVector<f64, M::Dim>: StateVector,
+{
     /// Builds and checks everything a run needs; nothing is integrated yet.
     pub(crate) fn new(s: &Scenario, robot: &Robot) -> Result<Self, ScenarioError> {
-        let system = Lagrangian::<N>::new(robot.chain.clone(), gravity(s))
-            .map_err(|e| rejected("robot.gravity", e))?;
-        let reg = regulator(s, robot.tool::<N, D>()?)?;
-        let q0 = to_relative(s, s.initial.angles, vector::<N>("initial.q", &s.initial.q)?);
+        let system =
+            M::build(robot.chain.clone(), gravity(s)).map_err(|e| rejected("robot.gravity", e))?;
+        let dim = system.dim();
+        let reg = regulator(s, robot.tool::<M::Dim, D>()?, dim)?;
+        let q0 = to_relative(
+            s,
+            s.initial.angles,
+            joint_vector("initial.q", &s.initial.q, dim)?,
+        );
         let v0_given = match &s.initial.v {
-            Some(v) => vector::<N>("initial.v", v)?,
-            None => SVector::zeros(),
+            Some(v) => joint_vector("initial.v", v, dim)?,
+            None => OVector::zeros_generic(dim, Const::<1>),
         };
         // velocities transform like the angles (the chart change is linear)
         let v0 = to_relative(s, s.initial.angles, v0_given);
@@ -343,7 +452,7 @@ impl<const N: usize, const D: usize> Setup<N, D> {
                         invalid("surface", "required by controller.kind = \"constrained\"")
                     })?
                     .build::<D>()?;
-                let mut ctrl = ConstrainedRegulator::new(reg.clone(), surface);
+                let mut ctrl = ConstrainedRegulatorOf::new(reg.clone(), surface);
                 if let Some([a, b]) = s.controller.baumgarte {
                     ctrl = ctrl
                         .with_stabilization(a, b)
@@ -367,9 +476,9 @@ impl<const N: usize, const D: usize> Setup<N, D> {
     /// Integrates the closed loop from `(q0, v0)` (the library's chart).
     pub(crate) fn simulate_from(
         &self,
-        q0: &SVector<f64, N>,
-        v0: &SVector<f64, N>,
-    ) -> Result<Simulation<N, D>, ControlError> {
+        q0: &OVector<f64, M::Dim>,
+        v0: &OVector<f64, M::Dim>,
+    ) -> Result<SimulationOf<M::Dim, D>, ControlError> {
         match &self.constrained {
             Some(ctrl) => simulate(&self.system, ctrl, q0, v0, self.horizon, &self.options),
             None => simulate(&self.system, &self.reg, q0, v0, self.horizon, &self.options),
@@ -377,27 +486,31 @@ impl<const N: usize, const D: usize> Setup<N, D> {
     }
 }
 
-/// Something to do with the typed closed loop of a scenario, once its sizes are known.
+/// Something to do with the typed closed loop of a scenario, once its plant is built.
 pub(crate) trait WithSetup {
     /// The result.
     type Output;
     /// Does it.
-    fn call<const N: usize, const D: usize>(
+    fn call<M: Plant, const D: usize>(
         self,
         s: &Scenario,
-        setup: Setup<N, D>,
-    ) -> Result<Self::Output, ScenarioError>;
+        setup: Setup<M, D>,
+    ) -> Result<Self::Output, ScenarioError>
+    where
+        DefaultAllocator: JointAllocator<M::Dim, D>,
+        OVector<f64, M::Dim>: StateVector;
 }
 
-/// Builds the robot once, turns its run-time size into the const sizes of the library's typed
-/// closed loop (planar arms of 1 to 4 links in the plane, URDF chains of 1 to 7 joints in
-/// space), and hands the [`Setup`] to `job`.
+/// Builds the robot once and hands the [`Setup`] to `job`: with a plant of size fixed at
+/// compile time for planar arms of 1 to 4 links and chains of 1 to 7 joints (the fastest
+/// kernels and the equilibrium analysis), and sized at run time for any other chain. Both run
+/// the same library code.
 pub(crate) fn with_setup<J: WithSetup>(s: &Scenario, job: J) -> Result<J::Output, ScenarioError> {
     let robot = Robot::from_spec(&s.robot)?;
     let n = robot.chain.dof();
     macro_rules! go {
         ($n:literal, $d:literal) => {
-            job.call::<$n, $d>(s, Setup::<$n, $d>::new(s, &robot)?)
+            job.call::<Lagrangian<$n>, $d>(s, Setup::new(s, &robot)?)
         };
     }
     if is_planar(s) {
@@ -406,10 +519,7 @@ pub(crate) fn with_setup<J: WithSetup>(s: &Scenario, job: J) -> Result<J::Output
             2 => go!(2, 2),
             3 => go!(3, 2),
             4 => go!(4, 2),
-            n => Err(invalid(
-                "robot.masses",
-                format!("planar arms of 1 to 4 links are supported, got {n}"),
-            )),
+            _ => job.call::<DynamicLagrangian, 2>(s, Setup::new(s, &robot)?),
         }
     } else {
         match n {
@@ -420,10 +530,7 @@ pub(crate) fn with_setup<J: WithSetup>(s: &Scenario, job: J) -> Result<J::Output
             5 => go!(5, 3),
             6 => go!(6, 3),
             7 => go!(7, 3),
-            n => Err(invalid(
-                "robot.urdf",
-                format!("chains of 1 to 7 joints are supported, got {n}"),
-            )),
+            _ => job.call::<DynamicLagrangian, 3>(s, Setup::new(s, &robot)?),
         }
     }
 }

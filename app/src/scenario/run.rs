@@ -1,17 +1,16 @@
 //! Running a scenario: the closed loop integrated once, the equilibrium analysis, and the
 //! [`RunReport`] with the sampled trajectory.
 
-use super::build::{AnySurface, Setup, WithSetup, is_planar, reported, with_setup};
+use super::build::{AnySurface, Plant, Setup, WithSetup, is_planar, reported, with_setup};
 use super::error::ScenarioError;
 use super::format::{ControllerKind, Scenario, check_name};
 use super::summary::{ComponentRow, EquilibriumRow, Finding, RunReport, Trajectory, parameters};
-use covariant_control::{
-    ControlError, PreimageOptions, Simulation, Surface, ToolRegulator, preimage,
-};
-use covariant_geom::SmoothMap;
+use covariant_control::{SimulationOf, Surface};
 use covariant_geom::chart::wrap_angle;
-use covariant_mechanics::{Lagrangian, LinkState};
-use nalgebra::SVector;
+use covariant_geom::integrate::StateVector;
+use covariant_mechanics::model::JointAllocator;
+use covariant_mechanics::{Kinematics, Lagrangian, Model};
+use nalgebra::{DefaultAllocator, OVector, SVector};
 
 /// Runs a scenario. Invalid setups (a start off the surface, a vanishing constraint gradient at
 /// the start, …) are reported in [`RunReport::error`], not as an `Err`.
@@ -40,11 +39,15 @@ struct RunJob;
 impl WithSetup for RunJob {
     type Output = RunReport;
 
-    fn call<const N: usize, const D: usize>(
+    fn call<M: Plant, const D: usize>(
         self,
         s: &Scenario,
-        setup: Setup<N, D>,
-    ) -> Result<RunReport, ScenarioError> {
+        setup: Setup<M, D>,
+    ) -> Result<RunReport, ScenarioError>
+    where
+        DefaultAllocator: JointAllocator<M::Dim, D>,
+        OVector<f64, M::Dim>: StateVector,
+    {
         let mut report = RunReport {
             name: s.name.clone(),
             x_d: s.target.x.clone(),
@@ -77,10 +80,7 @@ impl WithSetup for RunJob {
                 ));
             }
         }
-        let tool = setup.reg.tool.on(setup.system.metric());
-        if let Err(ControlError::OutsideWorkspace { distance, .. }) =
-            preimage(tool, &setup.reg.target, &PreimageOptions::default())
-        {
+        if let Some(distance) = M::unreachable(&setup) {
             report.target_distance = Some(distance);
             report.notes.push(format!(
                 "the target {:?} is outside the workspace: the closest reachable point is \
@@ -90,7 +90,7 @@ impl WithSetup for RunJob {
         }
         let result = setup.simulate_from(&setup.q0, &setup.v0);
         if s.analysis.equilibria {
-            analyze_equilibria(s, &setup, &mut report);
+            M::analyze(s, &setup, &mut report);
         }
         let sim = match result {
             Ok(sim) => sim,
@@ -101,7 +101,7 @@ impl WithSetup for RunJob {
         };
         let last = sim.last();
         report.final_q = reported(s, &last.q)
-            .iter()
+            .into_iter()
             .map(|&x| wrap_if(s, x))
             .collect();
         report.final_tool = last.tool.iter().copied().collect();
@@ -117,7 +117,7 @@ impl WithSetup for RunJob {
         report.settling_time = sim.settling();
         report.max_constraint_drift = sim.max_constraint_drift();
         report.energy_monotone = Some(sim.energy_monotone());
-        report.trajectory = trajectory(s, &setup.system, &setup.reg, &sim, surface_curve);
+        report.trajectory = trajectory(s, &setup.system, &sim, surface_curve);
         Ok(report)
     }
 }
@@ -161,38 +161,42 @@ fn sample_curve<const D: usize>(surface: &AnySurface<D>) -> Vec<[f64; 2]> {
     pts
 }
 
-fn trajectory<const N: usize, const D: usize>(
+fn trajectory<M: Model, const D: usize>(
     s: &Scenario,
-    system: &Lagrangian<N>,
-    reg: &ToolRegulator<N, D>,
-    sim: &Simulation<N, D>,
+    system: &M,
+    sim: &SimulationOf<M::Dim, D>,
     surface_curve: Vec<[f64; 2]>,
-) -> Trajectory {
+) -> Trajectory
+where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
     let mut tr = Trajectory {
         surface_curve,
         ..Trajectory::default()
     };
     for sample in &sim.samples {
         tr.t.push(sample.t);
-        tr.q.push(reported(s, &sample.q).iter().copied().collect());
-        tr.v.push(reported(s, &sample.v).iter().copied().collect());
+        tr.q.push(reported(s, &sample.q));
+        tr.v.push(reported(s, &sample.v));
         tr.tool.push(sample.tool.iter().copied().collect());
-        let links: [LinkState<f64>; N] = system.metric().links(&sample.q);
         let mut poly = vec![[0.0; 3]];
-        poly.extend(
-            links
-                .iter()
-                .skip(1)
-                .map(|l| [l.position[0], l.position[1], l.position[2]]),
-        );
-        let x = reg.tool.on(system.metric()).value(&sample.q);
+        let last_z = system.with_links(&sample.q, |links| {
+            poly.extend(
+                links
+                    .iter()
+                    .skip(1)
+                    .map(|l| [l.position[0], l.position[1], l.position[2]]),
+            );
+            links.last().map_or(0.0, |l| l.position[2])
+        });
+        let x = sample.tool;
         let mut tip = [0.0; 3];
         for (i, t) in tip.iter_mut().enumerate().take(D) {
             *t = x[i];
         }
         if D == 2 {
             // planar: the tool lies in the arm's plane
-            tip[2] = links[N - 1].position[2];
+            tip[2] = last_z;
         }
         poly.push(tip);
         tr.joints.push(poly);
@@ -210,9 +214,9 @@ fn trajectory<const N: usize, const D: usize>(
 
 /// Finds and classifies the closed loop's equilibria (critical points of `V`, or of `V|N`),
 /// and records the hypotheses that fail; a failed analysis is a note.
-fn analyze_equilibria<const N: usize, const D: usize>(
+pub(crate) fn analyze_equilibria<const N: usize, const D: usize>(
     s: &Scenario,
-    setup: &Setup<N, D>,
+    setup: &Setup<Lagrangian<N>, D>,
     report: &mut RunReport,
 ) {
     use covariant_control::equilibria::{analyze_regulator, analyze_regulator_constrained};
@@ -245,7 +249,7 @@ fn analyze_equilibria<const N: usize, const D: usize>(
         .equilibria
         .iter()
         .map(|e| EquilibriumRow {
-            q: reported(s, &e.q).iter().map(|&x| wrap_if(s, x)).collect(),
+            q: reported(s, &e.q).into_iter().map(|x| wrap_if(s, x)).collect(),
             tool: e.tool.iter().copied().collect(),
             morse_index: e.morse_index,
             kind: e.kind,

@@ -61,7 +61,7 @@ proptest! {
         let (_, dgrad) = field.push_forward(&q, &v);
         let lc = LeviCivita::at(sys.metric(), &q).unwrap();
         let expect = dgrad + lc.gamma(&v, &c.gradient);
-        prop_assert!((c.covariant_derivative - expect).norm() < 1e-9 * (1.0 + expect.norm()));
+        prop_assert!((c.covariant_derivative.unwrap() - expect).norm() < 1e-9 * (1.0 + expect.norm()));
     }
 
     /// Theorem 3.3: at a state on N with tangent velocity, the closed loop has Ψ'' = 0, and
@@ -293,7 +293,7 @@ fn lyapunov_variant_with_a_weak_posture_gain_stops_at_a_spurious_minimum() {
         "stays on the elbow-up side: q2 = {}",
         end.q[1]
     );
-    assert!(reg.potential_differential(sys.metric(), &end.q).norm() < 1e-6);
+    assert!(reg.potential_differential(sys.metric(), &end.q).unwrap().norm() < 1e-6);
     assert!(end.v.norm() < 1e-6);
 }
 

@@ -88,15 +88,15 @@ fn simulation_1_equilibria_obey_morse_theory() {
     assert_eq!(a.index_counts(), vec![2, 3, 1]);
     for e in &a.equilibria {
         // dV = 0 by the analytic Jacobian (not the AD path the search used)
-        assert!(reg.potential_differential(&arm, &e.q).norm() < 1e-8);
+        assert!(reg.potential_differential(&arm, &e.q).unwrap().norm() < 1e-8);
         assert_eq!(
             e.morse_index,
-            fd_index(|q| reg.potential(&arm, q), &e.q),
+            fd_index(|q| reg.potential(&arm, q).unwrap(), &e.q),
             "{e:?}"
         );
         assert!(e.q.iter().all(|x| *x > -PI && *x <= PI));
         assert!((e.tool - reg.tool.on(&arm).value(&e.q)).norm() < 1e-15);
-        assert_abs_diff_eq!(e.value, reg.potential(&arm, &e.q), epsilon = 1e-12);
+        assert_abs_diff_eq!(e.value, reg.potential(&arm, &e.q).unwrap(), epsilon = 1e-12);
     }
     // the two minima are the closed-form IK branches, at x_d
     let minima: Vec<_> = a.minima().collect();
@@ -153,7 +153,7 @@ fn simulation_2_initial_state_is_a_spurious_maximum() {
         .expect("q = (0, 0) is an equilibrium");
     assert!(start.spurious && start.singular);
     assert_eq!((start.morse_index, start.kind), (2, Kind::Maximum));
-    assert_eq!(fd_index(|q| reg.potential(&arm, q), &start.q), 2);
+    assert_eq!(fd_index(|q| reg.potential(&arm, q).unwrap(), &start.q), 2);
     assert_abs_diff_eq!(start.tool_error, 1.6, epsilon = 1e-12);
     assert_abs_diff_eq!(start.value, 0.5 * 200.0 * 1.6 * 1.6, epsilon = 1e-9);
     assert_eq!(
@@ -162,7 +162,7 @@ fn simulation_2_initial_state_is_a_spurious_maximum() {
         "the global maximum"
     );
     for e in &a.equilibria {
-        assert_eq!(e.morse_index, fd_index(|q| reg.potential(&arm, q), &e.q));
+        assert_eq!(e.morse_index, fd_index(|q| reg.potential(&arm, q).unwrap(), &e.q));
     }
 }
 
@@ -214,10 +214,10 @@ fn three_link_minima_are_isolated_by_a_posture_term() {
     assert!(torus_distance(&minima[0].q, &q_star) < 1e-8);
     assert!(minima[0].tool_error < 1e-10 && !minima[0].spurious);
     for e in &a.equilibria {
-        assert!(reg.potential_differential(&arm, &e.q).norm() < 1e-8);
+        assert!(reg.potential_differential(&arm, &e.q).unwrap().norm() < 1e-8);
         assert_eq!(
             e.morse_index,
-            fd_index(|q| reg.potential(&arm, q), &e.q),
+            fd_index(|q| reg.potential(&arm, q).unwrap(), &e.q),
             "{e:?}"
         );
     }
@@ -248,7 +248,7 @@ fn a_posture_term_can_add_a_spurious_minimum() {
     assert_eq!(minima.len(), 2, "{a}");
     assert!(!minima[0].spurious && torus_distance(&minima[0].q, &q_star) < 1e-8);
     assert!(minima[1].spurious && minima[1].tool_error < 0.02);
-    assert_eq!(fd_index(|q| reg.potential(&arm, q), &minima[1].q), 0);
+    assert_eq!(fd_index(|q| reg.potential(&arm, q).unwrap(), &minima[1].q), 0);
 }
 
 /// The circle |x| = 0.7 with x_d = (0, 0.7) on it. N = x⁻¹(S) is the pair of circles
@@ -273,11 +273,11 @@ fn constrained_equilibria_on_a_centred_circle() {
         assert!((x.norm_squared() - 0.49).abs() < 1e-10, "Ψ = 0");
         let dpsi = j.transpose() * x * 2.0;
         let mu = e.multiplier.unwrap();
-        assert!((reg.potential_differential(&arm, &e.q) - dpsi * mu).norm() < 1e-8);
+        assert!((reg.potential_differential(&arm, &e.q).unwrap() - dpsi * mu).norm() < 1e-8);
         assert_abs_diff_eq!(e.q[1].abs(), alpha, epsilon = 1e-8);
         // V along N: q₁ ↦ V(q₁, q₂) with q₂ fixed
         let h = 1e-4;
-        let v = |d: f64| reg.potential(&arm, &Vector2::new(e.q[0] + d, e.q[1]));
+        let v = |d: f64| reg.potential(&arm, &Vector2::new(e.q[0] + d, e.q[1])).unwrap();
         let second = (v(h) - 2.0 * v(0.0) + v(-h)) / (h * h);
         assert!(second.abs() > 1.0);
         let expected = if second > 0.0 {

@@ -86,7 +86,7 @@ proptest! {
 
 /// A controller's single-pass closed-loop acceleration against its torque through the plant's
 /// forward dynamics.
-fn fast_equals_slow<C: Controller<2, 2>, P: ScalarField<2>>(
+fn fast_equals_slow<C: Controller<Lagrangian<2, P>, 2>, P: ScalarField<2>>(
     ctrl: &C,
     sys: &Lagrangian<2, P>,
     q: &Vector2<f64>,
@@ -160,7 +160,11 @@ proptest! {
         let b = contact_with(&lc, &psi, &v, &stab, any).unwrap();
         prop_assert!((a.lambda - b.lambda).abs() <= 1e-11 * (1.0 + b.lambda.abs()));
         close(a.normal_force.as_slice(), b.normal_force.as_slice(), 1e-11)?;
-        close(a.covariant_derivative.as_slice(), b.covariant_derivative.as_slice(), 1e-11)?;
+        close(
+            a.covariant_derivative.unwrap().as_slice(),
+            b.covariant_derivative.unwrap().as_slice(),
+            1e-11,
+        )?;
     }
 
     #[test]

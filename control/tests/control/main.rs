@@ -4,4 +4,5 @@ mod contact;
 mod equilibria;
 mod fast_paths;
 mod regulator;
+mod runtime;
 mod singular;

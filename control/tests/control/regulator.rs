@@ -44,7 +44,7 @@ proptest! {
 #[test]
 fn simulation_1_converges_with_the_energy_identity() {
     let (arm, reg) = paper_regulator(Vector2::new(0.0, 0.6), 200.0, 30.0);
-    let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v));
+    let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v).unwrap());
     // fine enough for Simpson's rule through the fast initial transient
     let dt = 1e-4;
     let traj = integrate(
@@ -58,7 +58,7 @@ fn simulation_1_converges_with_the_energy_identity() {
         .q
         .iter()
         .zip(&traj.v)
-        .map(|(q, v)| reg.energy(&arm, q, v))
+        .map(|(q, v)| reg.energy(&arm, q, v).unwrap())
         .collect();
     for w in energy.windows(2) {
         assert!(
@@ -99,18 +99,18 @@ fn simulation_2_as_printed_starts_on_a_spurious_equilibrium() {
     let (arm, reg) = paper_regulator(Vector2::new(-0.6, 0.0), 200.0, 30.0);
     let q0 = Vector2::zeros();
     assert!(reg.tool.on(arm.metric()).is_singular(&q0, 1e-12));
-    assert!(reg.potential_differential(arm.metric(), &q0).norm() < 1e-12);
+    assert!(reg.potential_differential(arm.metric(), &q0).unwrap().norm() < 1e-12);
     let a0 = arm
         .forward_dynamics(
             &q0,
             &Vector2::zeros(),
-            &reg.torque(&arm, &q0, &Vector2::zeros()),
+            &reg.torque(&arm, &q0, &Vector2::zeros()).unwrap(),
         )
         .unwrap();
     assert!(a0.norm() < 1e-12);
     assert!((reg.tool.on(arm.metric()).value(&q0) - reg.target).norm() > 1.5);
     // A tiny perturbation leaves it (it is unstable) and reaches the target.
-    let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v));
+    let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v).unwrap());
     let traj = integrate(
         &closed,
         &Vector2::new(1e-3, 0.0),
@@ -130,7 +130,7 @@ fn redundant_three_link_arm_reaches_a_target() {
     let arm = Lagrangian::<3>::new(chain.clone(), gravity()).unwrap();
     let tool = Tool::<3, 2>::end_of_planar_arm(&chain).unwrap();
     let reg = ToolRegulator::new(tool, Vector2::new(-0.3, 0.7), 100.0, 20.0).unwrap();
-    let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v));
+    let closed = arm.with_torque(|_, q, v| reg.torque(&arm, q, v).unwrap());
     let q0 = SVector::<f64, 3>::new(0.2, 0.3, -0.4);
     let traj = integrate(
         &closed,
@@ -143,7 +143,7 @@ fn redundant_three_link_arm_reaches_a_target() {
         .q
         .iter()
         .zip(&traj.v)
-        .map(|(q, v)| reg.energy(&arm, q, v))
+        .map(|(q, v)| reg.energy(&arm, q, v).unwrap())
         .collect();
     assert!(energy.windows(2).all(|w| w[1] <= w[0] + 1e-9));
     let (_, q, _) = traj.last();
@@ -156,7 +156,7 @@ fn acceleration_and_torque_forms_agree() {
     let (arm, reg) = paper_regulator(Vector2::new(0.2, 0.5), 50.0, 3.0);
     let (q, v) = (Vector2::new(0.4, -1.1), Vector2::new(0.7, 0.2));
     let u = reg.acceleration(&arm, &q, &v).unwrap();
-    assert!((arm.flat(&q, &u) - reg.torque(&arm, &q, &v)).norm() < 1e-12);
+    assert!((arm.flat(&q, &u) - reg.torque(&arm, &q, &v).unwrap()).norm() < 1e-12);
 }
 
 /// A spatial chain from the fixtures (spatial6, six revolute joints with general axes) reaches
