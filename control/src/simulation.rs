@@ -136,7 +136,8 @@ pub struct ClosedLoop<'a, const N: usize, const D: usize, P, C> {
     pub controller: &'a C,
 }
 
-impl<const N: usize, const D: usize, P, C> SecondOrderSystem<N> for ClosedLoop<'_, N, D, P, C>
+impl<const N: usize, const D: usize, P, C> SecondOrderSystem<SVector<f64, N>>
+    for ClosedLoop<'_, N, D, P, C>
 where
     P: ScalarField<N>,
     C: Controller<N, D>,
@@ -336,7 +337,7 @@ where
         }
     }
     let closed = ClosedLoop::<N, D, P, C> { system, controller };
-    let projection: Option<&dyn Projection<N>> = match (&level_set, options.project) {
+    let projection: Option<&dyn Projection<SVector<f64, N>>> = match (&level_set, options.project) {
         (Some(n), true) => Some(n),
         _ => None,
     };

@@ -44,7 +44,7 @@ fn deflection(bh: &Schwarzschild, b: f64, r0: f64) -> Result<f64, Box<dyn Error>
         &v0,
         &IntegrateOptions::new(Method::dopri5(1e-12), 2.0 * (r0 * r0 - b * b).sqrt())
             .projected_by(&projection),
-        &mut |s: Step<'_, 4>| end = (*s.q1, *s.v1),
+        &mut |s: Step<'_, nalgebra::SVector<f64, 4>>| end = (*s.q1, *s.v1),
     )?;
     let (d0, d1) = (direction(&q0, &v0), direction(&end.0, &end.1));
     Ok((d0.perp(&d1)).atan2(d0.dot(&d1)).abs())
@@ -106,7 +106,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             &q0,
             &v0,
             &IntegrateOptions::new(Method::dopri5(1e-12), tau).projected_by(&projection),
-            &mut |s: Step<'_, 4>| {
+            &mut |s: Step<'_, nalgebra::SVector<f64, 4>>| {
                 if s.v0[1] < 0.0 && s.v1[1] >= 0.0 {
                     // periapsis inside this step: bisect ṙ = 0 on the interpolant
                     let (mut lo, mut hi) = (s.t0, s.t1);

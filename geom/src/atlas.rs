@@ -148,7 +148,9 @@ struct InChart<'a, S: ?Sized> {
     chart: usize,
 }
 
-impl<S: AtlasSystem<N> + ?Sized, const N: usize> SecondOrderSystem<N> for InChart<'_, S> {
+impl<S: AtlasSystem<N> + ?Sized, const N: usize> SecondOrderSystem<SVector<f64, N>>
+    for InChart<'_, S>
+{
     type Error = S::Error;
     #[inline]
     fn acceleration(
@@ -178,8 +180,8 @@ pub fn integrate_on_atlas_with<S, const N: usize>(
     chart: usize,
     q0: &SVector<f64, N>,
     v0: &SVector<f64, N>,
-    opts: &IntegrateOptions<'_, N>,
-    observer: &mut dyn FnMut(Step<'_, N>, usize),
+    opts: &IntegrateOptions<'_, SVector<f64, N>>,
+    observer: &mut dyn FnMut(Step<'_, SVector<f64, N>>, usize),
 ) -> Result<(Stats, (usize, SVector<f64, N>, SVector<f64, N>)), IntegrateError<S::Error>>
 where
     S: AtlasSystem<N> + ?Sized,
@@ -275,8 +277,8 @@ pub fn integrate_on_atlas<S, const N: usize>(
     chart: usize,
     q0: &SVector<f64, N>,
     v0: &SVector<f64, N>,
-    opts: &IntegrateOptions<'_, N>,
-) -> Result<Trajectory<N>, IntegrateError<S::Error>>
+    opts: &IntegrateOptions<'_, SVector<f64, N>>,
+) -> Result<Trajectory<SVector<f64, N>>, IntegrateError<S::Error>>
 where
     S: AtlasSystem<N> + ?Sized,
 {

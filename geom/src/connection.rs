@@ -413,7 +413,7 @@ where
 #[derive(Clone, Copy, Debug)]
 pub struct Geodesic<'a, G: ?Sized>(pub &'a G);
 
-impl<G: Metric<N> + ?Sized, const N: usize> SecondOrderSystem<N> for Geodesic<'_, G> {
+impl<G: Metric<N> + ?Sized, const N: usize> SecondOrderSystem<SVector<f64, N>> for Geodesic<'_, G> {
     type Error = GeomError;
     #[inline]
     fn acceleration(
@@ -429,7 +429,8 @@ impl<G: Metric<N> + ?Sized, const N: usize> SecondOrderSystem<N> for Geodesic<'_
     }
     fn hamiltonian(
         &self,
-    ) -> Option<&dyn crate::hamiltonian::HamiltonianSystem<N, Error = GeomError>> {
+    ) -> Option<&dyn crate::hamiltonian::HamiltonianSystem<SVector<f64, N>, Error = GeomError>>
+    {
         Some(self)
     }
 }
@@ -445,7 +446,7 @@ pub fn geodesic<G: Metric<N> + ?Sized, const N: usize>(
     t1: f64,
     method: &Method,
     sample_dt: Option<f64>,
-) -> Result<Trajectory<N>, IntegrateError<GeomError>> {
+) -> Result<Trajectory<SVector<f64, N>>, IntegrateError<GeomError>> {
     let opts = IntegrateOptions::new(*method, t1).sampling(sample_dt);
     integrate::integrate(&Geodesic(metric), q, v, &opts)
 }
@@ -474,7 +475,7 @@ pub struct ConstantSpeed<'a, G: ?Sized> {
     pub value: f64,
 }
 
-impl<G: Metric<N> + ?Sized, const N: usize> Projection<N> for ConstantSpeed<'_, G> {
+impl<G: Metric<N> + ?Sized, const N: usize> Projection<SVector<f64, N>> for ConstantSpeed<'_, G> {
     fn project(&self, q: &mut SVector<f64, N>, v: &mut SVector<f64, N>) -> Result<(), GeomError> {
         let g = self.metric.matrix(q);
         for _ in 0..4 {
@@ -524,7 +525,7 @@ pub fn geodesic_with_character<G: Metric<N> + ?Sized, const N: usize>(
     method: &Method,
     sample_dt: Option<f64>,
     null_tol: f64,
-) -> Result<(CausalCharacter, Trajectory<N>), IntegrateError<GeomError>> {
+) -> Result<(CausalCharacter, Trajectory<SVector<f64, N>>), IntegrateError<GeomError>> {
     let gvv = metric.inner(q, v, v);
     let kind = CausalCharacter::of(gvv, v.norm_squared(), null_tol);
     let value = if kind == CausalCharacter::Null {

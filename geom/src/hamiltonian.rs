@@ -20,16 +20,16 @@
 use crate::chart::ScalarField;
 use crate::connection::{Geodesic, LeviCivita};
 use crate::error::GeomError;
-use crate::integrate::SecondOrderSystem;
+use crate::integrate::{SecondOrderSystem, StateVector};
 use crate::metric::Metric;
 use nalgebra::SVector;
 
 /// A second-order system in Hamiltonian form `(q, p)`: the phase-space vector field and the
 /// Legendre map between velocity and momentum.
 ///
-/// Object-safe and `f64`-only; the integrators reach it through
-/// [`SecondOrderSystem::hamiltonian`].
-pub trait HamiltonianSystem<const N: usize> {
+/// Object-safe and `f64`-only, on the state vector `V` (`SVector<f64, N>` or `DVector<f64>`);
+/// the integrators reach it through [`SecondOrderSystem::hamiltonian`].
+pub trait HamiltonianSystem<V: StateVector> {
     /// The error the system can report.
     type Error: std::error::Error + 'static;
 
@@ -37,39 +37,26 @@ pub trait HamiltonianSystem<const N: usize> {
     ///
     /// # Errors
     /// If the metric is invalid at `q`.
-    fn momentum(
-        &self,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, Self::Error>;
+    fn momentum(&self, q: &V, v: &V) -> Result<V, Self::Error>;
 
     /// The velocity `v = ∂H/∂p = G(q)⁻¹ p` of the momentum `p` at `q`.
     ///
     /// # Errors
     /// If the metric is invalid at `q`.
-    fn velocity(
-        &self,
-        q: &SVector<f64, N>,
-        p: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, Self::Error>;
+    fn velocity(&self, q: &V, p: &V) -> Result<V, Self::Error>;
 
     /// The phase-space velocity `(q', p') = (∂H/∂p, −∂H/∂q + F(t, q, v))` at `(t, q, p)`,
     /// without the damping of [`HamiltonianSystem::damping`].
     ///
     /// # Errors
     /// If the system cannot be evaluated there.
-    fn phase_velocity(
-        &self,
-        t: f64,
-        q: &SVector<f64, N>,
-        p: &SVector<f64, N>,
-    ) -> Result<(SVector<f64, N>, SVector<f64, N>), Self::Error>;
+    fn phase_velocity(&self, t: f64, q: &V, p: &V) -> Result<(V, V), Self::Error>;
 
     /// The energy `H(q, p)`.
     ///
     /// # Errors
     /// If the metric is invalid at `q`.
-    fn energy(&self, q: &SVector<f64, N>, p: &SVector<f64, N>) -> Result<f64, Self::Error>;
+    fn energy(&self, q: &V, p: &V) -> Result<f64, Self::Error>;
 
     /// The rate `k ≥ 0` of a linear damping force `−k p` (acceleration `−k v`), integrated
     /// exactly by [`crate::integrate::Method::ConformalGaussLegendre`]; 0 by default.
@@ -116,7 +103,7 @@ fn free_phase_velocity<const N: usize>(
     (v, dp)
 }
 
-impl<G: Metric<N> + ?Sized, const N: usize> HamiltonianSystem<N> for Geodesic<'_, G> {
+impl<G: Metric<N> + ?Sized, const N: usize> HamiltonianSystem<SVector<f64, N>> for Geodesic<'_, G> {
     type Error = GeomError;
     fn momentum(
         &self,
@@ -193,7 +180,7 @@ impl<'a, G: ?Sized, U: ?Sized> Mechanical<'a, G, U> {
     }
 }
 
-impl<G, U, const N: usize> SecondOrderSystem<N> for Mechanical<'_, G, U>
+impl<G, U, const N: usize> SecondOrderSystem<SVector<f64, N>> for Mechanical<'_, G, U>
 where
     G: Metric<N> + ?Sized,
     U: ScalarField<N> + ?Sized,
@@ -212,12 +199,12 @@ where
     fn check_domain(&self, q: &SVector<f64, N>) -> Result<(), GeomError> {
         self.metric.check_domain(q)
     }
-    fn hamiltonian(&self) -> Option<&dyn HamiltonianSystem<N, Error = GeomError>> {
+    fn hamiltonian(&self) -> Option<&dyn HamiltonianSystem<SVector<f64, N>, Error = GeomError>> {
         Some(self)
     }
 }
 
-impl<G, U, const N: usize> HamiltonianSystem<N> for Mechanical<'_, G, U>
+impl<G, U, const N: usize> HamiltonianSystem<SVector<f64, N>> for Mechanical<'_, G, U>
 where
     G: Metric<N> + ?Sized,
     U: ScalarField<N> + ?Sized,
@@ -297,9 +284,9 @@ impl<'a, S: ?Sized, G: ?Sized> InMomenta<'a, S, G> {
     }
 }
 
-impl<S, G, const N: usize> SecondOrderSystem<N> for InMomenta<'_, S, G>
+impl<S, G, const N: usize> SecondOrderSystem<SVector<f64, N>> for InMomenta<'_, S, G>
 where
-    S: SecondOrderSystem<N> + ?Sized,
+    S: SecondOrderSystem<SVector<f64, N>> + ?Sized,
     S::Error: From<GeomError>,
     G: Metric<N> + ?Sized,
 {
@@ -316,14 +303,14 @@ where
         self.system.check_domain(q)?;
         self.metric.check_domain(q)
     }
-    fn hamiltonian(&self) -> Option<&dyn HamiltonianSystem<N, Error = S::Error>> {
+    fn hamiltonian(&self) -> Option<&dyn HamiltonianSystem<SVector<f64, N>, Error = S::Error>> {
         Some(self)
     }
 }
 
-impl<S, G, const N: usize> HamiltonianSystem<N> for InMomenta<'_, S, G>
+impl<S, G, const N: usize> HamiltonianSystem<SVector<f64, N>> for InMomenta<'_, S, G>
 where
-    S: SecondOrderSystem<N> + ?Sized,
+    S: SecondOrderSystem<SVector<f64, N>> + ?Sized,
     S::Error: From<GeomError>,
     G: Metric<N> + ?Sized,
 {

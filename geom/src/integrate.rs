@@ -14,40 +14,247 @@
 //! These are written here rather than taken from an ODE crate because the second-order
 //! structure, the per-step projection and the fallible right-hand side all need to be expressed
 //! directly, on stack-allocated `SVector`s, with no allocation per step.
+//!
+//! One implementation serves every size: the state is any [`StateVector`], a fixed-size
+//! `SVector<f64, N>` (on the stack, no allocation per step, loops the compiler unrolls) or a
+//! run-time-sized `DVector<f64>` (a robot chosen at run time). Lengths of run-time-sized
+//! vectors are checked where they enter (the initial state, and everything the system, the
+//! projection or the constraint returns): a mismatch is [`IntegrateError::DimensionMismatch`].
+//!
+//! # Example
+//! ```
+//! use covariant_geom::integrate::{FnSystem, IntegrateOptions, Method, integrate};
+//! use nalgebra::DVector;
+//! // Three uncoupled oscillators q''ᵢ = −ωᵢ² qᵢ, of a size known only at run time.
+//! let omega = DVector::from_vec(vec![1.0, 2.0, 3.0]);
+//! let sys = FnSystem(|_t: f64, q: &DVector<f64>, _v: &DVector<f64>| -q.component_mul(&omega).component_mul(&omega));
+//! let (q0, v0) = (DVector::from_element(3, 1.0), DVector::zeros(3));
+//! let traj = integrate(&sys, &q0, &v0, &IntegrateOptions::new(Method::dopri5(1e-10), 2.0)).unwrap();
+//! let (_, q, _) = traj.last();
+//! for i in 0..3 {
+//!     assert!((q[i] - (omega[i] * 2.0).cos()).abs() < 1e-8);
+//! }
+//! ```
 
 use crate::error::GeomError;
 use crate::hamiltonian::HamiltonianSystem;
-use nalgebra::{SMatrix, SVector};
+use nalgebra::allocator::Allocator;
+use nalgebra::{DefaultAllocator, Dim, OMatrix, OVector, U1};
 use std::convert::Infallible;
 use std::fmt;
 use std::ops::ControlFlow;
 
-/// A second-order system `q'' = a(t, q, v)` with `v = q'`.
-pub trait SecondOrderSystem<const N: usize> {
+/// The state vector of the integrators: a fixed-size `SVector<f64, N>` or a run-time-sized
+/// `DVector<f64>` (both are nalgebra's `OVector<f64, D>`, for which it is implemented once).
+///
+/// It carries the few operations the methods need, so that one implementation of each method
+/// serves every size: the linear combinations of the Runge-Kutta stages, finiteness, the scaled
+/// error norm, and for Gauss-Legendre and RATTLE a square matrix of the same size with a small
+/// solve. For `SVector` every operation is on the stack and allocation-free, with loops of a
+/// length known at compile time.
+///
+/// # Example
+/// ```
+/// use covariant_geom::integrate::StateVector;
+/// use nalgebra::{DVector, Vector3};
+/// let mut x = Vector3::new(1.0, 2.0, 3.0);
+/// x.add_scaled(2.0, &Vector3::new(1.0, 1.0, 1.0));
+/// assert_eq!(x, Vector3::new(3.0, 4.0, 5.0));
+/// let y = DVector::from_vec(vec![1.0, -4.0]);
+/// assert_eq!((StateVector::dim(&y), y.max_abs(), y.zeros_like()), (2, 4.0, DVector::zeros(2)));
+/// ```
+pub trait StateVector: Clone + fmt::Debug + PartialEq + 'static {
+    /// A square matrix of the vector's size (`SMatrix<f64, N, N>`, `DMatrix<f64>`).
+    type Square: Clone + fmt::Debug + 'static;
+
+    /// The number of components.
+    fn dim(&self) -> usize;
+
+    /// The zero vector of the same length.
+    fn zeros_like(&self) -> Self;
+
+    /// The components, in order.
+    fn components(&self) -> &[f64];
+
+    /// The components, in order, mutably.
+    fn components_mut(&mut self) -> &mut [f64];
+
+    /// `self ← self + a x` (nalgebra's `axpy` with `β = 1`).
+    fn add_scaled(&mut self, a: f64, x: &Self);
+
+    /// `self ← a self`.
+    fn scale_by(&mut self, a: f64);
+
+    /// Whether every component is finite.
+    #[inline(always)]
+    fn all_finite(&self) -> bool {
+        self.components().iter().all(|c| c.is_finite())
+    }
+
+    /// `maxᵢ |xᵢ|` (0 for an empty vector).
+    #[inline(always)]
+    fn max_abs(&self) -> f64 {
+        self.components().iter().fold(0.0, |m, c| m.max(c.abs()))
+    }
+
+    /// The Euclidean inner product `Σᵢ xᵢ yᵢ`.
+    fn dot_with(&self, y: &Self) -> f64;
+
+    /// The zero square matrix of the vector's size.
+    fn square_zeros(&self) -> Self::Square;
+
+    /// `(rows, columns)` of a square matrix.
+    fn square_shape(m: &Self::Square) -> (usize, usize);
+
+    /// Column `j` of `m` set to `x`.
+    fn set_square_column(m: &mut Self::Square, j: usize, x: &Self);
+
+    /// Row `i` of `m`, as a vector.
+    fn square_row(m: &Self::Square, i: usize) -> Self;
+
+    /// `M x`.
+    fn square_mul(m: &Self::Square, x: &Self) -> Self;
+
+    /// `Mᵀ x`.
+    fn square_tr_mul(m: &Self::Square, x: &Self) -> Self;
+
+    /// Solves `A x = b` for the leading `c × c` block of `a` (scaled by `scale`) and the first
+    /// `c` entries of `b`, by Gaussian elimination with partial pivoting; the entries of `x`
+    /// past `c` are zero. `None` if the block is singular or `c` exceeds the size.
+    fn solve_leading(a: &Self::Square, scale: f64, b: &Self, c: usize) -> Option<Self>;
+}
+
+impl<D: Dim + 'static> StateVector for OVector<f64, D>
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D>,
+{
+    type Square = OMatrix<f64, D, D>;
+
+    #[inline(always)]
+    fn dim(&self) -> usize {
+        self.nrows()
+    }
+
+    #[inline(always)]
+    fn zeros_like(&self) -> Self {
+        OVector::zeros_generic(self.shape_generic().0, U1)
+    }
+
+    #[inline(always)]
+    fn components(&self) -> &[f64] {
+        self.as_slice()
+    }
+
+    #[inline(always)]
+    fn components_mut(&mut self) -> &mut [f64] {
+        self.as_mut_slice()
+    }
+
+    #[inline(always)]
+    fn add_scaled(&mut self, a: f64, x: &Self) {
+        self.axpy(a, x, 1.0);
+    }
+
+    #[inline(always)]
+    fn scale_by(&mut self, a: f64) {
+        *self *= a;
+    }
+
+    #[inline(always)]
+    fn dot_with(&self, y: &Self) -> f64 {
+        self.dot(y)
+    }
+
+    #[inline(always)]
+    fn square_zeros(&self) -> Self::Square {
+        let d = self.shape_generic().0;
+        OMatrix::zeros_generic(d, d)
+    }
+
+    #[inline(always)]
+    fn square_shape(m: &Self::Square) -> (usize, usize) {
+        m.shape()
+    }
+
+    #[inline(always)]
+    fn set_square_column(m: &mut Self::Square, j: usize, x: &Self) {
+        m.set_column(j, x);
+    }
+
+    #[inline(always)]
+    fn square_row(m: &Self::Square, i: usize) -> Self {
+        m.row(i).transpose()
+    }
+
+    #[inline(always)]
+    fn square_mul(m: &Self::Square, x: &Self) -> Self {
+        m * x
+    }
+
+    #[inline(always)]
+    fn square_tr_mul(m: &Self::Square, x: &Self) -> Self {
+        m.tr_mul(x)
+    }
+
+    fn solve_leading(a: &Self::Square, scale: f64, b: &Self, c: usize) -> Option<Self> {
+        if c > b.nrows() || a.shape() != (b.nrows(), b.nrows()) {
+            return None;
+        }
+        let mut m = a * scale;
+        let mut x = b.clone();
+        for k in 0..c {
+            let piv = (k..c).max_by(|&i, &j| m[(i, k)].abs().total_cmp(&m[(j, k)].abs()))?;
+            let pivot = m[(piv, k)].abs();
+            if pivot == 0.0 || pivot.is_nan() {
+                return None;
+            }
+            m.swap_rows(k, piv);
+            x.swap_rows(k, piv);
+            for i in (k + 1)..c {
+                let f = m[(i, k)] / m[(k, k)];
+                for j in k..c {
+                    m[(i, j)] -= f * m[(k, j)];
+                }
+                x[i] -= f * x[k];
+            }
+        }
+        for k in (0..c).rev() {
+            let mut s = x[k];
+            for j in (k + 1)..c {
+                s -= m[(k, j)] * x[j];
+            }
+            x[k] = s / m[(k, k)];
+        }
+        for xi in x.iter_mut().skip(c) {
+            *xi = 0.0;
+        }
+        Some(x)
+    }
+}
+
+/// A second-order system `q'' = a(t, q, v)` with `v = q'`, on the state vector `V`
+/// (`SVector<f64, N>` for a size fixed at compile time, `DVector<f64>` for one known at run
+/// time).
+pub trait SecondOrderSystem<V: StateVector> {
     /// The error the right-hand side can report (use [`Infallible`] if none).
     type Error: std::error::Error + 'static;
 
     /// The acceleration `a(t, q, v)`.
-    fn acceleration(
-        &self,
-        t: f64,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, Self::Error>;
+    fn acceleration(&self, t: f64, q: &V, v: &V) -> Result<V, Self::Error>;
 
     /// `Ok` if `q` lies in the domain of the chart the system is written in, else the
     /// [`GeomError::OutsideDomain`] that names the coordinate. The integrators check every
     /// accepted step and stop with [`IntegrateError::OutsideDomain`] at the time the solution
     /// leaves the domain, rather than return a point outside the chart. The default accepts
     /// every point.
-    fn check_domain(&self, q: &SVector<f64, N>) -> Result<(), GeomError> {
+    fn check_domain(&self, q: &V) -> Result<(), GeomError> {
         let _ = q;
         Ok(())
     }
 
     /// The system in Hamiltonian form, if it has one; the symplectic methods
     /// ([`Method::GaussLegendre`], [`Method::ConformalGaussLegendre`]) need it. `None` by default.
-    fn hamiltonian(&self) -> Option<&dyn HamiltonianSystem<N, Error = Self::Error>> {
+    fn hamiltonian(&self) -> Option<&dyn HamiltonianSystem<V, Error = Self::Error>> {
         None
     }
 }
@@ -66,38 +273,33 @@ pub trait SecondOrderSystem<const N: usize> {
 /// ```
 pub struct FnSystem<F>(pub F);
 
-impl<F, const N: usize> SecondOrderSystem<N> for FnSystem<F>
+impl<F, V: StateVector> SecondOrderSystem<V> for FnSystem<F>
 where
-    F: Fn(f64, &SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
+    F: Fn(f64, &V, &V) -> V,
 {
     type Error = Infallible;
     #[inline]
-    fn acceleration(
-        &self,
-        t: f64,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, Infallible> {
+    fn acceleration(&self, t: f64, q: &V, v: &V) -> Result<V, Infallible> {
         Ok((self.0)(t, q, v))
     }
 }
 
 /// A correction applied to the state after every step (e.g. projection onto a constraint
 /// manifold and of the velocity onto its tangent space).
-pub trait Projection<const N: usize> {
+pub trait Projection<V: StateVector> {
     /// Corrects `(q, v)` in place.
-    fn project(&self, q: &mut SVector<f64, N>, v: &mut SVector<f64, N>) -> Result<(), GeomError>;
+    fn project(&self, q: &mut V, v: &mut V) -> Result<(), GeomError>;
 }
 
 /// Holonomic constraints `Φ(q) = 0`, `Φ: Rᴺ → Rᶜ` with `1 ≤ c ≤ N`, as [`Method::Rattle`]
-/// needs them: the value and the differential at a point, in fixed-size buffers (object-safe,
-/// allocation-free for any `c`). [`crate::LevelSet`] implements it.
-pub trait Holonomic<const N: usize> {
+/// needs them: the value and the differential at a point, in buffers of the state's size
+/// (object-safe; allocation-free for any `c` at a fixed size). [`crate::LevelSet`] implements it.
+pub trait Holonomic<V: StateVector> {
     /// The number of constraints `c`.
     fn count(&self) -> usize;
 
     /// `Φ(q)` in the first `c` entries and `DΦ(q)` in the first `c` rows (the rest zero).
-    fn jet(&self, q: &SVector<f64, N>) -> (SVector<f64, N>, SMatrix<f64, N, N>);
+    fn jet(&self, q: &V) -> (V, V::Square);
 }
 
 /// Why an integration stopped early.
@@ -163,6 +365,19 @@ pub enum IntegrateError<E> {
         /// The transition's error.
         source: GeomError,
     },
+    /// A vector of a run-time-sized state had the wrong length at time `t`: `what` (the
+    /// initial velocity, the system's acceleration, the projection's output, …) has `found`
+    /// components where the state has `expected`.
+    DimensionMismatch {
+        /// Time at which it was met.
+        t: f64,
+        /// The vector that has the wrong length.
+        what: &'static str,
+        /// The state's length.
+        expected: usize,
+        /// The vector's length.
+        found: usize,
+    },
 }
 
 impl<E: fmt::Display> fmt::Display for IntegrateError<E> {
@@ -195,6 +410,15 @@ impl<E: fmt::Display> fmt::Display for IntegrateError<E> {
             IntegrateError::ChartSwitch { t, source } => {
                 write!(f, "chart switch failed at t = {t}: {source}")
             }
+            IntegrateError::DimensionMismatch {
+                t,
+                what,
+                expected,
+                found,
+            } => write!(
+                f,
+                "at t = {t}: {what} has {found} components, the state has {expected}"
+            ),
         }
     }
 }
@@ -369,16 +593,16 @@ pub struct Stats {
 }
 
 /// A sampled solution: times, positions, velocities and accelerations.
-#[derive(Clone, Debug, Default)]
-pub struct Trajectory<const N: usize> {
+#[derive(Clone, Debug)]
+pub struct Trajectory<V> {
     /// Sample times, increasing.
     pub t: Vec<f64>,
     /// Positions `q(tᵢ)`.
-    pub q: Vec<SVector<f64, N>>,
+    pub q: Vec<V>,
     /// Velocities `q'(tᵢ)`.
-    pub v: Vec<SVector<f64, N>>,
+    pub v: Vec<V>,
     /// Accelerations `q''(tᵢ)`.
-    pub a: Vec<SVector<f64, N>>,
+    pub a: Vec<V>,
     /// The chart each sample is expressed in: an index into the atlas the integration ran on
     /// (always 0 for a single chart).
     pub chart: Vec<usize>,
@@ -404,18 +628,18 @@ pub struct Trajectory<const N: usize> {
 /// assert_relative_eq!(traj.sample(traj.len() - 1), start, epsilon = 1e-8);
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sample<const N: usize> {
+pub struct Sample<V> {
     /// Time.
     pub t: f64,
     /// The chart `q` and `v` are expressed in.
     pub chart: usize,
     /// Position.
-    pub q: SVector<f64, N>,
+    pub q: V,
     /// Velocity.
-    pub v: SVector<f64, N>,
+    pub v: V,
 }
 
-impl<const N: usize> approx::AbsDiffEq for Sample<N> {
+impl<V: approx::AbsDiffEq<Epsilon = f64>> approx::AbsDiffEq for Sample<V> {
     type Epsilon = f64;
     fn default_epsilon() -> f64 {
         f64::EPSILON
@@ -428,7 +652,7 @@ impl<const N: usize> approx::AbsDiffEq for Sample<N> {
     }
 }
 
-impl<const N: usize> approx::RelativeEq for Sample<N> {
+impl<V: approx::RelativeEq<Epsilon = f64>> approx::RelativeEq for Sample<V> {
     fn default_max_relative() -> f64 {
         f64::EPSILON
     }
@@ -440,7 +664,7 @@ impl<const N: usize> approx::RelativeEq for Sample<N> {
     }
 }
 
-impl<const N: usize> approx::UlpsEq for Sample<N> {
+impl<V: approx::UlpsEq<Epsilon = f64>> approx::UlpsEq for Sample<V> {
     fn default_max_ulps() -> u32 {
         4
     }
@@ -452,7 +676,21 @@ impl<const N: usize> approx::UlpsEq for Sample<N> {
     }
 }
 
-impl<const N: usize> Trajectory<N> {
+impl<V> Default for Trajectory<V> {
+    /// No samples.
+    fn default() -> Self {
+        Trajectory {
+            t: Vec::new(),
+            q: Vec::new(),
+            v: Vec::new(),
+            a: Vec::new(),
+            chart: Vec::new(),
+            stats: Stats::default(),
+        }
+    }
+}
+
+impl<V: StateVector> Trajectory<V> {
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.t.len()
@@ -467,37 +705,38 @@ impl<const N: usize> Trajectory<N> {
     ///
     /// # Panics
     /// If the trajectory is empty (an integration always records its initial state).
-    pub fn last(&self) -> (f64, SVector<f64, N>, SVector<f64, N>) {
+    pub fn last(&self) -> (f64, V, V) {
         let i = self.t.len() - 1;
-        (self.t[i], self.q[i], self.v[i])
+        (self.t[i], self.q[i].clone(), self.v[i].clone())
     }
 
     /// Sample `i` (time, chart, position, velocity).
     ///
     /// # Panics
     /// If `i >= self.len()`.
-    pub fn sample(&self, i: usize) -> Sample<N> {
+    pub fn sample(&self, i: usize) -> Sample<V> {
         Sample {
             t: self.t[i],
             chart: self.chart[i],
-            q: self.q[i],
-            v: self.v[i],
+            q: self.q[i].clone(),
+            v: self.v[i].clone(),
         }
     }
 
     /// Position and velocity at any `t` in the sampled range, by Hermite interpolation between
     /// neighbouring samples (quintic in position, its derivative in velocity). Outside the range the end
     /// samples are returned.
-    pub fn at(&self, t: f64) -> (SVector<f64, N>, SVector<f64, N>) {
+    ///
+    /// # Panics
+    /// If the trajectory is empty (an integration always records its initial state).
+    pub fn at(&self, t: f64) -> (V, V) {
         let n = self.t.len();
-        if n == 0 {
-            return (SVector::zeros(), SVector::zeros());
-        }
+        assert!(n > 0, "Trajectory::at on an empty trajectory");
         if t <= self.t[0] {
-            return (self.q[0], self.v[0]);
+            return (self.q[0].clone(), self.v[0].clone());
         }
         if t >= self.t[n - 1] {
-            return (self.q[n - 1], self.v[n - 1]);
+            return (self.q[n - 1].clone(), self.v[n - 1].clone());
         }
         let i = self.t.partition_point(|&s| s <= t) - 1;
         let h = self.t[i + 1] - self.t[i];
@@ -512,12 +751,12 @@ impl<const N: usize> Trajectory<N> {
 
 /// Hermite interpolation on one step of length `h` at fraction `s ∈ [0, 1]`: quintic position
 /// from `(q, v, a)` at both ends, and its derivative for the velocity.
-fn hermite<const N: usize>(
-    (q0, v0, a0): (&SVector<f64, N>, &SVector<f64, N>, &SVector<f64, N>),
-    (q1, v1, a1): (&SVector<f64, N>, &SVector<f64, N>, &SVector<f64, N>),
+fn hermite<V: StateVector>(
+    (q0, v0, a0): (&V, &V, &V),
+    (q1, v1, a1): (&V, &V, &V),
     h: f64,
     s: f64,
-) -> (SVector<f64, N>, SVector<f64, N>) {
+) -> (V, V) {
     let s2 = s * s;
     let s3 = s2 * s;
     let s4 = s3 * s;
@@ -529,19 +768,35 @@ fn hermite<const N: usize>(
     let h01 = 10.0 * s3 - 15.0 * s4 + 6.0 * s5;
     let h11 = -4.0 * s3 + 7.0 * s4 - 3.0 * s5;
     let h21 = 0.5 * s3 - s4 + 0.5 * s5;
-    let q = q0 * h00
-        + v0 * (h * h10)
-        + a0 * (h * h * h20)
-        + q1 * h01
-        + v1 * (h * h11)
-        + a1 * (h * h * h21);
+    let mut q = q0.clone();
+    q.scale_by(h00);
+    let q = combine(
+        &q,
+        1.0,
+        [
+            (h * h10, v0),
+            (h * h * h20, a0),
+            (h01, q1),
+            (h * h11, v1),
+            (h * h * h21, a1),
+        ],
+    );
     // velocity: the derivative of the quintic (one order more accurate than a cubic in v)
     let d00 = -30.0 * s2 + 60.0 * s3 - 30.0 * s4;
     let d10 = 1.0 - 18.0 * s2 + 32.0 * s3 - 15.0 * s4;
     let d20 = s - 4.5 * s2 + 6.0 * s3 - 2.5 * s4;
     let d11 = -12.0 * s2 + 28.0 * s3 - 15.0 * s4;
     let d21 = 1.5 * s2 - 4.0 * s3 + 2.5 * s4;
-    let v = (q1 - q0) * (-d00 / h) + v0 * d10 + a0 * (h * d20) + v1 * d11 + a1 * (h * d21);
+    let mut dq = q1.clone();
+    for (d, x) in dq.components_mut().iter_mut().zip(q0.components()) {
+        *d -= x;
+    }
+    dq.scale_by(-d00 / h);
+    let v = combine(
+        &dq,
+        1.0,
+        [(d10, v0), (h * d20, a0), (d11, v1), (h * d21, a1)],
+    );
     (q, v)
 }
 
@@ -558,8 +813,7 @@ fn hermite<const N: usize>(
 /// assert_eq!(traj.len(), 7); // 0.5, 0.75, …, 2.0
 /// assert!((traj.last().1[0] - 1.5f64.cos()).abs() < 1e-8);
 /// ```
-#[derive(Clone, Copy)]
-pub struct IntegrateOptions<'a, const N: usize> {
+pub struct IntegrateOptions<'a, V> {
     /// The method.
     pub method: Method,
     /// Start time.
@@ -570,12 +824,21 @@ pub struct IntegrateOptions<'a, const N: usize> {
     /// Ignored by [`integrate_with`], which hands over steps, not samples.
     pub sample_dt: Option<f64>,
     /// Applied to the initial state and after every accepted step.
-    pub projection: Option<&'a dyn Projection<N>>,
+    pub projection: Option<&'a dyn Projection<V>>,
     /// The holonomic constraint `Φ(q) = 0` that [`Method::Rattle`] keeps.
-    pub constraint: Option<&'a dyn Holonomic<N>>,
+    pub constraint: Option<&'a dyn Holonomic<V>>,
 }
 
-impl<const N: usize> fmt::Debug for IntegrateOptions<'_, N> {
+// by hand: a derive would ask `V: Copy`, and a `DVector` state's options are plain data too
+impl<V> Clone for IntegrateOptions<'_, V> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<V> Copy for IntegrateOptions<'_, V> {}
+
+impl<V> fmt::Debug for IntegrateOptions<'_, V> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("IntegrateOptions")
             .field("method", &self.method)
@@ -588,7 +851,7 @@ impl<const N: usize> fmt::Debug for IntegrateOptions<'_, N> {
     }
 }
 
-impl<'a, const N: usize> IntegrateOptions<'a, N> {
+impl<'a, V: StateVector> IntegrateOptions<'a, V> {
     /// Integrate with `method` from `t = 0` to `t1`, recording every step, with no projection.
     pub fn new(method: Method, t1: f64) -> Self {
         IntegrateOptions {
@@ -602,7 +865,7 @@ impl<'a, const N: usize> IntegrateOptions<'a, N> {
     }
 
     /// The holonomic constraint for [`Method::Rattle`].
-    pub fn constrained_by(mut self, constraint: &'a dyn Holonomic<N>) -> Self {
+    pub fn constrained_by(mut self, constraint: &'a dyn Holonomic<V>) -> Self {
         self.constraint = Some(constraint);
         self
     }
@@ -626,13 +889,13 @@ impl<'a, const N: usize> IntegrateOptions<'a, N> {
     }
 
     /// Applies `projection` to the initial state and after every accepted step.
-    pub fn projected_by(mut self, projection: &'a dyn Projection<N>) -> Self {
+    pub fn projected_by(mut self, projection: &'a dyn Projection<V>) -> Self {
         self.projection = Some(projection);
         self
     }
 
     /// Applies `projection` if it is `Some`.
-    pub fn projection(mut self, projection: Option<&'a dyn Projection<N>>) -> Self {
+    pub fn projection(mut self, projection: Option<&'a dyn Projection<V>>) -> Self {
         self.projection = projection;
         self
     }
@@ -658,14 +921,14 @@ impl<'a, const N: usize> IntegrateOptions<'a, N> {
 /// # Errors
 /// [`IntegrateError`] with the time reached, for a non-finite state, a collapsed step size, too
 /// many steps, a failing right-hand side or projection, or invalid arguments.
-pub fn integrate<S, const N: usize>(
+pub fn integrate<S, V: StateVector>(
     system: &S,
-    q0: &SVector<f64, N>,
-    v0: &SVector<f64, N>,
-    opts: &IntegrateOptions<'_, N>,
-) -> Result<Trajectory<N>, IntegrateError<S::Error>>
+    q0: &V,
+    v0: &V,
+    opts: &IntegrateOptions<'_, V>,
+) -> Result<Trajectory<V>, IntegrateError<S::Error>>
 where
-    S: SecondOrderSystem<N> + ?Sized,
+    S: SecondOrderSystem<V> + ?Sized,
 {
     let mut sampler = Sampler::new(opts)?;
     let stats = integrate_with(system, q0, v0, opts, &mut |step| sampler.record(&step, 0))?;
@@ -674,19 +937,19 @@ where
 
 /// Collects the samples of a [`Trajectory`] from accepted steps: every step, or a uniform grid
 /// by Hermite interpolation (projected if the integration projects).
-pub(crate) struct Sampler<'a, const N: usize> {
-    out: Trajectory<N>,
+pub(crate) struct Sampler<'a, V> {
+    out: Trajectory<V>,
     t0: f64,
     t1: f64,
     sample_dt: Option<f64>,
-    projection: Option<&'a dyn Projection<N>>,
+    projection: Option<&'a dyn Projection<V>>,
     /// Index of the next grid point.
     k: usize,
     error: Option<(f64, GeomError)>,
 }
 
-impl<'a, const N: usize> Sampler<'a, N> {
-    pub(crate) fn new<E>(opts: &IntegrateOptions<'a, N>) -> Result<Self, IntegrateError<E>> {
+impl<'a, V: StateVector> Sampler<'a, V> {
+    pub(crate) fn new<E>(opts: &IntegrateOptions<'a, V>) -> Result<Self, IntegrateError<E>> {
         if let Some(dt) = opts.sample_dt
             && !(dt.is_finite() && dt > 0.0)
         {
@@ -706,7 +969,7 @@ impl<'a, const N: usize> Sampler<'a, N> {
     }
 
     /// Records the samples that `step` (taken in chart `chart`) covers.
-    pub(crate) fn record(&mut self, step: &Step<'_, N>, chart: usize) {
+    pub(crate) fn record(&mut self, step: &Step<'_, V>, chart: usize) {
         if self.out.t.is_empty() {
             self.out.push(step.t0, step.q0, step.v0, step.a0, chart);
             self.k = 1;
@@ -730,7 +993,9 @@ impl<'a, const N: usize> Sampler<'a, N> {
             // The acceleration at an interpolated sample is interpolated linearly; it is only
             // used by later Hermite look-ups through [`Trajectory::at`].
             let s = (ts - step.t0) / (step.t1 - step.t0);
-            let a = step.a0 * (1.0 - s) + step.a1 * s;
+            let mut a = step.a0.clone();
+            a.scale_by(1.0 - s);
+            a.add_scaled(s, step.a1);
             self.out.push(ts, &q, &v, &a, chart);
             self.k += 1;
         }
@@ -745,7 +1010,7 @@ impl<'a, const N: usize> Sampler<'a, N> {
     }
 
     /// The trajectory, or the first projection error met while sampling.
-    pub(crate) fn finish<E>(mut self, stats: Stats) -> Result<Trajectory<N>, IntegrateError<E>> {
+    pub(crate) fn finish<E>(mut self, stats: Stats) -> Result<Trajectory<V>, IntegrateError<E>> {
         if let Some((t, source)) = self.error {
             return Err(IntegrateError::Projection { t, source });
         }
@@ -754,47 +1019,49 @@ impl<'a, const N: usize> Sampler<'a, N> {
     }
 }
 
-impl<const N: usize> Trajectory<N> {
-    fn push(
-        &mut self,
-        t: f64,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-        a: &SVector<f64, N>,
-        chart: usize,
-    ) {
+impl<V: StateVector> Trajectory<V> {
+    fn push(&mut self, t: f64, q: &V, v: &V, a: &V, chart: usize) {
         self.t.push(t);
-        self.q.push(*q);
-        self.v.push(*v);
-        self.a.push(*a);
+        self.q.push(q.clone());
+        self.v.push(v.clone());
+        self.a.push(a.clone());
         self.chart.push(chart);
     }
 }
 
 /// One accepted step, as passed to the observer of [`integrate_with`].
-#[derive(Clone, Copy, Debug)]
-pub struct Step<'a, const N: usize> {
+#[derive(Debug)]
+pub struct Step<'a, V> {
     /// Start time.
     pub t0: f64,
     /// State and acceleration at the start.
-    pub q0: &'a SVector<f64, N>,
+    pub q0: &'a V,
     /// Velocity at the start.
-    pub v0: &'a SVector<f64, N>,
+    pub v0: &'a V,
     /// Acceleration at the start.
-    pub a0: &'a SVector<f64, N>,
+    pub a0: &'a V,
     /// End time.
     pub t1: f64,
     /// Position at the end (after projection).
-    pub q1: &'a SVector<f64, N>,
+    pub q1: &'a V,
     /// Velocity at the end (after projection).
-    pub v1: &'a SVector<f64, N>,
+    pub v1: &'a V,
     /// Acceleration at the end.
-    pub a1: &'a SVector<f64, N>,
+    pub a1: &'a V,
 }
 
-impl<const N: usize> Step<'_, N> {
+// by hand: a derive would ask `V: Copy`; a step only holds references
+impl<V> Clone for Step<'_, V> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<V> Copy for Step<'_, V> {}
+
+impl<V: StateVector> Step<'_, V> {
     /// Position and velocity at `t ∈ [t0, t1]` by Hermite interpolation.
-    pub fn interpolate(&self, t: f64) -> (SVector<f64, N>, SVector<f64, N>) {
+    pub fn interpolate(&self, t: f64) -> (V, V) {
         let h = self.t1 - self.t0;
         hermite(
             (self.q0, self.v0, self.a0),
@@ -810,28 +1077,24 @@ impl<const N: usize> Step<'_, N> {
 
 /// `y + h Σᵢ cᵢ kᵢ`: every stage and every update of an explicit Runge-Kutta method.
 #[inline(always)]
-fn combine<const N: usize, const K: usize>(
-    y: &SVector<f64, N>,
-    h: f64,
-    terms: [(f64, &SVector<f64, N>); K],
-) -> SVector<f64, N> {
-    let mut out = *y;
+fn combine<V: StateVector, const K: usize>(y: &V, h: f64, terms: [(f64, &V); K]) -> V {
+    let mut out = y.clone();
     for (c, k) in terms {
-        out.axpy(h * c, k, 1.0);
+        out.add_scaled(h * c, k);
     }
     out
 }
 
 /// One classical RK4 step of the first-order equation `w' = f(t, w)` from `(t, w)` over `h`
 /// (parallel transport along a given curve uses it).
-pub(crate) fn rk4_first_order_step<E, F, const N: usize>(
+pub(crate) fn rk4_first_order_step<E, F, V: StateVector>(
     f: &mut F,
     t: f64,
-    w: &SVector<f64, N>,
+    w: &V,
     h: f64,
-) -> Result<SVector<f64, N>, E>
+) -> Result<V, E>
 where
-    F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+    F: FnMut(f64, &V) -> Result<V, E>,
 {
     let k1 = f(t, w)?;
     let k2 = f(t + 0.5 * h, &combine(w, h, [(0.5, &k1)]))?;
@@ -852,23 +1115,52 @@ where
 
 /// Whether every component is finite.
 #[inline(always)]
-fn finite<const N: usize>(x: &SVector<f64, N>) -> bool {
-    x.iter().all(|c| c.is_finite())
+fn finite<V: StateVector>(x: &V) -> bool {
+    x.all_finite()
+}
+
+/// `maxᵢ |xᵢ − yᵢ|`.
+#[inline(always)]
+fn max_abs_diff<V: StateVector>(x: &V, y: &V) -> f64 {
+    x.components()
+        .iter()
+        .zip(y.components())
+        .fold(0.0, |m, (a, b)| m.max((a - b).abs()))
+}
+
+/// `Ok` if a vector of `found` components has the state's length `expected`, else the typed
+/// error naming it `what`.
+#[inline(always)]
+fn check_len<E>(
+    t: f64,
+    what: &'static str,
+    found: usize,
+    expected: usize,
+) -> Result<(), IntegrateError<E>> {
+    if found == expected {
+        Ok(())
+    } else {
+        Err(IntegrateError::DimensionMismatch {
+            t,
+            what,
+            expected,
+            found,
+        })
+    }
 }
 
 /// The sum of squares `Σᵢ (eᵢ / (atol + rtol max(|yᵢ|, |ŷᵢ|)))²` of an error estimate `e`
 /// scaled by the states `y`, `ŷ` at both ends of a step.
 #[inline(always)]
-fn scaled_sq<const N: usize>(
-    e: &SVector<f64, N>,
-    y: &SVector<f64, N>,
-    yn: &SVector<f64, N>,
-    rtol: f64,
-    atol: f64,
-) -> f64 {
+fn scaled_sq<V: StateVector>(e: &V, y: &V, yn: &V, rtol: f64, atol: f64) -> f64 {
     let mut s = 0.0;
-    for i in 0..N {
-        s += (e[i] / (atol + rtol * y[i].abs().max(yn[i].abs()))).powi(2);
+    for ((e, y), yn) in e
+        .components()
+        .iter()
+        .zip(y.components())
+        .zip(yn.components())
+    {
+        s += (e / (atol + rtol * y.abs().max(yn.abs()))).powi(2);
     }
     s
 }
@@ -890,15 +1182,15 @@ fn scaled_sq<const N: usize>(
 ///
 /// # Errors
 /// As [`integrate`].
-pub fn integrate_with<S, const N: usize>(
+pub fn integrate_with<S, V: StateVector>(
     system: &S,
-    q0: &SVector<f64, N>,
-    v0: &SVector<f64, N>,
-    opts: &IntegrateOptions<'_, N>,
-    observer: &mut dyn FnMut(Step<'_, N>),
+    q0: &V,
+    v0: &V,
+    opts: &IntegrateOptions<'_, V>,
+    observer: &mut dyn FnMut(Step<'_, V>),
 ) -> Result<Stats, IntegrateError<S::Error>>
 where
-    S: SecondOrderSystem<N> + ?Sized,
+    S: SecondOrderSystem<V> + ?Sized,
 {
     drive(system, q0, v0, opts, false, &mut |step| {
         observer(step);
@@ -914,16 +1206,16 @@ where
 /// With `retry_outside`, an adaptive step that ends outside the chart's domain is rejected and
 /// retried with a smaller step (an atlas will switch charts before the boundary); otherwise it
 /// ends the integration with [`IntegrateError::OutsideDomain`].
-pub(crate) fn drive<S, const N: usize>(
+pub(crate) fn drive<S, V: StateVector>(
     system: &S,
-    q0: &SVector<f64, N>,
-    v0: &SVector<f64, N>,
-    opts: &IntegrateOptions<'_, N>,
+    q0: &V,
+    v0: &V,
+    opts: &IntegrateOptions<'_, V>,
     retry_outside: bool,
-    observer: &mut dyn FnMut(Step<'_, N>) -> ControlFlow<()>,
+    observer: &mut dyn FnMut(Step<'_, V>) -> ControlFlow<()>,
 ) -> Result<(Stats, bool), IntegrateError<S::Error>>
 where
-    S: SecondOrderSystem<N> + ?Sized,
+    S: SecondOrderSystem<V> + ?Sized,
 {
     let (t0, t1) = (opts.t0, opts.t1);
     if !(t0.is_finite() && t1.is_finite() && t1 > t0) {
@@ -931,6 +1223,8 @@ where
             "horizon [{t0}, {t1}] must be finite with t1 > t0"
         )));
     }
+    let n = q0.dim();
+    check_len(t0, "the initial velocity", v0.dim(), n)?;
     if !(finite(q0) && finite(v0)) {
         return Err(IntegrateError::InvalidArgument(
             "initial state is not finite".into(),
@@ -943,12 +1237,14 @@ where
         stats: Stats::default(),
         stopped: false,
         retry_outside,
+        n,
     };
-    let mut q = *q0;
-    let mut v = *v0;
+    let mut q = q0.clone();
+    let mut v = v0.clone();
     if let Some(p) = core.projection {
         p.project(&mut q, &mut v)
             .map_err(|source| IntegrateError::Projection { t: t0, source })?;
+        core.check_projected(t0, &q, &v)?;
     }
     system
         .check_domain(&q)
@@ -973,47 +1269,54 @@ where
 }
 
 /// A state with its acceleration, at one time.
-#[derive(Clone, Copy, Debug)]
-struct State<const N: usize> {
+#[derive(Clone, Debug)]
+struct State<V> {
     t: f64,
-    q: SVector<f64, N>,
-    v: SVector<f64, N>,
-    a: SVector<f64, N>,
+    q: V,
+    v: V,
+    a: V,
 }
 
 /// What every method shares: the counted, error-mapped right-hand side and the acceptance of a
 /// step (projection, finiteness, the chart's domain, the observer).
-struct Core<'a, S: ?Sized, const N: usize> {
+struct Core<'a, S: ?Sized, V> {
     system: &'a S,
-    projection: Option<&'a dyn Projection<N>>,
-    observer: &'a mut dyn FnMut(Step<'_, N>) -> ControlFlow<()>,
+    projection: Option<&'a dyn Projection<V>>,
+    observer: &'a mut dyn FnMut(Step<'_, V>) -> ControlFlow<()>,
     stats: Stats,
     stopped: bool,
     retry_outside: bool,
+    /// The state's length.
+    n: usize,
 }
 
 /// The outcome of [`Core::accept`].
-enum Accepted<const N: usize> {
+enum Accepted<V> {
     /// The step is taken; the state at its end.
-    Next(State<N>),
+    Next(State<V>),
     /// The observer stopped the integration.
     Stopped,
     /// The step ended outside the chart's domain and should be retried with a smaller one.
     Retry,
 }
 
-impl<S: SecondOrderSystem<N> + ?Sized, const N: usize> Core<'_, S, N> {
+impl<S: SecondOrderSystem<V> + ?Sized, V: StateVector> Core<'_, S, V> {
     #[inline]
-    fn eval(
-        &mut self,
-        t: f64,
-        q: &SVector<f64, N>,
-        v: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, IntegrateError<S::Error>> {
+    fn eval(&mut self, t: f64, q: &V, v: &V) -> Result<V, IntegrateError<S::Error>> {
         self.stats.evaluations += 1;
-        self.system
+        let a = self
+            .system
             .acceleration(t, q, v)
-            .map_err(|source| IntegrateError::System { t, source })
+            .map_err(|source| IntegrateError::System { t, source })?;
+        check_len(t, "the system's acceleration", a.dim(), self.n)?;
+        Ok(a)
+    }
+
+    /// `Ok` if the projection kept the state's length.
+    #[inline]
+    fn check_projected(&self, t: f64, q: &V, v: &V) -> Result<(), IntegrateError<S::Error>> {
+        check_len(t, "the projected position", q.dim(), self.n)?;
+        check_len(t, "the projected velocity", v.dim(), self.n)
     }
 
     /// Accepts the step from `from` to `(tn, qn, vn)`; `an` is the acceleration at the end if the
@@ -1022,17 +1325,18 @@ impl<S: SecondOrderSystem<N> + ?Sized, const N: usize> Core<'_, S, N> {
     #[inline]
     fn accept(
         &mut self,
-        from: &State<N>,
+        from: &State<V>,
         tn: f64,
-        mut qn: SVector<f64, N>,
-        mut vn: SVector<f64, N>,
-        an: Option<SVector<f64, N>>,
+        mut qn: V,
+        mut vn: V,
+        an: Option<V>,
         adaptive: bool,
-    ) -> Result<Accepted<N>, IntegrateError<S::Error>> {
+    ) -> Result<Accepted<V>, IntegrateError<S::Error>> {
         let mut an = an;
         if let Some(p) = self.projection {
             p.project(&mut qn, &mut vn)
                 .map_err(|source| IntegrateError::Projection { t: tn, source })?;
+            self.check_projected(tn, &qn, &vn)?;
             an = None;
         }
         if !(finite(&qn) && finite(&vn)) {
@@ -1079,17 +1383,17 @@ impl<S: SecondOrderSystem<N> + ?Sized, const N: usize> Core<'_, S, N> {
     #[cold]
     fn left_domain(
         &mut self,
-        from: &State<N>,
+        from: &State<V>,
         tn: f64,
-        qn: &SVector<f64, N>,
-        vn: &SVector<f64, N>,
+        qn: &V,
+        vn: &V,
         mut source: GeomError,
     ) -> IntegrateError<S::Error> {
         // the acceleration at the end, outside the domain, may not exist: then the start's
         // stands in for it, which still locates the exit to the accuracy of the step
         let a1 = match self.system.acceleration(tn, qn, vn) {
-            Ok(a) if finite(&a) => a,
-            _ => from.a,
+            Ok(a) if a.dim() == self.n && finite(&a) => a,
+            _ => from.a.clone(),
         };
         let step = Step {
             t0: from.t,
@@ -1137,36 +1441,42 @@ fn fixed_steps<E>(
 }
 
 /// Classical RK4 with a fixed step, the last one shortened to land on `t1`.
-fn rk4<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
-    core: &mut Core<'_, S, N>,
+fn rk4<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
+    core: &mut Core<'_, S, V>,
     step: f64,
-    start: State<N>,
+    start: State<V>,
     t1: f64,
 ) -> Result<(), IntegrateError<S::Error>> {
+    let grid = fixed_steps("RK4", step, start.t, t1)?;
     let mut s = start;
-    for tn in fixed_steps("RK4", step, start.t, t1)? {
-        let State { t, q, v, a } = s;
+    for tn in grid {
+        let State {
+            t,
+            ref q,
+            ref v,
+            ref a,
+        } = s;
         let h = tn - t;
         let (k1q, k1v) = (v, a);
-        let (q2, v2) = (combine(&q, h, [(0.5, &k1q)]), combine(&v, h, [(0.5, &k1v)]));
+        let (q2, v2) = (combine(q, h, [(0.5, k1q)]), combine(v, h, [(0.5, k1v)]));
         let k2v = core.eval(t + 0.5 * h, &q2, &v2)?;
         let k2q = v2;
-        let (q3, v3) = (combine(&q, h, [(0.5, &k2q)]), combine(&v, h, [(0.5, &k2v)]));
+        let (q3, v3) = (combine(q, h, [(0.5, &k2q)]), combine(v, h, [(0.5, &k2v)]));
         let k3v = core.eval(t + 0.5 * h, &q3, &v3)?;
         let k3q = v3;
-        let (q4, v4) = (combine(&q, h, [(1.0, &k3q)]), combine(&v, h, [(1.0, &k3v)]));
+        let (q4, v4) = (combine(q, h, [(1.0, &k3q)]), combine(v, h, [(1.0, &k3v)]));
         let k4v = core.eval(t + h, &q4, &v4)?;
         let k4q = v4;
         let w = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0];
         let qn = combine(
-            &q,
+            q,
             h,
-            [(w[0], &k1q), (w[1], &k2q), (w[2], &k3q), (w[3], &k4q)],
+            [(w[0], k1q), (w[1], &k2q), (w[2], &k3q), (w[3], &k4q)],
         );
         let vn = combine(
-            &v,
+            v,
             h,
-            [(w[0], &k1v), (w[1], &k2v), (w[2], &k3v), (w[3], &k4v)],
+            [(w[0], k1v), (w[1], &k2v), (w[2], &k3v), (w[3], &k4v)],
         );
         match core.accept(&s, tn, qn, vn, None, false)? {
             Accepted::Next(next) => s = next,
@@ -1210,10 +1520,10 @@ const E6: f64 = 22.0 / 525.0;
 const E7: f64 = -1.0 / 40.0;
 
 /// Adaptive Dormand-Prince 5(4) (FSAL), with the standard step-size controller.
-fn dopri5<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
-    core: &mut Core<'_, S, N>,
+fn dopri5<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
+    core: &mut Core<'_, S, V>,
     opts: &Adaptive,
-    start: State<N>,
+    start: State<V>,
     t1: f64,
 ) -> Result<(), IntegrateError<S::Error>> {
     let t0 = start.t;
@@ -1236,11 +1546,16 @@ fn dopri5<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
         None => {
             let mut d0 = 0.0;
             let mut d1 = 0.0;
-            for i in 0..N {
-                let sq = scale(q[i], q[i]);
-                let sv = scale(v[i], v[i]);
-                d0 += (q[i] / sq).powi(2) + (v[i] / sv).powi(2);
-                d1 += (v[i] / sq).powi(2) + (a[i] / sv).powi(2);
+            for ((&qi, &vi), &ai) in q
+                .components()
+                .iter()
+                .zip(v.components())
+                .zip(a.components())
+            {
+                let sq = scale(qi, qi);
+                let sv = scale(vi, vi);
+                d0 += (qi / sq).powi(2) + (vi / sv).powi(2);
+                d1 += (vi / sq).powi(2) + (ai / sv).powi(2);
             }
             let h0 = if d0 < 1e-10 || d1 < 1e-10 {
                 1e-6
@@ -1263,28 +1578,28 @@ fn dopri5<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
         if last {
             h = t1 - t;
         }
-        let (k1q, k1v) = (v, a);
-        let q2 = combine(&q, h, [(A21, &k1q)]);
-        let v2 = combine(&v, h, [(A21, &k1v)]);
+        let (k1q, k1v) = (&v, &a);
+        let q2 = combine(&q, h, [(A21, k1q)]);
+        let v2 = combine(&v, h, [(A21, k1v)]);
         let k2v = core.eval(t + C2 * h, &q2, &v2)?;
         let k2q = v2;
-        let q3 = combine(&q, h, [(A31, &k1q), (A32, &k2q)]);
-        let v3 = combine(&v, h, [(A31, &k1v), (A32, &k2v)]);
+        let q3 = combine(&q, h, [(A31, k1q), (A32, &k2q)]);
+        let v3 = combine(&v, h, [(A31, k1v), (A32, &k2v)]);
         let k3v = core.eval(t + C3 * h, &q3, &v3)?;
         let k3q = v3;
-        let q4 = combine(&q, h, [(A41, &k1q), (A42, &k2q), (A43, &k3q)]);
-        let v4 = combine(&v, h, [(A41, &k1v), (A42, &k2v), (A43, &k3v)]);
+        let q4 = combine(&q, h, [(A41, k1q), (A42, &k2q), (A43, &k3q)]);
+        let v4 = combine(&v, h, [(A41, k1v), (A42, &k2v), (A43, &k3v)]);
         let k4v = core.eval(t + C4 * h, &q4, &v4)?;
         let k4q = v4;
-        let q5 = combine(&q, h, [(A51, &k1q), (A52, &k2q), (A53, &k3q), (A54, &k4q)]);
-        let v5 = combine(&v, h, [(A51, &k1v), (A52, &k2v), (A53, &k3v), (A54, &k4v)]);
+        let q5 = combine(&q, h, [(A51, k1q), (A52, &k2q), (A53, &k3q), (A54, &k4q)]);
+        let v5 = combine(&v, h, [(A51, k1v), (A52, &k2v), (A53, &k3v), (A54, &k4v)]);
         let k5v = core.eval(t + C5 * h, &q5, &v5)?;
         let k5q = v5;
         let q6 = combine(
             &q,
             h,
             [
-                (A61, &k1q),
+                (A61, k1q),
                 (A62, &k2q),
                 (A63, &k3q),
                 (A64, &k4q),
@@ -1295,7 +1610,7 @@ fn dopri5<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
             &v,
             h,
             [
-                (A61, &k1v),
+                (A61, k1v),
                 (A62, &k2v),
                 (A63, &k3v),
                 (A64, &k4v),
@@ -1307,33 +1622,33 @@ fn dopri5<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
         let qn = combine(
             &q,
             h,
-            [(B1, &k1q), (B3, &k3q), (B4, &k4q), (B5, &k5q), (B6, &k6q)],
+            [(B1, k1q), (B3, &k3q), (B4, &k4q), (B5, &k5q), (B6, &k6q)],
         );
         let vn = combine(
             &v,
             h,
-            [(B1, &k1v), (B3, &k3v), (B4, &k4v), (B5, &k5v), (B6, &k6v)],
+            [(B1, k1v), (B3, &k3v), (B4, &k4v), (B5, &k5v), (B6, &k6v)],
         );
         let k7v = core.eval(t + h, &qn, &vn)?;
-        let k7q = vn;
-        let zero = SVector::<f64, N>::zeros();
+        let k7q = &vn;
+        let zero = q.zeros_like();
         let eq = combine(
             &zero,
             h,
             [
-                (E1, &k1q),
+                (E1, k1q),
                 (E3, &k3q),
                 (E4, &k4q),
                 (E5, &k5q),
                 (E6, &k6q),
-                (E7, &k7q),
+                (E7, k7q),
             ],
         );
         let ev = combine(
             &zero,
             h,
             [
-                (E1, &k1v),
+                (E1, k1v),
                 (E3, &k3v),
                 (E4, &k4v),
                 (E5, &k5v),
@@ -1343,7 +1658,7 @@ fn dopri5<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
         );
         let err = ((scaled_sq(&eq, &q, &qn, opts.rtol, opts.atol)
             + scaled_sq(&ev, &v, &vn, opts.rtol, opts.atol))
-            / (2 * N) as f64)
+            / (2 * core.n) as f64)
             .sqrt();
         if !err.is_finite() {
             // a stage went non-finite: retry with a much smaller step
@@ -1362,6 +1677,7 @@ fn dopri5<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
                 Accepted::Next(next) => (t, q, v, a) = (next.t, next.q, next.v, next.a),
                 Accepted::Stopped => return Ok(()),
                 Accepted::Retry => {
+                    (q, v, a) = (from.q, from.v, from.a);
                     core.stats.rejected += 1;
                     last_rejected = true;
                     h *= 0.5;
@@ -1421,46 +1737,81 @@ fn gauss_tableau(s: usize) -> ([[f64; 3]; 3], [f64; 3], [f64; 3]) {
         }
     }
 }
-
 /// The phase-space state `(q, p)` after an implicit step, or the size of the last update if its
 /// equations did not converge.
-type Implicit<const N: usize> = Result<(SVector<f64, N>, SVector<f64, N>), f64>;
+type Implicit<V> = Result<(V, V), f64>;
 
 /// The stage derivatives `(h, K_q, K_p)` of the last Gauss-Legendre step, from which the next
 /// step's starting guess is extrapolated.
-type StageGuess<const N: usize> = (f64, [SVector<f64, N>; 3], [SVector<f64, N>; 3]);
+type StageGuess<V> = (f64, [V; 3], [V; 3]);
 
 /// Most fixed-point sweeps of the Gauss-Legendre stage equations per step.
 const GL_MAX_SWEEPS: usize = 100;
+
+/// The phase velocity `(q', p')` of `ham` at `(t, q, p)`, its lengths checked against `p`'s.
+fn phase_velocity<V: StateVector, E: std::error::Error + 'static>(
+    ham: &dyn HamiltonianSystem<V, Error = E>,
+    t: f64,
+    q: &V,
+    p: &V,
+) -> Result<(V, V), IntegrateError<E>> {
+    let (dq, dp) = sys(ham.phase_velocity(t, q, p), t)?;
+    check_len(t, "the phase velocity's q'", dq.dim(), p.dim())?;
+    check_len(t, "the phase velocity's p'", dp.dim(), p.dim())?;
+    Ok((dq, dp))
+}
+
+/// The momentum `p = G(q) v` of `ham`, its length checked.
+fn momentum<V: StateVector, E: std::error::Error + 'static>(
+    ham: &dyn HamiltonianSystem<V, Error = E>,
+    t: f64,
+    q: &V,
+    v: &V,
+) -> Result<V, IntegrateError<E>> {
+    let p = sys(ham.momentum(q, v), t)?;
+    check_len(t, "the momentum", p.dim(), v.dim())?;
+    Ok(p)
+}
+
+/// The velocity `v = G(q)⁻¹ p` of `ham`, its length checked.
+fn velocity<V: StateVector, E: std::error::Error + 'static>(
+    ham: &dyn HamiltonianSystem<V, Error = E>,
+    t: f64,
+    q: &V,
+    p: &V,
+) -> Result<V, IntegrateError<E>> {
+    let v = sys(ham.velocity(q, p), t)?;
+    check_len(t, "the velocity of a momentum", v.dim(), p.dim())?;
+    Ok(v)
+}
 
 /// One Gauss-Legendre step of `(q, p)' = f(t, q, p)` (with `−k p` added to `p'` if `k ≠ 0`)
 /// over `h`, its stage equations solved by fixed-point iteration to round-off. Returns the new
 /// `(q, p)`, or the residual of the last sweep if it did not converge.
 #[allow(clippy::too_many_arguments)]
-fn gauss_step<E: std::error::Error + 'static, const N: usize>(
-    ham: &dyn HamiltonianSystem<N, Error = E>,
+fn gauss_step<E: std::error::Error + 'static, V: StateVector>(
+    ham: &dyn HamiltonianSystem<V, Error = E>,
     tableau: &([[f64; 3]; 3], [f64; 3], [f64; 3]),
     stages: usize,
     k: f64,
     t: f64,
-    q: &SVector<f64, N>,
-    p: &SVector<f64, N>,
+    q: &V,
+    p: &V,
     h: f64,
     evaluations: &mut usize,
-    guess: &mut Option<StageGuess<N>>,
-) -> Result<Implicit<N>, IntegrateError<E>> {
+    guess: &mut Option<StageGuess<V>>,
+) -> Result<Implicit<V>, IntegrateError<E>> {
     let (a, b, c) = tableau;
-    let f = |tt: f64, qq: &SVector<f64, N>, pp: &SVector<f64, N>| {
-        ham.phase_velocity(tt, qq, pp)
-            .map(|(dq, dp)| (dq, combine(&dp, -k, [(1.0, pp)])))
-            .map_err(|source| IntegrateError::System { t: tt, source })
+    let f = |tt: f64, qq: &V, pp: &V| {
+        phase_velocity(ham, tt, qq, pp).map(|(dq, dp)| (dq, combine(&dp, -k, [(1.0, pp)])))
     };
     let (mut kq, mut kp) = match guess.take() {
         // the previous step's collocation polynomial, extrapolated: its derivative at
         // t + cᵢ h is Σⱼ Kⱼ ℓⱼ(1 + cᵢ h / h_prev), with ℓⱼ the Lagrange basis on the nodes
         Some((h_prev, gq, gp)) => {
-            let zero = SVector::<f64, N>::zeros();
-            let (mut kq, mut kp) = ([zero; 3], [zero; 3]);
+            let zero = q.zeros_like();
+            let mut kq: [V; 3] = std::array::from_fn(|_| zero.clone());
+            let mut kp: [V; 3] = std::array::from_fn(|_| zero.clone());
             for i in 0..stages {
                 let theta = 1.0 + c[i] * h / h_prev;
                 for j in 0..stages {
@@ -1468,19 +1819,22 @@ fn gauss_step<E: std::error::Error + 'static, const N: usize>(
                     for m in (0..stages).filter(|&m| m != j) {
                         l *= (theta - c[m]) / (c[j] - c[m]);
                     }
-                    kq[i] += gq[j] * l;
-                    kp[i] += gp[j] * l;
+                    kq[i].add_scaled(l, &gq[j]);
+                    kp[i].add_scaled(l, &gp[j]);
                 }
             }
             (kq, kp)
         }
         None => {
-            let f0 = f(t, q, p)?;
+            let (f0q, f0p) = f(t, q, p)?;
             *evaluations += 1;
-            ([f0.0; 3], [f0.1; 3])
+            (
+                std::array::from_fn(|_| f0q.clone()),
+                std::array::from_fn(|_| f0p.clone()),
+            )
         }
     };
-    let scale = 1.0 + q.amax().max(p.amax());
+    let scale = 1.0 + q.max_abs().max(p.max_abs());
     let mut prev = f64::INFINITY;
     let mut converged = false;
     let mut delta = f64::INFINITY;
@@ -1499,7 +1853,7 @@ fn gauss_step<E: std::error::Error + 'static, const N: usize>(
             );
             let (nq, np) = f(t + c[i] * h, &qi, &pi)?;
             *evaluations += 1;
-            delta = delta.max(((nq - kq[i]).amax()).max((np - kp[i]).amax()) * h.abs());
+            delta = delta.max(max_abs_diff(&nq, &kq[i]).max(max_abs_diff(&np, &kp[i])) * h.abs());
             kq[i] = nq;
             kp[i] = np;
         }
@@ -1524,12 +1878,12 @@ fn gauss_step<E: std::error::Error + 'static, const N: usize>(
 
 /// Gauss-Legendre with a fixed step on the Hamiltonian form; with `conformal`, the damping is
 /// split off and integrated exactly (Strang, triple jump for order 4).
-fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
-    core: &mut Core<'_, S, N>,
+fn gauss_legendre<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
+    core: &mut Core<'_, S, V>,
     step: f64,
     stages: usize,
     conformal: bool,
-    start: State<N>,
+    start: State<V>,
     t1: f64,
 ) -> Result<(), IntegrateError<S::Error>> {
     let grid = fixed_steps("Gauss-Legendre", step, start.t, t1)?;
@@ -1559,12 +1913,8 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
         -cbrt2 / (2.0 - cbrt2),
         1.0 / (2.0 - cbrt2),
     ];
-    let momentum = |q: &SVector<f64, N>, v: &SVector<f64, N>, t: f64| {
-        ham.momentum(q, v)
-            .map_err(|source| IntegrateError::System { t, source })
-    };
     let mut s = start;
-    let mut p = momentum(&s.q, &s.v, s.t)?;
+    let mut p = momentum(ham, s.t, &s.q, &s.v)?;
     let mut guess = None;
     for tn in grid {
         let h = tn - s.t;
@@ -1572,11 +1922,11 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
         let result = if conformal {
             // e^{−k h/2} ∘ GL(h) ∘ e^{−k h/2}, composed by the triple jump for stages ≥ 2
             let parts: &[f64] = if stages >= 2 { &jump } else { &[1.0] };
-            let (mut q, mut pp, mut t) = (s.q, p, s.t);
-            let mut out = Ok((q, pp));
+            let (mut q, mut pp, mut t) = (s.q.clone(), p.clone(), s.t);
+            let mut out = Ok((q.clone(), pp.clone()));
             for &g in parts {
                 let hg = h * g;
-                pp *= (-0.5 * k * hg).exp();
+                pp.scale_by((-0.5 * k * hg).exp());
                 let mut fresh = None;
                 match gauss_step(
                     ham,
@@ -1590,11 +1940,12 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
                     &mut evaluations,
                     &mut fresh,
                 )? {
-                    Ok((qn, pn)) => {
+                    Ok((qn, mut pn)) => {
                         q = qn;
-                        pp = pn * (-0.5 * k * hg).exp();
+                        pn.scale_by((-0.5 * k * hg).exp());
+                        pp = pn;
                         t += hg;
-                        out = Ok((q, pp));
+                        out = Ok((q.clone(), pp.clone()));
                     }
                     Err(r) => {
                         out = Err(r);
@@ -1628,14 +1979,12 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
                 });
             }
         };
-        let vn = ham
-            .velocity(&qn, &pn)
-            .map_err(|source| IntegrateError::System { t: tn, source })?;
+        let vn = velocity(ham, tn, &qn, &pn)?;
         match core.accept(&s, tn, qn, vn, None, false)? {
             Accepted::Next(next) => {
                 // a projection changes (q, v): the momentum follows
                 p = if core.projection.is_some() {
-                    momentum(&next.q, &next.v, tn)?
+                    momentum(ham, tn, &next.q, &next.v)?
                 } else {
                     pn
                 };
@@ -1647,44 +1996,6 @@ fn gauss_legendre<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
     Ok(())
 }
 
-/// Solves `A x = b` for the leading `c × c` block of `a` and the first `c` entries of `b`, by
-/// Gaussian elimination with partial pivoting; `None` if the block is singular.
-fn solve_leading<const N: usize>(
-    a: &SMatrix<f64, N, N>,
-    b: &SVector<f64, N>,
-    c: usize,
-) -> Option<SVector<f64, N>> {
-    let mut m = *a;
-    let mut x = *b;
-    for k in 0..c {
-        let piv = (k..c).max_by(|&i, &j| m[(i, k)].abs().total_cmp(&m[(j, k)].abs()))?;
-        let pivot = m[(piv, k)].abs();
-        if pivot == 0.0 || pivot.is_nan() {
-            return None;
-        }
-        m.swap_rows(k, piv);
-        x.swap_rows(k, piv);
-        for i in (k + 1)..c {
-            let f = m[(i, k)] / m[(k, k)];
-            for j in k..c {
-                m[(i, j)] -= f * m[(k, j)];
-            }
-            x[i] -= f * x[k];
-        }
-    }
-    for k in (0..c).rev() {
-        let mut s = x[k];
-        for j in (k + 1)..c {
-            s -= m[(k, j)] * x[j];
-        }
-        x[k] = s / m[(k, k)];
-    }
-    for xi in x.iter_mut().skip(c) {
-        *xi = 0.0;
-    }
-    Some(x)
-}
-
 /// A system error at time `t`.
 fn sys<T, E>(r: Result<T, E>, t: f64) -> Result<T, IntegrateError<E>> {
     r.map_err(|source| IntegrateError::System { t, source })
@@ -1692,6 +2003,21 @@ fn sys<T, E>(r: Result<T, E>, t: f64) -> Result<T, IntegrateError<E>> {
 
 /// Most iterations of each of RATTLE's nonlinear solves per step.
 const RATTLE_MAX_ITERATIONS: usize = 100;
+
+/// The jet `(Φ(q), DΦ(q))` of the constraint, its shapes checked against the state's length `n`.
+fn constraint_jet<V: StateVector, E>(
+    phi: &dyn Holonomic<V>,
+    t: f64,
+    q: &V,
+    n: usize,
+) -> Result<(V, V::Square), IntegrateError<E>> {
+    let (r, j) = phi.jet(q);
+    check_len(t, "the constraint's value", r.dim(), n)?;
+    let (rows, cols) = V::square_shape(&j);
+    check_len(t, "the constraint's differential (rows)", rows, n)?;
+    check_len(t, "the constraint's differential (columns)", cols, n)?;
+    Ok((r, j))
+}
 
 /// RATTLE with a fixed step (see [`Method::Rattle`]). With `DΦ` written `J` and the multipliers
 /// `λ`, `μ`, one step is
@@ -1704,11 +2030,11 @@ const RATTLE_MAX_ITERATIONS: usize = 100;
 /// with `v = G⁻¹ p` and `ṗ = −∂H/∂q` (plus forces). The implicit equations in `p½` and `q₁` are
 /// solved by fixed-point iteration, `λ` by a quasi-Newton iteration with the matrix
 /// `−h²/2 J G⁻¹ Jᵀ` at `q₀`, and `μ` exactly (the equation is linear).
-fn rattle<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
-    core: &mut Core<'_, S, N>,
+fn rattle<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
+    core: &mut Core<'_, S, V>,
     step: f64,
-    constraint: Option<&dyn Holonomic<N>>,
-    start: State<N>,
+    constraint: Option<&dyn Holonomic<V>>,
+    start: State<V>,
     t1: f64,
 ) -> Result<(), IntegrateError<S::Error>> {
     let grid = fixed_steps("RATTLE", step, start.t, t1)?;
@@ -1717,10 +2043,11 @@ fn rattle<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
             "RATTLE needs a constraint (IntegrateOptions::constrained_by)".into(),
         ));
     };
+    let n = core.n;
     let c = phi.count();
-    if !(1..=N).contains(&c) {
+    if !(1..=n).contains(&c) {
         return Err(IntegrateError::InvalidArgument(format!(
-            "the number of constraints must be in 1..={N}, got {c}"
+            "the number of constraints must be in 1..={n}, got {c}"
         )));
     }
     if core.projection.is_some() {
@@ -1736,21 +2063,23 @@ fn rattle<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
     let k = ham.damping();
     let evaluations = std::cell::Cell::new(0usize);
     // (v, ṗ) at (q, p), with the damping force
-    let flow = |t: f64, q: &SVector<f64, N>, p: &SVector<f64, N>| {
+    let flow = |t: f64, q: &V, p: &V| {
         evaluations.set(evaluations.get() + 1);
-        sys(ham.phase_velocity(t, q, p), t).map(|(v, dp)| (v, dp - p * k))
+        phase_velocity(ham, t, q, p).map(|(v, dp)| (v, combine(&dp, -k, [(1.0, p)])))
     };
     // G⁻¹ Jᵀ, column by column, and J G⁻¹ Jᵀ
-    let sharp_rows = |q: &SVector<f64, N>, j: &SMatrix<f64, N, N>, t: f64| {
-        let mut w = SMatrix::<f64, N, N>::zeros();
+    let sharp_rows = |q: &V, j: &V::Square, t: f64| {
+        let mut w = q.square_zeros();
+        let mut m = q.square_zeros();
         for a in 0..c {
-            let col = sys(ham.velocity(q, &j.row(a).transpose()), t)?;
-            w.set_column(a, &col);
+            let col = velocity(ham, t, q, &V::square_row(j, a))?;
+            V::set_square_column(&mut m, a, &V::square_mul(j, &col));
+            V::set_square_column(&mut w, a, &col);
         }
-        Ok::<_, IntegrateError<S::Error>>((w, j * w))
+        Ok::<_, IntegrateError<S::Error>>((w, m))
     };
     let mut s = start;
-    let mut p = sys(ham.momentum(&s.q, &s.v), s.t)?;
+    let mut p = momentum(ham, s.t, &s.q, &s.v)?;
     let not_converged = |t: f64, residual: f64| IntegrateError::NotConverged {
         t,
         iterations: RATTLE_MAX_ITERATIONS,
@@ -1758,45 +2087,47 @@ fn rattle<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
     };
     for tn in grid {
         let (t, h) = (s.t, tn - s.t);
-        let (q0, p0) = (s.q, p);
-        let (_, j0) = phi.jet(&q0);
-        let (_, m0) = sharp_rows(&q0, &j0, t)?;
-        let scale = 1.0 + q0.amax();
-        let mut lambda = SVector::<f64, N>::zeros();
+        let (q0, p0) = (&s.q, &p);
+        let (_, j0) = constraint_jet(phi, t, q0, n)?;
+        let (_, m0) = sharp_rows(q0, &j0, t)?;
+        let scale = 1.0 + q0.max_abs();
+        let mut lambda = q0.zeros_like();
         let mut best = f64::INFINITY;
         let mut solved = None;
         for _ in 0..RATTLE_MAX_ITERATIONS {
             // p½ by fixed point
-            let force = j0.transpose() * lambda;
-            let mut half = p0;
+            let force = V::square_tr_mul(&j0, &lambda);
+            let mut half = p0.clone();
             let mut prev = f64::INFINITY;
             for it in 0..RATTLE_MAX_ITERATIONS {
-                let (_, dp) = flow(t, &q0, &half)?;
-                let next = combine(&p0, 0.5 * h, [(1.0, &dp), (-1.0, &force)]);
-                let d = (next - half).amax();
+                let (_, dp) = flow(t, q0, &half)?;
+                let next = combine(p0, 0.5 * h, [(1.0, &dp), (-1.0, &force)]);
+                let d = max_abs_diff(&next, &half);
                 half = next;
-                if d <= 1e-16 * (1.0 + half.amax()) || (it > 2 && d >= prev) {
+                if d <= 1e-16 * (1.0 + half.max_abs()) || (it > 2 && d >= prev) {
                     break;
                 }
                 prev = d;
             }
             // q₁ by fixed point
-            let (v0h, _) = flow(t, &q0, &half)?;
-            let mut q1 = combine(&q0, h, [(1.0, &v0h)]);
+            let (v0h, _) = flow(t, q0, &half)?;
+            let mut q1 = combine(q0, h, [(1.0, &v0h)]);
             let mut prev = f64::INFINITY;
             for it in 0..RATTLE_MAX_ITERATIONS {
                 let (v1h, _) = flow(tn, &q1, &half)?;
-                let next = combine(&q0, 0.5 * h, [(1.0, &v0h), (1.0, &v1h)]);
-                let d = (next - q1).amax();
+                let next = combine(q0, 0.5 * h, [(1.0, &v0h), (1.0, &v1h)]);
+                let d = max_abs_diff(&next, &q1);
                 q1 = next;
                 if d <= 1e-16 * scale || (it > 2 && d >= prev) {
                     break;
                 }
                 prev = d;
             }
-            let (r, _) = phi.jet(&q1);
-            let res = r.rows(0, c).amax();
-            if !res.is_finite() {
+            let (r, _) = constraint_jet(phi, tn, &q1, n)?;
+            let res = r.components()[..c]
+                .iter()
+                .fold(0.0f64, |m, x| m.max(x.abs()));
+            if !res.is_finite() || !r.components()[..c].iter().all(|x| x.is_finite()) {
                 return Err(IntegrateError::NonFinite { t });
             }
             if res >= best && res <= 1e-12 * scale {
@@ -1811,28 +2142,31 @@ fn rattle<S: SecondOrderSystem<N> + ?Sized, const N: usize>(
                 break;
             }
             // Φ(q₁(λ)) ≈ Φ − h²/2 J G⁻¹ Jᵀ δλ
-            let Some(delta) = solve_leading(&(m0 * (0.5 * h * h)), &r, c) else {
+            let Some(delta) = V::solve_leading(&m0, 0.5 * h * h, &r, c) else {
                 return Err(not_converged(t, res));
             };
-            lambda += delta;
+            lambda.add_scaled(1.0, &delta);
         }
         let Some((half, q1)) = solved.filter(|_| best <= 1e-10 * scale) else {
             return Err(not_converged(t, best));
         };
         // p₁ and μ: linear
-        let (_, j1) = phi.jet(&q1);
+        let (_, j1) = constraint_jet(phi, tn, &q1, n)?;
         let (_, dp1) = flow(tn, &q1, &half)?;
         let p_star = combine(&half, 0.5 * h, [(1.0, &dp1)]);
         let (w1, m1) = sharp_rows(&q1, &j1, tn)?;
-        let v_star = sys(ham.velocity(&q1, &p_star), tn)?;
-        let Some(mu) = solve_leading(&m1, &(j1 * v_star), c) else {
+        let v_star = velocity(ham, tn, &q1, &p_star)?;
+        let Some(mu) = V::solve_leading(&m1, 1.0, &V::square_mul(&j1, &v_star), c) else {
             return Err(not_converged(tn, f64::INFINITY));
         };
-        let p1 = p_star - j1.transpose() * mu;
-        let v1 = v_star - w1 * mu;
+        let p1 = combine(&p_star, -1.0, [(1.0, &V::square_tr_mul(&j1, &mu))]);
+        let v1 = combine(&v_star, -1.0, [(1.0, &V::square_mul(&w1, &mu))]);
         core.stats.evaluations += evaluations.replace(0);
         // the acceleration over the step, for the Hermite interpolation of samples
-        let a1 = (v1 - s.v) / h;
+        let mut a1 = v1.clone();
+        for (a, v0) in a1.components_mut().iter_mut().zip(s.v.components()) {
+            *a = (*a - v0) / h;
+        }
         match core.accept(&s, tn, q1, v1, Some(a1), false)? {
             Accepted::Next(next) => {
                 s = next;

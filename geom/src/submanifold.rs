@@ -286,7 +286,7 @@ where
     }
 }
 
-impl<G, F, const N: usize, const C: usize> Projection<N> for LevelSet<'_, G, F, N, C>
+impl<G, F, const N: usize, const C: usize> Projection<SVector<f64, N>> for LevelSet<'_, G, F, N, C>
 where
     G: Metric<N> + ?Sized,
     F: SmoothMap<N, C> + ?Sized,
@@ -299,7 +299,7 @@ where
     }
 }
 
-impl<G, F, const N: usize, const C: usize> Holonomic<N> for LevelSet<'_, G, F, N, C>
+impl<G, F, const N: usize, const C: usize> Holonomic<SVector<f64, N>> for LevelSet<'_, G, F, N, C>
 where
     G: Metric<N> + ?Sized,
     F: SmoothMap<N, C> + ?Sized,

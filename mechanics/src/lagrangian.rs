@@ -282,7 +282,7 @@ pub struct Driven<'a, const N: usize, P, F> {
     torque: F,
 }
 
-impl<const N: usize, P, F> SecondOrderSystem<N> for Driven<'_, N, P, F>
+impl<const N: usize, P, F> SecondOrderSystem<SVector<f64, N>> for Driven<'_, N, P, F>
 where
     P: ScalarField<N>,
     F: Fn(f64, &SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,

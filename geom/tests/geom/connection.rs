@@ -283,7 +283,8 @@ fn check_geodesic_transport(
     w: &SVector<f64, 3>,
 ) -> Result<(), TestCaseError> {
     let t1 = 1.5;
-    let traj: Trajectory<3> = geodesic(m, q0, v0, t1, &dense_dopri5(1e-12, 0.01), None).unwrap();
+    let traj: Trajectory<nalgebra::SVector<f64, 3>> =
+        geodesic(m, q0, v0, t1, &dense_dopri5(1e-12, 0.01), None).unwrap();
     let curve = |t: f64| traj.at(t);
     let (q1, v1) = traj.at(t1);
     let steps = 2000;

@@ -31,7 +31,7 @@ fn kepler() -> FnSystem<impl Fn(f64, &V2, &V2) -> V2> {
 
 /// Final state of an integration, through the allocation-free observer interface. Also checks
 /// that consecutive steps are contiguous and that the last one ends exactly at `t1`.
-fn final_state<S: SecondOrderSystem<N>, const N: usize>(
+fn final_state<S: SecondOrderSystem<SVector<f64, N>>, const N: usize>(
     system: &S,
     method: &Method,
     t0: f64,
@@ -126,7 +126,7 @@ fn pinney_error(t: f64, q: &V1, v: &V1) -> f64 {
 #[test]
 fn dopri5_converges_at_order_five_with_fixed_steps() {
     let t1 = 5.0;
-    let run = |sys: &dyn SecondOrderSystem<1, Error = std::convert::Infallible>,
+    let run = |sys: &dyn SecondOrderSystem<SVector<f64, 1>, Error = std::convert::Infallible>,
                n: usize,
                q0: f64,
                v0: f64| {
@@ -246,7 +246,7 @@ fn hermite_bounds(h: f64) -> (f64, f64) {
 
 /// The largest error in position or velocity at the recorded samples of a solution of the
 /// oscillator, `q = cos t`.
-fn max_error_at_steps(traj: &Trajectory<1>) -> f64 {
+fn max_error_at_steps(traj: &Trajectory<SVector<f64, 1>>) -> f64 {
     traj.t
         .iter()
         .zip(traj.q.iter().zip(&traj.v))
@@ -345,7 +345,7 @@ fn sampled_output_is_on_the_grid_and_accurate() {
 fn trajectory_at_interpolates() {
     let rtol = 1e-11;
     let t1 = 4.0;
-    let traj: Trajectory<1> = integrate(
+    let traj: Trajectory<SVector<f64, 1>> = integrate(
         &oscillator(),
         &V1::new(1.0),
         &V1::new(0.0),
@@ -507,9 +507,10 @@ fn invalid_arguments_are_rejected() {
     let q = V1::new(1.0);
     let v = V1::new(0.0);
     let sys = oscillator();
-    let invalid = |r: Result<Trajectory<1>, IntegrateError<std::convert::Infallible>>| {
-        matches!(r, Err(IntegrateError::InvalidArgument(_)))
-    };
+    let invalid = |r: Result<
+        Trajectory<SVector<f64, 1>>,
+        IntegrateError<std::convert::Infallible>,
+    >| { matches!(r, Err(IntegrateError::InvalidArgument(_))) };
     let m = Method::dopri5(1e-8);
     assert!(
         invalid(integrate(
@@ -658,7 +659,7 @@ impl std::error::Error for Broken {}
 /// `q'' = −q` until `t = 1.5`, then an error.
 struct Fragile;
 
-impl SecondOrderSystem<1> for Fragile {
+impl SecondOrderSystem<SVector<f64, 1>> for Fragile {
     type Error = Broken;
     fn acceleration(&self, t: f64, q: &V1, _v: &V1) -> Result<V1, Broken> {
         if t > 1.5 {

@@ -25,7 +25,7 @@ impl ScalarField<1> for Spring {
 }
 
 /// Final `(q, v)` of `sys` from `(1, 0)` to `t1` by `method`.
-fn end_state<S: covariant_geom::integrate::SecondOrderSystem<1>>(
+fn end_state<S: covariant_geom::integrate::SecondOrderSystem<nalgebra::SVector<f64, 1>>>(
     sys: &S,
     method: Method,
     t1: f64,
