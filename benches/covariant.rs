@@ -378,7 +378,7 @@ fn closed_loop(c: &mut Criterion) {
     let reg = ToolRegulator::new(tool(), Vector2::new(0.0, 0.6), 40.0, 30.0).expect("regulator");
     let ellipse = Ellipsoid::new(Vector2::zeros(), Vector2::new(0.3, 0.6)).expect("ellipse");
     let ctrl = ConstrainedRegulator::new(reg, ellipse);
-    let sys = covariant::control::simulation::ClosedLoop::<2, 2, _, _> {
+    let sys = covariant::control::simulation::ClosedLoop::<_, _, 2> {
         system: &arm,
         controller: &ctrl,
     };
@@ -401,7 +401,7 @@ fn closed_loop(c: &mut Criterion) {
         |q, v, _| sys.acceleration(0.0, q, v),
     );
     let reg1 = ToolRegulator::new(tool(), Vector2::new(0.0, 0.6), 200.0, 30.0).expect("regulator");
-    let sys1 = covariant::control::simulation::ClosedLoop::<2, 2, _, _> {
+    let sys1 = covariant::control::simulation::ClosedLoop::<_, _, 2> {
         system: &arm,
         controller: &reg1,
     };

@@ -135,7 +135,8 @@ where
         let tool = self.regulator.tool.jet(system, q, v)?;
         let jet = constraint_jet(&self.surface, &tool, v);
         let dv = self.regulator.potential_differential_from(&tool, q)?;
-        let (gamma, [grad_psi, grad_v]) = system.spray_and_sharps(q, v, [&jet.differential, &dv])?;
+        let (gamma, [grad_psi, grad_v]) =
+            system.spray_and_sharps(q, v, [&jet.differential, &dv])?;
         let c = normal_contact(
             q,
             &jet,

@@ -30,12 +30,12 @@ use crate::constrained::ConstrainedRegulatorOf;
 use crate::error::ControlError;
 use crate::regulator::ToolRegulatorOf;
 use crate::surface::{Surface, constraint_jet};
+use covariant_geom::GeomError;
 use covariant_geom::integrate::{
     self, IntegrateError, IntegrateOptions, Method, Projection, SecondOrderSystem, StateVector,
 };
-use covariant_geom::GeomError;
-use covariant_mechanics::model::JointAllocator;
 use covariant_mechanics::Model;
+use covariant_mechanics::model::JointAllocator;
 use nalgebra::{Const, DefaultAllocator, Dim, Dyn, OVector, SVector};
 use std::io::Write;
 
@@ -417,6 +417,9 @@ where
             });
         }
     }
+    // a law undefined at the start (a vanishing constraint gradient, a singular mass matrix)
+    // is reported as itself, not as an integration failure at t = 0
+    controller.acceleration(system, q0, v0)?;
     let closed = ClosedLoop::<M, C, D> { system, controller };
     let traj = controller
         .with_projection(system, |projection| {

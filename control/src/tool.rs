@@ -8,7 +8,9 @@ use crate::error::ControlError;
 use covariant_geom::{Real, SmoothMap};
 use covariant_mechanics::model::JointAllocator;
 use covariant_mechanics::{Chain, Kinematics, KineticMetric, LinkState, MechanicsError};
-use nalgebra::{Const, DefaultAllocator, Dim, Dyn, OMatrix, OVector, SMatrix, SVector, U3, Vector3};
+use nalgebra::{
+    Const, DefaultAllocator, Dim, Dyn, OMatrix, OVector, SMatrix, SVector, U3, Vector3,
+};
 use std::marker::PhantomData;
 
 /// The first jet of the tool map at `q` along a joint velocity `v`, for `Q` joints
@@ -98,7 +100,7 @@ where
 /// use covariant_mechanics::{DynamicLagrangian, sample_models::planar_rods};
 /// use nalgebra::{DVector, Vector3};
 /// // a 12-link planar arm of unit rods, chosen at run time
-/// let arm = DynamicLagrangian::new(planar_rods(&[1.0; 12], &[1.0; 12]), Vector3::zeros()).unwrap();
+/// let arm = DynamicLagrangian::new(planar_rods(&[1.0; 12], &[1.0; 12]).unwrap(), Vector3::zeros()).unwrap();
 /// let tool = DynTool::<2>::end_of_planar_arm(arm.chain()).unwrap();
 /// let x = tool.position(&arm, &DVector::zeros(12)).unwrap();
 /// assert!((x[0] - 12.0).abs() < 1e-12 && x[1].abs() < 1e-12);
@@ -331,9 +333,7 @@ where
     ) -> Result<SVector<f64, D>, ControlError> {
         self.check_on(model, q)?;
         let p = model.with_links(q, |links| {
-            model
-                .chain()
-                .point_position(links, self.link, &self.offset)
+            model.chain().point_position(links, self.link, &self.offset)
         });
         Ok(SVector::from_fn(|r, _| p[r]))
     }

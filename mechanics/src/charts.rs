@@ -29,7 +29,7 @@ pub struct RelativeFromAbsolute<const N: usize>;
 ///
 /// # Example
 /// ```
-/// let mut q = vec![0.3, 0.4, -0.2];
+/// let mut q: Vec<f64> = vec![0.3, 0.4, -0.2];
 /// covariant_mechanics::charts::absolute_from_relative(&mut q);
 /// assert!((q[2] - 0.5).abs() < 1e-15);
 /// covariant_mechanics::charts::relative_from_absolute(&mut q);

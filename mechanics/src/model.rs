@@ -14,7 +14,7 @@
 //!
 //! # Example
 //! ```
-//! use covariant_mechanics::{DynamicLagrangian, Lagrangian, Model, sample_models::paper_arm};
+//! use covariant_mechanics::{DynamicLagrangian, Kinematics, Lagrangian, Model, sample_models::paper_arm};
 //! use covariant_mechanics::model::JointAllocator;
 //! use nalgebra::{DVector, DefaultAllocator, OVector, Vector2, Vector3};
 //!

@@ -6,7 +6,6 @@ use super::build::{Plant, Setup, WithSetup, reported, to_relative, with_setup};
 use super::error::{ScenarioError, invalid};
 use super::format::{AngleKind, RobotSpec, Scenario};
 use covariant_geom::integrate::StateVector;
-use covariant_mechanics::Kinematics;
 use covariant_mechanics::model::JointAllocator;
 use nalgebra::{Const, DefaultAllocator, OVector};
 
@@ -177,7 +176,7 @@ impl WithSetup for BasinJob {
     ) -> Result<BasinMap, ScenarioError>
     where
         DefaultAllocator: JointAllocator<M::Dim, D>,
-        OVector<f64, M::Dim>: StateVector,
+        OVector<f64, M::Dim>: StateVector + Send + Sync,
     {
         use rayon::prelude::*;
         let grid = self.grid;

@@ -173,8 +173,9 @@ impl Robot {
     {
         match &self.tool {
             None => ToolOf::end_of_planar_arm(&self.chain).map_err(|e| rejected("robot", e)),
-            Some((link, offset)) => ToolOf::new(&self.chain, *link, *offset)
-                .map_err(|e| rejected("robot.tool_link", e)),
+            Some((link, offset)) => {
+                ToolOf::new(&self.chain, *link, *offset).map_err(|e| rejected("robot.tool_link", e))
+            }
         }
     }
 }
@@ -498,7 +499,7 @@ pub(crate) trait WithSetup {
     ) -> Result<Self::Output, ScenarioError>
     where
         DefaultAllocator: JointAllocator<M::Dim, D>,
-        OVector<f64, M::Dim>: StateVector;
+        OVector<f64, M::Dim>: StateVector + Send + Sync;
 }
 
 /// Builds the robot once and hands the [`Setup`] to `job`: with a plant of size fixed at

@@ -9,7 +9,7 @@ use covariant_control::{SimulationOf, Surface};
 use covariant_geom::chart::wrap_angle;
 use covariant_geom::integrate::StateVector;
 use covariant_mechanics::model::JointAllocator;
-use covariant_mechanics::{Kinematics, Lagrangian, Model};
+use covariant_mechanics::{Lagrangian, Model};
 use nalgebra::{DefaultAllocator, OVector, SVector};
 
 /// Runs a scenario. Invalid setups (a start off the surface, a vanishing constraint gradient at
@@ -46,7 +46,7 @@ impl WithSetup for RunJob {
     ) -> Result<RunReport, ScenarioError>
     where
         DefaultAllocator: JointAllocator<M::Dim, D>,
-        OVector<f64, M::Dim>: StateVector,
+        OVector<f64, M::Dim>: StateVector + Send + Sync,
     {
         let mut report = RunReport {
             name: s.name.clone(),
@@ -102,7 +102,7 @@ impl WithSetup for RunJob {
         let last = sim.last();
         report.final_q = reported(s, &last.q)
             .into_iter()
-            .map(|&x| wrap_if(s, x))
+            .map(|x| wrap_if(s, x))
             .collect();
         report.final_tool = last.tool.iter().copied().collect();
         report.final_error = Some(sim.final_error());
@@ -249,7 +249,10 @@ pub(crate) fn analyze_equilibria<const N: usize, const D: usize>(
         .equilibria
         .iter()
         .map(|e| EquilibriumRow {
-            q: reported(s, &e.q).into_iter().map(|x| wrap_if(s, x)).collect(),
+            q: reported(s, &e.q)
+                .into_iter()
+                .map(|x| wrap_if(s, x))
+                .collect(),
             tool: e.tool.iter().copied().collect(),
             morse_index: e.morse_index,
             kind: e.kind,

@@ -226,7 +226,7 @@ fn invalid_starts_are_errors() {
         &SimOptions::default(),
     )
     .unwrap_err();
-    assert!(err.to_string().contains("not finite"), "{err}");
+    assert!(err.to_string().contains("non-finite"), "{err}");
 }
 
 /// The Lyapunov variant of the abstract: V₂ = V + k₂ (1 − cos(θ₂ − θ₁ − δ_d)) with δ_d from
@@ -293,7 +293,12 @@ fn lyapunov_variant_with_a_weak_posture_gain_stops_at_a_spurious_minimum() {
         "stays on the elbow-up side: q2 = {}",
         end.q[1]
     );
-    assert!(reg.potential_differential(sys.metric(), &end.q).unwrap().norm() < 1e-6);
+    assert!(
+        reg.potential_differential(sys.metric(), &end.q)
+            .unwrap()
+            .norm()
+            < 1e-6
+    );
     assert!(end.v.norm() < 1e-6);
 }
 

@@ -162,7 +162,10 @@ fn simulation_2_initial_state_is_a_spurious_maximum() {
         "the global maximum"
     );
     for e in &a.equilibria {
-        assert_eq!(e.morse_index, fd_index(|q| reg.potential(&arm, q).unwrap(), &e.q));
+        assert_eq!(
+            e.morse_index,
+            fd_index(|q| reg.potential(&arm, q).unwrap(), &e.q)
+        );
     }
 }
 
@@ -248,7 +251,10 @@ fn a_posture_term_can_add_a_spurious_minimum() {
     assert_eq!(minima.len(), 2, "{a}");
     assert!(!minima[0].spurious && torus_distance(&minima[0].q, &q_star) < 1e-8);
     assert!(minima[1].spurious && minima[1].tool_error < 0.02);
-    assert_eq!(fd_index(|q| reg.potential(&arm, q).unwrap(), &minima[1].q), 0);
+    assert_eq!(
+        fd_index(|q| reg.potential(&arm, q).unwrap(), &minima[1].q),
+        0
+    );
 }
 
 /// The circle |x| = 0.7 with x_d = (0, 0.7) on it. N = x⁻¹(S) is the pair of circles
@@ -277,7 +283,10 @@ fn constrained_equilibria_on_a_centred_circle() {
         assert_abs_diff_eq!(e.q[1].abs(), alpha, epsilon = 1e-8);
         // V along N: q₁ ↦ V(q₁, q₂) with q₂ fixed
         let h = 1e-4;
-        let v = |d: f64| reg.potential(&arm, &Vector2::new(e.q[0] + d, e.q[1])).unwrap();
+        let v = |d: f64| {
+            reg.potential(&arm, &Vector2::new(e.q[0] + d, e.q[1]))
+                .unwrap()
+        };
         let second = (v(h) - 2.0 * v(0.0) + v(-h)) / (h * h);
         assert!(second.abs() > 1.0);
         let expected = if second > 0.0 {

@@ -99,7 +99,12 @@ fn simulation_2_as_printed_starts_on_a_spurious_equilibrium() {
     let (arm, reg) = paper_regulator(Vector2::new(-0.6, 0.0), 200.0, 30.0);
     let q0 = Vector2::zeros();
     assert!(reg.tool.on(arm.metric()).is_singular(&q0, 1e-12));
-    assert!(reg.potential_differential(arm.metric(), &q0).unwrap().norm() < 1e-12);
+    assert!(
+        reg.potential_differential(arm.metric(), &q0)
+            .unwrap()
+            .norm()
+            < 1e-12
+    );
     let a0 = arm
         .forward_dynamics(
             &q0,

@@ -13,7 +13,7 @@ use covariant_control::{
 };
 use covariant_mechanics::sample_models::{planar_rods, random_spatial};
 use covariant_mechanics::{
-    Chain, DynamicLagrangian, Joint, JointKind, Lagrangian, Model, RigidBody, spatial::rpy,
+    Chain, DynamicLagrangian, Joint, JointKind, Lagrangian, RigidBody, spatial::rpy,
 };
 use nalgebra::{DVector, Matrix3, SVector, Vector2, Vector3};
 
@@ -76,23 +76,37 @@ fn the_run_time_regulator_is_the_fixed_size_one() {
     let offset = Vector3::new(0.05, 0.0, 0.1);
     let target = Vector3::new(0.2, -0.1, 0.6);
     let posture = Posture::<7>::new(SVector::repeat(0.5), SVector::repeat(0.1)).unwrap();
-    let reg = ToolRegulator::new(Tool::<7, 3>::new(&chain, 6, offset).unwrap(), target, 50.0, 8.0)
-        .unwrap()
-        .with_posture(posture);
+    let reg = ToolRegulator::new(
+        Tool::<7, 3>::new(&chain, 6, offset).unwrap(),
+        target,
+        50.0,
+        8.0,
+    )
+    .unwrap()
+    .with_posture(posture);
     let dyn_posture = DynPosture::new(DVector::repeat(7, 0.5), DVector::repeat(7, 0.1)).unwrap();
-    let dyn_reg = DynToolRegulator::new(DynTool::<3>::new(&chain, 6, offset).unwrap(), target, 50.0, 8.0)
-        .unwrap()
-        .with_posture(dyn_posture);
+    let dyn_reg = DynToolRegulator::new(
+        DynTool::<3>::new(&chain, 6, offset).unwrap(),
+        target,
+        50.0,
+        8.0,
+    )
+    .unwrap()
+    .with_posture(dyn_posture);
     for k in 0..5 {
         let q = SVector::<f64, 7>::from_fn(|i, _| 0.3 * ((i + 2 * k) as f64).sin());
         let v = SVector::<f64, 7>::from_fn(|i, _| 0.5 * ((i * k + 1) as f64).cos());
         let (dq, dv) = (dvec(&q), dvec(&v));
         let a = reg.closed_loop_acceleration(&fixed, &q, &v).unwrap();
-        let b = dyn_reg.closed_loop_acceleration(&dynamic, &dq, &dv).unwrap();
+        let b = dyn_reg
+            .closed_loop_acceleration(&dynamic, &dq, &dv)
+            .unwrap();
         assert_close(b.as_slice(), a.as_slice(), 1e-10);
         // the fast path against the definition: the torque through the plant's forward dynamics
         let tau = dyn_reg.torque(&dynamic, &dq, &dv).unwrap();
-        let c = dynamic.forward_dynamics(dq.as_slice(), dv.as_slice(), tau.as_slice()).unwrap();
+        let c = dynamic
+            .forward_dynamics(dq.as_slice(), dv.as_slice(), tau.as_slice())
+            .unwrap();
         assert_close(c.as_slice(), b.as_slice(), 1e-10);
         assert_close(
             dyn_reg.torque(&dynamic, &dq, &dv).unwrap().as_slice(),
@@ -117,20 +131,40 @@ fn the_run_time_contact_force_keeps_the_tool_on_the_surface() {
     let line = Plane::new(Vector2::new(0.0, 1.0), 0.4).unwrap();
     let target = Vector2::new(0.7, 0.4);
     let dyn_ctrl = DynConstrainedRegulator::new(
-        DynToolRegulator::new(DynTool::<2>::end_of_planar_arm(&chain).unwrap(), target, 20.0, 5.0)
-            .unwrap(),
+        DynToolRegulator::new(
+            DynTool::<2>::end_of_planar_arm(&chain).unwrap(),
+            target,
+            20.0,
+            5.0,
+        )
+        .unwrap(),
         line,
     );
     let ctrl = ConstrainedRegulator::new(
-        ToolRegulator::new(Tool::<5, 2>::end_of_planar_arm(&chain).unwrap(), target, 20.0, 5.0)
-            .unwrap(),
+        ToolRegulator::new(
+            Tool::<5, 2>::end_of_planar_arm(&chain).unwrap(),
+            target,
+            20.0,
+            5.0,
+        )
+        .unwrap(),
         line,
     );
     // q on N: bend the last joint until the tool's height is 0.4 (bisection on the last angle)
     let mut q = DVector::from_vec(vec![0.9, -0.3, -0.4, -0.2, 0.0]);
     let height = |q: &DVector<f64>| dyn_ctrl.regulator.tool.position(&dynamic, q).unwrap()[1] - 0.4;
     let (mut lo, mut hi) = (-1.5, 1.5);
-    assert!(height(&{ let mut p = q.clone(); p[4] = lo; p }) * height(&{ let mut p = q.clone(); p[4] = hi; p }) < 0.0);
+    assert!(
+        height(&{
+            let mut p = q.clone();
+            p[4] = lo;
+            p
+        }) * height(&{
+            let mut p = q.clone();
+            p[4] = hi;
+            p
+        }) < 0.0
+    );
     for _ in 0..200 {
         q[4] = 0.5 * (lo + hi);
         let mut p = q.clone();
@@ -143,17 +177,28 @@ fn the_run_time_contact_force_keeps_the_tool_on_the_surface() {
     }
     assert!(height(&q).abs() < 1e-13);
     // a tangent velocity: v minus its normal part in the Euclidean metric of joint space
-    let tool = dyn_ctrl.regulator.tool.jet(&dynamic, &q, &DVector::zeros(5)).unwrap();
+    let tool = dyn_ctrl
+        .regulator
+        .tool
+        .jet(&dynamic, &q, &DVector::zeros(5))
+        .unwrap();
     let jet = constraint_jet(&line, &tool, &DVector::zeros(5));
     let w = DVector::from_vec(vec![0.4, -0.2, 0.7, 0.1, -0.5]);
     let v = &w - &jet.differential * (jet.differential.dot(&w) / jet.differential.norm_squared());
     assert!(jet.differential.dot(&v).abs() < 1e-14);
     let a = dyn_ctrl.closed_loop_acceleration(&dynamic, &q, &v).unwrap();
-    let jet_v = constraint_jet(&line, &dyn_ctrl.regulator.tool.jet(&dynamic, &q, &v).unwrap(), &v);
+    let jet_v = constraint_jet(
+        &line,
+        &dyn_ctrl.regulator.tool.jet(&dynamic, &q, &v).unwrap(),
+        &v,
+    );
     let psi_ddot = jet_v.differential.dot(&a) + jet_v.hessian_v.dot(&v);
     assert!(psi_ddot.abs() < 1e-10, "Psi'' = {psi_ddot:e}");
     // the same force as the fixed-size regulator's
-    let (qs, vs) = (SVector::<f64, 5>::from_column_slice(q.as_slice()), SVector::<f64, 5>::from_column_slice(v.as_slice()));
+    let (qs, vs) = (
+        SVector::<f64, 5>::from_column_slice(q.as_slice()),
+        SVector::<f64, 5>::from_column_slice(v.as_slice()),
+    );
     let b = ctrl.closed_loop_acceleration(&fixed, &qs, &vs).unwrap();
     assert_close(a.as_slice(), b.as_slice(), 1e-10);
     let (_, c) = dyn_ctrl.acceleration(&dynamic, &q, &v).unwrap();
@@ -161,7 +206,9 @@ fn the_run_time_contact_force_keeps_the_tool_on_the_surface() {
     assert!((c.lambda - d.lambda).abs() < 1e-10 * (1.0 + d.lambda.abs()));
     // and the plant under the controller's torque accelerates the same way
     let tau = Controller::torque(&dyn_ctrl, &dynamic, &q, &v).unwrap();
-    let e = dynamic.forward_dynamics(q.as_slice(), v.as_slice(), tau.as_slice()).unwrap();
+    let e = dynamic
+        .forward_dynamics(q.as_slice(), v.as_slice(), tau.as_slice())
+        .unwrap();
     assert_close(e.as_slice(), a.as_slice(), 1e-9);
 }
 
@@ -172,13 +219,36 @@ fn a_run_time_simulation_matches_the_fixed_size_one() {
     let dynamic = DynamicLagrangian::new(chain.clone(), GRAVITY).unwrap();
     let offset = Vector3::new(0.0, 0.0, 0.1);
     let q0 = SVector::<f64, 7>::from_fn(|i, _| 0.2 * (i as f64 + 1.0).sin());
-    let x0 = Tool::<7, 3>::new(&chain, 6, offset).unwrap().position(&fixed, &q0).unwrap();
+    let x0 = Tool::<7, 3>::new(&chain, 6, offset)
+        .unwrap()
+        .position(&fixed, &q0)
+        .unwrap();
     let target = x0 + Vector3::new(0.05, -0.05, 0.03);
-    let reg = ToolRegulator::new(Tool::<7, 3>::new(&chain, 6, offset).unwrap(), target, 100.0, 20.0).unwrap();
-    let dyn_reg = DynToolRegulator::new(DynTool::<3>::new(&chain, 6, offset).unwrap(), target, 100.0, 20.0).unwrap();
+    let reg = ToolRegulator::new(
+        Tool::<7, 3>::new(&chain, 6, offset).unwrap(),
+        target,
+        100.0,
+        20.0,
+    )
+    .unwrap();
+    let dyn_reg = DynToolRegulator::new(
+        DynTool::<3>::new(&chain, 6, offset).unwrap(),
+        target,
+        100.0,
+        20.0,
+    )
+    .unwrap();
     let opts = SimOptions::default();
     let a = simulate(&fixed, &reg, &q0, &SVector::zeros(), 2.0, &opts).unwrap();
-    let b = simulate(&dynamic, &dyn_reg, &dvec(&q0), &DVector::zeros(7), 2.0, &opts).unwrap();
+    let b = simulate(
+        &dynamic,
+        &dyn_reg,
+        &dvec(&q0),
+        &DVector::zeros(7),
+        2.0,
+        &opts,
+    )
+    .unwrap();
     assert_eq!(a.samples.len(), b.samples.len());
     // different recursions round differently; the adaptive steps follow, so compare at the
     // integrator's tolerance
@@ -198,10 +268,22 @@ fn a_twelve_link_planar_arm_is_regulated_at_run_time() {
     let target = Vector2::new(0.5, 0.6);
     let reg = DynToolRegulator::new(tool, target, 200.0, 10.0).unwrap();
     let q0 = DVector::from_fn(n, |i, _| if i == 0 { 0.4 } else { 0.15 });
-    let sim = simulate(&arm, &reg, &q0, &DVector::zeros(n), 15.0, &SimOptions::default()).unwrap();
+    let sim = simulate(
+        &arm,
+        &reg,
+        &q0,
+        &DVector::zeros(n),
+        15.0,
+        &SimOptions::default(),
+    )
+    .unwrap();
     // LaSalle: E = ½|v|² + V decays, and here reaches the target (a regular value)
     assert!(sim.energy_monotone());
-    assert!(sim.final_error() < 1e-3, "final error {}", sim.final_error());
+    assert!(
+        sim.final_error() < 1e-3,
+        "final error {}",
+        sim.final_error()
+    );
     assert_eq!(sim.last().q.len(), n);
 }
 
@@ -216,9 +298,21 @@ fn a_long_chain_with_prismatic_joints_is_regulated_at_run_time() {
     let target = x0 + Vector3::new(0.1, 0.05, -0.05);
     let reg = DynToolRegulator::new(tool, target, 100.0, 10.0).unwrap();
     let start = reg.tool_error(&arm, &q0).unwrap();
-    let sim = simulate(&arm, &reg, &q0, &DVector::zeros(n), 5.0, &SimOptions::default()).unwrap();
+    let sim = simulate(
+        &arm,
+        &reg,
+        &q0,
+        &DVector::zeros(n),
+        5.0,
+        &SimOptions::default(),
+    )
+    .unwrap();
     assert!(sim.energy_monotone());
-    assert!(sim.final_error() < 1e-2 * start, "{} from {start}", sim.final_error());
+    assert!(
+        sim.final_error() < 1e-2 * start,
+        "{} from {start}",
+        sim.final_error()
+    );
 }
 
 #[test]
@@ -257,7 +351,11 @@ fn a_run_time_constrained_simulation_stays_on_the_surface() {
     opts.project = true;
     let sim = simulate(&arm, &ctrl, &q0, &DVector::zeros(n), 8.0, &opts).unwrap();
     assert!(sim.max_constraint_drift().unwrap() < 1e-9);
-    assert!(sim.final_error() < 1e-3, "final error {}", sim.final_error());
+    assert!(
+        sim.final_error() < 1e-3,
+        "final error {}",
+        sim.final_error()
+    );
     assert!(sim.energy_monotone());
 }
 
@@ -265,20 +363,33 @@ fn a_run_time_constrained_simulation_stays_on_the_surface() {
 fn run_time_inputs_of_the_wrong_size_are_errors() {
     let chain = planar_rods(&[1.0; 4], &[0.3; 4]).unwrap();
     let arm = DynamicLagrangian::new(chain.clone(), Vector3::zeros()).unwrap();
-    let reg = DynToolRegulator::new(DynTool::<2>::end_of_planar_arm(&chain).unwrap(), Vector2::new(0.5, 0.5), 1.0, 1.0).unwrap();
+    let reg = DynToolRegulator::new(
+        DynTool::<2>::end_of_planar_arm(&chain).unwrap(),
+        Vector2::new(0.5, 0.5),
+        1.0,
+        1.0,
+    )
+    .unwrap();
     let short = DVector::zeros(3);
     let ok = DVector::zeros(4);
     assert!(matches!(
         simulate(&arm, &reg, &short, &ok, 1.0, &SimOptions::default()),
-        Err(ControlError::InvalidParameter { name: "initial state", .. })
+        Err(ControlError::InvalidParameter {
+            name: "initial state",
+            ..
+        })
     ));
     assert!(reg.torque(&arm, &ok, &short).is_err());
     assert!(reg.closed_loop_acceleration(&arm, &short, &ok).is_err());
     // a tool on link 3 of this chain is not on a two-link model
-    let small = DynamicLagrangian::new(planar_rods(&[1.0; 2], &[0.3; 2]).unwrap(), Vector3::zeros()).unwrap();
+    let small =
+        DynamicLagrangian::new(planar_rods(&[1.0; 2], &[0.3; 2]).unwrap(), Vector3::zeros())
+            .unwrap();
     assert!(reg.tool_error(&small, &DVector::zeros(2)).is_err());
     // a posture of the wrong length
-    let bad = reg.clone().with_posture(DynPosture::new(DVector::zeros(2), DVector::zeros(2)).unwrap());
+    let bad = reg
+        .clone()
+        .with_posture(DynPosture::new(DVector::zeros(2), DVector::zeros(2)).unwrap());
     assert!(bad.potential(&arm, &ok).is_err());
     assert!(DynPosture::new(DVector::zeros(2), DVector::zeros(3)).is_err());
 }
