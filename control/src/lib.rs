@@ -68,7 +68,7 @@ pub use simulation::{
 };
 pub use singular::{Preimage, PreimageOptions, Starts, is_regular_value, preimage};
 pub use surface::{Ellipsoid, Plane, Sphere, Surface, ToolConstraint, constraint_jet};
-pub use tool::{DynTool, DynToolJet, Tool, ToolJet, ToolJetOf, ToolMap, ToolOf};
+pub use tool::{DynTool, DynToolJet, Tool, ToolJacobian, ToolJet, ToolJetOf, ToolMap, ToolOf};
 
 /// The items a controller script reaches for, for `use covariant_control::prelude::*`: tools,
 /// regulators, surfaces, the contact force, simulation and the equilibrium analysis.

@@ -27,6 +27,9 @@ where
     pub jacobian_rate: OMatrix<f64, Const<D>, Q>,
 }
 
+/// The tool's Jacobian `dx_q`, `D × N` for `Q = N` joints.
+pub type ToolJacobian<Q, const D: usize> = OMatrix<f64, Const<D>, Q>;
+
 /// The tool's jet for a chain whose size `N` is fixed at compile time.
 pub type ToolJet<const N: usize, const D: usize> = ToolJetOf<Const<N>, D>;
 /// The tool's jet for a chain whose size is known at run time.
@@ -267,7 +270,7 @@ where
         &self,
         chain: &Chain,
         links: &[LinkState<f64>],
-    ) -> (SVector<f64, D>, OMatrix<f64, Const<D>, Q>) {
+    ) -> (SVector<f64, D>, ToolJacobian<Q, D>) {
         let n = Q::from_usize(links.len());
         let p = chain.point_position(links, self.link, &self.offset);
         // the 3 × N row-major Jacobian is the N × 3 column-major matrix (stack for a fixed size)
@@ -346,7 +349,7 @@ where
         &self,
         model: &K,
         q: &OVector<f64, Q>,
-    ) -> Result<(SVector<f64, D>, OMatrix<f64, Const<D>, Q>), ControlError> {
+    ) -> Result<(SVector<f64, D>, ToolJacobian<Q, D>), ControlError> {
         self.check_on(model, q)?;
         Ok(model.with_links(q, |links| {
             self.value_and_jacobian_from(model.chain(), links)

@@ -45,7 +45,8 @@ pub fn absolute_from_relative<T: Real>(q: &mut [T]) {
 /// change [`RelativeFromAbsolute`] on a slice).
 pub fn relative_from_absolute<T: Real>(theta: &mut [T]) {
     for k in (1..theta.len()).rev() {
-        theta[k] = theta[k] - theta[k - 1];
+        let previous = theta[k - 1];
+        theta[k] -= previous;
     }
 }
 

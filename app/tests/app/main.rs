@@ -1,6 +1,7 @@
 //! Tests of the application: scenario files and their reports, figures, and the `covariant`
 //! command line.
 
+mod any_chain;
 mod cli;
 mod figures;
 mod scenario;

@@ -347,8 +347,10 @@ fn a_run_time_constrained_simulation_stays_on_the_surface() {
         }
     }
     let q0 = DVector::from_fn(n, |i, _| if i == 0 { 0.2 } else { lo });
-    let mut opts = SimOptions::default();
-    opts.project = true;
+    let opts = SimOptions {
+        project: true,
+        ..SimOptions::default()
+    };
     let sim = simulate(&arm, &ctrl, &q0, &DVector::zeros(n), 8.0, &opts).unwrap();
     assert!(sim.max_constraint_drift().unwrap() < 1e-9);
     assert!(
