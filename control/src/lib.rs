@@ -31,6 +31,7 @@ pub mod constrained;
 pub mod contact;
 pub mod equilibria;
 pub mod error;
+pub mod hamiltonian;
 mod multistart;
 pub mod regulator;
 pub mod simulation;
@@ -49,6 +50,7 @@ pub use equilibria::{
     analyze_regulator_constrained,
 };
 pub use error::ControlError;
+pub use hamiltonian::HamiltonianForm;
 pub use regulator::{Posture, RegulatorPotential, ToolRegulator};
 pub use simulation::{Controller, Sample, SimOptions, Simulation, simulate};
 pub use singular::{Preimage, PreimageOptions, Starts, is_regular_value, preimage};

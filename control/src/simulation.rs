@@ -5,8 +5,10 @@
 
 use crate::constrained::ConstrainedRegulator;
 use crate::error::ControlError;
+use crate::hamiltonian::{HamiltonianForm, rattle_constraint};
 use crate::regulator::ToolRegulator;
 use crate::surface::{Plane, Surface, ToolConstraint};
+use covariant_geom::hamiltonian::HamiltonianSystem;
 use covariant_geom::integrate::{
     self, IntegrateError, IntegrateOptions, Method, Projection, SecondOrderSystem,
 };
@@ -60,6 +62,23 @@ pub trait Controller<const N: usize, const D: usize> {
         let _ = model;
         None
     }
+
+    /// How the closed loop reads in the momenta `p = G v`, for the structure-preserving
+    /// methods ([`crate::hamiltonian`]). The default, [`HamiltonianForm::Forced`], is exact for
+    /// any law; the tool regulator is [`HamiltonianForm::Mechanical`].
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_control::{Controller, HamiltonianForm, Tool, ToolRegulator};
+    /// use covariant_mechanics::sample_models::paper_arm;
+    /// use nalgebra::Vector2;
+    /// let tool = Tool::<2, 2>::end_of_planar_arm(&paper_arm()).unwrap();
+    /// let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 200.0, 30.0).unwrap();
+    /// assert_eq!(Controller::<2, 2>::hamiltonian_form(&reg), HamiltonianForm::Mechanical);
+    /// ```
+    fn hamiltonian_form(&self) -> HamiltonianForm {
+        HamiltonianForm::Forced
+    }
 }
 
 impl<const N: usize, const D: usize> Controller<N, D> for ToolRegulator<N, D> {
@@ -88,6 +107,9 @@ impl<const N: usize, const D: usize> Controller<N, D> for ToolRegulator<N, D> {
     }
     fn regulator(&self) -> &ToolRegulator<N, D> {
         self
+    }
+    fn hamiltonian_form(&self) -> HamiltonianForm {
+        HamiltonianForm::Mechanical
     }
 }
 
@@ -150,12 +172,17 @@ where
     ) -> Result<SVector<f64, N>, ControlError> {
         self.controller.acceleration(self.system, q, v)
     }
+    fn hamiltonian(&self) -> Option<&dyn HamiltonianSystem<N, Error = ControlError>> {
+        Some(self)
+    }
 }
 
 /// Options of [`simulate`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimOptions {
-    /// The integration method.
+    /// The integration method. The symplectic methods integrate the closed loop in the momenta
+    /// of the mass matrix ([`crate::hamiltonian`]); [`Method::Rattle`] runs a constrained
+    /// controller under its constraint `Ψ` (see [`simulate`]).
     pub method: Method,
     /// The output sampling interval, s.
     pub sample_dt: f64,
@@ -291,7 +318,9 @@ impl<const N: usize, const D: usize> Simulation<N, D> {
 ///
 /// # Errors
 /// [`ControlError::InvalidParameter`] for a non-finite initial state, a constrained start off the
-/// constraint (`|Ψ(q₀)| > start_tol`) or with a non-tangent velocity (`|dΨ(v₀)| > start_tol`);
+/// constraint (`|Ψ(q₀)| > start_tol`) or with a non-tangent velocity (`|dΨ(v₀)| > start_tol`),
+/// and [`Method::Rattle`] for a controller without a constraint (`method`) or with `project`
+/// (`project`: RATTLE keeps `Ψ` and `dΨ(v)` at round-off itself);
 /// [`ControlError::Integration`] when the integration fails (with the time), including a
 /// controller that becomes undefined along the way.
 pub fn simulate<const N: usize, const D: usize, P, C>(
@@ -340,15 +369,13 @@ where
         (Some(n), true) => Some(n),
         _ => None,
     };
-    let traj = integrate::integrate(
-        &closed,
-        q0,
-        v0,
-        &IntegrateOptions::new(options.method, horizon)
-            .sampled_every(options.sample_dt)
-            .projection(projection),
-    )
-    .map_err(ControlError::from)?;
+    let mut integrate_options = IntegrateOptions::new(options.method, horizon)
+        .sampled_every(options.sample_dt)
+        .projection(projection);
+    integrate_options.constraint =
+        rattle_constraint(&options.method, level_set.as_ref(), options.project)?;
+    let traj =
+        integrate::integrate(&closed, q0, v0, &integrate_options).map_err(ControlError::from)?;
     let reg = controller.regulator();
     let mut samples = Vec::with_capacity(traj.len());
     for i in 0..traj.len() {

@@ -5,3 +5,4 @@ mod equilibria;
 mod fast_paths;
 mod regulator;
 mod singular;
+mod structure;
