@@ -187,6 +187,23 @@ pub(crate) fn reported<const N: usize>(s: &Scenario, q: &SVector<f64, N>) -> SVe
 
 /// The integration method of `[simulation]`.
 pub(crate) fn method(spec: &SimulationSpec) -> Result<Method, ScenarioError> {
+    let step = || {
+        if spec.step.is_finite() && spec.step > 0.0 {
+            Ok(spec.step)
+        } else {
+            Err(invalid("simulation.step", "must be positive"))
+        }
+    };
+    let stages = || {
+        if (1..=3).contains(&spec.stages) {
+            Ok(spec.stages)
+        } else {
+            Err(invalid(
+                "simulation.stages",
+                format!("Gauss-Legendre has 1, 2 or 3 stages, got {}", spec.stages),
+            ))
+        }
+    };
     match spec.integrator {
         Integrator::Dopri5 => {
             if !(spec.rtol.is_finite() && spec.rtol > 0.0) {
@@ -201,13 +218,39 @@ pub(crate) fn method(spec: &SimulationSpec) -> Result<Method, ScenarioError> {
                 max_steps: 50_000_000,
             }))
         }
-        Integrator::Rk4 => {
-            if !(spec.step.is_finite() && spec.step > 0.0) {
-                return Err(invalid("simulation.step", "must be positive"));
-            }
-            Ok(Method::Rk4 { step: spec.step })
-        }
+        Integrator::Rk4 => Ok(Method::Rk4 { step: step()? }),
+        Integrator::GaussLegendre => Ok(Method::GaussLegendre {
+            step: step()?,
+            stages: stages()?,
+        }),
+        Integrator::ConformalGaussLegendre => Ok(Method::ConformalGaussLegendre {
+            step: step()?,
+            stages: stages()?,
+        }),
+        Integrator::Rattle => Ok(Method::Rattle { step: step()? }),
     }
+}
+
+/// Checks that the integrator can run the scenario's closed loop: RATTLE integrates a
+/// constrained controller under its constraint, and keeps it without the projection.
+fn check_integrator(s: &Scenario) -> Result<(), ScenarioError> {
+    if s.simulation.integrator != Integrator::Rattle {
+        return Ok(());
+    }
+    if s.controller.kind != ControllerKind::Constrained {
+        return Err(invalid(
+            "simulation.integrator",
+            "\"rattle\" integrates a closed loop under its constraint, and only \
+             controller.kind = \"constrained\" has one: choose another integrator",
+        ));
+    }
+    if s.simulation.project {
+        return Err(invalid(
+            "simulation.project",
+            "\"rattle\" keeps the constraint to round-off itself: remove project = true",
+        ));
+    }
+    Ok(())
 }
 
 /// The two-link closed-form elbow angle `q₂ = ±acos((|x|² − l₁² − l₂²) / (2 l₁ l₂))`.
@@ -318,6 +361,7 @@ impl<const N: usize, const D: usize> Setup<N, D> {
         if !(spec.sample_dt.is_finite() && spec.sample_dt > 0.0) {
             return Err(invalid("simulation.sample_dt", "must be positive"));
         }
+        check_integrator(s)?;
         let options = SimOptions {
             method: method(spec)?,
             sample_dt: spec.sample_dt,

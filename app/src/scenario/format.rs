@@ -194,25 +194,45 @@ pub enum Integrator {
     Dopri5,
     /// Classical Runge-Kutta with the fixed `step`.
     Rk4,
+    /// Implicit Gauss-Legendre collocation (symplectic, order `2 · stages`) with the fixed
+    /// `step` and `stages` (1 to 3, default 3), the damping in its vector field.
+    GaussLegendre,
+    /// The conformally symplectic method for the damped closed loop (the exact damping flow
+    /// around a Gauss-Legendre step of `stages` stages, order 4 for 2 or 3 stages), fixed `step`.
+    ConformalGaussLegendre,
+    /// RATTLE with the fixed `step`: the constrained controller under its constraint
+    /// `Ψ = Φ ∘ x`, which it keeps to round-off with no projection (constrained scenarios only,
+    /// without `project`).
+    Rattle,
 }
 
 impl Integrator {
     /// All integrators, with their names in scenario files.
-    pub const ALL: [(Integrator, &'static str); 2] =
-        [(Integrator::Dopri5, "dopri5"), (Integrator::Rk4, "rk4")];
+    pub const ALL: [(Integrator, &'static str); 5] = [
+        (Integrator::Dopri5, "dopri5"),
+        (Integrator::Rk4, "rk4"),
+        (Integrator::GaussLegendre, "gauss_legendre"),
+        (
+            Integrator::ConformalGaussLegendre,
+            "conformal_gauss_legendre",
+        ),
+        (Integrator::Rattle, "rattle"),
+    ];
 
-    /// The name in scenario files.
+    /// The name in scenario files (the library's [`Method::name`](covariant_geom::integrate::Method::name)).
     ///
     /// # Example
     /// ```
     /// use covariant_app::scenario::Integrator;
     /// assert_eq!(Integrator::Rk4.name(), "rk4");
+    /// assert_eq!(Integrator::ConformalGaussLegendre.name(), "conformal_gauss_legendre");
     /// ```
     pub fn name(self) -> &'static str {
-        match self {
-            Integrator::Dopri5 => "dopri5",
-            Integrator::Rk4 => "rk4",
-        }
+        Integrator::ALL
+            .iter()
+            .find(|(i, _)| *i == self)
+            .map(|(_, n)| *n)
+            .unwrap_or_default()
     }
 }
 
@@ -230,8 +250,13 @@ impl<'de> Deserialize<'de> for Integrator {
             .find(|(_, n)| *n == name)
             .map(|(i, _)| *i)
             .ok_or_else(|| {
+                let known: Vec<String> = Integrator::ALL
+                    .iter()
+                    .map(|(_, n)| format!("{n:?}"))
+                    .collect();
                 serde::de::Error::custom(format!(
-                    "unknown integrator `{name}` in `simulation.integrator` (use \"dopri5\" or \"rk4\")"
+                    "unknown integrator `{name}` in `simulation.integrator` (use one of {})",
+                    known.join(", ")
                 ))
             })
     }
@@ -251,9 +276,12 @@ pub struct SimulationSpec {
     pub rtol: f64,
     /// Absolute tolerance (dopri5; default `rtol / 100`).
     pub atol: Option<f64>,
-    /// Step (rk4).
+    /// Step of the fixed-step integrators (rk4, gauss_legendre, conformal_gauss_legendre,
+    /// rattle), s.
     pub step: f64,
-    /// Project onto the constraint after each step.
+    /// Gauss-Legendre stages, 1 to 3 (gauss_legendre, conformal_gauss_legendre; default 3).
+    pub stages: usize,
+    /// Project onto the constraint after each step (constrained scenarios; not with rattle).
     pub project: bool,
     /// Tolerance on `Ψ(q₀)` and `dΨ(v₀)` for a constrained start.
     pub start_tol: f64,
@@ -270,6 +298,7 @@ impl Default for SimulationSpec {
             rtol: 1e-10,
             atol: None,
             step: 1e-3,
+            stages: 3,
             project: false,
             start_tol: 1e-9,
             settle_tol: 1e-3,

@@ -33,8 +33,12 @@
 //! [simulation]
 //! horizon = 10.0
 //! sample_dt = 0.01
-//! integrator = "dopri5"   # or "rk4" with step = 1e-3
+//! integrator = "dopri5"   # adaptive, with rtol (and atol, default rtol / 100)
 //! rtol = 1e-10
+//! # fixed step = 1e-3: "rk4"; "gauss_legendre" (symplectic) or "conformal_gauss_legendre"
+//! # (conformally symplectic, for the damped closed loop), both with stages = 1 to 3 (3);
+//! # "rattle" (constrained controllers: keeps Psi = 0 to round-off, not with project = true)
+//! # project = false       # constrained: project onto N after each step
 //! ```
 //!
 //! Angles reported by a run are the paper's absolute link angles for planar arms

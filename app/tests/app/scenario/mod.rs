@@ -1,6 +1,7 @@
 //! Scenario files and `summary.json` against the control layer's own results.
 
 mod format;
+mod integrators;
 mod summary;
 
 use covariant_app::scenario::{PAPER_SCENARIOS, Scenario, ScenarioError, basins, run};
