@@ -10,6 +10,8 @@
 
 pub mod figures;
 
+pub mod geometry;
+
 pub mod scenario;
 
 pub mod tool_frame;

@@ -33,7 +33,8 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), CliError> {
     write_outputs(&args.out, &[report])
 }
 
-/// Runs the paper's scenarios.
+/// Runs the paper's scenarios, then draws the geometry figures
+/// ([`covariant_app::geometry::write_geometry_figures`]).
 ///
 /// # Errors
 /// An unwritable output folder (a scenario that fails is a row with its error).
@@ -49,7 +50,19 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         let report = run(&s).map_err(|e| CliError::failure(format!("{file}: {e}")))?;
         reports.push(report);
     }
-    write_outputs(&args.out, &reports)
+    write_outputs(&args.out, &reports)?;
+    let written = covariant_app::geometry::write_geometry_figures(&args.out)
+        .map_err(|e| CliError::failure(format!("geometry figures: {e}")))?;
+    let names: Vec<String> = written
+        .iter()
+        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    println!(
+        "wrote the geometry figures {} (SVG + PNG): the long-time energy of Dormand-Prince \
+         against Gauss-Legendre, and a chart switch on S²",
+        names.join(", ")
+    );
+    Ok(())
 }
 
 fn write_outputs(out: &Path, reports: &[RunReport]) -> Result<(), CliError> {

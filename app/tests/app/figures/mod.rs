@@ -12,6 +12,8 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+mod geometry;
+
 /// A fresh directory for one test.
 struct TempDir(PathBuf);
 

@@ -1,0 +1,135 @@
+//! The geometry figures of `reproduce`: the S² chart switch and the long-time energy plot,
+//! their data against closed forms, and the sphere figure's error cases.
+
+use super::{TempDir, assert_nothing_written, check_png, check_svg};
+use covariant_app::figures::{FigureError, SphereCircle, sphere_charts};
+use covariant_app::geometry::{pole_to_pole_geodesic, torus_energy_errors, write_geometry_figures};
+use covariant_geom::integrate::Method;
+
+/// The geodesic from (1, 0, 0) heading north is the great circle (cos t, 0, sin t) in the x-z
+/// plane: every sample is on it to 1e-9, it switches charts four times a turn (near each pole
+/// into the x-axis chart, and near (±1, 0, 0) back), each where the chart left rates the point
+/// below ½, and after ten turns it is back at its start to 1e-8.
+#[test]
+fn pole_to_pole_geodesic_is_the_great_circle_and_switches_charts() {
+    let dt = 0.01;
+    let (points, charts, closure) = pole_to_pole_geodesic(10, dt).unwrap();
+    assert_eq!(points.len(), charts.len());
+    for (k, p) in points.iter().enumerate() {
+        let t = (k as f64 * dt).min(10.0 * std::f64::consts::TAU);
+        let exact = [t.cos(), 0.0, t.sin()];
+        let err = (0..3).map(|i| (p[i] - exact[i]).abs()).fold(0.0, f64::max);
+        assert!(err < 1e-9, "sample {k} (t = {t}): {p:?} vs {exact:?}");
+    }
+    let one_turn = (std::f64::consts::TAU / dt) as usize;
+    let switches = charts[..one_turn]
+        .windows(2)
+        .filter(|w| w[0] != w[1])
+        .count();
+    assert_eq!(switches, 4);
+    // a chart of spherical coordinates about an axis rates a point by sin θ = √(1 − (axis · p)²)
+    // and is left below ½ at the end of an accepted step: every sample is inside its chart's
+    // domain (away from that chart's poles), and at every switch the chart left rates the
+    // point below ½
+    let quality =
+        |c: usize, p: &[f64; 3]| (1.0 - if c == 0 { p[2] * p[2] } else { p[0] * p[0] }).sqrt();
+    for (k, (p, &c)) in points.iter().zip(&charts).enumerate() {
+        assert!(quality(c, p) > 0.1, "sample {k}: {p:?} in chart {c}");
+        if k > 0 && charts[k - 1] != c {
+            assert!(quality(charts[k - 1], p) < 0.5, "switch at {k}: {p:?}");
+        }
+    }
+    assert!(closure < 1e-8, "closure {closure:e}");
+}
+
+/// The energy error on the torus geodesic over t = 2000: Gauss-Legendre's stays bounded (its
+/// last bins no larger than 1.5 times its first), Dormand-Prince's grows (its last bin at
+/// least 3 times its first).
+#[test]
+fn torus_energy_errors_are_bounded_for_gauss_legendre_and_grow_for_dormand_prince() {
+    let (t, runs) = torus_energy_errors(
+        &[
+            ("DP", Method::dopri5(1e-9)),
+            ("GL", Method::gauss_legendre(0.35)),
+        ],
+        2000.0,
+        20,
+    )
+    .unwrap();
+    assert_eq!(t.len(), 20);
+    assert!((t[19] - 2000.0).abs() < 1e-9);
+    let (dp, gl) = (&runs[0], &runs[1]);
+    assert!(gl.steps < dp.steps);
+    let first = |r: &[f64]| r[..3].iter().copied().fold(0.0, f64::max);
+    let last = |r: &[f64]| r[17..].iter().copied().fold(0.0, f64::max);
+    assert!(last(&gl.error) <= 1.5 * first(&gl.error), "{:?}", gl.error);
+    assert!(gl.error.iter().all(|&e| e < 1e-7), "{:?}", gl.error);
+    assert!(last(&dp.error) >= 3.0 * first(&dp.error), "{:?}", dp.error);
+    let err = torus_energy_errors(&[("GL", Method::gauss_legendre(0.35))], -1.0, 3).unwrap_err();
+    assert!(err.to_string().contains("horizon"), "{err}");
+}
+
+/// Both geometry figures are written as SVG and PNG.
+#[test]
+fn geometry_figures_are_written() {
+    let dir = TempDir::new("geometry");
+    let written = write_geometry_figures(&dir.0).unwrap();
+    assert_eq!(written.len(), 2);
+    check_svg(&written[0], &["Gauss-Legendre (GL)", "DP 1e-10: "]);
+    check_svg(&written[1], &["spherical about z", "chart switch (4)"]);
+    for p in &written {
+        check_png(p);
+    }
+}
+
+/// Bad input to the sphere figure is a typed error and writes nothing.
+#[test]
+fn sphere_errors() {
+    let dir = TempDir::new("sphere-errors");
+    let out = dir.path("bad");
+    let pts = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+    let circle = SphereCircle {
+        axis: [0.0, 0.0, 1.0],
+        height: 0.5,
+        chart: 0,
+    };
+    let names = ["a", "b"];
+    let draw = |points: &[[f64; 3]], charts: &[usize], circles: &[SphereCircle]| {
+        sphere_charts(&out, "t", points, charts, &names, circles, "c", "n")
+    };
+    assert!(matches!(
+        draw(&pts[..1], &[0], &[]),
+        Err(FigureError::TooFew { .. })
+    ));
+    assert!(matches!(
+        draw(&pts, &[0], &[]),
+        Err(FigureError::LengthMismatch { .. })
+    ));
+    assert!(matches!(
+        draw(&[[f64::NAN, 0.0, 0.0], pts[1]], &[0, 0], &[]),
+        Err(FigureError::NonFinite { index: 0, .. })
+    ));
+    assert!(matches!(
+        draw(&[[2.0, 0.0, 0.0], pts[1]], &[0, 0], &[]),
+        Err(FigureError::InvalidParameter { what: "points", .. })
+    ));
+    assert!(matches!(
+        draw(&pts, &[0, 2], &[]),
+        Err(FigureError::InvalidParameter { what: "charts", .. })
+    ));
+    let flat = SphereCircle {
+        height: 1.0,
+        ..circle
+    };
+    assert!(matches!(
+        draw(&pts, &[0, 1], &[flat]),
+        Err(FigureError::InvalidParameter {
+            what: "circles",
+            ..
+        })
+    ));
+    assert_nothing_written(&out);
+    draw(&pts, &[0, 1], &[circle]).unwrap();
+    check_svg(&out, &["chart switch (1)"]);
+    check_png(&out);
+}
