@@ -7,8 +7,11 @@
 
 use covariant::control::{ConstrainedRegulator, Ellipsoid, Tool, ToolRegulator};
 use covariant::geom::connection::raise_index;
-use covariant::geom::integrate::{IntegrateOptions, Method, SecondOrderSystem, integrate_with};
+use covariant::geom::integrate::{
+    IntegrateOptions, Method, SecondOrderSystem, integrate, integrate_with,
+};
 use covariant::geom::{Christoffel, LeviCivita, Metric, Real};
+use covariant::geom::{LevelSet, SmoothMap};
 use covariant::mechanics::sample_models::{paper_arm, random_spatial};
 use covariant::mechanics::urdf::chain_from_urdf_str;
 use covariant::mechanics::{Chain, DynamicLagrangian, Lagrangian};
@@ -432,11 +435,146 @@ fn closed_loop(c: &mut Criterion) {
     group.finish();
 }
 
+/// Simulation 1 of the paper by Dormand-Prince and by the Gauss-Legendre methods, and the
+/// constrained example over 1000 s by RATTLE and by Dormand-Prince with and without the
+/// projection. The accuracy of each run (against Dormand-Prince at rtol 1e-13, at every 10 ms
+/// sample) and the constraint drift (at every step) are computed once and printed, not timed.
+fn structure_preserving(c: &mut Criterion) {
+    use covariant::control::simulation::ClosedLoop;
+    let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).expect("arm");
+    let tool = || Tool::<2, 2>::end_of_planar_arm(&paper_arm()).expect("tool");
+    let reg = ToolRegulator::new(tool(), Vector2::new(0.0, 0.6), 200.0, 30.0).expect("regulator");
+    let sys = ClosedLoop::<2, 2, _, _> {
+        system: &arm,
+        controller: &reg,
+    };
+    let z = Vector2::zeros();
+    let sampled = |m: Method| {
+        integrate(
+            &sys,
+            &z,
+            &z,
+            &IntegrateOptions::new(m, 10.0).sampled_every(0.01),
+        )
+        .expect("Simulation 1")
+    };
+    let reference = sampled(Method::dopri5(1e-13));
+    let methods = [
+        ("dopri5_rtol_1e-6", Method::dopri5(1e-6)),
+        ("dopri5_rtol_1e-7", Method::dopri5(1e-7)),
+        ("dopri5_rtol_1e-10", Method::dopri5(1e-10)),
+        ("dopri5_rtol_1e-11", Method::dopri5(1e-11)),
+        (
+            "conformal_gl_h_2.5e-3",
+            Method::conformal_gauss_legendre(0.0025),
+        ),
+        (
+            "conformal_gl1_h_1e-3",
+            Method::ConformalGaussLegendre {
+                step: 0.001,
+                stages: 1,
+            },
+        ),
+        ("gauss_legendre_h_5e-3", Method::gauss_legendre(0.005)),
+        ("gauss_legendre_h_1e-2", Method::gauss_legendre(0.01)),
+    ];
+    for (name, m) in methods {
+        let traj = sampled(m);
+        let err = traj
+            .q
+            .iter()
+            .zip(&traj.v)
+            .zip(reference.q.iter().zip(&reference.v))
+            .map(|((q, v), (qr, vr))| (q - qr).amax().max((v - vr).amax()))
+            .fold(0.0, f64::max);
+        eprintln!(
+            "simulation_1_methods/{name}: {} steps ({} rejected), {} evaluations, max |(q, v) - ref| = {err:.2e}",
+            traj.stats.accepted, traj.stats.rejected, traj.stats.evaluations
+        );
+    }
+    let mut group = c.benchmark_group("simulation_1_methods");
+    group.sample_size(10);
+    for (name, m) in methods {
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let mut end = Vector2::zeros();
+                integrate_with(&sys, &z, &z, &IntegrateOptions::new(m, 10.0), &mut |s| {
+                    end = *s.q1;
+                })
+                .map(|stats| (stats, end))
+            })
+        });
+    }
+    group.finish();
+
+    // the consistent constrained example: ellipse, x_d = (0, 0.6), k1 = 40, k = 30
+    let reg = ToolRegulator::new(tool(), Vector2::new(0.0, 0.6), 40.0, 30.0).expect("regulator");
+    let ellipse = Ellipsoid::new(Vector2::zeros(), Vector2::new(0.3, 0.6)).expect("ellipse");
+    let ctrl = ConstrainedRegulator::new(reg, ellipse);
+    let sys = ClosedLoop::<2, 2, _, _> {
+        system: &arm,
+        controller: &ctrl,
+    };
+    let psi = ctrl.constraint(arm.metric());
+    let n = LevelSet::new(arm.metric(), &psi);
+    let a = 0.3f64.acos();
+    let q0 = Vector2::new(-a, 2.0 * a);
+    let horizon = 1000.0;
+    let runs: [(&str, IntegrateOptions<'_, 2>); 4] = [
+        (
+            "rattle_h_1e-2",
+            IntegrateOptions::new(Method::rattle(0.01), horizon).constrained_by(&n),
+        ),
+        (
+            "rattle_h_5e-3",
+            IntegrateOptions::new(Method::rattle(0.005), horizon).constrained_by(&n),
+        ),
+        (
+            "dopri5_rtol_1e-10_projected",
+            IntegrateOptions::new(Method::dopri5(1e-10), horizon).projected_by(&n),
+        ),
+        (
+            "dopri5_rtol_1e-10",
+            IntegrateOptions::new(Method::dopri5(1e-10), horizon),
+        ),
+    ];
+    for (name, opts) in &runs {
+        let (mut psi_max, mut dpsi_max, mut end) = (0.0f64, 0.0f64, z);
+        let stats = integrate_with(&sys, &q0, &z, opts, &mut |s| {
+            let (value, jac) = psi.jacobian(s.q1);
+            psi_max = psi_max.max(value[0].abs());
+            dpsi_max = dpsi_max.max((jac * s.v1)[0].abs());
+            end = *s.q1;
+        })
+        .expect("constrained example");
+        let error = (psi.tool.value(&end) - ctrl.regulator.target).norm();
+        eprintln!(
+            "constrained_1000s/{name}: {} steps, {} evaluations, max |Psi| = {psi_max:.1e}, max |dPsi(v)| = {dpsi_max:.1e}, final |x - x_d| = {error:.1e}",
+            stats.accepted, stats.evaluations
+        );
+    }
+    let mut group = c.benchmark_group("constrained_1000s");
+    group.sample_size(10);
+    for (name, opts) in &runs {
+        group.bench_function(*name, |b| {
+            b.iter(|| {
+                let mut end = Vector2::zeros();
+                integrate_with(&sys, &q0, &z, opts, &mut |s| {
+                    end = *s.q1;
+                })
+                .map(|stats| (stats, end))
+            })
+        });
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
     two_link_ad_vs_closed_form,
     fixtures,
     closed_loop,
-    scaling
+    scaling,
+    structure_preserving
 );
 criterion_main!(benches);
