@@ -232,28 +232,17 @@ pub fn write_geometry_figures(dir: &Path) -> Result<Vec<PathBuf>, GeometryFigure
     let one_turn = (TAU / 0.01).ceil() as usize + 1;
     let h = 0.5; // a chart of spherical coordinates is left where sin θ < 1/2
     let z = (1.0f64 - h * h).sqrt();
-    let circles = [
-        SphereCircle {
-            axis: [0.0, 0.0, 1.0],
-            height: z,
-            chart: 0,
-        },
-        SphereCircle {
-            axis: [0.0, 0.0, 1.0],
-            height: -z,
-            chart: 0,
-        },
-        SphereCircle {
-            axis: [1.0, 0.0, 0.0],
-            height: z,
-            chart: 1,
-        },
-        SphereCircle {
-            axis: [1.0, 0.0, 0.0],
-            height: -z,
-            chart: 1,
-        },
-    ];
+    // chart 0 is about the z axis, chart 1 about the x axis
+    let circles: Vec<SphereCircle> = [([0.0, 0.0, 1.0], 0), ([1.0, 0.0, 0.0], 1)]
+        .into_iter()
+        .flat_map(|(axis, chart)| {
+            [z, -z].map(|height| SphereCircle {
+                axis,
+                height,
+                chart,
+            })
+        })
+        .collect();
     let p = dir.join("sphere-chart-switch");
     sphere_charts(
         &p,
