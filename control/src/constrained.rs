@@ -18,10 +18,10 @@ use crate::error::ControlError;
 use crate::regulator::ToolRegulatorOf;
 use crate::surface::{Surface, ToolConstraint, constraint_jet};
 use covariant_geom::GeomError;
-use covariant_geom::integrate::Projection;
+use covariant_geom::integrate::{Holonomic, Projection};
 use covariant_mechanics::model::JointAllocator;
 use covariant_mechanics::{KineticMetric, Model};
-use nalgebra::{Const, DefaultAllocator, Dim, Dyn, OVector, SVector};
+use nalgebra::{Const, DefaultAllocator, Dim, Dyn, OMatrix, OVector, SVector};
 
 /// The constrained tool regulator of Theorem 3.4: a [`ToolRegulatorOf`] (target on the surface,
 /// gains) and the surface `S = Φ⁻¹(0)`, for `Q` joints: see the aliases
@@ -275,7 +275,6 @@ impl<M: Model, const D: usize, S: Surface<D>> Projection<OVector<f64, M::Dim>>
     for SurfaceProjection<'_, M, D, S>
 where
     DefaultAllocator: JointAllocator<M::Dim, D>,
-    OVector<f64, M::Dim>: covariant_geom::integrate::StateVector,
 {
     fn project(
         &self,
@@ -305,6 +304,43 @@ where
             residual: best.0,
             estimate: best.1.iter().copied().collect(),
         })
+    }
+}
+
+/// `Ψ` as the holonomic constraint of [`covariant_geom::integrate::Method::Rattle`], for a
+/// chain of either size.
+impl<M: Model, const D: usize, S: Surface<D>> Holonomic<OVector<f64, M::Dim>>
+    for SurfaceProjection<'_, M, D, S>
+where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
+    fn count(&self) -> usize {
+        1
+    }
+
+    fn jet(
+        &self,
+        q: &OVector<f64, M::Dim>,
+    ) -> (OVector<f64, M::Dim>, OMatrix<f64, M::Dim, M::Dim>) {
+        let dim = self.system.dim();
+        let mut value = OVector::<f64, M::Dim>::zeros_generic(dim, Const::<1>);
+        let mut jacobian = OMatrix::<f64, M::Dim, M::Dim>::zeros_generic(dim, dim);
+        // a state the tool is not defined at (it fits the plant: the integrator checked it)
+        // gives a non-finite jet, which RATTLE reports as a non-finite state
+        match self
+            .regulator
+            .regulator
+            .tool
+            .position_and_jacobian(self.system, q)
+        {
+            Ok((x, j)) => {
+                let (phi, grad_phi, _) = self.regulator.surface.jet(&x);
+                value[0] = phi;
+                jacobian.set_row(0, &j.tr_mul(&grad_phi).transpose());
+            }
+            Err(_) => value[0] = f64::NAN,
+        }
+        (value, jacobian)
     }
 }
 

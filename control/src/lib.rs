@@ -35,6 +35,7 @@ pub mod constrained;
 pub mod contact;
 pub mod equilibria;
 pub mod error;
+pub mod hamiltonian;
 mod multistart;
 pub mod regulator;
 pub mod simulation;
@@ -58,6 +59,7 @@ pub use equilibria::{
     analyze_regulator_constrained,
 };
 pub use error::ControlError;
+pub use hamiltonian::{HamiltonianForm, Plant, StateConstraint};
 pub use regulator::{
     DynPosture, DynToolRegulator, Posture, PostureOf, RegulatorPotential, ToolRegulator,
     ToolRegulatorOf,

@@ -28,11 +28,13 @@
 
 use crate::constrained::ConstrainedRegulatorOf;
 use crate::error::ControlError;
+use crate::hamiltonian::{HamiltonianForm, Plant, StateConstraint, rattle_constraint};
 use crate::regulator::ToolRegulatorOf;
 use crate::surface::{Surface, constraint_jet};
 use covariant_geom::GeomError;
+use covariant_geom::hamiltonian::HamiltonianSystem;
 use covariant_geom::integrate::{
-    self, IntegrateError, IntegrateOptions, Method, Projection, SecondOrderSystem, StateVector,
+    self, IntegrateError, IntegrateOptions, Method, Projection, SecondOrderSystem,
 };
 use covariant_mechanics::Model;
 use covariant_mechanics::model::JointAllocator;
@@ -94,15 +96,33 @@ where
         Ok(None)
     }
 
-    /// Runs `f` with the projection of `(q, v)` onto `N` and `T N`, if the controller has a
-    /// constraint (`None` by default).
-    fn with_projection<R>(
+    /// Runs `f` with the controller's configuration constraint `N = Ψ⁻¹(0)`, if it has one
+    /// (`None` by default): the projection of `(q, v)` onto `N` and `T N` against drift, and the
+    /// holonomic constraint [`Method::Rattle`] integrates under.
+    fn with_constraint<R>(
         &self,
         system: &M,
-        f: impl FnOnce(Option<&dyn Projection<OVector<f64, M::Dim>>>) -> R,
+        f: impl FnOnce(Option<&dyn StateConstraint<OVector<f64, M::Dim>>>) -> R,
     ) -> R {
         let _ = system;
         f(None)
+    }
+
+    /// How the closed loop reads in the momenta `p = G v`, for the structure-preserving
+    /// methods ([`crate::hamiltonian`]). The default, [`HamiltonianForm::Forced`], is exact for
+    /// any law; the tool regulator is [`HamiltonianForm::Mechanical`].
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_control::{Controller, HamiltonianForm, Tool, ToolRegulator};
+    /// use covariant_mechanics::{Lagrangian, sample_models::paper_arm};
+    /// use nalgebra::Vector2;
+    /// let tool = Tool::<2, 2>::end_of_planar_arm(&paper_arm()).unwrap();
+    /// let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 200.0, 30.0).unwrap();
+    /// assert_eq!(Controller::<Lagrangian<2>, 2>::hamiltonian_form(&reg), HamiltonianForm::Mechanical);
+    /// ```
+    fn hamiltonian_form(&self) -> HamiltonianForm {
+        HamiltonianForm::Forced
     }
 }
 
@@ -134,13 +154,15 @@ where
     fn regulator(&self) -> &ToolRegulatorOf<M::Dim, D> {
         self
     }
+    fn hamiltonian_form(&self) -> HamiltonianForm {
+        HamiltonianForm::Mechanical
+    }
 }
 
 impl<M: Model, const D: usize, S: Surface<D>> Controller<M, D>
     for ConstrainedRegulatorOf<M::Dim, D, S>
 where
     DefaultAllocator: JointAllocator<M::Dim, D>,
-    OVector<f64, M::Dim>: StateVector,
 {
     fn torque(
         &self,
@@ -174,10 +196,10 @@ where
         let jet = constraint_jet(&self.surface, &tool, v);
         Ok(Some((jet.value, jet.differential.dot(v))))
     }
-    fn with_projection<R>(
+    fn with_constraint<R>(
         &self,
         system: &M,
-        f: impl FnOnce(Option<&dyn Projection<OVector<f64, M::Dim>>>) -> R,
+        f: impl FnOnce(Option<&dyn StateConstraint<OVector<f64, M::Dim>>>) -> R,
     ) -> R {
         f(Some(&self.projection(system)))
     }
@@ -193,10 +215,9 @@ pub struct ClosedLoop<'a, M, C, const D: usize> {
 
 impl<M, C, const D: usize> SecondOrderSystem<OVector<f64, M::Dim>> for ClosedLoop<'_, M, C, D>
 where
-    M: Model,
+    M: Plant,
     C: Controller<M, D>,
     DefaultAllocator: JointAllocator<M::Dim, D>,
-    OVector<f64, M::Dim>: StateVector,
 {
     type Error = ControlError;
     #[inline]
@@ -208,12 +229,19 @@ where
     ) -> Result<OVector<f64, M::Dim>, ControlError> {
         self.controller.acceleration(self.system, q, v)
     }
+    fn hamiltonian(
+        &self,
+    ) -> Option<&dyn HamiltonianSystem<OVector<f64, M::Dim>, Error = ControlError>> {
+        M::closed_loop_hamiltonian(self)
+    }
 }
 
 /// Options of [`simulate`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimOptions {
-    /// The integration method.
+    /// The integration method. The symplectic methods integrate the closed loop in the momenta
+    /// of the mass matrix ([`crate::hamiltonian`]); [`Method::Rattle`] runs a constrained
+    /// controller under its constraint `Ψ` (see [`simulate`]).
     pub method: Method,
     /// The output sampling interval, s.
     pub sample_dt: f64,
@@ -375,9 +403,10 @@ where
 /// # Errors
 /// [`ControlError::InvalidParameter`] for a non-finite initial state or one that does not fit
 /// the plant, a constrained start off the constraint (`|Ψ(q₀)| > start_tol`) or with a
-/// non-tangent velocity (`|dΨ(v₀)| > start_tol`); [`ControlError::Integration`] when the
-/// integration fails (with the time), including a controller that becomes undefined along the
-/// way.
+/// non-tangent velocity (`|dΨ(v₀)| > start_tol`), and [`Method::Rattle`] for a controller
+/// without a constraint (`method`) or with `project` (`project`: RATTLE keeps `Ψ` and `dΨ(v)` at
+/// round-off itself); [`ControlError::Integration`] when the integration fails (with the time),
+/// including a controller that becomes undefined along the way.
 pub fn simulate<M, C, const D: usize>(
     system: &M,
     controller: &C,
@@ -387,10 +416,9 @@ pub fn simulate<M, C, const D: usize>(
     options: &SimOptions,
 ) -> Result<SimulationOf<M::Dim, D>, ControlError>
 where
-    M: Model,
+    M: Plant,
     C: Controller<M, D>,
     DefaultAllocator: JointAllocator<M::Dim, D>,
-    OVector<f64, M::Dim>: StateVector,
 {
     for (what, x) in [("q0", q0), ("v0", v0)] {
         system
@@ -421,19 +449,18 @@ where
     // is reported as itself, not as an integration failure at t = 0
     controller.acceleration(system, q0, v0)?;
     let closed = ClosedLoop::<M, C, D> { system, controller };
-    let traj = controller
-        .with_projection(system, |projection| {
-            let projection = if options.project { projection } else { None };
-            integrate::integrate(
-                &closed,
-                q0,
-                v0,
-                &IntegrateOptions::new(options.method, horizon)
-                    .sampled_every(options.sample_dt)
-                    .projection(projection),
-            )
-        })
-        .map_err(ControlError::from)?;
+    let traj = controller.with_constraint(system, |constraint| {
+        let projection: Option<&dyn Projection<_>> = match constraint {
+            Some(c) if options.project => Some(c),
+            _ => None,
+        };
+        let mut integrate_options = IntegrateOptions::new(options.method, horizon)
+            .sampled_every(options.sample_dt)
+            .projection(projection);
+        integrate_options.constraint =
+            rattle_constraint(&options.method, constraint, options.project)?;
+        integrate::integrate(&closed, q0, v0, &integrate_options).map_err(ControlError::from)
+    })?;
     let reg = controller.regulator();
     let mut samples = Vec::with_capacity(traj.len());
     for i in 0..traj.len() {

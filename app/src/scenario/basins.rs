@@ -2,10 +2,9 @@
 //! cell needs only the final state of its run, so the closed loop is built once and each cell
 //! integrates it without samples, figures, analysis or CSV text.
 
-use super::build::{Plant, Setup, WithSetup, reported, to_relative, with_setup};
+use super::build::{ScenarioPlant, Setup, WithSetup, reported, to_relative, with_setup};
 use super::error::{ScenarioError, invalid};
 use super::format::{AngleKind, RobotSpec, Scenario};
-use covariant_geom::integrate::StateVector;
 use covariant_mechanics::model::JointAllocator;
 use nalgebra::{Const, DefaultAllocator, OVector};
 
@@ -169,14 +168,14 @@ struct BasinJob {
 impl WithSetup for BasinJob {
     type Output = BasinMap;
 
-    fn call<M: Plant, const D: usize>(
+    fn call<M: ScenarioPlant, const D: usize>(
         self,
         s: &Scenario,
         setup: Setup<M, D>,
     ) -> Result<BasinMap, ScenarioError>
     where
         DefaultAllocator: JointAllocator<M::Dim, D>,
-        OVector<f64, M::Dim>: StateVector + Send + Sync,
+        OVector<f64, M::Dim>: Send + Sync,
     {
         use rayon::prelude::*;
         let grid = self.grid;

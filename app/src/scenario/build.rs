@@ -13,7 +13,7 @@ use covariant_control::{
     Sphere, Surface, ToolOf, ToolRegulatorOf, simulate,
 };
 use covariant_geom::Real;
-use covariant_geom::integrate::{Adaptive, Method, StateVector};
+use covariant_geom::integrate::{Adaptive, Method};
 use covariant_mechanics::charts::{absolute_from_relative, relative_from_absolute};
 use covariant_mechanics::model::JointAllocator;
 use covariant_mechanics::sample_models::planar_rods;
@@ -221,6 +221,23 @@ where
 
 /// The integration method of `[simulation]`.
 pub(crate) fn method(spec: &SimulationSpec) -> Result<Method, ScenarioError> {
+    let step = || {
+        if spec.step.is_finite() && spec.step > 0.0 {
+            Ok(spec.step)
+        } else {
+            Err(invalid("simulation.step", "must be positive"))
+        }
+    };
+    let stages = || {
+        if (1..=3).contains(&spec.stages) {
+            Ok(spec.stages)
+        } else {
+            Err(invalid(
+                "simulation.stages",
+                format!("Gauss-Legendre has 1, 2 or 3 stages, got {}", spec.stages),
+            ))
+        }
+    };
     match spec.integrator {
         Integrator::Dopri5 => {
             if !(spec.rtol.is_finite() && spec.rtol > 0.0) {
@@ -235,13 +252,39 @@ pub(crate) fn method(spec: &SimulationSpec) -> Result<Method, ScenarioError> {
                 max_steps: 50_000_000,
             }))
         }
-        Integrator::Rk4 => {
-            if !(spec.step.is_finite() && spec.step > 0.0) {
-                return Err(invalid("simulation.step", "must be positive"));
-            }
-            Ok(Method::Rk4 { step: spec.step })
-        }
+        Integrator::Rk4 => Ok(Method::Rk4 { step: step()? }),
+        Integrator::GaussLegendre => Ok(Method::GaussLegendre {
+            step: step()?,
+            stages: stages()?,
+        }),
+        Integrator::ConformalGaussLegendre => Ok(Method::ConformalGaussLegendre {
+            step: step()?,
+            stages: stages()?,
+        }),
+        Integrator::Rattle => Ok(Method::Rattle { step: step()? }),
     }
+}
+
+/// Checks that the integrator can run the scenario's closed loop: RATTLE integrates a
+/// constrained controller under its constraint, and keeps it without the projection.
+fn check_integrator(s: &Scenario) -> Result<(), ScenarioError> {
+    if s.simulation.integrator != Integrator::Rattle {
+        return Ok(());
+    }
+    if s.controller.kind != ControllerKind::Constrained {
+        return Err(invalid(
+            "simulation.integrator",
+            "\"rattle\" integrates a closed loop under its constraint, and only \
+             controller.kind = \"constrained\" has one: choose another integrator",
+        ));
+    }
+    if s.simulation.project {
+        return Err(invalid(
+            "simulation.project",
+            "\"rattle\" keeps the constraint to round-off itself: remove project = true",
+        ));
+    }
+    Ok(())
 }
 
 /// The two-link closed-form elbow angle `q₂ = ±acos((|x|² − l₁² − l₂²) / (2 l₁ l₂))`.
@@ -329,7 +372,7 @@ where
 /// fastest kernels, and the equilibrium analysis), a [`DynamicLagrangian`] for every other size.
 /// Everything else — the regulators, the contact force, the closed loop, the report — is the
 /// same code for both, generic over [`Model`].
-pub(crate) trait Plant: Model + Sync + Sized
+pub(crate) trait ScenarioPlant: covariant_control::Plant + Sync
 where
     DefaultAllocator: JointAllocator<Self::Dim>,
 {
@@ -349,7 +392,7 @@ where
         DefaultAllocator: JointAllocator<Self::Dim, D>;
 }
 
-impl<const N: usize> Plant for Lagrangian<N> {
+impl<const N: usize> ScenarioPlant for Lagrangian<N> {
     fn build(chain: Chain, gravity: Vector3<f64>) -> Result<Self, MechanicsError> {
         Lagrangian::<N>::new(chain, gravity)
     }
@@ -366,7 +409,7 @@ impl<const N: usize> Plant for Lagrangian<N> {
     }
 }
 
-impl Plant for DynamicLagrangian {
+impl ScenarioPlant for DynamicLagrangian {
     fn build(chain: Chain, gravity: Vector3<f64>) -> Result<Self, MechanicsError> {
         DynamicLagrangian::new(chain, gravity)
     }
@@ -399,10 +442,9 @@ where
     pub options: SimOptions,
 }
 
-impl<M: Plant, const D: usize> Setup<M, D>
+impl<M: ScenarioPlant, const D: usize> Setup<M, D>
 where
     DefaultAllocator: JointAllocator<M::Dim, D>,
-    OVector<f64, M::Dim>: StateVector,
 {
     /// Builds and checks everything a run needs; nothing is integrated yet.
     pub(crate) fn new(s: &Scenario, robot: &Robot) -> Result<Self, ScenarioError> {
@@ -428,6 +470,7 @@ where
         if !(spec.sample_dt.is_finite() && spec.sample_dt > 0.0) {
             return Err(invalid("simulation.sample_dt", "must be positive"));
         }
+        check_integrator(s)?;
         let options = SimOptions {
             method: method(spec)?,
             sample_dt: spec.sample_dt,
@@ -492,14 +535,14 @@ pub(crate) trait WithSetup {
     /// The result.
     type Output;
     /// Does it.
-    fn call<M: Plant, const D: usize>(
+    fn call<M: ScenarioPlant, const D: usize>(
         self,
         s: &Scenario,
         setup: Setup<M, D>,
     ) -> Result<Self::Output, ScenarioError>
     where
         DefaultAllocator: JointAllocator<M::Dim, D>,
-        OVector<f64, M::Dim>: StateVector + Send + Sync;
+        OVector<f64, M::Dim>: Send + Sync;
 }
 
 /// Builds the robot once and hands the [`Setup`] to `job`: with a plant of size fixed at

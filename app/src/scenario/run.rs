@@ -1,13 +1,12 @@
 //! Running a scenario: the closed loop integrated once, the equilibrium analysis, and the
 //! [`RunReport`] with the sampled trajectory.
 
-use super::build::{AnySurface, Plant, Setup, WithSetup, is_planar, reported, with_setup};
+use super::build::{AnySurface, ScenarioPlant, Setup, WithSetup, is_planar, reported, with_setup};
 use super::error::ScenarioError;
 use super::format::{ControllerKind, Scenario, check_name};
 use super::summary::{ComponentRow, EquilibriumRow, Finding, RunReport, Trajectory, parameters};
 use covariant_control::{SimulationOf, Surface};
 use covariant_geom::chart::wrap_angle;
-use covariant_geom::integrate::StateVector;
 use covariant_mechanics::model::JointAllocator;
 use covariant_mechanics::{Lagrangian, Model};
 use nalgebra::{DefaultAllocator, OVector, SVector};
@@ -39,14 +38,14 @@ struct RunJob;
 impl WithSetup for RunJob {
     type Output = RunReport;
 
-    fn call<M: Plant, const D: usize>(
+    fn call<M: ScenarioPlant, const D: usize>(
         self,
         s: &Scenario,
         setup: Setup<M, D>,
     ) -> Result<RunReport, ScenarioError>
     where
         DefaultAllocator: JointAllocator<M::Dim, D>,
-        OVector<f64, M::Dim>: StateVector + Send + Sync,
+        OVector<f64, M::Dim>: Send + Sync,
     {
         let mut report = RunReport {
             name: s.name.clone(),

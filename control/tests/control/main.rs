@@ -6,3 +6,4 @@ mod fast_paths;
 mod regulator;
 mod runtime;
 mod singular;
+mod structure;
