@@ -10,6 +10,8 @@
 //! | [`flat_torus`] | the same trajectory on the square `[-π, π)²` with the singular set | `out.svg`, `out.png` |
 //! | [`time_series`] | quantities (energies, errors) against time, optionally on a log axis | `out.svg`, `out.png` |
 //! | [`basin_map`] | a grid of basin labels over `(θ₁, θ₂)` as a coloured image | `out.svg`, `out.png` |
+//! | [`success_rate`] | a sweep's success rate against one parameter | `out.svg`, `out.png` |
+//! | [`histogram`] | the distribution of a quantity over a sweep (settling times) | `out.svg`, `out.png` |
 //!
 //! `out` is a path *without* extension; the extension is appended (so `figs/arm.v2` writes
 //! `figs/arm.v2.svg`). Missing parent directories are created.
@@ -26,11 +28,13 @@
 mod basin;
 mod glyphs;
 mod series;
+mod sweep;
 mod torus;
 mod workspace;
 
 pub use basin::basin_map;
 pub use series::time_series;
+pub use sweep::{histogram, success_rate};
 pub use torus::{flat_torus, torus_donut};
 // `EquilibriumMark` is defined below, next to its styles.
 pub use workspace::{MAX_ANIMATION_FRAMES, arm_animation, arm_snapshots};

@@ -2,7 +2,7 @@
 //!
 //! The application on top of the covariant library: scenario files (one closed-loop run in
 //! TOML), their reports and figures, and the `covariant` command line (`reproduce`, `simulate`,
-//! `basins`, `dynamics`). A researcher who only needs the mathematics depends on the `covariant`
+//! `basins`, `sweep`, `dynamics`). A researcher who only needs the mathematics depends on the `covariant`
 //! facade (or on `covariant-geom`, `covariant-mechanics` and `covariant-control`) instead, and
 //! does not pay for the plotting, parsing and parallel crates this one uses.
 
@@ -11,6 +11,8 @@
 pub mod figures;
 
 pub mod scenario;
+
+pub mod sweep;
 
 pub mod tool_frame;
 

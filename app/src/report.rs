@@ -3,9 +3,10 @@
 
 use crate::figures::{
     EquilibriumMark, FigureError, RGBColor, arm_animation, arm_snapshots, basin_map, flat_torus,
-    time_series, torus_donut,
+    histogram, success_rate, time_series, torus_donut,
 };
-use crate::scenario::{BasinMap, Outcome, RunReport};
+use crate::scenario::{BasinMap, Outcome, RunOutcome, RunReport};
+use crate::sweep::{Header, KeyPath, SweepRow, Values};
 use std::path::{Path, PathBuf};
 
 /// Snapshots drawn in the workspace figure.
@@ -216,4 +217,120 @@ pub fn write_basin_figure(map: &BasinMap, name: &str, dir: &Path) -> Result<Path
         true,
     )?;
     Ok(p)
+}
+
+/// Bins for the success rate against a distribution's values.
+const RATE_BINS: usize = 20;
+
+/// Bins of the settling-time histogram.
+const SETTLING_BINS: usize = 30;
+
+/// `(x, success rate)` of parameter `j`: per distinct value for a list, per bin of
+/// [`RATE_BINS`] equal bins (equal in `ln x` for a log-uniform law) over the drawn range for a
+/// distribution, at the bin's centre; empty bins are left out. A failed run counts as a
+/// failure.
+fn rate_points(values: &Values, rows: &[SweepRow], j: usize) -> Vec<(f64, f64)> {
+    let ok = |r: &SweepRow| r.outcome == RunOutcome::Converged;
+    if let Values::List { values, .. } = values {
+        let mut distinct = values.clone();
+        distinct.sort_by(f64::total_cmp);
+        distinct.dedup();
+        return distinct
+            .into_iter()
+            .filter_map(|x| {
+                let at: Vec<&SweepRow> = rows.iter().filter(|r| r.values[j] == x).collect();
+                let n = at.len();
+                (n > 0).then(|| (x, at.iter().filter(|r| ok(r)).count() as f64 / n as f64))
+            })
+            .collect();
+    }
+    let log = matches!(values, Values::LogUniform { .. });
+    let f = |x: f64| if log { x.ln() } else { x };
+    let (lo, hi) = rows
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+            (a.min(f(r.values[j])), b.max(f(r.values[j])))
+        });
+    let width = if hi > lo {
+        (hi - lo) / RATE_BINS as f64
+    } else {
+        1.0
+    };
+    let mut n = [0usize; RATE_BINS];
+    let mut good = [0usize; RATE_BINS];
+    for r in rows {
+        let b = (((f(r.values[j]) - lo) / width) as usize).min(RATE_BINS - 1);
+        n[b] += 1;
+        good[b] += usize::from(ok(r));
+    }
+    (0..RATE_BINS)
+        .filter(|&b| n[b] > 0)
+        .map(|b| {
+            let c = lo + width * (b as f64 + 0.5);
+            (if log { c.exp() } else { c }, good[b] as f64 / n[b] as f64)
+        })
+        .collect()
+}
+
+/// Writes the figures of a sweep into `dir`: `success-<path>` (SVG and PNG) for each
+/// parameter (the success rate against it: per distinct value of a list, per bin of 20 equal
+/// bins, in `ln x` for a log-uniform law, of a distribution), and `settling-times`, the
+/// histogram of the converged runs' settling times (left out when no run converged).
+///
+/// # Errors
+/// A figure that cannot be drawn or written.
+pub fn write_sweep_figures(
+    header: &Header,
+    rows: &[SweepRow],
+    dir: &Path,
+) -> Result<Vec<PathBuf>, FigureError> {
+    let mut written = Vec::new();
+    if rows.is_empty() {
+        return Ok(written);
+    }
+    for (j, p) in header.parameters.iter().enumerate() {
+        let stem = KeyPath::parse(&p.path)
+            .map(|k| k.file_stem())
+            .map_err(|e| FigureError::InvalidParameter {
+                what: "parameter",
+                reason: e.to_string(),
+            })?;
+        let out = dir.join(format!("success-{stem}"));
+        let points = rate_points(&p.values, rows, j);
+        success_rate(
+            &out,
+            &format!("{}: success rate against {}", header.name, p.path),
+            &p.path,
+            &points,
+            matches!(p.values, Values::LogUniform { .. }),
+        )?;
+        written.push(with_svg(&out));
+    }
+    let settling: Vec<f64> = rows
+        .iter()
+        .filter(|r| r.outcome == RunOutcome::Converged)
+        .filter_map(|r| r.settling_time)
+        .collect();
+    if !settling.is_empty() {
+        let out = dir.join("settling-times");
+        histogram(
+            &out,
+            &format!(
+                "{}: settling times of {} converged runs",
+                header.name,
+                settling.len()
+            ),
+            "settling time [s]",
+            &settling,
+            SETTLING_BINS,
+        )?;
+        written.push(with_svg(&out));
+    }
+    Ok(written)
+}
+
+fn with_svg(stem: &Path) -> PathBuf {
+    let mut s = stem.as_os_str().to_owned();
+    s.push(".svg");
+    PathBuf::from(s)
 }

@@ -9,6 +9,7 @@ pub mod dynamics;
 pub mod model;
 pub mod parse;
 pub mod simulate;
+pub mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::fmt;
@@ -36,6 +37,10 @@ pub enum Command {
     Simulate(simulate::SimulateArgs),
     /// Basin-of-attraction map of a two-link scenario over the torus, in parallel.
     Basins(simulate::BasinsArgs),
+    /// Run a scenario over many values of its parameters (a `[sweep]` table), in parallel,
+    /// writing `sweep.json`, `sweep.csv` and figures; `--shard K/N` and `sweep merge` split it
+    /// over a cluster.
+    Sweep(sweep::SweepArgs),
 }
 
 /// A command-line failure: a one-line message for stderr and the process exit code.
@@ -97,6 +102,7 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Command::Reproduce(args) => simulate::reproduce(args),
         Command::Simulate(args) => simulate::simulate(args),
         Command::Basins(args) => simulate::basins(args),
+        Command::Sweep(args) => sweep::sweep(args),
     }
 }
 

@@ -5,6 +5,7 @@
 use super::build::{Setup, WithSetup, reported, to_relative, with_setup};
 use super::error::{ScenarioError, invalid};
 use super::format::{AngleKind, RobotSpec, Scenario};
+use super::run::RunOutcome;
 use nalgebra::SVector;
 
 /// Where one start of a basin map ended.
@@ -46,7 +47,8 @@ impl Outcome {
     }
 
     /// Classifies a final state in the paper's absolute angles `θ` (unwrapped) with velocity
-    /// `θ̇` and tool error `|x − x_d|`: at rest (`|θ̇| < 10⁻³`) within `settle_tol` of the target
+    /// `θ̇` and tool error `|x − x_d|` by [`RunOutcome::classify`]: at rest
+    /// (`|θ̇| <` [`REST_SPEED`](super::REST_SPEED)) within `settle_tol` of the target
     /// on either elbow branch (the sign of `sin(θ₂ − θ₁)`), at rest elsewhere (spurious), or
     /// moving (or not finite: unsettled).
     ///
@@ -59,17 +61,11 @@ impl Outcome {
     /// ```
     pub fn classify(theta: [f64; 2], theta_dot: [f64; 2], error: f64, settle_tol: f64) -> Outcome {
         let speed = theta_dot[0].hypot(theta_dot[1]);
-        if speed.is_nan() || speed >= 1e-3 || error.is_nan() {
-            return Outcome::Unsettled;
-        }
-        if error < settle_tol {
-            if (theta[1] - theta[0]).sin() > 0.0 {
-                Outcome::ElbowUp
-            } else {
-                Outcome::ElbowDown
-            }
-        } else {
-            Outcome::Spurious
+        match RunOutcome::classify(speed, error, settle_tol) {
+            RunOutcome::Converged if (theta[1] - theta[0]).sin() > 0.0 => Outcome::ElbowUp,
+            RunOutcome::Converged => Outcome::ElbowDown,
+            RunOutcome::Spurious => Outcome::Spurious,
+            RunOutcome::Unsettled | RunOutcome::Diverged | RunOutcome::Failed => Outcome::Unsettled,
         }
     }
 }

@@ -368,20 +368,51 @@ impl Scenario {
             path: path.into(),
             source,
         })?;
-        let mut s = Scenario::from_toml(&text).map_err(|e| match e {
+        let s = Scenario::from_toml(&text).map_err(|e| match e {
             ScenarioError::Parse { source, .. } => ScenarioError::Parse {
                 path: Some(path.into()),
                 source,
             },
             other => other,
         })?;
-        if let RobotSpec::Urdf { urdf, .. } = &mut s.robot
+        Ok(s.located(Some(path)))
+    }
+
+    /// Builds a scenario from a parsed TOML document (a scenario file's table, e.g. with a
+    /// sweep's overrides applied), as [`Scenario::from_file`] does from the file `file` (a
+    /// relative URDF path is resolved against its folder), or as [`Scenario::from_toml`] does
+    /// when `file` is `None`.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Parse`] naming the offending key (toml's message, without a line
+    /// number), or [`ScenarioError::Name`].
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_app::scenario::{PAPER_SCENARIOS, Scenario};
+    /// let mut doc: toml::Table = toml::from_str(PAPER_SCENARIOS[0].1).unwrap();
+    /// doc["controller"]["k1"] = toml::Value::Float(50.0);
+    /// let s = Scenario::from_document(doc, None).unwrap();
+    /// assert_eq!(s.controller.k1, 50.0);
+    /// ```
+    pub fn from_document(doc: toml::Table, file: Option<&Path>) -> Result<Self, ScenarioError> {
+        let s: Scenario = doc.try_into().map_err(|source| ScenarioError::Parse {
+            path: file.map(Path::to_path_buf),
+            source,
+        })?;
+        check_name(&s.name)?;
+        Ok(s.located(file))
+    }
+
+    /// Resolves a relative URDF path against the folder of the scenario file `file`.
+    fn located(mut self, file: Option<&Path>) -> Self {
+        if let RobotSpec::Urdf { urdf, .. } = &mut self.robot
             && urdf.is_relative()
-            && let Some(dir) = path.parent()
+            && let Some(dir) = file.and_then(Path::parent)
         {
             *urdf = dir.join(&*urdf);
         }
-        Ok(s)
+        self
     }
 }
 

@@ -58,5 +58,5 @@ pub use format::{
     AnalysisSpec, AngleKind, ControllerKind, ControllerSpec, Elbow, InitialSpec, Integrator,
     PAPER_SCENARIOS, RobotSpec, Scenario, SimulationSpec, SurfaceSpec, TargetSpec, check_name,
 };
-pub use run::run;
+pub use run::{REST_SPEED, RunOptions, RunOutcome, run, run_with};
 pub use summary::{ComponentRow, EquilibriumRow, Finding, RunReport, Trajectory};

@@ -31,11 +31,152 @@ use nalgebra::SVector;
 /// assert_eq!(report.trajectory.t.len(), 51);
 /// ```
 pub fn run(s: &Scenario) -> Result<RunReport, ScenarioError> {
-    check_name(&s.name)?;
-    with_setup(s, RunJob)
+    run_with(s, RunOptions::FULL)
 }
 
-struct RunJob;
+/// What a run computes besides the closed loop itself (its final state, error, settling time
+/// and energy check, which every run reports).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RunOptions {
+    /// Fill [`RunReport::trajectory`]: the sampled trajectory, the link polylines, the CSV text
+    /// and the constraint curve, which the figures and the per-run CSV file are drawn from.
+    pub trajectory: bool,
+    /// Check the target against the workspace (a preimage search) and the surface, and run the
+    /// equilibrium analysis when the scenario's `[analysis]` asks for it.
+    pub analysis: bool,
+}
+
+impl RunOptions {
+    /// Everything: what `covariant simulate` and `covariant reproduce` report.
+    pub const FULL: RunOptions = RunOptions {
+        trajectory: true,
+        analysis: true,
+    };
+    /// The final state, error and settling time only: what one sample of a sweep needs.
+    pub const SUMMARY: RunOptions = RunOptions {
+        trajectory: false,
+        analysis: false,
+    };
+}
+
+/// Runs a scenario, computing what `options` asks for ([`run`] is `run_with(s,
+/// RunOptions::FULL)`); the skipped parts of the [`RunReport`] are left empty.
+///
+/// # Errors
+/// As [`run`].
+///
+/// # Example
+/// ```
+/// use covariant_app::scenario::{PAPER_SCENARIOS, RunOptions, RunOutcome, Scenario, run_with};
+/// let mut s = Scenario::from_toml(PAPER_SCENARIOS[0].1).unwrap();
+/// s.simulation.horizon = 3.0;
+/// let report = run_with(&s, RunOptions::SUMMARY).unwrap();
+/// assert!(report.trajectory.t.is_empty() && report.equilibria.is_empty());
+/// assert_eq!(report.outcome(s.simulation.settle_tol), RunOutcome::Converged);
+/// ```
+pub fn run_with(s: &Scenario, options: RunOptions) -> Result<RunReport, ScenarioError> {
+    check_name(&s.name)?;
+    with_setup(s, RunJob { options })
+}
+
+/// Speed (the Euclidean norm of the reported velocity) below which a final state is at rest.
+pub const REST_SPEED: f64 = 1e-3;
+
+/// How a closed-loop run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RunOutcome {
+    /// At rest within the settling tolerance of the target.
+    Converged,
+    /// At rest away from the target: a spurious equilibrium.
+    Spurious,
+    /// Finite but still moving at the horizon (an oscillation, a slow approach, a drift).
+    Unsettled,
+    /// The state or the tool error is not finite at the horizon: the loop blew up.
+    Diverged,
+    /// The run could not be built or integrated (the error says why).
+    Failed,
+}
+
+impl RunOutcome {
+    /// All outcomes, in the order counts are reported.
+    pub const ALL: [RunOutcome; 5] = [
+        RunOutcome::Converged,
+        RunOutcome::Spurious,
+        RunOutcome::Unsettled,
+        RunOutcome::Diverged,
+        RunOutcome::Failed,
+    ];
+
+    /// The name in `sweep.json` and `sweep.csv`.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_app::scenario::RunOutcome;
+    /// assert_eq!(RunOutcome::Spurious.name(), "spurious");
+    /// ```
+    pub fn name(self) -> &'static str {
+        match self {
+            RunOutcome::Converged => "converged",
+            RunOutcome::Spurious => "spurious",
+            RunOutcome::Unsettled => "unsettled",
+            RunOutcome::Diverged => "diverged",
+            RunOutcome::Failed => "failed",
+        }
+    }
+
+    /// Classifies a final state by its speed `|v|` and tool error `|x − x_d|`: not finite
+    /// (diverged), moving (`|v| >=` [`REST_SPEED`]: unsettled), at rest within `settle_tol` of
+    /// the target (converged), or at rest elsewhere (spurious). Never returns `Failed`.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_app::scenario::RunOutcome;
+    /// assert_eq!(RunOutcome::classify(0.0, 1e-6, 1e-3), RunOutcome::Converged);
+    /// assert_eq!(RunOutcome::classify(0.0, 1.6, 1e-3), RunOutcome::Spurious);
+    /// assert_eq!(RunOutcome::classify(0.1, 1e-6, 1e-3), RunOutcome::Unsettled);
+    /// assert_eq!(RunOutcome::classify(f64::NAN, 1e-6, 1e-3), RunOutcome::Diverged);
+    /// assert_eq!(RunOutcome::classify(0.0, f64::INFINITY, 1e-3), RunOutcome::Diverged);
+    /// ```
+    pub fn classify(speed: f64, error: f64, settle_tol: f64) -> RunOutcome {
+        if !(speed.is_finite() && error.is_finite()) {
+            RunOutcome::Diverged
+        } else if speed >= REST_SPEED {
+            RunOutcome::Unsettled
+        } else if error < settle_tol {
+            RunOutcome::Converged
+        } else {
+            RunOutcome::Spurious
+        }
+    }
+}
+
+impl RunReport {
+    /// How the run ended ([`RunOutcome::classify`] of its final speed and error; `Failed`
+    /// when it has an error).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_app::scenario::{PAPER_SCENARIOS, RunOptions, RunOutcome, Scenario, run_with};
+    /// let mut s = Scenario::from_toml(PAPER_SCENARIOS[0].1).unwrap();
+    /// s.simulation.horizon = 0.2; // still moving
+    /// let report = run_with(&s, RunOptions::SUMMARY).unwrap();
+    /// assert_eq!(report.outcome(s.simulation.settle_tol), RunOutcome::Unsettled);
+    /// ```
+    pub fn outcome(&self, settle_tol: f64) -> RunOutcome {
+        match (&self.error, self.final_error) {
+            (None, Some(error)) => {
+                let speed = self.final_v.iter().map(|v| v * v).sum::<f64>().sqrt();
+                RunOutcome::classify(speed, error, settle_tol)
+            }
+            _ => RunOutcome::Failed,
+        }
+    }
+}
+
+struct RunJob {
+    options: RunOptions,
+}
 
 impl WithSetup for RunJob {
     type Output = RunReport;
@@ -53,19 +194,22 @@ impl WithSetup for RunJob {
             notes: Vec::new(),
             hypotheses: Vec::new(),
             final_q: Vec::new(),
+            final_v: Vec::new(),
             final_tool: Vec::new(),
             final_error: None,
             target_distance: None,
             settling_time: None,
+            saturated_fraction: None,
             max_constraint_drift: None,
             energy_monotone: None,
             equilibria: Vec::new(),
             components: Vec::new(),
             trajectory: Trajectory::default(),
         };
+        let options = self.options;
         let mut surface_curve = Vec::new();
-        if let Some(surface) = &setup.surface {
-            if D == 2 {
+        if let Some(surface) = setup.surface.as_ref().filter(|_| options.analysis) {
+            if D == 2 && options.trajectory {
                 surface_curve = sample_curve(surface);
             }
             let phi_target = surface.phi(&setup.reg.target);
@@ -78,8 +222,9 @@ impl WithSetup for RunJob {
             }
         }
         let tool = setup.reg.tool.on(setup.system.metric());
-        if let Err(ControlError::OutsideWorkspace { distance, .. }) =
-            preimage(tool, &setup.reg.target, &PreimageOptions::default())
+        if options.analysis
+            && let Err(ControlError::OutsideWorkspace { distance, .. }) =
+                preimage(tool, &setup.reg.target, &PreimageOptions::default())
         {
             report.target_distance = Some(distance);
             report.notes.push(format!(
@@ -89,7 +234,7 @@ impl WithSetup for RunJob {
             ));
         }
         let result = setup.simulate_from(&setup.q0, &setup.v0);
-        if s.analysis.equilibria {
+        if s.analysis.equilibria && options.analysis {
             analyze_equilibria(s, &setup, &mut report);
         }
         let sim = match result {
@@ -104,6 +249,7 @@ impl WithSetup for RunJob {
             .iter()
             .map(|&x| wrap_if(s, x))
             .collect();
+        report.final_v = reported(s, &last.v).iter().copied().collect();
         report.final_tool = last.tool.iter().copied().collect();
         report.final_error = Some(sim.final_error());
         if let Some(d) = report.target_distance {
@@ -117,7 +263,9 @@ impl WithSetup for RunJob {
         report.settling_time = sim.settling();
         report.max_constraint_drift = sim.max_constraint_drift();
         report.energy_monotone = Some(sim.energy_monotone());
-        report.trajectory = trajectory(s, &setup.system, &setup.reg, &sim, surface_curve);
+        if options.trajectory {
+            report.trajectory = trajectory(s, &setup.system, &setup.reg, &sim, surface_curve);
+        }
         Ok(report)
     }
 }

@@ -94,6 +94,9 @@ pub struct RunReport {
     pub hypotheses: Vec<Finding>,
     /// Final configuration (absolute angles for planar arms, wrapped to (-π, π]).
     pub final_q: Vec<f64>,
+    /// Final velocity, in the chart of [`RunReport::final_q`] (absolute angle rates for planar
+    /// arms).
+    pub final_v: Vec<f64>,
     /// Final tool position.
     pub final_tool: Vec<f64>,
     /// `|x − x_d|` at the end of the horizon.
@@ -105,6 +108,10 @@ pub struct RunReport {
     pub target_distance: Option<f64>,
     /// First time after which `|x − x_d|` stays below the settling tolerance.
     pub settling_time: Option<f64>,
+    /// The fraction of the horizon during which some joint torque is at its actuator limit.
+    /// `None` for a loop without actuator limits, which today's scenario format cannot give
+    /// (section 1 of issue 13 adds them); a sweep leaves its column empty then.
+    pub saturated_fraction: Option<f64>,
     /// `max |Ψ|` (constrained runs only).
     pub max_constraint_drift: Option<f64>,
     /// Whether `E` was non-increasing.

@@ -4,6 +4,7 @@
 mod cli;
 mod figures;
 mod scenario;
+mod sweep;
 
 #[path = "../../../mechanics/tests/fixture_io.rs"]
 mod fixture_io;
