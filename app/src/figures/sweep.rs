@@ -53,7 +53,7 @@ impl Plot for Rate<'_> {
             .label_style(font(TICK_SIZE))
             .x_label_formatter(&|v| {
                 if log_x {
-                    tick_label(10f64.powf(*v), 10f64.powf(*v) * 0.1)
+                    significant(10f64.powf(*v))
                 } else {
                     tick_label(*v, tick_step(x0, x1, 10))
                 }
@@ -75,6 +75,22 @@ impl Plot for Rate<'_> {
                 .map(|&(x, r)| Circle::new((map(x), r), 5, color.filled())),
         )?;
         Ok(())
+    }
+}
+
+/// `x` with three significant digits: `1.58`, `25.1`, `631`, `1.58e-5`.
+fn significant(x: f64) -> String {
+    let a = x.abs();
+    if !(1e-3..1e4).contains(&a) {
+        format!("{x:.2e}")
+    } else if a >= 100.0 {
+        format!("{x:.0}")
+    } else if a >= 10.0 {
+        format!("{x:.1}")
+    } else if a >= 1.0 {
+        format!("{x:.2}")
+    } else {
+        format!("{x:.3}")
     }
 }
 
