@@ -172,6 +172,22 @@ impl RunReport {
             _ => RunOutcome::Failed,
         }
     }
+
+    /// The fraction of the horizon with an actuator at its limit, for a loop with actuator
+    /// limits; `None` for the ideal loop, the only one today's scenario format describes
+    /// (issue 13, section 1 adds limits: this is where a sweep's `saturated_fraction` column
+    /// reads them).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_app::scenario::{PAPER_SCENARIOS, RunOptions, Scenario, run_with};
+    /// let mut s = Scenario::from_toml(PAPER_SCENARIOS[0].1).unwrap();
+    /// s.simulation.horizon = 0.1;
+    /// assert_eq!(run_with(&s, RunOptions::SUMMARY).unwrap().saturated_fraction(), None);
+    /// ```
+    pub fn saturated_fraction(&self) -> Option<f64> {
+        None
+    }
 }
 
 struct RunJob {
@@ -199,7 +215,6 @@ impl WithSetup for RunJob {
             final_error: None,
             target_distance: None,
             settling_time: None,
-            saturated_fraction: None,
             max_constraint_drift: None,
             energy_monotone: None,
             equilibria: Vec::new(),

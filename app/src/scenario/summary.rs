@@ -108,10 +108,6 @@ pub struct RunReport {
     pub target_distance: Option<f64>,
     /// First time after which `|x − x_d|` stays below the settling tolerance.
     pub settling_time: Option<f64>,
-    /// The fraction of the horizon during which some joint torque is at its actuator limit.
-    /// `None` for a loop without actuator limits, which today's scenario format cannot give
-    /// (section 1 of issue 13 adds them); a sweep leaves its column empty then.
-    pub saturated_fraction: Option<f64>,
     /// `max |Ψ|` (constrained runs only).
     pub max_constraint_drift: Option<f64>,
     /// Whether `E` was non-increasing.

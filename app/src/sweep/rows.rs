@@ -61,7 +61,7 @@ impl Sweep {
                 outcome: r.outcome(settle_tol),
                 final_error: finite(r.final_error),
                 settling_time: finite(r.settling_time),
-                saturated_fraction: finite(r.saturated_fraction),
+                saturated_fraction: finite(r.saturated_fraction()),
                 error: r.error,
             },
             Err(e) => SweepRow {

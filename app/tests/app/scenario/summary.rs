@@ -32,7 +32,6 @@ fn report(equilibria: Vec<EquilibriumRow>, components: Vec<ComponentRow>) -> Run
         target_distance: None,
         final_error: None,
         settling_time: None,
-        saturated_fraction: None,
         max_constraint_drift: None,
         energy_monotone: None,
         equilibria,
