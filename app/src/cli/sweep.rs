@@ -139,7 +139,10 @@ fn merge_shards(args: &MergeArgs) -> Result<(), CliError> {
                 } else {
                     p.parent().unwrap_or(p)
                 };
-                dir.parent().map(Path::to_path_buf).unwrap_or_default()
+                match dir.parent() {
+                    Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+                    _ => PathBuf::from("."),
+                }
             };
             let first = parent(&args.shards[0]);
             if args.shards.iter().any(|p| parent(p) != first) {
