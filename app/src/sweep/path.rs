@@ -199,72 +199,95 @@ impl KeyPath {
     /// assert!(KeyPath::parse("initial.kind").unwrap().set(&mut doc, toml::Value::Float(1.0)).is_err());
     /// ```
     pub fn set(&self, doc: &mut toml::Table, value: toml::Value) -> Result<(), PathProblem> {
-        let prefix = |n: usize| -> String {
-            let mut s = String::new();
-            for seg in &self.segments[..n] {
-                match seg {
-                    Segment::Key(k) if s.is_empty() => s.push_str(k),
-                    Segment::Key(k) => {
-                        s.push('.');
-                        s.push_str(k);
-                    }
-                    Segment::Index(j) => s.push_str(&format!("[{j}]")),
-                }
-            }
-            s
-        };
-        let Some((Segment::Key(first), _)) = self.segments.split_first() else {
-            unreachable!("a parsed path starts with a key")
-        };
-        if self.segments.len() == 1 {
-            return put(doc.get_mut(first.as_str()), value).map(|v| {
-                doc.insert(first.clone(), v);
-            });
+        let mut root = toml::Value::Table(std::mem::take(doc));
+        let result = self.set_in(&mut root, value);
+        if let toml::Value::Table(t) = root {
+            *doc = t;
         }
-        let mut at: &mut toml::Value = doc
-            .entry(first.clone())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        let last = self.segments.len() - 1;
-        for (n, seg) in self.segments.iter().enumerate().skip(1) {
+        result
+    }
+
+    /// The path up to segment `n` (excluded), as written.
+    fn prefix(&self, n: usize) -> String {
+        let mut s = String::new();
+        for seg in &self.segments[..n] {
+            match seg {
+                Segment::Key(k) if s.is_empty() => s.push_str(k),
+                Segment::Key(k) => {
+                    s.push('.');
+                    s.push_str(k);
+                }
+                Segment::Index(j) => s.push_str(&format!("[{j}]")),
+            }
+        }
+        s
+    }
+
+    /// [`KeyPath::set`] on the document as one value: walks to the parent of the last
+    /// segment (creating missing tables), then replaces or inserts there.
+    fn set_in(&self, root: &mut toml::Value, value: toml::Value) -> Result<(), PathProblem> {
+        let Some((last, inner)) = self.segments.split_last() else {
+            return Err(PathProblem::NotATable {
+                at: String::new(),
+                found: "an empty path",
+            });
+        };
+        let mut at = root;
+        for (n, seg) in inner.iter().enumerate() {
             let found = describe(at);
             at = match (seg, at) {
-                (Segment::Key(k), toml::Value::Table(t)) => {
-                    if n == last {
-                        let v = put(t.get_mut(k.as_str()), value)?;
-                        t.insert(k.clone(), v);
-                        return Ok(());
-                    }
-                    t.entry(k.clone())
-                        .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                (Segment::Key(k), toml::Value::Table(t)) => t
+                    .entry(k.clone())
+                    .or_insert_with(|| toml::Value::Table(toml::Table::new())),
+                (Segment::Index(j), toml::Value::Array(a)) => {
+                    let len = a.len();
+                    a.get_mut(*j).ok_or(PathProblem::IndexOutOfRange {
+                        at: self.prefix(n),
+                        index: *j,
+                        len,
+                    })?
                 }
                 (Segment::Key(_), _) => {
                     return Err(PathProblem::NotATable {
-                        at: prefix(n),
+                        at: self.prefix(n),
                         found,
                     });
                 }
-                (Segment::Index(j), toml::Value::Array(a)) => {
-                    let len = a.len();
-                    let slot = a.get_mut(*j).ok_or(PathProblem::IndexOutOfRange {
-                        at: prefix(n),
-                        index: *j,
-                        len,
-                    })?;
-                    if n == last {
-                        *slot = put(Some(slot), value)?;
-                        return Ok(());
-                    }
-                    slot
-                }
                 (Segment::Index(_), _) => {
                     return Err(PathProblem::NotAnArray {
-                        at: prefix(n),
+                        at: self.prefix(n),
                         found,
                     });
                 }
             };
         }
-        unreachable!("the loop returns at the last segment")
+        let n = inner.len();
+        let found = describe(at);
+        match (last, at) {
+            (Segment::Key(k), toml::Value::Table(t)) => {
+                let v = put(t.get_mut(k.as_str()), value)?;
+                t.insert(k.clone(), v);
+                Ok(())
+            }
+            (Segment::Index(j), toml::Value::Array(a)) => {
+                let len = a.len();
+                let slot = a.get_mut(*j).ok_or(PathProblem::IndexOutOfRange {
+                    at: self.prefix(n),
+                    index: *j,
+                    len,
+                })?;
+                *slot = put(Some(slot), value)?;
+                Ok(())
+            }
+            (Segment::Key(_), _) => Err(PathProblem::NotATable {
+                at: self.prefix(n),
+                found,
+            }),
+            (Segment::Index(_), _) => Err(PathProblem::NotAnArray {
+                at: self.prefix(n),
+                found,
+            }),
+        }
     }
 }
 

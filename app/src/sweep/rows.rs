@@ -412,6 +412,9 @@ pub fn merge(parts: &[PathBuf]) -> Result<(Header, Vec<SweepRow>), SweepError> {
             reason: format!("shard {missing}/{shards} is missing"),
         });
     }
-    let header = header.expect("set by the first part");
+    let header = header.ok_or_else(|| SweepError::Merge {
+        path: first_part.clone(),
+        reason: "no shard read".into(),
+    })?;
     Ok((header, rows.into_iter().flatten().collect()))
 }

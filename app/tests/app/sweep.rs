@@ -68,9 +68,12 @@ fn lists_make_a_grid_and_land_at_their_paths() {
     // nested keys name the same paths as quoted dotted keys
     let nested = sweep("controller.k1 = [100.0, 200.0]\n").unwrap();
     assert_eq!(nested.parameters[0].path.as_str(), "controller.k1");
-    // integer lists stay integers, for integer keys
+    // integer lists stay integers, for integer keys; a missing `[analysis]` table is created
     let grid = sweep("\"analysis.grid\" = [4, 8]\n").unwrap();
     assert_eq!(grid.scenario(1).unwrap().analysis.grid, 8);
+    // a key the file leaves at its default is created
+    let atol = sweep("\"simulation.atol\" = [1e-12]\n").unwrap();
+    assert_eq!(atol.scenario(0).unwrap().simulation.atol, Some(1e-12));
 }
 
 /// A sample is the scenario with its values set, run by the same runner: its row equals the
