@@ -11,6 +11,8 @@
 //! | [`time_series`] | quantities (energies, errors) against time, optionally on a log axis | `out.svg`, `out.png` |
 //! | [`basin_map`] | a grid of basin labels over `(θ₁, θ₂)` as a coloured image | `out.svg`, `out.png` |
 //! | [`sphere_charts`] | a path on the unit sphere coloured by the chart of an atlas it is in | `out.svg`, `out.png` |
+//! | [`success_rate`] | a sweep's success rate against one parameter | `out.svg`, `out.png` |
+//! | [`histogram`] | the distribution of a quantity over a sweep (settling times) | `out.svg`, `out.png` |
 //!
 //! `out` is a path *without* extension; the extension is appended (so `figs/arm.v2` writes
 //! `figs/arm.v2.svg`). Missing parent directories are created.
@@ -28,12 +30,14 @@ mod basin;
 mod glyphs;
 mod series;
 mod sphere;
+mod sweep;
 mod torus;
 mod workspace;
 
 pub use basin::basin_map;
 pub use series::time_series;
 pub use sphere::{SphereCircle, sphere_charts};
+pub use sweep::{histogram, success_rate};
 pub use torus::{flat_torus, torus_donut};
 // `EquilibriumMark` is defined below, next to its styles.
 pub use workspace::{MAX_ANIMATION_FRAMES, arm_animation, arm_snapshots};

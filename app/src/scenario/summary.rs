@@ -94,6 +94,9 @@ pub struct RunReport {
     pub hypotheses: Vec<Finding>,
     /// Final configuration (absolute angles for planar arms, wrapped to (-π, π]).
     pub final_q: Vec<f64>,
+    /// Final velocity, in the chart of [`RunReport::final_q`] (absolute angle rates for planar
+    /// arms).
+    pub final_v: Vec<f64>,
     /// Final tool position.
     pub final_tool: Vec<f64>,
     /// `|x − x_d|` at the end of the horizon.

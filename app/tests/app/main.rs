@@ -5,6 +5,7 @@ mod any_chain;
 mod cli;
 mod figures;
 mod scenario;
+mod sweep;
 
 #[path = "../../../mechanics/tests/fixture_io.rs"]
 mod fixture_io;

@@ -27,6 +27,7 @@ fn report(equilibria: Vec<EquilibriumRow>, components: Vec<ComponentRow>) -> Run
         notes: vec!["a note".into()],
         hypotheses: Vec::new(),
         final_q: Vec::new(),
+        final_v: Vec::new(),
         final_tool: Vec::new(),
         target_distance: None,
         final_error: None,
