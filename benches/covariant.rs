@@ -569,12 +569,109 @@ fn structure_preserving(c: &mut Criterion) {
     group.finish();
 }
 
+/// Control of a robot chosen at run time against the same robot at a size fixed at compile
+/// time: forward dynamics of the spatial20 fixture, and the 7-joint tool regulator's closed-loop
+/// right-hand side and 10 s of closed-loop regulation (rtol 1e-10) at both sizes.
+fn runtime_control(c: &mut Criterion) {
+    use covariant::control::{DynTool, DynToolRegulator, SimOptions, simulate};
+    use nalgebra::DVector;
+    let spatial_g = Vector3::new(0.0, 0.0, -9.81);
+    let chain20 = chain_from_urdf_str(include_str!(
+        "../mechanics/tests/data/pinocchio/spatial20.urdf"
+    ))
+    .expect("fixture URDF");
+    let s20 = fixture_states::<20>(include_str!(
+        "../mechanics/tests/data/pinocchio/spatial20.json"
+    ));
+    let dyn20 = DynamicLagrangian::new(chain20, spatial_g).expect("chain");
+    let d20: Vec<[Vec<f64>; 3]> = s20
+        .iter()
+        .map(|[q, v, t]| {
+            [
+                q.as_slice().to_vec(),
+                v.as_slice().to_vec(),
+                t.as_slice().to_vec(),
+            ]
+        })
+        .collect();
+    let mut k = 0;
+    c.benchmark_group("runtime_forward_dynamics")
+        .bench_function("spatial20", |b| {
+            b.iter(|| {
+                let [q, v, t] = &d20[k % d20.len()];
+                k += 1;
+                dyn20.forward_dynamics(black_box(q), black_box(v), black_box(t))
+            })
+        });
+    // the 7-joint regulator: a target 5-10 cm from the start, so the run converges
+    let chain7 = random_spatial(7, 7);
+    let fixed = Lagrangian::<7>::new(chain7.clone(), spatial_g).expect("chain");
+    let dynamic = DynamicLagrangian::new(chain7.clone(), spatial_g).expect("chain");
+    let offset = Vector3::new(0.0, 0.0, 0.1);
+    let tool = Tool::<7, 3>::new(&chain7, 6, offset).expect("tool");
+    let q0 = SVector::<f64, 7>::from_fn(|i, _| 0.2 * (i as f64 + 1.0).sin());
+    let target = tool.position(&fixed, &q0).expect("tool") + Vector3::new(0.05, -0.05, 0.03);
+    let reg = ToolRegulator::new(tool, target, 100.0, 20.0).expect("regulator");
+    let dyn_reg = DynToolRegulator::new(
+        DynTool::<3>::new(&chain7, 6, offset).expect("tool"),
+        target,
+        100.0,
+        20.0,
+    )
+    .expect("regulator");
+    let states = seeded_states::<7>(7, 16);
+    let dstates: Vec<[DVector<f64>; 2]> = states
+        .iter()
+        .map(|[q, v, _]| {
+            [
+                DVector::from_column_slice(q.as_slice()),
+                DVector::from_column_slice(v.as_slice()),
+            ]
+        })
+        .collect();
+    let closed = covariant::control::simulation::ClosedLoop::<_, _, 3> {
+        system: &fixed,
+        controller: &reg,
+    };
+    let dyn_closed = covariant::control::simulation::ClosedLoop::<_, _, 3> {
+        system: &dynamic,
+        controller: &dyn_reg,
+    };
+    cycle(c, "regulator_rhs_n07", "fixed", &states, |q, v, _| {
+        closed.acceleration(0.0, q, v)
+    });
+    let mut k = 0;
+    c.benchmark_group("regulator_rhs_n07")
+        .bench_function("runtime", |b| {
+            b.iter(|| {
+                let [q, v] = &dstates[k % dstates.len()];
+                k += 1;
+                dyn_closed.acceleration(0.0, black_box(q), black_box(v))
+            })
+        });
+    let opts = SimOptions {
+        sample_dt: 10.0,
+        ..SimOptions::default()
+    };
+    let dq0 = DVector::from_column_slice(q0.as_slice());
+    let mut group = c.benchmark_group("regulation_10s_n07");
+    group.sample_size(20);
+    group.bench_function("fixed", |b| {
+        b.iter(|| simulate(&fixed, &reg, &q0, &SVector::zeros(), 10.0, &opts))
+    });
+    group.bench_function("runtime", |b| {
+        b.iter(|| simulate(&dynamic, &dyn_reg, &dq0, &DVector::zeros(7), 10.0, &opts))
+    });
+    group.finish();
+}
+
 criterion_group!(
     benches,
     two_link_ad_vs_closed_form,
     fixtures,
     closed_loop,
     scaling,
-    structure_preserving
+    structure_preserving,
+    runtime_control
 );
 criterion_main!(benches);
