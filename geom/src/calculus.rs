@@ -10,7 +10,7 @@ use crate::chart::{ScalarField, SmoothMap};
 use crate::connection::LeviCivita;
 use crate::error::GeomError;
 use crate::metric::{Metric, check_metric_factor};
-use crate::scalar::{Real, cholesky, cholesky_solve, seeded, split_gradient};
+use crate::scalar::{Real, seeded, split_gradient, values};
 use nalgebra::{SMatrix, SVector};
 
 /// The Riemannian gradient `grad_g f(q) = G(q)⁻¹ df(q)`.
@@ -103,10 +103,25 @@ pub fn flat<G: Metric<N> + ?Sized, const N: usize>(
 /// The gradient `grad_g f` of a scalar field as a vector field, itself generic over the scalar
 /// (so it can be differentiated, e.g. `D_v grad_g Ψ` for the contact force of Theorem 3.3).
 ///
-/// The inner differential is taken by nested dual numbers and `G⁻¹` applied by a generic
-/// Cholesky solve, so it is for Riemannian metrics only. A non-positive pivot (including any
-/// metric with negative directions) yields non-finite values (NaN), which
-/// [`gradient`] and the checked callers turn into typed errors.
+/// The inner differential is taken by nested dual numbers. `G⁻¹` is applied through the
+/// factorization of the real part of `G` ([`MetricFactor`](crate::scalar::MetricFactor), for any nondegenerate signature:
+/// Lorentzian metrics included), its derivatives by [`MetricFactor::solve_generic`](crate::scalar::MetricFactor::solve_generic). Where the
+/// metric is not valid of its declared signature (degenerate, not finite, another signature) the
+/// values are non-finite (NaN), which [`gradient`] and the checked callers turn into typed
+/// errors.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{Real, ScalarField, SmoothMap, calculus::GradientField, spaces::Minkowski};
+/// use nalgebra::{SVector, Vector2};
+/// struct Interval; // f = −t² + x², the squared interval from the origin
+/// impl ScalarField<2> for Interval {
+///     fn eval<T: Real>(&self, q: &SVector<T, 2>) -> T { -q[0] * q[0] + q[1] * q[1] }
+/// }
+/// // grad f = η⁻¹ df = (2t, 2x): the position vector, doubled
+/// let field = GradientField { metric: &Minkowski::<2>, f: &Interval };
+/// assert_eq!(field.value(&Vector2::new(3.0, 1.0)), Vector2::new(6.0, 2.0));
+/// ```
 #[derive(Clone, Copy, Debug)]
 pub struct GradientField<'a, G: ?Sized, F: ?Sized> {
     /// The metric.
@@ -123,8 +138,8 @@ where
     fn eval<T: Real>(&self, q: &SVector<T, N>) -> SVector<T, N> {
         let (_, df) = split_gradient(self.f.eval(&seeded(q)));
         let g = self.metric.matrix(q);
-        match cholesky(&g) {
-            Ok(l) => cholesky_solve(&l, &df),
+        match check_metric_factor(&g.map(|x| x.re()), &values(q), G::SIGNATURE) {
+            Ok(factor) => factor.solve_generic(&g, &df),
             Err(_) => SVector::from_element(T::from(f64::NAN)),
         }
     }

@@ -184,13 +184,21 @@ impl<const N: usize> LeviCivita<N> {
         &self.dg
     }
 
-    /// The lower Cholesky factor `L` of `G(q) = L Lᵀ`, for a Riemannian metric. A metric with
-    /// negative directions has none: every entry is then NaN, which the callers that factor
-    /// with it (level sets) report as typed errors; check [`LeviCivita::factor`] first.
-    pub fn cholesky(&self) -> SMatrix<f64, N, N> {
-        self.factor
-            .cholesky()
-            .unwrap_or_else(|| SMatrix::from_element(f64::NAN))
+    /// The lower Cholesky factor `L` of `G(q) = L Lᵀ`, for a Riemannian metric; `None` for a
+    /// metric with negative directions, which has none (solve with [`LeviCivita::factor`],
+    /// which works for every signature).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::{LeviCivita, spaces::{Minkowski, SphereSpherical}};
+    /// use nalgebra::{Vector2, Vector4};
+    /// let lc = LeviCivita::at(&SphereSpherical::unit(), &Vector2::new(0.5, 0.0)).unwrap();
+    /// let l = lc.cholesky().unwrap();
+    /// assert!((l * l.transpose() - lc.metric()).amax() < 1e-15);
+    /// assert!(LeviCivita::at(&Minkowski::<4>, &Vector4::zeros()).unwrap().cholesky().is_none());
+    /// ```
+    pub fn cholesky(&self) -> Option<SMatrix<f64, N, N>> {
+        self.factor.cholesky()
     }
 
     /// The factorization of `G(q)`: positive definite ([`crate::scalar::SpdFactor`], with

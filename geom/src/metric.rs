@@ -172,16 +172,31 @@ pub trait Metric<const N: usize> {
         Ok(())
     }
 
-    /// `G(q)` and its lower Cholesky factor `L` (`G = L Lᵀ`), checked as [`Metric::at`]; for
-    /// Riemannian metrics only (an indefinite metric gives [`GeomError::NotPositiveDefinite`]:
-    /// use [`check_metric_factor`]).
+    /// `G(q)` and its factorization, checked as [`Metric::at`]: [`MetricFactor::Spd`] for a
+    /// Riemannian metric, the pivoted symmetric indefinite [`MetricFactor::Sym`] for any other
+    /// declared signature. Solve with [`MetricFactor::solve`]; the Cholesky factor of a
+    /// Riemannian metric is [`MetricFactor::cholesky`].
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::{Metric, spaces::Minkowski};
+    /// use nalgebra::Vector4;
+    /// let (g, f) = Minkowski::<4>.factor(&Vector4::zeros()).unwrap();
+    /// assert_eq!(f.negative(), 1);
+    /// let x = f.solve(&Vector4::new(1.0, 2.0, 3.0, 4.0));
+    /// assert_eq!(g * x, Vector4::new(1.0, 2.0, 3.0, 4.0));
+    /// assert!(f.cholesky().is_none()); // an indefinite metric has no Cholesky factor
+    /// ```
+    ///
+    /// # Errors
+    /// As [`Metric::at`].
     fn factor(
         &self,
         q: &SVector<f64, N>,
-    ) -> Result<(SMatrix<f64, N, N>, SMatrix<f64, N, N>), GeomError> {
+    ) -> Result<(SMatrix<f64, N, N>, MetricFactor<N>), GeomError> {
         let g = self.matrix(q);
-        let l = check_spd(&g, q)?;
-        Ok((g, l))
+        let factor = check_metric_factor(&g, q, Self::SIGNATURE)?;
+        Ok((g, factor))
     }
 
     /// The inner product `g_q(u, w) = uᵀ G(q) w`.

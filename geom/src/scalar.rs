@@ -558,6 +558,55 @@ impl<const N: usize> MetricFactor<N> {
             MetricFactor::Sym(_) => None,
         }
     }
+
+    /// Solves `A X = B` for `C` right-hand sides (the columns of `b`).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::scalar::{MetricFactor, SymFactor};
+    /// use nalgebra::{Matrix2, Matrix2x3};
+    /// let a = Matrix2::new(0.0, 1.0, 1.0, 0.0);
+    /// let f = MetricFactor::Sym(SymFactor::new(&a).unwrap());
+    /// let b = Matrix2x3::new(1.0, 2.0, 3.0, 4.0, 5.0, 6.0);
+    /// assert!((a * f.solve_columns(&b) - b).amax() < 1e-15);
+    /// ```
+    pub fn solve_columns<const C: usize>(&self, b: &SMatrix<f64, N, C>) -> SMatrix<f64, N, C> {
+        let mut x = *b;
+        for c in 0..C {
+            x.set_column(c, &self.solve(&b.column(c).into_owned()));
+        }
+        x
+    }
+
+    /// Solves `A x = b` where `A` and `b` carry derivatives (dual numbers of any order) and
+    /// `self` factors the real part of `A`, of any signature: the derivatives of `A⁻¹ b` without
+    /// a factorization on dual numbers.
+    ///
+    /// It is Newton's method on `A x = b` with the real part's inverse,
+    /// `x ← x + A₀⁻¹ (b − A x)`, run `T::NDERIV + 1` times: each pass makes one more order of
+    /// derivatives exact, because the error `e` maps to `−A₀⁻¹ (A − A₀) e` and `A − A₀` is
+    /// nilpotent of that order (the way num-dual's implicit derivatives iterate).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::scalar::{MetricFactor, SymFactor};
+    /// use nalgebra::{Matrix2, Vector2};
+    /// use num_dual::Dual64;
+    /// // A(s) = [[−1, s], [s, 1]], b = (1, 0): x(s) = (−1, s) / (1 + s²), x'(0) = (0, 1)
+    /// let a = Matrix2::new(-1.0, 0.0, 0.0, 1.0).map(Dual64::from)
+    ///     + Matrix2::new(0.0, 1.0, 1.0, 0.0).map(|x| Dual64::new(0.0, x));
+    /// let f = MetricFactor::Sym(SymFactor::new(&a.map(|x| x.re)).unwrap());
+    /// let x = f.solve_generic(&a, &Vector2::new(1.0, 0.0).map(Dual64::from));
+    /// assert_eq!((x[0].re, x[1].re, x[0].eps, x[1].eps), (-1.0, 0.0, 0.0, 1.0));
+    /// ```
+    pub fn solve_generic<T: Real>(&self, a: &SMatrix<T, N, N>, b: &SVector<T, N>) -> SVector<T, N> {
+        let inv = self.inverse().map(T::from);
+        let mut x = SVector::<T, N>::zeros();
+        for _ in 0..=T::NDERIV {
+            x += inv * (b - a * x);
+        }
+        x
+    }
 }
 
 /// The LU factorization with partial pivoting `P A = L U` of a general square `f64` matrix, for

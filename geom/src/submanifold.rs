@@ -20,7 +20,7 @@ use crate::connection::LeviCivita;
 use crate::error::GeomError;
 use crate::integrate::{Holonomic, Projection};
 use crate::metric::Metric;
-use crate::scalar::cholesky_solve;
+use crate::scalar::{MetricFactor, cholesky_solve};
 use nalgebra::{SMatrix, SVector};
 
 /// The normal frame of a level set at one point: `DΨ`, the normal gradients and the factored
@@ -135,15 +135,15 @@ where
     /// # Errors
     /// [`GeomError::RankDeficient`] where `DΨ` loses rank; metric errors.
     pub fn normal_space(&self, q: &SVector<f64, N>) -> Result<NormalSpace<N, C>, GeomError> {
-        let (_, l) = self.metric.factor(q)?;
+        let (_, factor) = self.metric.factor(q)?;
         let (value, differential) = self.constraint.jacobian(q);
-        self.normal_space_from(q, &l, value, differential)
+        self.normal_space_from(q, &factor, value, differential)
     }
 
     fn normal_space_from(
         &self,
         q: &SVector<f64, N>,
-        metric_chol: &SMatrix<f64, N, N>,
+        metric_factor: &MetricFactor<N>,
         value: SVector<f64, C>,
         differential: SMatrix<f64, C, N>,
     ) -> Result<NormalSpace<N, C>, GeomError> {
@@ -157,7 +157,7 @@ where
                 q: q.iter().copied().collect(),
             });
         }
-        let gradients = cholesky_solve(metric_chol, &differential.transpose());
+        let gradients = metric_factor.solve_columns(&differential.transpose());
         let gram = differential * gradients;
         let rank_err = |a| GeomError::RankDeficient {
             q: q.iter().copied().collect(),
@@ -229,7 +229,7 @@ where
     ) -> Result<SVector<f64, N>, GeomError> {
         let lc = LeviCivita::at(self.metric, q)?;
         let (value, differential) = self.constraint.jacobian(q);
-        let ns = self.normal_space_from(q, &lc.cholesky(), value, differential)?;
+        let ns = self.normal_space_from(q, lc.factor(), value, differential)?;
         Ok(ns.tangent_part(&(dw + lc.gamma(dq, w))))
     }
 
@@ -246,7 +246,7 @@ where
     ) -> Result<SVector<f64, N>, GeomError> {
         let lc = LeviCivita::at(self.metric, q)?;
         let (value, differential, hess) = second_jet(self.constraint, q);
-        let ns = self.normal_space_from(q, &lc.cholesky(), value, differential)?;
+        let ns = self.normal_space_from(q, lc.factor(), value, differential)?;
         let gxy = lc.gamma(x, y);
         let h = SVector::<f64, C>::from_fn(|b, _| {
             (hess[b] * y).dot(x) - (differential.row(b) * gxy)[0]

@@ -170,8 +170,8 @@ impl SphereSpherical {
     ) -> Result<SVector<f64, 2>, GeomError> {
         let w = S2::log(&self.unit_point(q), &self.unit_point(p))? * self.radius;
         let (_, df) = self.jacobian(q);
-        let (_, l) = self.factor(q)?;
-        Ok(crate::scalar::cholesky_solve(&l, &(df.transpose() * w)))
+        let (_, factor) = self.factor(q)?;
+        Ok(factor.solve(&(df.transpose() * w)))
     }
 
     fn unit_point(&self, q: &SVector<f64, 2>) -> Vector3<f64> {

@@ -5,6 +5,7 @@ mod calculus;
 mod charts;
 mod connection;
 mod curvature;
+mod indefinite;
 mod integrate;
 mod lorentzian;
 mod rattle;
