@@ -31,7 +31,7 @@ use crate::integrate::{IntegrateError, IntegrateOptions, Method, integrate_with}
 use crate::metric::{
     Metric, check_metric_factor, gamma_lowered, gamma_vv_lowered, metric_second_jet,
 };
-use crate::scalar::Lu;
+use crate::scalar::singular_values;
 use nalgebra::{SMatrix, SVector};
 
 /// The geodesic acceleration `a(q, v) = −Γ(q)(v, v)` and its derivatives
@@ -103,54 +103,123 @@ pub struct JacobiFields<const N: usize, const K: usize> {
     pub dj: Vec<SMatrix<f64, N, K>>,
 }
 
+/// A point conjugate to the start of a geodesic: the parameter `t` where `multiplicity`
+/// independent Jacobi fields that vanish at `t = 0` vanish again.
+///
+/// By the Morse index theorem the index of the geodesic on `[0, t₁]` (the number of independent
+/// directions in which a variation shortens it) is the sum of the multiplicities of the
+/// conjugate points in `(0, t₁)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConjugatePoint {
+    /// The parameter along the geodesic.
+    pub t: f64,
+    /// The dimension of the space of Jacobi fields with `J(0) = 0` that vanish at `t`
+    /// (`n − 1` at the antipode of a round `n`-sphere).
+    pub multiplicity: usize,
+}
+
+/// A Jacobi map whose smallest singular value is below this fraction of its largest is
+/// singular: the default of [`JacobiFields::conjugate_points`] callers here (the integration
+/// error of the fields at the tolerances used is far below it).
+pub const CONJUGATE_TOL: f64 = 1e-6;
+
 impl<const N: usize, const K: usize> JacobiFields<N, K> {
-    /// The first `t ∈ (0, t₁]` where the `N` fields (`K = N`) are linearly dependent,
-    /// `det J(t) = 0`, found by a sign change of the determinant between samples and bisection
-    /// on the cubic Hermite interpolant of `J`. With `J(0) = 0` and independent `DJ/dt(0)`, this
-    /// is the first point conjugate to `c(0)` (of odd multiplicity: a conjugate point of even
-    /// multiplicity, where `det J` touches zero without changing sign, is not detected).
-    pub fn first_singular_time(&self) -> Option<f64> {
-        let det = |m: &SMatrix<f64, N, K>| {
-            if N == K {
-                Lu::new(&SMatrix::<f64, N, N>::from_fn(|i, k| m[(i, k)])).determinant()
-            } else {
-                f64::NAN
+    /// The cubic Hermite interpolant of `J` on the sample interval `[tᵢ, tᵢ₊₁]` at `t`.
+    fn j_at(&self, i: usize, t: f64) -> SMatrix<f64, N, K> {
+        let (t0, t1) = (self.t[i], self.t[i + 1]);
+        let h = t1 - t0;
+        let s = (t - t0) / h;
+        let (h00, h10, h01, h11) = (
+            (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s),
+            s * (1.0 - s) * (1.0 - s),
+            s * s * (3.0 - 2.0 * s),
+            s * s * (s - 1.0),
+        );
+        self.j[i] * h00 + self.dj[i] * (h * h10) + self.j[i + 1] * h01 + self.dj[i + 1] * (h * h11)
+    }
+
+    /// The points `t ∈ (0, t₁]` where the `N` fields (`K = N`) are linearly dependent, with
+    /// the dimension of the dependence. With `J(0) = 0` and independent `DJ/dt(0)` these are the
+    /// points conjugate to `c(0)`, of every multiplicity.
+    ///
+    /// The test is the rank of the Jacobi map `J(t)`: `ρ(t) = σ_min / σ_max`, the ratio of its
+    /// extreme singular values ([`singular_values`], one-sided Jacobi, accurate for small
+    /// ones). It vanishes at a conjugate point whatever its multiplicity, where `det J` changes
+    /// sign only for odd ones (at the antipode of the round 3-sphere `det J ∝ t sin² t` touches
+    /// zero). Each local minimum of `ρ` over the samples is refined by golden-section search on
+    /// the cubic Hermite interpolant of `J`; it is a conjugate point if `ρ ≤ tol` there, and its
+    /// multiplicity is the number of singular values `≤ tol · σ_max`.
+    pub fn conjugate_points(&self, tol: f64) -> Vec<ConjugatePoint> {
+        let mut found = Vec::new();
+        let n = self.t.len();
+        if N != K || n < 3 {
+            return found;
+        }
+        let ratio = |m: &SMatrix<f64, N, K>| {
+            let s = singular_values(m);
+            if s[0] > 0.0 { s[K - 1] / s[0] } else { 0.0 }
+        };
+        let rho: Vec<f64> = self.j.iter().map(ratio).collect();
+        let at = |t: f64| {
+            // the sample interval holding t (t lies in [t_{i−1}, t_{i+1}] of a candidate)
+            let k = match self.t.partition_point(|&x| x <= t) {
+                0 => 0,
+                k => (k - 1).min(n - 2),
+            };
+            self.j_at(k, t)
+        };
+        let mut record = |t: f64, m: &SMatrix<f64, N, K>| {
+            let s = singular_values(m);
+            if s[0] > 0.0 && s[K - 1] <= tol * s[0] {
+                let multiplicity = s.iter().filter(|&&x| x <= tol * s[0]).count();
+                found.push(ConjugatePoint { t, multiplicity });
             }
         };
-        // skip t = 0, where J may vanish by construction
-        for i in 1..self.t.len().saturating_sub(1) {
-            let (d0, d1) = (det(&self.j[i]), det(&self.j[i + 1]));
-            if d0 == 0.0 {
-                return Some(self.t[i]);
+        // skip t = 0, where J vanishes by construction, and its first step
+        for i in 2..n {
+            let last = i + 1 == n;
+            let minimum = rho[i] < rho[i - 1] && (last || rho[i] <= rho[i + 1]);
+            if !minimum {
+                continue;
             }
-            if d0 * d1 < 0.0 {
-                let (t0, t1) = (self.t[i], self.t[i + 1]);
-                let h = t1 - t0;
-                let at = |s: f64| {
-                    let (h00, h10, h01, h11) = (
-                        (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s),
-                        s * (1.0 - s) * (1.0 - s),
-                        s * s * (3.0 - 2.0 * s),
-                        s * s * (s - 1.0),
-                    );
-                    det(&(self.j[i] * h00
-                        + self.dj[i] * (h * h10)
-                        + self.j[i + 1] * h01
-                        + self.dj[i + 1] * (h * h11)))
-                };
-                let (mut lo, mut hi) = (0.0, 1.0);
-                for _ in 0..60 {
-                    let mid = 0.5 * (lo + hi);
-                    if at(mid) * d0 > 0.0 {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
+            let (mut lo, mut hi) = (self.t[i - 1], if last { self.t[i] } else { self.t[i + 1] });
+            // golden-section search for the minimum of ρ on [t_{i−1}, t_{i+1}]
+            let g = 0.5 * (5f64.sqrt() - 1.0);
+            let (mut a, mut b) = (hi - g * (hi - lo), lo + g * (hi - lo));
+            let (mut fa, mut fb) = (ratio(&at(a)), ratio(&at(b)));
+            for _ in 0..90 {
+                if fa <= fb {
+                    hi = b;
+                    (b, fb) = (a, fa);
+                    a = hi - g * (hi - lo);
+                    fa = ratio(&at(a));
+                } else {
+                    lo = a;
+                    (a, fa) = (b, fb);
+                    b = lo + g * (hi - lo);
+                    fb = ratio(&at(b));
                 }
-                return Some(t0 + h * 0.5 * (lo + hi));
+                if hi - lo <= 4.0 * f64::EPSILON * hi.abs() {
+                    break;
+                }
+            }
+            let t = 0.5 * (lo + hi);
+            // the end sample itself may be the minimum
+            if last && rho[i] <= ratio(&at(t)) {
+                record(self.t[i], &self.j[i]);
+            } else {
+                record(t, &at(t));
             }
         }
-        None
+        found
+    }
+
+    /// The first `t ∈ (0, t₁]` where the `N` fields (`K = N`) are linearly dependent: the first
+    /// of [`JacobiFields::conjugate_points`] at tolerance [`CONJUGATE_TOL`]. With `J(0) = 0`
+    /// and independent `DJ/dt(0)`, this is the first point conjugate to `c(0)`, of any
+    /// multiplicity.
+    pub fn first_singular_time(&self) -> Option<f64> {
+        self.conjugate_points(CONJUGATE_TOL).first().map(|c| c.t)
     }
 }
 
@@ -371,7 +440,7 @@ pub fn exp_with_differential<G: Metric<N> + ?Sized, const N: usize>(
 }
 
 /// The first point `c(t)`, `0 < t ≤ t1`, conjugate to `c(0) = q` along the geodesic with
-/// `c′(0) = v` (odd multiplicity; see [`JacobiFields::first_singular_time`]), or `None`.
+/// `c′(0) = v` (of any multiplicity; see [`JacobiFields::conjugate_points`]), or `None`.
 ///
 /// # Example
 /// ```
@@ -402,4 +471,44 @@ pub fn first_conjugate_point<G: Metric<N> + ?Sized, const N: usize>(
         rtol,
     )?;
     Ok(fields.first_singular_time())
+}
+
+/// The points `c(t)`, `0 < t ≤ t1`, conjugate to `c(0) = q` along the geodesic with
+/// `c′(0) = v`, with their multiplicities ([`JacobiFields::conjugate_points`] at tolerance
+/// [`CONJUGATE_TOL`]); the sum of the multiplicities in `(0, t1)` is the Morse index of the
+/// geodesic there.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{jacobi::conjugate_points, metric::Product, spaces::SphereSpherical};
+/// use nalgebra::Vector4;
+/// use std::f64::consts::{FRAC_PI_2, PI};
+/// // S² × S², along the equators at unit speed in each factor: both factors refocus at t = π,
+/// // a conjugate point of multiplicity 2 (det J touches zero there without changing sign)
+/// let s2xs2 = Product::<_, _, 2, 2>::new(SphereSpherical::unit(), SphereSpherical::unit());
+/// let found = conjugate_points(&s2xs2, &Vector4::new(FRAC_PI_2, 0.0, FRAC_PI_2, 0.0),
+///     &Vector4::new(0.0, 1.0, 0.0, 1.0), 4.0, 1e-10).unwrap();
+/// assert_eq!(found.len(), 1);
+/// assert!((found[0].t - PI).abs() < 1e-7 && found[0].multiplicity == 2);
+/// ```
+///
+/// # Errors
+/// If the metric is invalid along the geodesic or the integration fails.
+pub fn conjugate_points<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+    t1: f64,
+    rtol: f64,
+) -> Result<Vec<ConjugatePoint>, GeomError> {
+    let fields = jacobi_fields::<G, N, N>(
+        metric,
+        q,
+        v,
+        &SMatrix::zeros(),
+        &SMatrix::identity(),
+        t1,
+        rtol,
+    )?;
+    Ok(fields.conjugate_points(CONJUGATE_TOL))
 }

@@ -701,6 +701,53 @@ impl<const N: usize> Lu<N> {
     }
 }
 
+/// The singular values of an `R × C` matrix (`C` of them, largest first), by one-sided Jacobi
+/// (Hestenes) rotations of its columns until they are orthogonal to working precision; the
+/// singular values are then the column norms. Small singular values come out to high relative
+/// accuracy (unlike the square roots of the eigenvalues of `AᵀA`), which the detection of
+/// conjugate points relies on.
+///
+/// # Example
+/// ```
+/// use covariant_geom::scalar::singular_values;
+/// use nalgebra::Matrix2;
+/// // AᵀA = [[25, 20], [20, 25]] has eigenvalues 45 and 5
+/// let s = singular_values(&Matrix2::new(3.0, 0.0, 4.0, 5.0));
+/// assert!((s[0] - 45f64.sqrt()).abs() < 1e-14 && (s[1] - 5f64.sqrt()).abs() < 1e-14);
+/// ```
+pub fn singular_values<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>) -> SVector<f64, C> {
+    let mut u = *a;
+    for _sweep in 0..64 {
+        let mut rotated = false;
+        for p in 0..C {
+            for q in (p + 1)..C {
+                let (cp, cq) = (u.column(p), u.column(q));
+                let (alpha, beta, gamma) = (cp.norm_squared(), cq.norm_squared(), cp.dot(&cq));
+                if gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() || gamma == 0.0 {
+                    continue;
+                }
+                rotated = true;
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                let t = zeta.signum() / (zeta.abs() + 1f64.hypot(zeta));
+                let c = 1.0 / 1f64.hypot(t);
+                let s = c * t;
+                for i in 0..R {
+                    let (x, y) = (u[(i, p)], u[(i, q)]);
+                    u[(i, p)] = c * x - s * y;
+                    u[(i, q)] = s * x + c * y;
+                }
+            }
+        }
+        if !rotated {
+            break;
+        }
+    }
+    let mut s = SVector::<f64, C>::from_fn(|j, _| u.column(j).norm());
+    s.as_mut_slice()
+        .sort_unstable_by(|x, y| y.partial_cmp(x).unwrap_or(std::cmp::Ordering::Equal));
+    s
+}
+
 /// Whether every entry of a matrix is finite, without early exit (so that it vectorizes).
 #[inline]
 pub fn all_finite_fold(values: &[f64]) -> bool {

@@ -3,6 +3,7 @@
 mod atlas;
 mod calculus;
 mod charts;
+mod conjugate;
 mod connection;
 mod curvature;
 mod indefinite;
