@@ -1,7 +1,8 @@
 //! Geometry benchmarks against the Python peers (geomstats 2.8.0, EinsteinPy 0.5.0) measured by
 //! `../shared/bench/python-geometry/run.sh` on the same inputs:
 //! - Christoffel symbols of Schwarzschild (M = 1) at (t, r, θ, φ) = (0, 40, π/2, 0);
-//! - Christoffel symbols, exp (rtol 1e-10) and log of the torus of revolution
+//! - Christoffel symbols, exp (rtol 1e-10) and log (default options, and rtol = tol = 1e-10)
+//!   of the torus of revolution
 //!   G = diag((2 + cos v)², 1) as a user metric, at b = (0.3, 0.2), v = (0.6, 0.9);
 //! - the closed-form log on S², single point;
 //! - EinsteinPy's Schwarzschild timelike orbit: r₀ = 40, p_r = 0, L = 3.83405, proper time
@@ -63,6 +64,20 @@ fn exp_log(c: &mut Criterion) {
     );
     c.bench_function("log/torus_shooting", |b| {
         b.iter(|| log(&torus, black_box(&b1), black_box(&reference), &opts).unwrap())
+    });
+    // at the accuracy the target asks for (error ≤ 1e-10): geodesics at rtol 1e-10
+    let target = LogOptions {
+        rtol: 1e-10,
+        tol: 1e-10,
+        ..LogOptions::default()
+    };
+    let w = log(&torus, &b1, &reference, &target).unwrap();
+    eprintln!(
+        "torus log, rtol = tol = 1e-10: max |log(exp_ref(v)) - v| = {:.1e}",
+        (w - v1).amax()
+    );
+    c.bench_function("log/torus_shooting_rtol_1e-10", |b| {
+        b.iter(|| log(&torus, black_box(&b1), black_box(&reference), &target).unwrap())
     });
     let p = Vector3::new(0.48, -0.6, 0.64);
     let q = Vector3::new(-0.36, 0.8, 0.48);

@@ -283,8 +283,9 @@ impl<const N: usize> LeviCivita<N> {
 /// `second[k] = Σₗ ginv[(k, l)] first[l]`: raises the first index of a tensor stored as `N`
 /// matrices (the second-kind Christoffel symbols from the first kind), `N⁴` multiply-adds.
 ///
-/// It is a matrix product `(N × N) · (N × N²)`, computed by a register-blocked kernel (4 rows of
-/// `ginv` by 8 consecutive entries of the matrices at a time). On x86-64 CPUs with AVX2 and FMA
+/// It is a matrix product `(N × N) · (N × N²)`. Below `N = 6` it is one axpy of the `N × N`
+/// matrices per nonzero `gᵏˡ` (zeros skipped: `N³` for a diagonal metric); from `N = 6` a
+/// register-blocked kernel (4 rows of `ginv` by 8 consecutive entries of the matrices at a time). On x86-64 CPUs with AVX2 and FMA
 /// (detected at run time) the kernel is compiled for them; elsewhere it uses the baseline
 /// instruction set.
 pub fn raise_index<const N: usize>(
@@ -299,6 +300,20 @@ pub fn raise_index<const N: usize>(
     {
         // SAFETY: the CPU supports AVX2 and FMA, checked just above.
         unsafe { raise_index_avx2_fma(ginv, first, second) };
+        return;
+    }
+    if N < 6 {
+        // small: an axpy of the N × N matrices per nonzero gᵏˡ (a diagonal metric, as most
+        // built-in spaces have, costs N³ instead of N⁴)
+        for (k, sk) in second.iter_mut().enumerate() {
+            *sk = SMatrix::zeros();
+            for (l, fl) in first.iter().enumerate() {
+                let a = ginv[(k, l)];
+                if a != 0.0 {
+                    *sk += fl * a;
+                }
+            }
+        }
         return;
     }
     raise_index_kernel::<N, false>(ginv, first, second);

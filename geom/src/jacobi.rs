@@ -320,8 +320,9 @@ fn propagate<G: Metric<N> + ?Sized, const N: usize, const K: usize>(
     result.map(|_| ()).map_err(|e| integration_error(e, q))
 }
 
-/// A geodesic integration error as a [`GeomError`].
-fn integration_error<const N: usize>(
+/// A geodesic integration error as a [`GeomError`] (the system's own error where there is
+/// one).
+pub(crate) fn integration_error<const N: usize>(
     e: IntegrateError<GeomError>,
     q: &SVector<f64, N>,
 ) -> GeomError {
@@ -461,16 +462,7 @@ pub fn first_conjugate_point<G: Metric<N> + ?Sized, const N: usize>(
     t1: f64,
     rtol: f64,
 ) -> Result<Option<f64>, GeomError> {
-    let fields = jacobi_fields::<G, N, N>(
-        metric,
-        q,
-        v,
-        &SMatrix::zeros(),
-        &SMatrix::identity(),
-        t1,
-        rtol,
-    )?;
-    Ok(fields.first_singular_time())
+    Ok(conjugate_points(metric, q, v, t1, rtol)?.first().map(|c| c.t))
 }
 
 /// The points `c(t)`, `0 < t ≤ t1`, conjugate to `c(0) = q` along the geodesic with

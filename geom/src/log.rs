@@ -3,8 +3,10 @@
 //! `log_q(p)` is an initial velocity `v` of a geodesic from `q` that reaches `p` at `t = 1`:
 //! a root of `F(v) = exp_q(v) − p`. It is found by Newton's method on `F`, whose Jacobian
 //! `d(exp_q)_v` comes from Jacobi fields ([`crate::jacobi::exp_with_differential`]), with a
-//! backtracking line search on `|F|`. The root found depends on the initial guess (the
-//! coordinate difference `p − q` unless given): from there it is the geodesic Newton converges
+//! backtracking line search on `|F|`; once the residual is small the last differential is kept
+//! (chord steps, each one exponential at the full tolerance, without Jacobi fields). The root
+//! found depends on the initial guess (the second-order inverse of `exp`, `Δ + ½ Γ_q(Δ, Δ)`
+//! with `Δ = p − q`, unless given): from there it is the geodesic Newton converges
 //! to, which is the minimizing one when `p` is well inside the injectivity radius of `q`.
 //!
 //! The residual is taken in raw chart coordinates: with angle coordinates, give the target's
@@ -19,7 +21,8 @@
 //! - errors of the metric or of the integration along a trial geodesic.
 
 use crate::error::GeomError;
-use crate::jacobi::{exp_with_differential, first_conjugate_point};
+use crate::connection::exp;
+use crate::jacobi::{exp_with_differential, first_conjugate_point, integration_error};
 use crate::metric::Metric;
 use crate::scalar::Lu;
 use nalgebra::SVector;
@@ -58,7 +61,7 @@ impl Default for LogOptions {
 }
 
 /// `log_q(p)`: the initial velocity of a geodesic from `q` reaching `p` at `t = 1`, by Newton
-/// shooting from the guess `p − q` (see the module docs).
+/// shooting from the second-order guess `Δ + ½ Γ_q(Δ, Δ)`, `Δ = p − q` (see the module docs).
 ///
 /// # Example
 /// ```
@@ -80,7 +83,7 @@ pub fn log<G: Metric<N> + ?Sized, const N: usize>(
     p: &SVector<f64, N>,
     options: &LogOptions,
 ) -> Result<SVector<f64, N>, GeomError> {
-    log_from(metric, q, p, &(p - q), options)
+    log_from(metric, q, p, &second_order_guess(metric, q, p), options)
 }
 
 /// [`log`] from the initial guess `guess` (e.g. a closed-form approximation, or the previous
@@ -107,24 +110,28 @@ pub fn log_from<G: Metric<N> + ?Sized, const N: usize>(
         });
     }
     let scale = 1.0 + p.amax();
-    // inexact Newton: integrate loosely while far from the root, at `rtol` near it
-    let rtol_for = |residual: f64| (1e-3 * residual / scale).clamp(options.rtol, 1e-6);
+    // Inexact Newton: while the residual r is large, the trial geodesics are integrated with
+    // their Jacobi fields at a tolerance near what a quadratically convergent step needs
+    // (1e-2 r², from 1e-6 down); once that reaches `rtol` the point is re-integrated at `rtol`
+    // and the remaining steps are chord steps (the last differential kept, exponentials only).
+    let rtol_for = |residual: f64| (1e-2 * residual * residual / scale).clamp(options.rtol, 1e-6);
     let mut v = *guess;
     let mut used = 1e-6;
     let (mut x, mut d) = exp_with_differential(metric, q, &v, used, options.jacobian_tol)?;
     let mut residual = (x - p).amax();
+    let full_exp = |w: &SVector<f64, N>| {
+        exp(metric, q, w, options.rtol).map_err(|e| integration_error(e, q))
+    };
     for iteration in 0..options.max_iterations {
-        if residual <= options.tol * scale {
-            if used <= options.rtol {
-                return Ok(v);
-            }
-            // confirm at the full accuracy
+        let near = residual <= options.tol * scale || rtol_for(residual) <= options.rtol;
+        if near && used > options.rtol {
+            // the residual at the full accuracy (the differential is not needed for that)
             used = options.rtol;
-            (x, d) = exp_with_differential(metric, q, &v, used, options.jacobian_tol)?;
+            x = full_exp(&v)?;
             residual = (x - p).amax();
-            if residual <= options.tol * scale {
-                return Ok(v);
-            }
+        }
+        if residual <= options.tol * scale && used <= options.rtol {
+            return Ok(polish(&v, &x, p, &d, options));
         }
         let lu = Lu::new(&d);
         let step = match lu.solve(&(x - p)) {
@@ -144,12 +151,16 @@ pub fn log_from<G: Metric<N> + ?Sized, const N: usize>(
         // backtracking on |F|: full Newton steps near the root, shorter ones far from it
         let mut lambda = 1.0;
         let mut accepted = false;
-        let rtol = rtol_for(residual * 1e-3);
+        let rtol = rtol_for(residual);
         for _ in 0..12 {
             let trial = v - step * lambda;
-            if let Ok((xt, dt)) =
+            // near the root: a chord step, one exponential without Jacobi fields
+            let shot = if rtol <= options.rtol {
+                full_exp(&trial).map(|xt| (xt, d))
+            } else {
                 exp_with_differential(metric, q, &trial, rtol, options.jacobian_tol)
-            {
+            };
+            if let Ok((xt, dt)) = shot {
                 let rt = (xt - p).amax();
                 if rt < residual || rt <= options.tol * scale {
                     (v, x, d, residual, used) = (trial, xt, dt, rt, rtol);
@@ -164,9 +175,49 @@ pub fn log_from<G: Metric<N> + ?Sized, const N: usize>(
         }
     }
     if residual <= options.tol * scale && used <= options.rtol {
-        return Ok(v);
+        return Ok(polish(&v, &x, p, &d, options));
     }
     Err(not_converged(options.max_iterations, residual, &v))
+}
+
+/// The converged `v` with the last Newton (chord) correction `d⁻¹ (exp_q(v) − p)` applied: free
+/// (no integration) and, in the quadratic regime the stopping test certifies, a reduction of
+/// the error by the relative accuracy of `d`; `v` itself if `d` is singular.
+fn polish<const N: usize>(
+    v: &SVector<f64, N>,
+    x: &SVector<f64, N>,
+    p: &SVector<f64, N>,
+    d: &nalgebra::SMatrix<f64, N, N>,
+    options: &LogOptions,
+) -> SVector<f64, N> {
+    let lu = Lu::new(d);
+    match lu.solve(&(x - p)) {
+        Some(s) if lu.pivot_ratio() > options.singular_ratio => v - s,
+        _ => *v,
+    }
+}
+
+/// The initial guess of [`log`]: the inverse of the second-order expansion
+/// `exp_q(v) = q + v − ½ Γ_q(v, v) + O(|v|³)`, i.e. `Δ + ½ Γ_q(Δ, Δ)` with `Δ = p − q`, kept
+/// only while the correction is small against `Δ` (a fraction `1/4` in the max norm); `Δ`
+/// otherwise.
+fn second_order_guess<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+    p: &SVector<f64, N>,
+) -> SVector<f64, N> {
+    let delta = p - q;
+    match crate::LeviCivita::at(metric, q) {
+        Ok(lc) => {
+            let correction = lc.gamma_vv(&delta) * 0.5;
+            if correction.amax() <= 0.25 * delta.amax() {
+                delta + correction
+            } else {
+                delta
+            }
+        }
+        Err(_) => delta,
+    }
 }
 
 #[cold]

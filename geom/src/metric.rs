@@ -159,6 +159,12 @@ pub trait Metric<const N: usize> {
     ) -> Result<SVector<f64, N>, GeomError> {
         check_velocity(q, v)?;
         let (g, dg) = self.partials(q);
+        if Self::SIGNATURE.is_riemannian() {
+            // the positive-definite factor directly, without the enum of every signature
+            let factor = check_spd_factor(&g, q)?;
+            check_finite_derivative(q, &dg)?;
+            return Ok(factor.solve(&gamma_vv_lowered(&dg, v)));
+        }
         let factor = check_jet(q, &g, &dg, Self::SIGNATURE)?;
         Ok(factor.solve(&gamma_vv_lowered(&dg, v)))
     }
@@ -351,13 +357,24 @@ pub fn check_jet<const N: usize>(
     signature: Signature,
 ) -> Result<MetricFactor<N>, GeomError> {
     let factor = check_metric_factor(g, q, signature)?;
-    if !dg
+    check_finite_derivative(q, dg)?;
+    Ok(factor)
+}
+
+/// A typed error if a metric derivative at `q` is not finite.
+#[inline]
+fn check_finite_derivative<const N: usize>(
+    q: &SVector<f64, N>,
+    dg: &[SMatrix<f64, N, N>; N],
+) -> Result<(), GeomError> {
+    if dg
         .iter()
         .fold(true, |ok, m| ok & all_finite_fold(m.as_slice()))
     {
-        return Err(non_finite_derivative(q.as_slice()));
+        Ok(())
+    } else {
+        Err(non_finite_derivative(q.as_slice()))
     }
-    Ok(factor)
 }
 
 /// The error of a non-finite metric derivative at `q` (out of line: the checks are hot).
@@ -455,14 +472,44 @@ pub fn check_spd_factor<const N: usize>(
     g: &SMatrix<f64, N, N>,
     q: &SVector<f64, N>,
 ) -> Result<SpdFactor<N>, GeomError> {
+    // Fast path: the factorization reads the lower triangle and fails on any non-finite entry
+    // there (it reaches a pivot as NaN or −∞); the upper triangle is then finite if it agrees
+    // with the lower one (a NaN or infinite difference fails the comparison).
+    if let Ok(f) = SpdFactor::new(g) {
+        let mut scale = f64::MIN_POSITIVE;
+        for i in 0..N {
+            scale = scale.max(g[(i, i)].abs());
+        }
+        let mut symmetric = true;
+        for i in 0..N {
+            for j in 0..i {
+                symmetric &= (g[(i, j)] - g[(j, i)]).abs() <= 1e-10 * scale;
+            }
+        }
+        if symmetric {
+            return Ok(f);
+        }
+    }
+    Err(spd_error(g, q))
+}
+
+/// The error of [`check_spd_factor`], in its order of precedence (non-finite, asymmetric, not
+/// positive definite); out of line, off the hot path.
+#[cold]
+#[inline(never)]
+fn spd_error<const N: usize>(g: &SMatrix<f64, N, N>, q: &SVector<f64, N>) -> GeomError {
     if !all_finite_fold(g.as_slice()) {
-        return Err(invalid_metric(q.as_slice(), None, true));
+        return invalid_metric(q.as_slice(), None, true);
     }
     let (scale, asym) = diagonal_scale_and_asymmetry(g);
     if asym > 1e-10 * scale {
-        return Err(invalid_metric(q.as_slice(), None, false));
+        return invalid_metric(q.as_slice(), None, false);
     }
-    SpdFactor::new(g).map_err(|k| invalid_metric(q.as_slice(), Some(k), false))
+    match SpdFactor::new(g) {
+        Err(k) => invalid_metric(q.as_slice(), Some(k), false),
+        // unreachable: the fast path accepts what passes all three
+        Ok(_) => invalid_metric(q.as_slice(), None, false),
+    }
 }
 
 /// `(max(max_i |gᵢᵢ|, MIN_POSITIVE), max_{i>j} |gᵢⱼ − gⱼᵢ|)`, in one pass.

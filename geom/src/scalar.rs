@@ -246,18 +246,7 @@ impl<const N: usize> SpdFactor<N> {
     /// `A⁻¹ = L⁻ᵀ D⁻¹ L⁻¹`, symmetric.
     #[inline]
     pub fn inverse(&self) -> SMatrix<f64, N, N> {
-        let l = &self.l;
-        // u = L⁻¹ (unit lower): column j solves L u = e_j.
-        let mut u = SMatrix::<f64, N, N>::identity();
-        for j in 0..N {
-            for i in (j + 1)..N {
-                let mut s = 0.0;
-                for k in j..i {
-                    s -= l[(i, k)] * u[(k, j)];
-                }
-                u[(i, j)] = s;
-            }
-        }
+        let u = unit_lower_inverse(&self.l);
         let mut inv = SMatrix::<f64, N, N>::zeros();
         for j in 0..N {
             for i in j..N {
@@ -272,6 +261,23 @@ impl<const N: usize> SpdFactor<N> {
         }
         inv
     }
+}
+
+/// `L⁻¹` for a unit lower triangular `L` whose diagonal is not stored (read as ones): column `j`
+/// solves `L u = e_j` by forward substitution.
+#[inline]
+fn unit_lower_inverse<const N: usize>(l: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+    let mut u = SMatrix::<f64, N, N>::identity();
+    for j in 0..N {
+        for i in (j + 1)..N {
+            let mut s = 0.0;
+            for k in j..i {
+                s -= l[(i, k)] * u[(k, j)];
+            }
+            u[(i, j)] = s;
+        }
+    }
+    u
 }
 
 /// Why a symmetric matrix could not be factored as a metric ([`SymFactor::new`]).
@@ -335,6 +341,9 @@ impl<const N: usize> SymFactor<N> {
         let alpha = (1.0 + 17f64.sqrt()) / 8.0;
         let scale = a.amax();
         let tiny = 1e-13 * scale;
+        if let Some(f) = Self::without_pivoting(a, alpha, tiny) {
+            return Ok(f);
+        }
         let mut w = *a;
         let mut l = SMatrix::<f64, N, N>::zeros();
         let mut d_inv = SMatrix::<f64, N, N>::zeros();
@@ -450,6 +459,52 @@ impl<const N: usize> SymFactor<N> {
         })
     }
 
+    /// The factorization when Bunch-Kaufman would not pivot at all: every pivot `dₖ` of the
+    /// plain `L D Lᵀ` passes its 1 × 1 test `|dₖ| ≥ α max_{i>k} |a⁽ᵏ⁾ᵢₖ|` (and is above `tiny`),
+    /// so the pivoted algorithm makes the same choices; `None` as soon as one fails. It reads
+    /// the lower triangle only and keeps `lᵢₖ dₖ` to avoid re-multiplying, as
+    /// [`SpdFactor::new`] does (diagonal metrics, e.g. Schwarzschild's, take this path).
+    #[inline]
+    fn without_pivoting(a: &SMatrix<f64, N, N>, alpha: f64, tiny: f64) -> Option<Self> {
+        let mut l = SMatrix::<f64, N, N>::zeros();
+        let mut d_inv = SMatrix::<f64, N, N>::zeros();
+        let mut w = SMatrix::<f64, N, N>::zeros();
+        let mut negative = 0;
+        for j in 0..N {
+            let mut d = a[(j, j)];
+            for k in 0..j {
+                d -= l[(j, k)] * w[(j, k)];
+            }
+            let mut colmax = 0.0f64;
+            for i in (j + 1)..N {
+                let mut s = a[(i, j)];
+                for k in 0..j {
+                    s -= l[(i, k)] * w[(j, k)];
+                }
+                w[(i, j)] = s;
+                colmax = colmax.max(s.abs());
+            }
+            // NaN fails both tests
+            if !(d.abs() > tiny && d.abs() >= alpha * colmax) {
+                return None;
+            }
+            if d < 0.0 {
+                negative += 1;
+            }
+            let r = 1.0 / d;
+            d_inv[(j, j)] = r;
+            for i in (j + 1)..N {
+                l[(i, j)] = w[(i, j)] * r;
+            }
+        }
+        Some(SymFactor {
+            l,
+            d_inv,
+            perm: std::array::from_fn(|i| i),
+            negative,
+        })
+    }
+
     /// The number of negative eigenvalues of `A` (its index; `0` for a Riemannian metric, `1`
     /// for a Lorentzian one).
     pub fn negative(&self) -> usize {
@@ -494,15 +549,35 @@ impl<const N: usize> SymFactor<N> {
         x
     }
 
-    /// `A⁻¹`, symmetric.
+    /// `A⁻¹ = Pᵀ L⁻ᵀ D⁻¹ L⁻¹ P`, symmetric (computed on one triangle and mirrored).
+    #[inline]
     pub fn inverse(&self) -> SMatrix<f64, N, N> {
+        let u = unit_lower_inverse(&self.l);
+        // m = D⁻¹ u (D⁻¹ is tridiagonal)
+        let m = SMatrix::<f64, N, N>::from_fn(|i, j| {
+            let mut s = self.d_inv[(i, i)] * u[(i, j)];
+            if i > 0 {
+                s += self.d_inv[(i, i - 1)] * u[(i - 1, j)];
+            }
+            if i + 1 < N {
+                s += self.d_inv[(i, i + 1)] * u[(i + 1, j)];
+            }
+            s
+        });
         let mut inv = SMatrix::<f64, N, N>::zeros();
         for j in 0..N {
-            let mut e = SVector::<f64, N>::zeros();
-            e[j] = 1.0;
-            inv.set_column(j, &self.solve(&e));
+            for i in 0..=j {
+                // (uᵀ m)ᵢⱼ = Σ_k u_ki m_kj, u_ki = 0 for k < i
+                let mut s = 0.0;
+                for k in i..N {
+                    s += u[(k, i)] * m[(k, j)];
+                }
+                let (a, b) = (self.perm[i], self.perm[j]);
+                inv[(a, b)] = s;
+                inv[(b, a)] = s;
+            }
         }
-        (inv + inv.transpose()) * 0.5
+        inv
     }
 }
 
