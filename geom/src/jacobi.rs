@@ -462,7 +462,9 @@ pub fn first_conjugate_point<G: Metric<N> + ?Sized, const N: usize>(
     t1: f64,
     rtol: f64,
 ) -> Result<Option<f64>, GeomError> {
-    Ok(conjugate_points(metric, q, v, t1, rtol)?.first().map(|c| c.t))
+    Ok(conjugate_points(metric, q, v, t1, rtol)?
+        .first()
+        .map(|c| c.t))
 }
 
 /// The points `c(t)`, `0 < t ≤ t1`, conjugate to `c(0) = q` along the geodesic with

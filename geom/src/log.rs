@@ -20,8 +20,8 @@
 //!   spent (e.g. `p` beyond a cut locus that Newton cannot cross from the guess);
 //! - errors of the metric or of the integration along a trial geodesic.
 
-use crate::error::GeomError;
 use crate::connection::exp;
+use crate::error::GeomError;
 use crate::jacobi::{exp_with_differential, first_conjugate_point, integration_error};
 use crate::metric::Metric;
 use crate::scalar::Lu;
@@ -119,9 +119,8 @@ pub fn log_from<G: Metric<N> + ?Sized, const N: usize>(
     let mut used = 1e-6;
     let (mut x, mut d) = exp_with_differential(metric, q, &v, used, options.jacobian_tol)?;
     let mut residual = (x - p).amax();
-    let full_exp = |w: &SVector<f64, N>| {
-        exp(metric, q, w, options.rtol).map_err(|e| integration_error(e, q))
-    };
+    let full_exp =
+        |w: &SVector<f64, N>| exp(metric, q, w, options.rtol).map_err(|e| integration_error(e, q));
     for iteration in 0..options.max_iterations {
         let near = residual <= options.tol * scale || rtol_for(residual) <= options.rtol;
         if near && used > options.rtol {

@@ -2,7 +2,9 @@
 //! great circle of the unit n-sphere they come at t = kπ with multiplicity n − 1.
 
 use approx::assert_relative_eq;
-use covariant_geom::jacobi::{CONJUGATE_TOL, conjugate_points, first_conjugate_point, jacobi_fields};
+use covariant_geom::jacobi::{
+    CONJUGATE_TOL, conjugate_points, first_conjugate_point, jacobi_fields,
+};
 use covariant_geom::metric::{Product, Pullback};
 use covariant_geom::scalar::Lu;
 use covariant_geom::spaces::{PoincareHalfPlane, SphereSpherical};
@@ -46,13 +48,18 @@ fn round_two_sphere_conjugate_points_are_simple_at_multiples_of_pi() {
 fn round_three_sphere_antipode_has_multiplicity_two() {
     let s3 = Pullback::induced(Hyperspherical);
     // the great circle χ = θ = π/2 at unit speed in φ
-    let (q, v) = (Vector3::new(FRAC_PI_2, FRAC_PI_2, 0.0), Vector3::new(0.0, 0.0, 1.0));
+    let (q, v) = (
+        Vector3::new(FRAC_PI_2, FRAC_PI_2, 0.0),
+        Vector3::new(0.0, 0.0, 1.0),
+    );
     let found = conjugate_points(&s3, &q, &v, 4.0, 1e-10).unwrap();
     assert_eq!(found.len(), 1, "{found:?}");
     assert_relative_eq!(found[0].t, PI, max_relative = 1e-8);
     assert_eq!(found[0].multiplicity, 2);
     assert_relative_eq!(
-        first_conjugate_point(&s3, &q, &v, 4.0, 1e-10).unwrap().unwrap(),
+        first_conjugate_point(&s3, &q, &v, 4.0, 1e-10)
+            .unwrap()
+            .unwrap(),
         PI,
         max_relative = 1e-8
     );
@@ -76,7 +83,8 @@ fn round_three_sphere_antipode_has_multiplicity_two() {
     assert!(signs.iter().all(|&s| s == signs[0]));
     // a tolerance below the integration error finds nothing
     assert!(fields.conjugate_points(1e-300).is_empty());
-    assert!(CONJUGATE_TOL < 1e-3);
+    // the fields' own detection at the default tolerance is what conjugate_points returned
+    assert_eq!(fields.conjugate_points(CONJUGATE_TOL), found);
 }
 
 #[test]
