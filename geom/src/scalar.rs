@@ -246,18 +246,7 @@ impl<const N: usize> SpdFactor<N> {
     /// `A⁻¹ = L⁻ᵀ D⁻¹ L⁻¹`, symmetric.
     #[inline]
     pub fn inverse(&self) -> SMatrix<f64, N, N> {
-        let l = &self.l;
-        // u = L⁻¹ (unit lower): column j solves L u = e_j.
-        let mut u = SMatrix::<f64, N, N>::identity();
-        for j in 0..N {
-            for i in (j + 1)..N {
-                let mut s = 0.0;
-                for k in j..i {
-                    s -= l[(i, k)] * u[(k, j)];
-                }
-                u[(i, j)] = s;
-            }
-        }
+        let u = unit_lower_inverse(&self.l);
         let mut inv = SMatrix::<f64, N, N>::zeros();
         for j in 0..N {
             for i in j..N {
@@ -272,6 +261,23 @@ impl<const N: usize> SpdFactor<N> {
         }
         inv
     }
+}
+
+/// `L⁻¹` for a unit lower triangular `L` whose diagonal is not stored (read as ones): column `j`
+/// solves `L u = e_j` by forward substitution.
+#[inline]
+fn unit_lower_inverse<const N: usize>(l: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+    let mut u = SMatrix::<f64, N, N>::identity();
+    for j in 0..N {
+        for i in (j + 1)..N {
+            let mut s = 0.0;
+            for k in j..i {
+                s -= l[(i, k)] * u[(k, j)];
+            }
+            u[(i, j)] = s;
+        }
+    }
+    u
 }
 
 /// Why a symmetric matrix could not be factored as a metric ([`SymFactor::new`]).
@@ -335,6 +341,9 @@ impl<const N: usize> SymFactor<N> {
         let alpha = (1.0 + 17f64.sqrt()) / 8.0;
         let scale = a.amax();
         let tiny = 1e-13 * scale;
+        if let Some(f) = Self::without_pivoting(a, alpha, tiny) {
+            return Ok(f);
+        }
         let mut w = *a;
         let mut l = SMatrix::<f64, N, N>::zeros();
         let mut d_inv = SMatrix::<f64, N, N>::zeros();
@@ -450,6 +459,52 @@ impl<const N: usize> SymFactor<N> {
         })
     }
 
+    /// The factorization when Bunch-Kaufman would not pivot at all: every pivot `dₖ` of the
+    /// plain `L D Lᵀ` passes its 1 × 1 test `|dₖ| ≥ α max_{i>k} |a⁽ᵏ⁾ᵢₖ|` (and is above `tiny`),
+    /// so the pivoted algorithm makes the same choices; `None` as soon as one fails. It reads
+    /// the lower triangle only and keeps `lᵢₖ dₖ` to avoid re-multiplying, as
+    /// [`SpdFactor::new`] does (diagonal metrics, e.g. Schwarzschild's, take this path).
+    #[inline]
+    fn without_pivoting(a: &SMatrix<f64, N, N>, alpha: f64, tiny: f64) -> Option<Self> {
+        let mut l = SMatrix::<f64, N, N>::zeros();
+        let mut d_inv = SMatrix::<f64, N, N>::zeros();
+        let mut w = SMatrix::<f64, N, N>::zeros();
+        let mut negative = 0;
+        for j in 0..N {
+            let mut d = a[(j, j)];
+            for k in 0..j {
+                d -= l[(j, k)] * w[(j, k)];
+            }
+            let mut colmax = 0.0f64;
+            for i in (j + 1)..N {
+                let mut s = a[(i, j)];
+                for k in 0..j {
+                    s -= l[(i, k)] * w[(j, k)];
+                }
+                w[(i, j)] = s;
+                colmax = colmax.max(s.abs());
+            }
+            // NaN fails both tests
+            if !(d.abs() > tiny && d.abs() >= alpha * colmax) {
+                return None;
+            }
+            if d < 0.0 {
+                negative += 1;
+            }
+            let r = 1.0 / d;
+            d_inv[(j, j)] = r;
+            for i in (j + 1)..N {
+                l[(i, j)] = w[(i, j)] * r;
+            }
+        }
+        Some(SymFactor {
+            l,
+            d_inv,
+            perm: std::array::from_fn(|i| i),
+            negative,
+        })
+    }
+
     /// The number of negative eigenvalues of `A` (its index; `0` for a Riemannian metric, `1`
     /// for a Lorentzian one).
     pub fn negative(&self) -> usize {
@@ -494,15 +549,35 @@ impl<const N: usize> SymFactor<N> {
         x
     }
 
-    /// `A⁻¹`, symmetric.
+    /// `A⁻¹ = Pᵀ L⁻ᵀ D⁻¹ L⁻¹ P`, symmetric (computed on one triangle and mirrored).
+    #[inline]
     pub fn inverse(&self) -> SMatrix<f64, N, N> {
+        let u = unit_lower_inverse(&self.l);
+        // m = D⁻¹ u (D⁻¹ is tridiagonal)
+        let m = SMatrix::<f64, N, N>::from_fn(|i, j| {
+            let mut s = self.d_inv[(i, i)] * u[(i, j)];
+            if i > 0 {
+                s += self.d_inv[(i, i - 1)] * u[(i - 1, j)];
+            }
+            if i + 1 < N {
+                s += self.d_inv[(i, i + 1)] * u[(i + 1, j)];
+            }
+            s
+        });
         let mut inv = SMatrix::<f64, N, N>::zeros();
         for j in 0..N {
-            let mut e = SVector::<f64, N>::zeros();
-            e[j] = 1.0;
-            inv.set_column(j, &self.solve(&e));
+            for i in 0..=j {
+                // (uᵀ m)ᵢⱼ = Σ_k u_ki m_kj, u_ki = 0 for k < i
+                let mut s = 0.0;
+                for k in i..N {
+                    s += u[(k, i)] * m[(k, j)];
+                }
+                let (a, b) = (self.perm[i], self.perm[j]);
+                inv[(a, b)] = s;
+                inv[(b, a)] = s;
+            }
         }
-        (inv + inv.transpose()) * 0.5
+        inv
     }
 }
 
@@ -557,6 +632,55 @@ impl<const N: usize> MetricFactor<N> {
             MetricFactor::Spd(f) => Some(f.cholesky()),
             MetricFactor::Sym(_) => None,
         }
+    }
+
+    /// Solves `A X = B` for `C` right-hand sides (the columns of `b`).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::scalar::{MetricFactor, SymFactor};
+    /// use nalgebra::{Matrix2, Matrix2x3};
+    /// let a = Matrix2::new(0.0, 1.0, 1.0, 0.0);
+    /// let f = MetricFactor::Sym(SymFactor::new(&a).unwrap());
+    /// let b = Matrix2x3::new(1.0, 2.0, 3.0, 4.0, 5.0, 6.0);
+    /// assert!((a * f.solve_columns(&b) - b).amax() < 1e-15);
+    /// ```
+    pub fn solve_columns<const C: usize>(&self, b: &SMatrix<f64, N, C>) -> SMatrix<f64, N, C> {
+        let mut x = *b;
+        for c in 0..C {
+            x.set_column(c, &self.solve(&b.column(c).into_owned()));
+        }
+        x
+    }
+
+    /// Solves `A x = b` where `A` and `b` carry derivatives (dual numbers of any order) and
+    /// `self` factors the real part of `A`, of any signature: the derivatives of `A⁻¹ b` without
+    /// a factorization on dual numbers.
+    ///
+    /// It is Newton's method on `A x = b` with the real part's inverse,
+    /// `x ← x + A₀⁻¹ (b − A x)`, run `T::NDERIV + 1` times: each pass makes one more order of
+    /// derivatives exact, because the error `e` maps to `−A₀⁻¹ (A − A₀) e` and `A − A₀` is
+    /// nilpotent of that order (the way num-dual's implicit derivatives iterate).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::scalar::{MetricFactor, SymFactor};
+    /// use nalgebra::{Matrix2, Vector2};
+    /// use num_dual::Dual64;
+    /// // A(s) = [[−1, s], [s, 1]], b = (1, 0): x(s) = (−1, s) / (1 + s²), x'(0) = (0, 1)
+    /// let a = Matrix2::new(-1.0, 0.0, 0.0, 1.0).map(Dual64::from)
+    ///     + Matrix2::new(0.0, 1.0, 1.0, 0.0).map(|x| Dual64::new(0.0, x));
+    /// let f = MetricFactor::Sym(SymFactor::new(&a.map(|x| x.re)).unwrap());
+    /// let x = f.solve_generic(&a, &Vector2::new(1.0, 0.0).map(Dual64::from));
+    /// assert_eq!((x[0].re, x[1].re, x[0].eps, x[1].eps), (-1.0, 0.0, 0.0, 1.0));
+    /// ```
+    pub fn solve_generic<T: Real>(&self, a: &SMatrix<T, N, N>, b: &SVector<T, N>) -> SVector<T, N> {
+        let inv = self.inverse().map(T::from);
+        let mut x = SVector::<T, N>::zeros();
+        for _ in 0..=T::NDERIV {
+            x += inv * (b - a * x);
+        }
+        x
     }
 }
 
@@ -650,6 +774,53 @@ impl<const N: usize> Lu<N> {
         }
         all_finite_fold(x.as_slice()).then_some(x)
     }
+}
+
+/// The singular values of an `R × C` matrix (`C` of them, largest first), by one-sided Jacobi
+/// (Hestenes) rotations of its columns until they are orthogonal to working precision; the
+/// singular values are then the column norms. Small singular values come out to high relative
+/// accuracy (unlike the square roots of the eigenvalues of `AᵀA`), which the detection of
+/// conjugate points relies on.
+///
+/// # Example
+/// ```
+/// use covariant_geom::scalar::singular_values;
+/// use nalgebra::Matrix2;
+/// // AᵀA = [[25, 20], [20, 25]] has eigenvalues 45 and 5
+/// let s = singular_values(&Matrix2::new(3.0, 0.0, 4.0, 5.0));
+/// assert!((s[0] - 45f64.sqrt()).abs() < 1e-14 && (s[1] - 5f64.sqrt()).abs() < 1e-14);
+/// ```
+pub fn singular_values<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>) -> SVector<f64, C> {
+    let mut u = *a;
+    for _sweep in 0..64 {
+        let mut rotated = false;
+        for p in 0..C {
+            for q in (p + 1)..C {
+                let (cp, cq) = (u.column(p), u.column(q));
+                let (alpha, beta, gamma) = (cp.norm_squared(), cq.norm_squared(), cp.dot(&cq));
+                if gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() || gamma == 0.0 {
+                    continue;
+                }
+                rotated = true;
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                let t = zeta.signum() / (zeta.abs() + 1f64.hypot(zeta));
+                let c = 1.0 / 1f64.hypot(t);
+                let s = c * t;
+                for i in 0..R {
+                    let (x, y) = (u[(i, p)], u[(i, q)]);
+                    u[(i, p)] = c * x - s * y;
+                    u[(i, q)] = s * x + c * y;
+                }
+            }
+        }
+        if !rotated {
+            break;
+        }
+    }
+    let mut s = SVector::<f64, C>::from_fn(|j, _| u.column(j).norm());
+    s.as_mut_slice()
+        .sort_unstable_by(|x, y| y.partial_cmp(x).unwrap_or(std::cmp::Ordering::Equal));
+    s
 }
 
 /// Whether every entry of a matrix is finite, without early exit (so that it vectorizes).

@@ -3,8 +3,10 @@
 mod atlas;
 mod calculus;
 mod charts;
+mod conjugate;
 mod connection;
 mod curvature;
+mod indefinite;
 mod integrate;
 mod lorentzian;
 mod rattle;
