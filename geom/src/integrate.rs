@@ -291,6 +291,15 @@ pub trait Projection<V: StateVector> {
     fn project(&self, q: &mut V, v: &mut V) -> Result<(), GeomError>;
 }
 
+/// A reference to a projection projects as it does (so `projected_by(&proj)` also takes a
+/// `proj: &dyn Projection<V>`).
+impl<V: StateVector, P: Projection<V> + ?Sized> Projection<V> for &P {
+    #[inline]
+    fn project(&self, q: &mut V, v: &mut V) -> Result<(), GeomError> {
+        (**self).project(q, v)
+    }
+}
+
 /// Holonomic constraints `Φ(q) = 0`, `Φ: Rᴺ → Rᶜ` with `1 ≤ c ≤ N`, as [`Method::Rattle`]
 /// needs them: the value and the differential at a point, in buffers of the state's size
 /// (object-safe; allocation-free for any `c` at a fixed size). [`crate::LevelSet`] implements it.

@@ -5,6 +5,7 @@ mod calculus;
 mod charts;
 mod connection;
 mod curvature;
+mod dynamic_state;
 mod integrate;
 mod lorentzian;
 mod rattle;
