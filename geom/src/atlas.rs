@@ -14,11 +14,28 @@
 //! transported vector) by its push-forward `Dφ(q) v`. Every sample of the result says which
 //! chart it is in ([`Trajectory::chart`]). The built-in atlases of S² are in
 //! [`crate::spaces::TwoChartAtlas`].
+//!
+//! Every method crosses chart switches but RATTLE:
+//! - the explicit methods (RK4, Dormand-Prince) restart in the new chart from the carried state;
+//! - Gauss-Legendre and its conformal variant run on the system's Hamiltonian form in each chart
+//!   ([`AtlasSystem::hamiltonian`]; [`AtlasGeodesic`] has one). At a switch the momentum is
+//!   recomputed as `p = G(φ(q)) Dφ(q) v`, which is the cotangent lift `Dφ⁻ᵀ p` of the transition
+//!   (the metric is one metric of the manifold): a symplectic map that keeps `H`, so the composed
+//!   flow stays symplectic and keeps the method's order. The energy error is bounded within a
+//!   chart but not in the number of switches: the modified Hamiltonian that the method
+//!   conserves depends on the chart, so each switch moves it by `O(hᵖ)` (measured on a great
+//!   circle of S², ten turns: the speed error of the tenth turn is about ten times the first's).
+//!   A fixed step must be small enough that no step leaves a chart's domain from its good
+//!   region (else [`IntegrateError::OutsideDomain`]);
+//! - RATTLE is refused ([`IntegrateError::InvalidArgument`]): its constraint `Φ` is a function
+//!   written in one chart's coordinates, which cannot follow the state into another chart (the
+//!   same holds for a projection).
 
 use crate::connection::LeviCivita;
 use crate::error::GeomError;
+use crate::hamiltonian::{HamiltonianSystem, free_phase_velocity};
 use crate::integrate::{
-    self, IntegrateError, IntegrateOptions, SecondOrderSystem, Stats, Step, Trajectory,
+    self, IntegrateError, IntegrateOptions, Method, SecondOrderSystem, Stats, Step, Trajectory,
 };
 use nalgebra::SVector;
 use std::ops::ControlFlow;
@@ -119,6 +136,70 @@ pub trait AtlasSystem<const N: usize> {
         q: &SVector<f64, N>,
         v: &SVector<f64, N>,
     ) -> Result<SVector<f64, N>, Self::Error>;
+
+    /// The system in Hamiltonian form in every chart, if it has one; the symplectic methods
+    /// need it. `None` by default.
+    fn hamiltonian(&self) -> Option<&dyn AtlasHamiltonian<N, Error = Self::Error>> {
+        None
+    }
+}
+
+/// An [`AtlasSystem`] in Hamiltonian form `(q, p)` in each chart: [`HamiltonianSystem`] with
+/// the chart as an argument (see its methods for the meaning of each).
+pub trait AtlasHamiltonian<const N: usize> {
+    /// The error the system can report.
+    type Error: std::error::Error + 'static;
+
+    /// The momentum `p = G(q) v` in chart `chart`.
+    ///
+    /// # Errors
+    /// If the metric is invalid at `q`.
+    fn momentum(
+        &self,
+        chart: usize,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, Self::Error>;
+
+    /// The velocity `v = G(q)⁻¹ p` in chart `chart`.
+    ///
+    /// # Errors
+    /// If the metric is invalid at `q`.
+    fn velocity(
+        &self,
+        chart: usize,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, Self::Error>;
+
+    /// The phase-space velocity `(∂H/∂p, −∂H/∂q + F)` in chart `chart`, without damping.
+    ///
+    /// # Errors
+    /// If the system cannot be evaluated there.
+    #[allow(clippy::type_complexity)]
+    fn phase_velocity(
+        &self,
+        chart: usize,
+        t: f64,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<(SVector<f64, N>, SVector<f64, N>), Self::Error>;
+
+    /// The energy `H(q, p)` in chart `chart`.
+    ///
+    /// # Errors
+    /// If the metric is invalid at `q`.
+    fn energy(
+        &self,
+        chart: usize,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<f64, Self::Error>;
+
+    /// The rate `k ≥ 0` of a linear damping force `−k p`; 0 by default.
+    fn damping(&self) -> f64 {
+        0.0
+    }
 }
 
 /// The geodesic equation `q'' = −Γ(q', q')` of an atlas's metric, in every chart.
@@ -140,16 +221,70 @@ impl<const N: usize> AtlasSystem<N> for AtlasGeodesic<'_, N> {
         crate::metric::check_velocity(q, v)?;
         Ok(-self.0.connection(chart, q)?.gamma_vv(v))
     }
+    fn hamiltonian(&self) -> Option<&dyn AtlasHamiltonian<N, Error = GeomError>> {
+        Some(self)
+    }
 }
 
-/// An [`AtlasSystem`] seen in one chart, as the single-chart integrators need it.
-struct InChart<'a, S: ?Sized> {
+/// The geodesic flow `H = ½ pᵀ G⁻¹ p` in every chart of the atlas.
+impl<const N: usize> AtlasHamiltonian<N> for AtlasGeodesic<'_, N> {
+    type Error = GeomError;
+    fn momentum(
+        &self,
+        chart: usize,
+        q: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, GeomError> {
+        Ok(self.0.connection(chart, q)?.flat(v))
+    }
+    fn velocity(
+        &self,
+        chart: usize,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<SVector<f64, N>, GeomError> {
+        Ok(self.0.connection(chart, q)?.sharp(p))
+    }
+    fn phase_velocity(
+        &self,
+        chart: usize,
+        _t: f64,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<(SVector<f64, N>, SVector<f64, N>), GeomError> {
+        Ok(free_phase_velocity(&self.0.connection(chart, q)?, p))
+    }
+    fn energy(
+        &self,
+        chart: usize,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<f64, GeomError> {
+        Ok(0.5 * self.0.connection(chart, q)?.sharp(p).dot(p))
+    }
+}
+
+/// An [`AtlasSystem`] seen in one chart, as the single-chart integrators need it, with its
+/// Hamiltonian form in that chart if it has one.
+struct InChart<'a, S: AtlasSystem<N> + ?Sized, const N: usize> {
     system: &'a S,
     chart: usize,
+    form: Option<FormInChart<'a, S::Error, N>>,
+}
+
+impl<'a, S: AtlasSystem<N> + ?Sized, const N: usize> InChart<'a, S, N> {
+    fn new(system: &'a S, chart: usize) -> Self {
+        let form = system.hamiltonian().map(|form| FormInChart { form, chart });
+        InChart {
+            system,
+            chart,
+            form,
+        }
+    }
 }
 
 impl<S: AtlasSystem<N> + ?Sized, const N: usize> SecondOrderSystem<SVector<f64, N>>
-    for InChart<'_, S>
+    for InChart<'_, S, N>
 {
     type Error = S::Error;
     #[inline]
@@ -164,6 +299,41 @@ impl<S: AtlasSystem<N> + ?Sized, const N: usize> SecondOrderSystem<SVector<f64, 
     fn check_domain(&self, q: &SVector<f64, N>) -> Result<(), GeomError> {
         self.system.atlas().check_domain(self.chart, q)
     }
+    fn hamiltonian(&self) -> Option<&dyn HamiltonianSystem<SVector<f64, N>, Error = S::Error>> {
+        self.form.as_ref().map(|f| f as _)
+    }
+}
+
+/// The Hamiltonian form of an [`AtlasSystem`] seen in one chart.
+struct FormInChart<'a, E, const N: usize> {
+    form: &'a dyn AtlasHamiltonian<N, Error = E>,
+    chart: usize,
+}
+
+impl<E: std::error::Error + 'static, const N: usize> HamiltonianSystem<SVector<f64, N>>
+    for FormInChart<'_, E, N>
+{
+    type Error = E;
+    fn momentum(&self, q: &SVector<f64, N>, v: &SVector<f64, N>) -> Result<SVector<f64, N>, E> {
+        self.form.momentum(self.chart, q, v)
+    }
+    fn velocity(&self, q: &SVector<f64, N>, p: &SVector<f64, N>) -> Result<SVector<f64, N>, E> {
+        self.form.velocity(self.chart, q, p)
+    }
+    fn phase_velocity(
+        &self,
+        t: f64,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Result<(SVector<f64, N>, SVector<f64, N>), E> {
+        self.form.phase_velocity(self.chart, t, q, p)
+    }
+    fn energy(&self, q: &SVector<f64, N>, p: &SVector<f64, N>) -> Result<f64, E> {
+        self.form.energy(self.chart, q, p)
+    }
+    fn damping(&self) -> f64 {
+        self.form.damping()
+    }
 }
 
 /// Integrates an [`AtlasSystem`] from `(opts.t0, q0, v0)`, with `q0, v0` in chart `chart`,
@@ -172,8 +342,9 @@ impl<S: AtlasSystem<N> + ?Sized, const N: usize> SecondOrderSystem<SVector<f64, 
 ///
 /// # Errors
 /// As [`integrate::integrate`], plus [`IntegrateError::ChartSwitch`] if a transition fails, and
-/// [`IntegrateError::InvalidArgument`] for a chart out of range or a projection (a projection is
-/// written in one chart and cannot follow the switches).
+/// [`IntegrateError::InvalidArgument`] for a chart out of range, a projection or RATTLE and its
+/// constraint (both are written in one chart and cannot follow the switches), or a symplectic
+/// method on a system without [`AtlasSystem::hamiltonian`].
 #[allow(clippy::type_complexity)]
 pub fn integrate_on_atlas_with<S, const N: usize>(
     system: &S,
@@ -197,6 +368,12 @@ where
             "a projection cannot be combined with chart switching".into(),
         ));
     }
+    if matches!(opts.method, Method::Rattle { .. }) || opts.constraint.is_some() {
+        return Err(IntegrateError::InvalidArgument(
+            "RATTLE cannot cross a chart switch: its constraint Φ is written in the              coordinates of one chart and cannot follow the state into another"
+                .into(),
+        ));
+    }
     let switch = |t: f64, from: usize, q: &SVector<f64, N>, v: &SVector<f64, N>| {
         let to = atlas
             .choose(from, q)
@@ -218,7 +395,7 @@ where
     loop {
         let segment = IntegrateOptions { t0: t, ..*opts };
         let mut end = (t, q, v);
-        let in_chart = InChart { system, chart };
+        let in_chart = InChart::new(system, chart);
         let (s, stopped) = integrate::drive(&in_chart, &q, &v, &segment, true, &mut |step| {
             observer(step, chart);
             end = (step.t1, *step.q1, *step.v1);

@@ -92,8 +92,9 @@ fn kinetic_of<G: Metric<N> + ?Sized, const N: usize>(
     Ok(0.5 * velocity_of(metric, q, p)?.dot(p))
 }
 
-/// `p'` of the free motion: `½ vᵀ (∂ₗG) v` for each `l`, with `v = G⁻¹ p`.
-fn free_phase_velocity<const N: usize>(
+/// `p'` of the free motion: `½ vᵀ (∂ₗG) v` for each `l`, with `v = G⁻¹ p` (the geodesic flow of
+/// one chart, and of each chart of an atlas).
+pub(crate) fn free_phase_velocity<const N: usize>(
     lc: &LeviCivita<N>,
     p: &SVector<f64, N>,
 ) -> (SVector<f64, N>, SVector<f64, N>) {

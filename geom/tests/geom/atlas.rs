@@ -110,53 +110,121 @@ fn exp_on_the_atlas_goes_over_the_pole() {
 /// pole, and comes back to its start.
 #[test]
 fn great_circle_through_both_poles_for_ten_turns() {
-    let r = 1.0;
     for spherical in [true, false] {
-        let emb = embeddings(spherical, r);
-        let (atlas, q0, v0): (Box<dyn Atlas<2>>, V2, V2) = if spherical {
-            let a = TwoChartAtlas::sphere_spherical(r);
-            (Box::new(a), V2::new(FRAC_PI_2, 0.0), V2::new(-1.0, 0.0))
-        } else {
-            // (1, 0, 0) is (1, 0) in the north chart, and (0, 0, 1) there is the vector (1, 0)
-            let a = TwoChartAtlas::sphere_stereographic(r);
-            (Box::new(a), V2::new(1.0, 0.0), V2::new(1.0, 0.0))
-        };
-        let (p0, dp0) = emb[0].push_forward(&q0, &v0);
-        assert_relative_eq!(p0, Vector3::new(1.0, 0.0, 0.0), epsilon = 1e-15);
-        assert_relative_eq!(dp0, Vector3::new(0.0, 0.0, 1.0), epsilon = 1e-15);
-        let t1 = 10.0 * TAU;
-        let opts = IntegrateOptions::new(Method::dopri5(1e-12), t1).sampled_every(0.05);
-        let traj = integrate_on_atlas(&AtlasGeodesic(atlas.as_ref()), 0, &q0, &v0, &opts).unwrap();
-        let mut switches = 0;
-        for i in 0..traj.len() {
-            let t = traj.t[i];
-            let c = traj.chart[i];
-            let (p, dp) = emb[c].push_forward(&traj.q[i], &traj.v[i]);
-            let exact = Vector3::new(t.cos(), 0.0, t.sin());
-            let dexact = Vector3::new(-t.sin(), 0.0, t.cos());
-            assert!(
-                (p - exact).norm() < 1e-8 && (dp - dexact).norm() < 1e-8,
-                "spherical = {spherical}: at t = {t} (chart {c}) off the great circle by {:e}",
-                (p - exact).norm()
-            );
-            assert!(atlas.check_domain(c, &traj.q[i]).is_ok());
-            if i > 0 && c != traj.chart[i - 1] {
-                switches += 1;
-            }
-        }
-        // one switch near each chart's bad points per turn: the four poles of the two
-        // spherical charts, the two centres of projection of the stereographic ones
-        let per_turn = if spherical { 4 } else { 2 };
-        assert!(
-            switches >= 10 * per_turn,
-            "spherical = {spherical}: {switches} chart switches"
-        );
-        let end = traj.sample(traj.len() - 1);
-        assert_relative_eq!(end.t, t1);
-        let (p, dp) = emb[end.chart].push_forward(&end.q, &end.v);
-        assert_relative_eq!(p, p0, epsilon = 1e-8);
-        assert_relative_eq!(dp, dp0, epsilon = 1e-8);
+        let run = great_circle_ten_turns(spherical, 0.0, Method::dopri5(1e-12));
+        assert!(run.worst < 1e-8, "spherical = {spherical}: {run:?}");
+        assert!(run.end < 1e-8, "spherical = {spherical}: {run:?}");
     }
+}
+
+/// The symplectic methods cross chart switches. Ten turns of a great circle that passes 20°
+/// from both poles (so it leaves every chart's good region), on both atlases, at the steps:
+/// - three-stage Gauss-Legendre converges at its order 6 across the switches: from h = 0.1 to
+///   h = 0.05 the largest distance to the closed form falls by at least 2^5.5 (measured 58 and
+///   86), to below 1e-7 at h = 0.05 (measured 1.3e-8 and 5.2e-10);
+/// - the conformal variant (here undamped: the triple jump of Gauss-Legendre) at h = 0.05 stays
+///   within 1e-6 (measured 3.4e-7 and 1.4e-8);
+/// - the speed error |g(v, v) − 1| of Gauss-Legendre at h = 0.05 stays below 1e-8 (measured
+///   8.5e-10 and 3.4e-11 in the last turn). It is not bounded in the number of switches: the
+///   modified Hamiltonian that the method conserves depends on the chart, and the last turn's
+///   error is about ten times the first's (at most 15 times here), a linear growth in the
+///   number of switches, not the secular drift of an explicit method in one chart.
+#[test]
+fn great_circle_ten_turns_by_gauss_legendre_across_chart_switches() {
+    let beta = 20f64.to_radians();
+    for spherical in [true, false] {
+        let coarse = great_circle_ten_turns(spherical, beta, Method::gauss_legendre(0.1));
+        let fine = great_circle_ten_turns(spherical, beta, Method::gauss_legendre(0.05));
+        let order = (coarse.worst / fine.worst).log2();
+        assert!(order >= 5.5, "spherical = {spherical}: order {order}");
+        assert!(fine.worst < 1e-7 && fine.end < 1e-7, "{fine:?}");
+        assert!(fine.speed.1 < 1e-8, "{fine:?}");
+        assert!(fine.speed.1 <= 15.0 * fine.speed.0, "{fine:?}");
+        let per_turn = if spherical { 4 } else { 2 };
+        assert!(fine.switches >= 10 * per_turn, "{fine:?}");
+        let conformal =
+            great_circle_ten_turns(spherical, beta, Method::conformal_gauss_legendre(0.05));
+        assert!(conformal.worst < 1e-6, "{conformal:?}");
+    }
+}
+
+/// What [`great_circle_ten_turns`] measured.
+#[derive(Debug)]
+struct CircleRun {
+    /// Largest distance (position and velocity, embedded in R³) to the closed form.
+    worst: f64,
+    /// Distance to the start after the ten turns.
+    end: f64,
+    /// Largest speed error `|g(v, v) − 1|` in the first and in the last turn.
+    speed: (f64, f64),
+    /// Chart switches.
+    switches: usize,
+}
+
+/// Follows for ten turns, by `method` on the spherical or stereographic atlas of S², the great
+/// circle `cos t e₁ + sin t e₂` with `e₁ = (1, 0, 0)`, `e₂ = (0, sin β, cos β)` (it passes `β`
+/// from both poles), and measures it against the closed form at every sample (on a grid for
+/// Dormand-Prince, at the steps for the fixed-step methods). Every sample must lie in its
+/// chart's domain, and there must be one switch near each chart's bad points per turn (the
+/// four poles of the two spherical charts, the two centres of projection of the stereographic
+/// ones).
+fn great_circle_ten_turns(spherical: bool, beta: f64, method: Method) -> CircleRun {
+    let r = 1.0;
+    let emb = embeddings(spherical, r);
+    let (sb, cb) = beta.sin_cos();
+    let (atlas, q0, v0): (Box<dyn Atlas<2>>, V2, V2) = if spherical {
+        // ∂θ = (0, 0, −1) and ∂φ = (0, 1, 0) at (π/2, 0)
+        let a = TwoChartAtlas::sphere_spherical(r);
+        (Box::new(a), V2::new(FRAC_PI_2, 0.0), V2::new(-cb, sb))
+    } else {
+        // (1, 0, 0) is (1, 0) in the north chart, where ∂x = (0, 0, 1) and ∂y = (0, 1, 0)
+        let a = TwoChartAtlas::sphere_stereographic(r);
+        (Box::new(a), V2::new(1.0, 0.0), V2::new(cb, sb))
+    };
+    let (e1, e2) = (Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, sb, cb));
+    let (p0, dp0) = emb[0].push_forward(&q0, &v0);
+    assert_relative_eq!(p0, e1, epsilon = 1e-15);
+    assert_relative_eq!(dp0, e2, epsilon = 1e-15);
+    let t1 = 10.0 * TAU;
+    let sample_dt = matches!(method, Method::Dopri5(_)).then_some(0.05);
+    let opts = IntegrateOptions::new(method, t1).sampling(sample_dt);
+    let traj = integrate_on_atlas(&AtlasGeodesic(atlas.as_ref()), 0, &q0, &v0, &opts).unwrap();
+    let mut run = CircleRun {
+        worst: 0.0,
+        end: 0.0,
+        speed: (0.0, 0.0),
+        switches: 0,
+    };
+    for i in 0..traj.len() {
+        let t = traj.t[i];
+        let c = traj.chart[i];
+        let (p, dp) = emb[c].push_forward(&traj.q[i], &traj.v[i]);
+        let exact = e1 * t.cos() + e2 * t.sin();
+        let dexact = e2 * t.cos() - e1 * t.sin();
+        run.worst = run.worst.max((p - exact).norm()).max((dp - dexact).norm());
+        assert!(atlas.check_domain(c, &traj.q[i]).is_ok());
+        if i > 0 && c != traj.chart[i - 1] {
+            run.switches += 1;
+        }
+        let lc = atlas.connection(c, &traj.q[i]).unwrap();
+        let speed_error = (traj.v[i].dot(&lc.flat(&traj.v[i])) - 1.0).abs();
+        if t <= TAU {
+            run.speed.0 = run.speed.0.max(speed_error);
+        } else if t >= t1 - TAU {
+            run.speed.1 = run.speed.1.max(speed_error);
+        }
+    }
+    let per_turn = if spherical { 4 } else { 2 };
+    assert!(
+        run.switches >= 10 * per_turn,
+        "{method:?}, spherical = {spherical}: {} chart switches",
+        run.switches
+    );
+    let end = traj.sample(traj.len() - 1);
+    assert_relative_eq!(end.t, t1);
+    let (p, dp) = emb[end.chart].push_forward(&end.q, &end.v);
+    run.end = (p - p0).norm().max((dp - dp0).norm());
+    run
 }
 
 /// Parallel transport around the latitude `θ' = θ₀` about the x axis rotates a vector by the
@@ -206,7 +274,8 @@ fn holonomy_around_a_latitude_is_unchanged_across_a_chart_switch() {
     assert_relative_eq!(w2, w1, epsilon = 1e-9);
 }
 
-/// An atlas with a chart index out of range, or a projection, is a typed error.
+/// An atlas with a chart index out of range, a point outside the chart, or RATTLE (whose
+/// constraint is written in one chart) is a typed error.
 #[test]
 fn bad_atlas_arguments_are_typed_errors() {
     let s2 = TwoChartAtlas::sphere_spherical(1.0);
@@ -225,6 +294,14 @@ fn bad_atlas_arguments_are_typed_errors() {
         integrate_on_atlas(&AtlasGeodesic(&s2), 0, &V2::new(-0.1, 0.0), &q, &opts),
         Err(IntegrateError::OutsideDomain { .. })
     ));
+    // RATTLE cannot follow a switch
+    let rattle = IntegrateOptions::new(Method::rattle(0.01), 1.0);
+    match integrate_on_atlas(&AtlasGeodesic(&s2), 0, &q, &q, &rattle) {
+        Err(IntegrateError::InvalidArgument(why)) => {
+            assert!(why.contains("RATTLE cannot cross a chart switch"), "{why}")
+        }
+        other => panic!("expected InvalidArgument, got {other:?}"),
+    }
 }
 
 /// Checks one transition on an overlap: the round trip returns the point and the vector, the
