@@ -6,6 +6,7 @@ mod charts;
 mod conjugate;
 mod connection;
 mod curvature;
+mod dynamic_state;
 mod indefinite;
 mod integrate;
 mod lorentzian;
