@@ -5,7 +5,10 @@
 //! Pinocchio harness in `../shared/bench/pinocchio` does, so ratios against it compare like
 //! with like. Figures go to BENCHMARKS.md with the command that produced them.
 
-use covariant::control::{ConstrainedRegulator, Ellipsoid, Tool, ToolRegulator};
+use covariant::control::{
+    ConstrainedRegulator, Ellipsoid, ModelError, RealLoop, RealPlant, Saturation, SensorNoise,
+    SimOptions, Tool, ToolRegulator, simulate, simulate_real,
+};
 use covariant::geom::connection::raise_index;
 use covariant::geom::integrate::{
     IntegrateOptions, Method, SecondOrderSystem, integrate, integrate_with,
@@ -665,6 +668,55 @@ fn runtime_control(c: &mut Criterion) {
     group.finish();
 }
 
+/// Simulation 1 (10 s) as a sweep runs it: the ideal loop through `simulate`, and real loops
+/// through `simulate_real` (a model with 20% mass error, sampled at 1 kHz and 100 Hz, with
+/// 15 and 8 N m actuators and sensor noise).
+fn real_loop(c: &mut Criterion) {
+    let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).expect("arm");
+    let tool = Tool::<2, 2>::end_of_planar_arm(arm.chain()).expect("tool");
+    let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 200.0, 30.0).expect("regulator");
+    let opts = SimOptions::default();
+    let (q0, v0) = (Vector2::zeros(), Vector2::zeros());
+    let error = ModelError {
+        chain: covariant::mechanics::ChainScale {
+            mass: 1.2,
+            inertia: 1.2,
+            length: 1.0,
+        },
+        tool: 1.0,
+    };
+    let model = error.model(&arm).expect("model");
+    let plant = RealPlant { system: &arm, tool };
+    let mut group = c.benchmark_group("real_loop");
+    group.sample_size(20);
+    group.bench_function("ideal_simulate", |b| {
+        b.iter(|| simulate(&arm, &reg, &q0, &v0, 10.0, &opts).map(|s| s.final_error()))
+    });
+    for rate in [None, Some(1000.0), Some(100.0)] {
+        let real = RealLoop {
+            options: opts,
+            rate,
+            noise: SensorNoise {
+                q: if rate.is_some() { 1e-4 } else { 0.0 },
+                v: if rate.is_some() { 1e-3 } else { 0.0 },
+                seed: 1,
+            },
+            saturation: Saturation::Given(vec![15.0, 8.0]),
+            ..RealLoop::default()
+        };
+        let id = rate.map_or("mass_error_continuous".into(), |f| {
+            format!("mass_error_{f}hz")
+        });
+        group.bench_function(id, |b| {
+            b.iter(|| {
+                simulate_real(&plant, &model, &reg, &q0, &v0, 10.0, &real)
+                    .map(|s| s.simulation.final_error())
+            })
+        });
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
     two_link_ad_vs_closed_form,
@@ -672,6 +724,7 @@ criterion_group!(
     closed_loop,
     scaling,
     structure_preserving,
-    runtime_control
+    runtime_control,
+    real_loop
 );
 criterion_main!(benches);

@@ -5,8 +5,10 @@
 //! [`singular`]), the Riemannian PD regulator of Theorem 3.2 and its posture (Lyapunov) variant
 //! ([`regulator`]), surfaces ([`surface`]), the normal contact force of Theorem 3.3
 //! ([`contact`](mod@contact)), regulation on a surface, Theorem 3.4 ([`constrained`]), the equilibria of the
-//! closed loop and the theorems' hypotheses ([`equilibria`]), and closed-loop simulation
-//! ([`simulation`]). The page [`theorems`] states each theorem, its hypotheses, where they fail,
+//! closed loop and the theorems' hypotheses ([`equilibria`]), closed-loop simulation
+//! ([`simulation`]), and real loops ([`real`]: the controller's own model, actuator saturation,
+//! joint losses, sampled-data control with a zero-order hold, sensor noise from the seeded
+//! stream of [`noise`], and delay). The page [`theorems`] states each theorem, its hypotheses, where they fail,
 //! and what the code checks.
 //!
 //! ```
@@ -37,6 +39,8 @@ pub mod equilibria;
 pub mod error;
 pub mod hamiltonian;
 mod multistart;
+pub mod noise;
+pub mod real;
 pub mod regulator;
 pub mod simulation;
 pub mod singular;
@@ -60,6 +64,10 @@ pub use equilibria::{
 };
 pub use error::ControlError;
 pub use hamiltonian::{HamiltonianForm, Plant, StateConstraint};
+pub use real::{
+    EnergyBalance, LimitCrossing, ModelError, RealLoop, RealPlant, RealSimulation, Saturation,
+    SensorNoise, simulate_real,
+};
 pub use regulator::{
     DynPosture, DynToolRegulator, Posture, PostureOf, RegulatorPotential, ToolRegulator,
     ToolRegulatorOf,

@@ -31,6 +31,7 @@ use crate::error::ControlError;
 use crate::hamiltonian::{HamiltonianForm, Plant, StateConstraint, rattle_constraint};
 use crate::regulator::ToolRegulatorOf;
 use crate::surface::{Surface, constraint_jet};
+use crate::tool::ToolOf;
 use covariant_geom::GeomError;
 use covariant_geom::hamiltonian::HamiltonianSystem;
 use covariant_geom::integrate::{
@@ -315,7 +316,7 @@ where
     pub constrained: bool,
     /// Integrator counters.
     pub stats: integrate::Stats,
-    settle_tol: f64,
+    pub(crate) settle_tol: f64,
 }
 
 /// The simulation of a chain whose size `N` is fixed at compile time.
@@ -420,6 +421,59 @@ where
     C: Controller<M, D>,
     DefaultAllocator: JointAllocator<M::Dim, D>,
 {
+    let jet = check_start(system, controller, q0, v0, options)?;
+    // a law undefined at the start (a vanishing constraint gradient, a singular mass matrix)
+    // is reported as itself, not as an integration failure at t = 0
+    controller.acceleration(system, q0, v0)?;
+    let closed = ClosedLoop::<M, C, D> { system, controller };
+    let traj = controller.with_constraint(system, |constraint| {
+        let projection: Option<&dyn Projection<_>> = match constraint {
+            Some(c) if options.project => Some(c),
+            _ => None,
+        };
+        let mut integrate_options = IntegrateOptions::new(options.method, horizon)
+            .sampled_every(options.sample_dt)
+            .projection(projection);
+        integrate_options.constraint =
+            rattle_constraint(&options.method, constraint, options.project)?;
+        integrate::integrate(&closed, q0, v0, &integrate_options).map_err(ControlError::from)
+    })?;
+    let reg = controller.regulator();
+    let mut samples = Vec::with_capacity(traj.len());
+    for i in 0..traj.len() {
+        let (q, v) = (&traj.q[i], &traj.v[i]);
+        let tau = controller.torque(system, q, v)?;
+        let psi = controller
+            .constraint_jet(system, q, v)?
+            .map_or(0.0, |(psi, _)| psi);
+        samples.push(sample_at(
+            system, reg, &reg.tool, traj.t[i], q, v, &tau, psi,
+        )?);
+    }
+    Ok(SimulationOf {
+        samples,
+        target: reg.target,
+        constrained: jet.is_some(),
+        stats: traj.stats,
+        settle_tol: options.settle_tol,
+    })
+}
+
+/// Checks an initial state for `system` and, for a constrained controller, that it starts on
+/// the constraint (`|Ψ(q₀)|, |dΨ(v₀)| ≤ start_tol`); returns the constraint's jet there. The one
+/// start check of [`simulate`] and [`crate::simulate_real`].
+pub(crate) fn check_start<M, C, const D: usize>(
+    system: &M,
+    controller: &C,
+    q0: &OVector<f64, M::Dim>,
+    v0: &OVector<f64, M::Dim>,
+    options: &SimOptions,
+) -> Result<Option<(f64, f64)>, ControlError>
+where
+    M: Model,
+    C: Controller<M, D>,
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
     for (what, x) in [("q0", q0), ("v0", v0)] {
         system
             .check_vector(what, x)
@@ -445,50 +499,39 @@ where
             });
         }
     }
-    // a law undefined at the start (a vanishing constraint gradient, a singular mass matrix)
-    // is reported as itself, not as an integration failure at t = 0
-    controller.acceleration(system, q0, v0)?;
-    let closed = ClosedLoop::<M, C, D> { system, controller };
-    let traj = controller.with_constraint(system, |constraint| {
-        let projection: Option<&dyn Projection<_>> = match constraint {
-            Some(c) if options.project => Some(c),
-            _ => None,
-        };
-        let mut integrate_options = IntegrateOptions::new(options.method, horizon)
-            .sampled_every(options.sample_dt)
-            .projection(projection);
-        integrate_options.constraint =
-            rattle_constraint(&options.method, constraint, options.project)?;
-        integrate::integrate(&closed, q0, v0, &integrate_options).map_err(ControlError::from)
-    })?;
-    let reg = controller.regulator();
-    let mut samples = Vec::with_capacity(traj.len());
-    for i in 0..traj.len() {
-        let (q, v) = (&traj.q[i], &traj.v[i]);
-        let tau = controller.torque(system, q, v)?;
-        let w = tau - system.gravity_torque(q)?;
-        let u = system.sharp(q, &w)?;
-        let potential = reg.potential(system, q)?;
-        let psi = controller
-            .constraint_jet(system, q, v)?
-            .map_or(0.0, |(psi, _)| psi);
-        samples.push(SampleOf {
-            t: traj.t[i],
-            q: q.clone(),
-            v: v.clone(),
-            tool: reg.tool.position(system, q)?,
-            potential,
-            energy: system.kinetic_energy(q, v)? + potential,
-            psi,
-            control: w.dot(&u).max(0.0).sqrt(),
-        });
-    }
-    Ok(SimulationOf {
-        samples,
-        target: reg.target,
-        constrained: jet.is_some(),
-        stats: traj.stats,
-        settle_tol: options.settle_tol,
+    Ok(jet)
+}
+
+/// One output sample at `(t, q, v)` of `system` under the torque `tau`: the tool position of
+/// `tool`, the potential `V` of `reg`, `E = ½ vᵀ M v + V`, the constraint value `psi`, and
+/// `|u|_g` with `u = G⁻¹ (τ − dU)`. The one sample of [`simulate`] and [`crate::simulate_real`].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn sample_at<M, const D: usize>(
+    system: &M,
+    reg: &ToolRegulatorOf<M::Dim, D>,
+    tool: &ToolOf<M::Dim, D>,
+    t: f64,
+    q: &OVector<f64, M::Dim>,
+    v: &OVector<f64, M::Dim>,
+    tau: &OVector<f64, M::Dim>,
+    psi: f64,
+) -> Result<SampleOf<M::Dim, D>, ControlError>
+where
+    M: Model,
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
+    let w = tau - system.gravity_torque(q)?;
+    let u = system.sharp(q, &w)?;
+    let potential = reg.potential(system, q)?;
+    Ok(SampleOf {
+        t,
+        q: q.clone(),
+        v: v.clone(),
+        tool: tool.position(system, q)?,
+        potential,
+        energy: system.kinetic_energy(q, v)? + potential,
+        psi,
+        control: w.dot(&u).max(0.0).sqrt(),
     })
 }
 

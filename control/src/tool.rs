@@ -265,6 +265,35 @@ where
         self.offset
     }
 
+    /// The same link with its offset scaled by `factor`: a tool point known with a length
+    /// error, for a controller's model (see [`crate::ModelError`]).
+    ///
+    /// # Errors
+    /// [`ControlError::InvalidParameter`] unless `factor` is positive and finite.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_control::Tool;
+    /// use covariant_mechanics::sample_models::paper_arm;
+    /// use nalgebra::Vector3;
+    /// let tool = Tool::<2, 2>::end_of_planar_arm(&paper_arm()).unwrap();
+    /// assert_eq!(tool.with_offset_scaled(1.1).unwrap().offset(), Vector3::new(0.55, 0.0, 0.0));
+    /// assert!(tool.with_offset_scaled(0.0).is_err());
+    /// ```
+    pub fn with_offset_scaled(&self, factor: f64) -> Result<Self, ControlError> {
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(ControlError::InvalidParameter {
+                name: "tool offset factor",
+                reason: format!("must be positive and finite, got {factor}"),
+            });
+        }
+        Ok(ToolOf {
+            link: self.link,
+            offset: self.offset * factor,
+            dim: PhantomData,
+        })
+    }
+
     /// Value and Jacobian `dx_q` (D × N) from link states of `chain` already computed at `q`.
     pub fn value_and_jacobian_from(
         &self,

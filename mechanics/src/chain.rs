@@ -7,7 +7,7 @@
 
 use crate::body::RigidBody;
 use crate::error::MechanicsError;
-use crate::joint::{Joint, JointKind};
+use crate::joint::{Joint, JointKind, JointLimits, JointLosses};
 use crate::planar::Planar;
 use crate::spatial::{Force, Motion, SpatialInertia, aligning_rotation};
 use covariant_geom::Real;
@@ -513,6 +513,38 @@ fn crba_column<'a, T: Real + 'a>(
     }
 }
 
+/// Factors by which [`Chain::scaled`] multiplies a chain's inertial and geometric parameters:
+/// the controller's model of a robot whose masses, inertias and lengths are known with errors.
+///
+/// `mass` multiplies every body mass, `inertia` every inertia tensor about its centre of mass,
+/// `length` every joint placement (`translation`) and centre-of-mass offset. A geometrically
+/// similar model of the same density has `inertia = mass · length²`; the factors are independent
+/// so that each error can be studied alone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChainScale {
+    /// Factor on the masses.
+    pub mass: f64,
+    /// Factor on the inertia tensors about the centres of mass.
+    pub inertia: f64,
+    /// Factor on the lengths: joint placements and centre-of-mass offsets.
+    pub length: f64,
+}
+
+impl ChainScale {
+    /// All factors 1: the exact model.
+    pub const EXACT: ChainScale = ChainScale {
+        mass: 1.0,
+        inertia: 1.0,
+        length: 1.0,
+    };
+}
+
+impl Default for ChainScale {
+    fn default() -> Self {
+        ChainScale::EXACT
+    }
+}
+
 impl Chain {
     /// An empty chain on the base frame `base`.
     pub fn new(base: &str) -> Self {
@@ -541,6 +573,98 @@ impl Chain {
         });
         self.planar = Planar::detect(self.links.iter().map(|l| (&l.joint, &l.body)));
         self
+    }
+
+    /// The chain with its parameters scaled by `scale` (see [`ChainScale`]); joint kinds, axes,
+    /// rotations, limits and losses are kept. This is how a controller's model with parameter
+    /// errors is built from the true chain.
+    ///
+    /// # Errors
+    /// [`MechanicsError::InvalidScale`] for a factor that is not positive and finite.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_mechanics::{ChainScale, sample_models::{paper_arm, planar_rods}};
+    /// // Rods of mass m l and inertia m l²/12: scaling masses by 1.2 and lengths by 0.9 (so
+    /// // inertias by 1.2 · 0.81) gives the arm built with those masses and lengths.
+    /// let scale = ChainScale { mass: 1.2, inertia: 1.2 * 0.81, length: 0.9 };
+    /// let model = paper_arm().scaled(&scale).unwrap();
+    /// let want = planar_rods(&[1.2, 1.2], &[0.45, 0.45]).unwrap();
+    /// let (a, b) = (model.mass_matrix_dyn(&[0.3, 1.0]).unwrap(), want.mass_matrix_dyn(&[0.3, 1.0]).unwrap());
+    /// assert!((a - b).amax() < 1e-12);
+    /// assert!(paper_arm().scaled(&ChainScale { mass: 0.0, ..ChainScale::EXACT }).is_err());
+    /// ```
+    pub fn scaled(&self, scale: &ChainScale) -> Result<Chain, MechanicsError> {
+        for (what, factor) in [
+            ("mass", scale.mass),
+            ("inertia", scale.inertia),
+            ("length", scale.length),
+        ] {
+            if !(factor.is_finite() && factor > 0.0) {
+                return Err(MechanicsError::InvalidScale { what, factor });
+            }
+        }
+        let mut out = Chain::new(&self.base);
+        for link in &self.links {
+            let mut joint = link.joint.clone();
+            joint.translation *= scale.length;
+            let b = &link.body;
+            let body = RigidBody::new(
+                &link.name,
+                b.mass * scale.mass,
+                b.com * scale.length,
+                b.inertia * scale.inertia,
+            )?;
+            out.push(&link.name, joint, body);
+        }
+        Ok(out)
+    }
+
+    /// Sets the limits of joint `joint` (by index from the base).
+    ///
+    /// # Errors
+    /// [`MechanicsError::LinkIndexOutOfRange`] for an index past the end.
+    pub fn set_limits(&mut self, joint: usize, limits: JointLimits) -> Result<(), MechanicsError> {
+        self.joint_mut(joint)?.limits = limits;
+        Ok(())
+    }
+
+    /// Sets the losses (damping, friction) of joint `joint` (by index from the base).
+    ///
+    /// # Errors
+    /// [`MechanicsError::LinkIndexOutOfRange`] for an index past the end.
+    pub fn set_losses(&mut self, joint: usize, losses: JointLosses) -> Result<(), MechanicsError> {
+        self.joint_mut(joint)?.losses = losses;
+        Ok(())
+    }
+
+    fn joint_mut(&mut self, joint: usize) -> Result<&mut Joint, MechanicsError> {
+        let links = self.links.len();
+        self.links
+            .get_mut(joint)
+            .map(|l| &mut l.joint)
+            .ok_or(MechanicsError::LinkIndexOutOfRange {
+                index: joint,
+                links,
+            })
+    }
+
+    /// Whether some joint has damping or friction.
+    pub fn has_losses(&self) -> bool {
+        self.links.iter().any(|l| !l.joint.losses.is_none())
+    }
+
+    /// The joint loss torques `τ_loss,i = −bᵢ vᵢ − fᵢ tanh(vᵢ / εᵢ)` ([`JointLosses::torque`])
+    /// at joint velocity `v`, written into `tau` (both of `dof` entries). Returns the power they
+    /// dissipate, `−τ_loss · v ≥ 0`.
+    pub fn loss_torque(&self, v: &[f64], tau: &mut [f64]) -> f64 {
+        debug_assert!(v.len() == self.dof() && tau.len() == self.dof());
+        let mut power = 0.0;
+        for ((l, &vi), ti) in self.links.iter().zip(v).zip(tau.iter_mut()) {
+            *ti = l.joint.losses.torque(vi);
+            power -= *ti * vi;
+        }
+        power
     }
 
     /// Whether the chain's motion is planar (every revolute axis parallel to one world

@@ -28,6 +28,24 @@ pub enum MechanicsError {
         /// What is wrong.
         reason: String,
     },
+    /// A joint limit or loss coefficient is invalid (non-finite, negative, `lower > upper`).
+    InvalidLimit {
+        /// The joint name.
+        joint: String,
+        /// Which value (`lower`, `upper`, `effort`, `velocity`, `damping`, `friction`, …).
+        what: &'static str,
+        /// The value given.
+        value: f64,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A model-scaling factor is not positive and finite.
+    InvalidScale {
+        /// Which factor (`mass`, `inertia`, `length`).
+        what: &'static str,
+        /// The factor given.
+        factor: f64,
+    },
     /// A state or argument has the wrong number of entries.
     Dimension {
         /// What was being passed.
@@ -72,6 +90,16 @@ impl fmt::Display for MechanicsError {
             MechanicsError::InvalidJoint { joint, reason } => {
                 write!(f, "joint `{joint}`: {reason}")
             }
+            MechanicsError::InvalidLimit {
+                joint,
+                what,
+                value,
+                reason,
+            } => write!(f, "joint `{joint}`: {what} = {value} {reason}"),
+            MechanicsError::InvalidScale { what, factor } => write!(
+                f,
+                "model scale factor `{what}` must be positive and finite, got {factor}"
+            ),
             MechanicsError::Dimension {
                 what,
                 expected,

@@ -39,6 +39,8 @@ pub struct Lagrangian<const N: usize, P = NoPotential> {
     pub gravity: Vector3<f64>,
     /// An extra potential added to gravity's.
     pub extra: P,
+    /// Whether the joints' losses ([`crate::JointLosses`]) act on the motion.
+    losses: bool,
 }
 
 impl<const N: usize> Lagrangian<N, NoPotential> {
@@ -54,6 +56,7 @@ impl<const N: usize> Lagrangian<N, NoPotential> {
             metric: KineticMetric::new(chain)?,
             gravity,
             extra: NoPotential,
+            losses: false,
         })
     }
 }
@@ -65,6 +68,54 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
             metric: self.metric,
             gravity: self.gravity,
             extra,
+            losses: self.losses,
+        }
+    }
+
+    /// The system with the joints' damping and friction ([`crate::JointLosses`], from the
+    /// chain's joints) acting as plant forces (`on = true`) or not (the default): with them,
+    /// the torque form reads `M q'' + C v + dU = τ + τ_loss(v)` in
+    /// [`Lagrangian::forward_dynamics`], [`Lagrangian::acceleration`] and
+    /// [`Lagrangian::inverse_dynamics`], and the energy obeys `dE/dt = τ · v − P_loss` with the
+    /// dissipated power `P_loss = −τ_loss · v ≥ 0`.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_mechanics::{JointLosses, Lagrangian, sample_models::paper_arm};
+    /// use nalgebra::{Vector2, Vector3};
+    /// let mut chain = paper_arm();
+    /// chain.set_losses(0, JointLosses::new("joint1", 0.5, 0.0).unwrap()).unwrap();
+    /// let sys = Lagrangian::<2>::new(chain, Vector3::zeros()).unwrap().with_losses(true);
+    /// let (q, v) = (Vector2::new(0.0, 0.0), Vector2::new(2.0, 0.0));
+    /// // the damping torque −b v acts like a commanded torque −1 on joint 1
+    /// let lossless = Lagrangian::<2>::new(paper_arm(), Vector3::zeros()).unwrap();
+    /// let want = lossless.forward_dynamics(&q, &v, &Vector2::new(-1.0, 0.0)).unwrap();
+    /// assert!((sys.forward_dynamics(&q, &v, &Vector2::zeros()).unwrap() - want).norm() < 1e-12);
+    /// ```
+    pub fn with_losses(mut self, on: bool) -> Self {
+        self.losses = on;
+        self
+    }
+
+    /// Whether the joints' losses act on the motion (see [`Lagrangian::with_losses`]).
+    pub fn has_losses(&self) -> bool {
+        self.losses
+    }
+
+    /// The joint loss torque `τ_loss(v)` of the chain's joints and the power `−τ_loss · v` it
+    /// dissipates, whether or not the losses are switched on.
+    pub fn loss_torque(&self, v: &SVector<f64, N>) -> (SVector<f64, N>, f64) {
+        let mut tau = SVector::<f64, N>::zeros();
+        let power = self.chain().loss_torque(v.as_slice(), tau.as_mut_slice());
+        (tau, power)
+    }
+
+    /// The loss torque if the losses act, else zero.
+    fn active_losses(&self, v: &SVector<f64, N>) -> SVector<f64, N> {
+        if self.losses {
+            self.loss_torque(v).0
+        } else {
+            SVector::zeros()
         }
     }
 
@@ -140,7 +191,7 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
     }
 
     /// Inverse dynamics `τ = M(q) a + C(q, v) v + dU(q)` by recursive Newton-Euler (plus the extra
-    /// potential's differential).
+    /// potential's differential, minus the loss torque when the losses act).
     pub fn inverse_dynamics(
         &self,
         q: &SVector<f64, N>,
@@ -149,6 +200,7 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
     ) -> SVector<f64, N> {
         let links = self.metric.links(q);
         self.rnea(&links, v, Some(a), &self.gravity) + self.extra.differential(q).1
+            - self.active_losses(v)
     }
 
     /// Forward dynamics `q'' = M(q)⁻¹ (τ − C(q, v) v − dU(q))`: one kinematics pass shared by
@@ -168,7 +220,7 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
             return Err(MechanicsError::NonFinite { what: "tau" });
         }
         let (l, bias) = self.factor_and_bias(q, v)?;
-        Ok(l.solve(&(tau - bias)))
+        Ok(l.solve(&(tau + self.active_losses(v) - bias)))
     }
 
     /// The acceleration form: `q'' = −Γ(v, v) − grad_g U + u` for a control acceleration `u`
@@ -184,7 +236,7 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
     ) -> Result<SVector<f64, N>, MechanicsError> {
         self.check(q, v)?;
         let (l, bias) = self.factor_and_bias(q, v)?;
-        Ok(u - l.solve(&bias))
+        Ok(u - l.solve(&(bias - self.active_losses(v))))
     }
 
     /// The sharp map `τ ↦ G⁻¹ τ`: the acceleration of a joint torque.

@@ -44,12 +44,12 @@ pub mod urdf;
 
 pub use aba::AbaLink;
 pub use body::RigidBody;
-pub use chain::{Chain, Link, LinkState};
+pub use chain::{Chain, ChainScale, Link, LinkState};
 pub use charts::{AbsoluteFromRelative, RelativeFromAbsolute};
 pub use covariant_geom as geom;
 pub use dynamic::DynamicLagrangian;
 pub use error::MechanicsError;
-pub use joint::{Joint, JointKind};
+pub use joint::{Bound, Joint, JointKind, JointLimits, JointLosses};
 pub use kinetic::KineticMetric;
 pub use lagrangian::{Driven, Lagrangian};
 pub use model::{JointAllocator, Kinematics, Model};

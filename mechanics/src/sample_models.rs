@@ -40,6 +40,30 @@ pub fn paper_arm() -> Chain {
     planar_rods(&[1.0, 1.0], &[0.5, 0.5]).expect("valid parameters")
 }
 
+/// A cart: one body of mass `mass` on a prismatic joint `slide` along the world x axis from
+/// the origin (centre of mass on the joint, inertia `0.1 · 1`), so `M = mass` and, with
+/// no gravity along x, `mass q'' = τ`: the simplest exactly solvable plant.
+///
+/// # Errors
+/// If `mass` is not positive and finite.
+///
+/// # Example
+/// ```
+/// use covariant_mechanics::sample_models::cart;
+/// assert_eq!(cart(2.5).unwrap().mass_matrix_dyn(&[0.3]).unwrap()[(0, 0)], 2.5);
+/// ```
+pub fn cart(mass: f64) -> Result<Chain, MechanicsError> {
+    let joint = Joint::new(
+        "slide",
+        JointKind::Prismatic,
+        Matrix3::identity(),
+        Vector3::zeros(),
+        Vector3::x(),
+    )?;
+    let body = RigidBody::new("cart", mass, Vector3::zeros(), Matrix3::identity() * 0.1)?;
+    Ok(Chain::new("ground").with("cart", joint, body))
+}
+
 /// A reproducible random spatial chain of `n` revolute joints with general axes, random
 /// placements, masses, centre-of-mass offsets and full inertia tensors (deterministic in `seed`).
 pub fn random_spatial(n: usize, seed: u64) -> Chain {

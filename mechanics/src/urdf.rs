@@ -5,8 +5,17 @@
 //! follows URDF (`R = Rz(yaw) Ry(pitch) Rx(roll)`, see [`crate::spatial::rpy`]), and so does each
 //! link's `<inertial>` with its own `<origin>`: the centre of mass is the origin's `xyz` and the
 //! inertia tensor about it, given in the rotated inertial frame, is turned into link axes as
-//! `R I Rᵀ`. Joint limits, dynamics (damping, friction), mimic tags and the geometry elements
-//! (`visual`, `collision`) are ignored.
+//! `R I Rᵀ`. Mimic tags and the geometry elements (`visual`, `collision`) are ignored.
+//!
+//! # Limits and losses
+//! A moving joint's `<limit lower upper effort velocity>` becomes its
+//! [`JointLimits`] and its `<dynamics damping friction>` its
+//! [`JointLosses`]. URDF uses `0` (exporters write it for "unspecified", and
+//! `urdf-rs` fills it in for an absent `<limit>`) and, from URDF 1.2, an omitted value (read as
+//! infinite) for "no limit"; both are read as no limit: an `effort` or `velocity` of `0` or `∞`,
+//! a position range with `lower = upper = 0` or an infinite end, and any position range on a
+//! `continuous` joint. Anything else is validated: a NaN, a negative effort, velocity, damping or
+//! friction, or `lower > upper` is a [`MechanicsError::InvalidLimit`] naming the joint.
 //!
 //! # Fixed joints
 //! A fixed joint does not add a degree of freedom. Its child link is merged into the link it is
@@ -54,7 +63,7 @@
 use crate::body::RigidBody;
 use crate::chain::Chain;
 use crate::error::MechanicsError;
-use crate::joint::{Joint, JointKind};
+use crate::joint::{Joint, JointKind, JointLimits, JointLosses};
 use crate::spatial::rpy;
 use nalgebra::{Matrix3, Vector3};
 use std::collections::HashMap;
@@ -167,6 +176,20 @@ pub fn chain_from_urdf_str(xml: &str) -> Result<Chain, MechanicsError> {
 /// As [`UrdfModel::from_urdf_file`].
 pub fn chain_from_urdf_file(path: &Path) -> Result<Chain, MechanicsError> {
     Ok(UrdfModel::from_urdf_file(path)?.chain)
+}
+
+/// The limits of a moving URDF joint, with `0` and `∞` read as "no limit" (see the
+/// [module docs](self)).
+fn limits_of(joint: &urdf_rs::Joint) -> Result<JointLimits, MechanicsError> {
+    let l = &joint.limit;
+    // NaN and negative values pass through to the validation, which names them.
+    let bound = |x: f64| (x.is_nan() || (x != 0.0 && x != f64::INFINITY)).then_some(x);
+    let continuous = matches!(joint.joint_type, urdf_rs::JointType::Continuous);
+    let unspecified = (l.lower == 0.0 && l.upper == 0.0)
+        || l.lower == f64::NEG_INFINITY
+        || l.upper == f64::INFINITY;
+    let position = (!continuous && !unspecified).then_some((l.lower, l.upper));
+    JointLimits::new(&joint.name, position, bound(l.effort), bound(l.velocity))
 }
 
 fn err(msg: String) -> MechanicsError {
@@ -387,13 +410,17 @@ fn build(robot: &urdf_rs::Robot) -> Result<UrdfModel, MechanicsError> {
             }
             Some(kind) => {
                 let a = &joint.axis.xyz;
-                let jt = Joint::new(
+                let mut jt = Joint::new(
                     &joint.name,
                     kind,
                     new_rot,
                     new_trans,
                     Vector3::new(a[0], a[1], a[2]),
                 )?;
+                jt.limits = limits_of(joint)?;
+                if let Some(d) = &joint.dynamics {
+                    jt.losses = JointLosses::new(&joint.name, d.damping, d.friction)?;
+                }
                 if let Some(p) = pending.take() {
                     finish(&mut chain, p)?;
                 }

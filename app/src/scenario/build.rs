@@ -4,13 +4,15 @@
 
 use super::error::{ScenarioError, invalid, rejected};
 use super::format::{
-    AngleKind, ControllerKind, Elbow, Integrator, RobotSpec, Scenario, SimulationSpec, SurfaceSpec,
+    AngleKind, ControllerKind, Elbow, Integrator, RealSpec, RobotSpec, Scenario, SimulationSpec,
+    SurfaceSpec,
 };
-use super::summary::RunReport;
+use super::summary::{RealReport, RunReport};
 use crate::tool_frame::tool_point;
 use covariant_control::{
-    ConstrainedRegulatorOf, ControlError, Ellipsoid, Plane, PostureOf, SimOptions, SimulationOf,
-    Sphere, Surface, ToolOf, ToolRegulatorOf, simulate,
+    ConstrainedRegulator, ConstrainedRegulatorOf, ControlError, Ellipsoid, ModelError, Plane,
+    PostureOf, RealLoop, RealPlant, Saturation, SensorNoise, SimOptions, SimulationOf, Sphere,
+    Surface, Tool, ToolOf, ToolRegulator, ToolRegulatorOf, simulate, simulate_real,
 };
 use covariant_geom::Real;
 use covariant_geom::integrate::{Adaptive, Method};
@@ -18,8 +20,10 @@ use covariant_mechanics::charts::{absolute_from_relative, relative_from_absolute
 use covariant_mechanics::model::JointAllocator;
 use covariant_mechanics::sample_models::planar_rods;
 use covariant_mechanics::urdf::UrdfModel;
-use covariant_mechanics::{Chain, DynamicLagrangian, Lagrangian, MechanicsError, Model};
-use nalgebra::{Const, DefaultAllocator, Dim, OVector, SVector, Vector3};
+use covariant_mechanics::{
+    Chain, ChainScale, DynamicLagrangian, JointLosses, Lagrangian, MechanicsError, Model,
+};
+use nalgebra::{Const, DefaultAllocator, Dim, Dyn, OVector, SVector, Vector3};
 
 /// A built-in surface in `R^D`, chosen at run time.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -390,6 +394,39 @@ where
     fn unreachable<const D: usize>(setup: &Setup<Self, D>) -> Option<f64>
     where
         DefaultAllocator: JointAllocator<Self::Dim, D>;
+
+    /// The real loop of the scenario's `[real]` table `spec` for this plant size, built and
+    /// checked: the plant chain with its losses, the controller's model and controllers, the
+    /// actuators and sensors. `surface` is the constrained controller's surface, if any.
+    ///
+    /// # Errors
+    /// A [`ScenarioError`] naming the `real.*` field at fault; for a plant sized at run time,
+    /// one naming `real` (the real loop is written for sizes fixed at compile time).
+    fn real_loop<const D: usize>(
+        s: &Scenario,
+        spec: &RealSpec,
+        robot: &Robot,
+        reg: &ToolRegulatorOf<Self::Dim, D>,
+        surface: Option<AnySurface<D>>,
+        options: SimOptions,
+    ) -> Result<Box<dyn RealRun<Self::Dim, D>>, ScenarioError>
+    where
+        DefaultAllocator: JointAllocator<Self::Dim, D>;
+}
+
+/// A scenario's real loop, built and checked, for a plant of joint space `Q`.
+pub(crate) trait RealRun<Q: Dim, const D: usize>: Send + Sync
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    /// Runs the real loop from `(q0, v0)` over `[0, horizon]`: the trajectory and what the real
+    /// loop adds.
+    fn run(
+        &self,
+        q0: &OVector<f64, Q>,
+        v0: &OVector<f64, Q>,
+        horizon: f64,
+    ) -> Result<(SimulationOf<Q, D>, RealReport), ControlError>;
 }
 
 impl<const N: usize> ScenarioPlant for Lagrangian<N> {
@@ -406,6 +443,18 @@ impl<const N: usize> ScenarioPlant for Lagrangian<N> {
             Err(ControlError::OutsideWorkspace { distance, .. }) => Some(distance),
             _ => None,
         }
+    }
+    fn real_loop<const D: usize>(
+        s: &Scenario,
+        spec: &RealSpec,
+        robot: &Robot,
+        reg: &ToolRegulator<N, D>,
+        surface: Option<AnySurface<D>>,
+        options: SimOptions,
+    ) -> Result<Box<dyn RealRun<Const<N>, D>>, ScenarioError> {
+        Ok(Box::new(RealSetup::new(
+            s, spec, robot, reg, surface, options,
+        )?))
     }
 }
 
@@ -424,6 +473,23 @@ impl ScenarioPlant for DynamicLagrangian {
     fn unreachable<const D: usize>(_setup: &Setup<Self, D>) -> Option<f64> {
         None
     }
+    fn real_loop<const D: usize>(
+        _s: &Scenario,
+        _spec: &RealSpec,
+        robot: &Robot,
+        _reg: &ToolRegulatorOf<Dyn, D>,
+        _surface: Option<AnySurface<D>>,
+        _options: SimOptions,
+    ) -> Result<Box<dyn RealRun<Dyn, D>>, ScenarioError> {
+        Err(invalid(
+            "real",
+            format!(
+                "the real loop runs chains of 1 to 4 planar links or 1 to 7 joints; this chain \
+                 has {} joints",
+                robot.chain.dof()
+            ),
+        ))
+    }
 }
 
 /// The closed loop of a scenario, typed: the plant, the regulator, the surface and constrained
@@ -440,6 +506,148 @@ where
     pub v0: OVector<f64, M::Dim>,
     pub horizon: f64,
     pub options: SimOptions,
+    /// The real loop of `[real]`, if any (it has its own plant, with its losses).
+    pub real: Option<Box<dyn RealRun<M::Dim, D>>>,
+}
+
+/// The real loop of a scenario: the controller's model and its controllers (the regulator with
+/// the model's tool offset, and the constrained controller built on it), the true plant and
+/// tool, and the loop's options.
+pub(crate) struct RealSetup<const N: usize, const D: usize> {
+    /// The true plant, with its losses when `real.losses` is on.
+    pub plant: Lagrangian<N>,
+    pub model: Lagrangian<N>,
+    pub reg: ToolRegulator<N, D>,
+    pub constrained: Option<ConstrainedRegulator<N, D, AnySurface<D>>>,
+    pub tool: Tool<N, D>,
+    pub real: RealLoop,
+}
+
+/// The plant chain of `[real]`: the robot's, with the losses replaced where given.
+fn plant_chain(chain: &Chain, spec: &RealSpec) -> Result<Chain, ScenarioError> {
+    let mut chain = chain.clone();
+    let n = chain.dof();
+    for (field, given) in [
+        ("real.damping", &spec.damping),
+        ("real.friction", &spec.friction),
+    ] {
+        if let Some(x) = given
+            && x.len() != n
+        {
+            return Err(invalid(
+                field,
+                format!("expected {n} numbers, got {}", x.len()),
+            ));
+        }
+    }
+    for i in 0..n {
+        let joint = &chain.links()[i].joint;
+        let old = joint.losses;
+        let damping = spec.damping.as_ref().map_or(old.damping(), |d| d[i]);
+        let friction = spec.friction.as_ref().map_or(old.friction(), |f| f[i]);
+        let field = if spec.damping.is_some() {
+            "real.damping"
+        } else {
+            "real.friction"
+        };
+        let losses = JointLosses::new(&joint.name, damping, friction)
+            .and_then(|l| l.with_smoothing(&joint.name, old.smoothing()))
+            .map_err(|e| rejected(field, e))?;
+        chain
+            .set_losses(i, losses)
+            .map_err(|e| rejected(field, e))?;
+    }
+    Ok(chain)
+}
+
+impl<const N: usize, const D: usize> RealSetup<N, D> {
+    /// Builds the real loop of `[real]` (`spec`) of scenario `s` around the ideal regulator
+    /// `reg` (and, for constrained runs, its `surface`).
+    fn new(
+        s: &Scenario,
+        r: &RealSpec,
+        robot: &Robot,
+        reg: &ToolRegulator<N, D>,
+        surface: Option<AnySurface<D>>,
+        options: SimOptions,
+    ) -> Result<Self, ScenarioError> {
+        let plant = Lagrangian::<N>::new(plant_chain(&robot.chain, r)?, gravity(s))
+            .map_err(|e| rejected("robot.gravity", e))?
+            .with_losses(r.losses);
+        let error = ModelError {
+            chain: ChainScale {
+                mass: r.model_mass,
+                inertia: r.model_inertia,
+                length: r.model_length,
+            },
+            tool: r.model_tool,
+        };
+        let model = error
+            .model(&plant)
+            .map_err(|e| rejected("real.model_mass", e))?;
+        let model_reg = ToolRegulator {
+            tool: error
+                .tool(&reg.tool)
+                .map_err(|e| rejected("real.model_tool", e))?,
+            ..reg.clone()
+        };
+        let model_constrained = match surface {
+            Some(surface) => {
+                let mut ctrl = ConstrainedRegulator::new(model_reg.clone(), surface);
+                if let Some([a, b]) = s.controller.baumgarte {
+                    ctrl = ctrl
+                        .with_stabilization(a, b)
+                        .map_err(|e| rejected("controller.baumgarte", e))?;
+                }
+                Some(ctrl)
+            }
+            None => None,
+        };
+        let saturation = match (&r.effort, &s.robot) {
+            (Some(e), _) => Saturation::Given(e.clone()),
+            (None, RobotSpec::Urdf { .. }) => Saturation::FromChain,
+            (None, RobotSpec::Planar { .. }) => Saturation::None,
+        };
+        let real = RealLoop {
+            options,
+            rate: r.rate,
+            delay: r.delay,
+            noise: SensorNoise {
+                q: r.noise_q,
+                v: r.noise_v,
+                seed: r.seed,
+            },
+            saturation,
+        };
+        Ok(RealSetup {
+            plant,
+            model,
+            reg: model_reg,
+            constrained: model_constrained,
+            tool: reg.tool,
+            real,
+        })
+    }
+}
+
+impl<const N: usize, const D: usize> RealRun<Const<N>, D> for RealSetup<N, D> {
+    fn run(
+        &self,
+        q0: &SVector<f64, N>,
+        v0: &SVector<f64, N>,
+        horizon: f64,
+    ) -> Result<(SimulationOf<Const<N>, D>, RealReport), ControlError> {
+        let plant = RealPlant {
+            system: &self.plant,
+            tool: self.tool,
+        };
+        let run = match &self.constrained {
+            Some(ctrl) => simulate_real(&plant, &self.model, ctrl, q0, v0, horizon, &self.real),
+            None => simulate_real(&plant, &self.model, &self.reg, q0, v0, horizon, &self.real),
+        }?;
+        let report = RealReport::of(&run);
+        Ok((run.simulation, report))
+    }
 }
 
 impl<M: ScenarioPlant, const D: usize> Setup<M, D>
@@ -505,6 +713,10 @@ where
                 (Some(surface), Some(ctrl))
             }
         };
+        let real = match &s.real {
+            None => None,
+            Some(r) => Some(M::real_loop(s, r, robot, &reg, surface, options)?),
+        };
         Ok(Setup {
             system,
             reg,
@@ -514,19 +726,36 @@ where
             v0,
             horizon: spec.horizon,
             options,
+            real,
         })
     }
 
-    /// Integrates the closed loop from `(q0, v0)` (the library's chart).
+    /// Integrates the closed loop from `(q0, v0)` (the library's chart): the ideal loop, or
+    /// the real loop of `[real]`.
     pub(crate) fn simulate_from(
         &self,
         q0: &OVector<f64, M::Dim>,
         v0: &OVector<f64, M::Dim>,
     ) -> Result<SimulationOf<M::Dim, D>, ControlError> {
-        match &self.constrained {
+        Ok(self.run_from(q0, v0)?.0)
+    }
+
+    /// Integrates the closed loop from `(q0, v0)`: the ideal loop, or the real loop of
+    /// `[real]` with what it adds.
+    pub(crate) fn run_from(
+        &self,
+        q0: &OVector<f64, M::Dim>,
+        v0: &OVector<f64, M::Dim>,
+    ) -> Result<(SimulationOf<M::Dim, D>, Option<RealReport>), ControlError> {
+        if let Some(r) = &self.real {
+            let (sim, report) = r.run(q0, v0, self.horizon)?;
+            return Ok((sim, Some(report)));
+        }
+        let sim = match &self.constrained {
             Some(ctrl) => simulate(&self.system, ctrl, q0, v0, self.horizon, &self.options),
             None => simulate(&self.system, &self.reg, q0, v0, self.horizon, &self.options),
-        }
+        }?;
+        Ok((sim, None))
     }
 }
 

@@ -33,6 +33,64 @@ pub struct Scenario {
     /// Post-run analysis.
     #[serde(default)]
     pub analysis: AnalysisSpec,
+    /// The real loop (actuator limits, losses, sampled control, noise, model error); absent:
+    /// the ideal loop.
+    #[serde(default)]
+    pub real: Option<RealSpec>,
+}
+
+/// The `[real]` table: how the loop differs from the paper's ideal one (see
+/// `covariant_control::real`). Every key is optional.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RealSpec {
+    /// The control rate, Hz, with a zero-order hold (absent: continuous-time control).
+    pub rate: Option<f64>,
+    /// The measurement delay, in samples (needs `rate`).
+    pub delay: usize,
+    /// Standard deviation of the Gaussian noise on each measured joint coordinate.
+    pub noise_q: f64,
+    /// Standard deviation of the noise on each measured joint velocity.
+    pub noise_v: f64,
+    /// The noise seed.
+    pub seed: u64,
+    /// Actuator effort limits, one per joint (absent: the URDF's `<limit effort>`, none for a
+    /// planar arm).
+    pub effort: Option<Vec<f64>>,
+    /// Viscous damping per joint, replacing the URDF's `<dynamics damping>`.
+    pub damping: Option<Vec<f64>>,
+    /// Coulomb friction per joint, replacing the URDF's `<dynamics friction>`.
+    pub friction: Option<Vec<f64>>,
+    /// Whether the joints' damping and friction act on the plant (default true).
+    pub losses: bool,
+    /// The controller model's factor on the masses.
+    pub model_mass: f64,
+    /// Its factor on the inertias.
+    pub model_inertia: f64,
+    /// Its factor on the lengths (joint placements, centres of mass).
+    pub model_length: f64,
+    /// Its factor on the tool offset.
+    pub model_tool: f64,
+}
+
+impl Default for RealSpec {
+    fn default() -> Self {
+        RealSpec {
+            rate: None,
+            delay: 0,
+            noise_q: 0.0,
+            noise_v: 0.0,
+            seed: 0,
+            effort: None,
+            damping: None,
+            friction: None,
+            losses: true,
+            model_mass: 1.0,
+            model_inertia: 1.0,
+            model_length: 1.0,
+            model_tool: 1.0,
+        }
+    }
 }
 
 /// The robot of a scenario.

@@ -39,6 +39,18 @@
 //! # (conformally symplectic, for the damped closed loop), both with stages = 1 to 3 (3);
 //! # "rattle" (constrained controllers: keeps Psi = 0 to round-off, not with project = true)
 //! # project = false       # constrained: project onto N after each step
+//!
+//! # [real]               # optional: a real loop instead of the ideal one
+//! # rate = 200.0         # Hz, zero-order hold (absent: continuous control)
+//! # delay = 1            # samples
+//! # noise_q = 1e-4       # Gaussian sensor noise on q and v, seeded
+//! # noise_v = 1e-3
+//! # seed = 7
+//! # effort = [20.0, 10.0]   # actuator limits (absent: the URDF's <limit effort>)
+//! # damping = [0.1, 0.1]    # plant losses (absent: the URDF's <dynamics>)
+//! # friction = [0.05, 0.05]
+//! # model_mass = 1.2     # the controller's model: masses, inertias, lengths, tool offset
+//! # model_inertia = 1.2
 //! ```
 //!
 //! Angles reported by a run are the paper's absolute link angles for planar arms
@@ -60,7 +72,10 @@ pub use build::AnySurface;
 pub use error::{NameProblem, ScenarioError};
 pub use format::{
     AnalysisSpec, AngleKind, ControllerKind, ControllerSpec, Elbow, InitialSpec, Integrator,
-    PAPER_SCENARIOS, RobotSpec, Scenario, SimulationSpec, SurfaceSpec, TargetSpec, check_name,
+    PAPER_SCENARIOS, RealSpec, RobotSpec, Scenario, SimulationSpec, SurfaceSpec, TargetSpec,
+    check_name,
 };
 pub use run::{REST_SPEED, RunOptions, RunOutcome, run, run_with};
-pub use summary::{ComponentRow, EquilibriumRow, Finding, RunReport, Trajectory};
+pub use summary::{
+    ComponentRow, CrossingRow, EquilibriumRow, Finding, RealReport, RunReport, Trajectory,
+};

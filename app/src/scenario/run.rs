@@ -222,6 +222,7 @@ impl WithSetup for RunJob {
             equilibria: Vec::new(),
             components: Vec::new(),
             trajectory: Trajectory::default(),
+            real: None,
         };
         let options = self.options;
         let mut surface_curve = Vec::new();
@@ -248,12 +249,15 @@ impl WithSetup for RunJob {
                 s.target.x
             ));
         }
-        let result = setup.simulate_from(&setup.q0, &setup.v0);
+        let result = setup.run_from(&setup.q0, &setup.v0);
         if s.analysis.equilibria && options.analysis {
             M::analyze(s, &setup, &mut report);
         }
         let sim = match result {
-            Ok(sim) => sim,
+            Ok((sim, real)) => {
+                report.real = real;
+                sim
+            }
             Err(e) => {
                 report.error = Some(e.to_string());
                 return Ok(report);

@@ -77,6 +77,103 @@ pub struct Finding {
     pub points: Vec<Vec<f64>>,
 }
 
+/// A crossing of a joint's position limit in a real loop.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CrossingRow {
+    /// Time, s.
+    pub t: f64,
+    /// Joint index from the base.
+    pub joint: usize,
+    /// Joint name.
+    pub name: String,
+    /// `lower` or `upper`.
+    pub bound: &'static str,
+}
+
+/// What a real loop (`[real]`) adds to a run's report.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RealReport {
+    /// The fraction of the horizon with at least one actuator saturated.
+    pub saturated_fraction: f64,
+    /// The same per joint.
+    pub joint_saturated_fraction: Vec<f64>,
+    /// Position-limit crossings.
+    pub limit_crossings: Vec<CrossingRow>,
+    /// Work dissipated by damping and friction, J.
+    pub dissipated_energy: f64,
+    /// Work done by the actuators, J.
+    pub actuator_work: f64,
+    /// The plant's energy balance `E(T) − E(0) − W_act + W_loss` (zero up to integration error).
+    pub energy_residual: f64,
+    /// Control samples taken (0 for continuous control).
+    pub control_samples: usize,
+}
+
+impl RealReport {
+    /// The report of a real-loop run.
+    pub fn of<const N: usize, const D: usize>(
+        run: &covariant_control::RealSimulation<N, D>,
+    ) -> RealReport {
+        RealReport {
+            saturated_fraction: run.saturated_fraction,
+            joint_saturated_fraction: run.joint_saturated_fraction.iter().copied().collect(),
+            limit_crossings: run
+                .crossings
+                .iter()
+                .map(|c| CrossingRow {
+                    t: c.t,
+                    joint: c.joint,
+                    name: c.name.clone(),
+                    bound: match c.bound {
+                        covariant_mechanics::Bound::Lower => "lower",
+                        covariant_mechanics::Bound::Upper => "upper",
+                    },
+                })
+                .collect(),
+            dissipated_energy: run.energy.dissipated,
+            actuator_work: run.energy.actuator_work,
+            energy_residual: run.energy.residual(),
+            control_samples: run.control_samples,
+        }
+    }
+
+    /// The `real` object of `summary.json`.
+    pub fn json(&self) -> serde_json::Value {
+        let crossings: Vec<serde_json::Value> = self
+            .limit_crossings
+            .iter()
+            .map(|c| serde_json::json!({"t": c.t, "joint": c.joint, "name": c.name, "bound": c.bound}))
+            .collect();
+        serde_json::json!({
+            "saturated_fraction": opt_num(Some(self.saturated_fraction)),
+            "joint_saturated_fraction": self.joint_saturated_fraction,
+            "limit_crossings": crossings,
+            "dissipated_energy": opt_num(Some(self.dissipated_energy)),
+            "actuator_work": opt_num(Some(self.actuator_work)),
+            "energy_residual": opt_num(Some(self.energy_residual)),
+            "control_samples": self.control_samples,
+        })
+    }
+
+    /// One line for the printed findings.
+    pub fn describe(&self) -> String {
+        let mut line = format!(
+            "real loop: actuators saturated {:.1}% of the time, {:.3e} J dissipated by damping              and friction, {} position-limit crossing(s)",
+            100.0 * self.saturated_fraction,
+            self.dissipated_energy,
+            self.limit_crossings.len()
+        );
+        if let Some(c) = self.limit_crossings.first() {
+            let _ = write!(
+                line,
+                " (first: joint `{}` past its {} limit at t = {:.3} s)",
+                c.name, c.bound, c.t
+            );
+        }
+        line
+    }
+}
+
 /// The outcome of one run: its summary row, or its error, plus the trajectory for figures.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunReport {
@@ -119,6 +216,8 @@ pub struct RunReport {
     pub components: Vec<ComponentRow>,
     /// The sampled trajectory (empty for an invalid setup).
     pub trajectory: Trajectory,
+    /// What the real loop added (`None` for the ideal loop).
+    pub real: Option<RealReport>,
 }
 
 /// A sampled closed-loop trajectory in plain vectors, for figures and CSV.
@@ -206,7 +305,10 @@ impl RunReport {
     /// `equilibria` (each with `q`, `tool`, `morse_index`, `kind`, `spurious`; every one found),
     /// `equilibrium_counts` (per kind), `components` (each with `dimension`, `morse_index`,
     /// `value`, `spurious` and its `members`, indices into `equilibria`), `hypotheses` (each failure with its sentence and all its
-    /// points), plus `error` (null for a valid run), `notes` and `parameters`.
+    /// points), plus `error` (null for a valid run), `notes`, `parameters` and `real` (null for
+    /// the ideal loop; else `saturated_fraction`, `joint_saturated_fraction`, `limit_crossings`
+    /// with `t`, `joint`, `name`, `bound`, `dissipated_energy`, `actuator_work`,
+    /// `energy_residual`, `control_samples`).
     pub fn summary_json(&self) -> serde_json::Value {
         let eq: Vec<serde_json::Value> = self
             .equilibria
@@ -256,6 +358,7 @@ impl RunReport {
             "error": self.error,
             "notes": self.notes,
             "parameters": self.parameters,
+            "real": self.real.as_ref().map(RealReport::json),
         })
     }
 
@@ -268,6 +371,9 @@ impl RunReport {
         // reported configurations: the paper's absolute angles θ for planar arms
         let q = if self.x_d.len() == 2 { "θ" } else { "q" };
         let mut out: Vec<String> = self.notes.iter().map(|n| format!("{name}: {n}")).collect();
+        if let Some(r) = &self.real {
+            out.push(format!("{name}: {}", r.describe()));
+        }
         if !self.equilibria.is_empty() {
             let counts: Vec<String> = kind_counts(self.equilibria.iter().map(|e| &e.kind))
                 .into_iter()

@@ -3,6 +3,7 @@
 mod contact;
 mod equilibria;
 mod fast_paths;
+mod real_loop;
 mod regulator;
 mod runtime;
 mod singular;

@@ -8,6 +8,7 @@ mod dynamic;
 mod fixtures;
 mod paper_arm;
 mod point;
+mod real_joints;
 mod urdf;
 
 #[path = "../fixture_io.rs"]

@@ -233,8 +233,18 @@ fn continuous_is_revolute_and_prismatic_is_supported() {
             .concat(),
         )
     };
-    let revolute = chain_from_urdf_str(&make("revolute")).unwrap();
-    assert_eq!(chain_from_urdf_str(&make("continuous")).unwrap(), revolute);
+    let mut revolute = chain_from_urdf_str(&make("revolute")).unwrap();
+    let continuous = chain_from_urdf_str(&make("continuous")).unwrap();
+    // the same joint, except that a continuous joint's position range is no limit
+    assert_eq!(
+        revolute.links()[0].joint.limits.position(),
+        Some((-3.0, 3.0))
+    );
+    let limits = continuous.links()[0].joint.limits;
+    assert_eq!(limits.position(), None);
+    assert_eq!(limits.effort(), Some(10.0));
+    revolute.set_limits(0, limits).unwrap();
+    assert_eq!(continuous, revolute);
     assert_eq!(revolute.links()[0].joint.kind, JointKind::Revolute);
     let prismatic = chain_from_urdf_str(&make("prismatic")).unwrap();
     assert_eq!(prismatic.links()[0].joint.kind, JointKind::Prismatic);

@@ -37,6 +37,7 @@ fn report(equilibria: Vec<EquilibriumRow>, components: Vec<ComponentRow>) -> Run
         equilibria,
         components,
         trajectory: Trajectory::default(),
+        real: None,
     }
 }
 

@@ -1,0 +1,179 @@
+//! The `[real]` table: parsed with its defaults, the empty table equal to the ideal loop, the
+//! keys reaching the library (saturation, damping, the rate), the energy balance closing
+//! through the report, and bad values named.
+
+use super::paper;
+use approx::{assert_abs_diff_eq, assert_relative_eq};
+use covariant_app::scenario::{RealSpec, Scenario, ScenarioError, run};
+
+fn short(mut s: Scenario, real: Option<RealSpec>) -> Scenario {
+    s.analysis.equilibria = false;
+    s.simulation.horizon = 2.0;
+    s.simulation.sample_dt = 0.05;
+    s.real = real;
+    s
+}
+
+#[test]
+fn the_real_table_parses_with_its_defaults() {
+    let text = r#"
+name = "r"
+[robot]
+kind = "planar"
+masses = [1.0, 1.0]
+lengths = [0.5, 0.5]
+[controller]
+kind = "regulator"
+k1 = 200.0
+k = 30.0
+[target]
+x = [0.0, 0.6]
+[initial]
+q = [0.0, 0.0]
+[real]
+rate = 100.0
+effort = [5.0, 5.0]
+model_mass = 1.2
+"#;
+    let s = Scenario::from_toml(text).unwrap();
+    let r = s.real.unwrap();
+    assert_eq!(r.rate, Some(100.0));
+    assert_eq!(r.effort, Some(vec![5.0, 5.0]));
+    assert_eq!(r.model_mass, 1.2);
+    assert_eq!(
+        RealSpec {
+            rate: None,
+            effort: None,
+            model_mass: 1.0,
+            ..r
+        },
+        RealSpec::default()
+    );
+    let bad = text.replace("model_mass = 1.2", "mass_error = 1.2");
+    assert!(matches!(
+        Scenario::from_toml(&bad),
+        Err(ScenarioError::Parse { .. })
+    ));
+    assert!(paper("simulation-1").real.is_none());
+}
+
+#[test]
+fn an_empty_real_table_is_the_ideal_loop() {
+    let ideal = run(&short(paper("simulation-1"), None)).unwrap();
+    let real = run(&short(paper("simulation-1"), Some(RealSpec::default()))).unwrap();
+    assert!(ideal.real.is_none() && ideal.summary_json()["real"].is_null());
+    let r = real.real.as_ref().unwrap();
+    assert_eq!(r.saturated_fraction, 0.0);
+    assert_eq!(r.control_samples, 0);
+    assert_relative_eq!(
+        real.final_error.unwrap(),
+        ideal.final_error.unwrap(),
+        max_relative = 1e-6
+    );
+    assert_eq!(real.trajectory.t, ideal.trajectory.t);
+    let json = real.summary_json();
+    assert_eq!(json["real"]["saturated_fraction"], serde_json::json!(0.0));
+    assert!(
+        json["real"]["limit_crossings"]
+            .as_array()
+            .unwrap()
+            .is_empty()
+    );
+}
+
+#[test]
+fn real_keys_reach_the_library_and_the_energy_balance_closes() {
+    // a free swing with damping: every actuator limited to zero, so the energy drop is the work
+    // dissipated and the actuators do none
+    let free = RealSpec {
+        effort: Some(vec![0.0, 0.0]),
+        damping: Some(vec![0.1, 0.05]),
+        rate: Some(100.0),
+        ..RealSpec::default()
+    };
+    let mut s = short(paper("simulation-1"), Some(free));
+    s.initial.q = vec![1.0, 0.5];
+    let r = run(&s).unwrap();
+    assert!(r.error.is_none(), "{:?}", r.error);
+    let real = r.real.as_ref().unwrap();
+    assert_eq!(real.actuator_work, 0.0);
+    assert!(real.dissipated_energy > 0.05);
+    assert_abs_diff_eq!(
+        real.energy_residual,
+        0.0,
+        epsilon = 1e-7 * real.dissipated_energy
+    );
+    assert_relative_eq!(real.saturated_fraction, 1.0, max_relative = 1e-12);
+    assert_eq!(real.control_samples, 200);
+    assert!(r.findings().iter().any(|f| f.contains("real loop")));
+    // the paper's Simulation 1 at 200 Hz with 15 and 8 N m actuators (gravity needs up to 9.8
+    // and 2.5) still converges, saturating on the way
+    let limited = RealSpec {
+        rate: Some(200.0),
+        effort: Some(vec![15.0, 8.0]),
+        ..RealSpec::default()
+    };
+    let mut s = short(paper("simulation-1"), Some(limited));
+    s.simulation.horizon = 6.0;
+    let r = run(&s).unwrap();
+    let real = r.real.as_ref().unwrap();
+    assert!(
+        real.saturated_fraction > 0.0 && real.saturated_fraction < 0.5,
+        "{real:?}"
+    );
+    assert!(r.final_error.unwrap() < 1e-3);
+    assert_abs_diff_eq!(
+        real.energy_residual,
+        0.0,
+        epsilon = 1e-7 * real.actuator_work.abs()
+    );
+}
+
+#[test]
+fn bad_real_values_are_named() {
+    let s = short(
+        paper("simulation-1"),
+        Some(RealSpec {
+            damping: Some(vec![0.1]),
+            ..RealSpec::default()
+        }),
+    );
+    match run(&s) {
+        Err(ScenarioError::Invalid { field, .. }) => assert_eq!(field, "real.damping"),
+        other => panic!("expected an invalid field, got {other:?}"),
+    }
+    let s = short(
+        paper("simulation-1"),
+        Some(RealSpec {
+            friction: Some(vec![0.1, -0.2]),
+            ..RealSpec::default()
+        }),
+    );
+    assert!(
+        matches!(run(&s), Err(ScenarioError::Rejected { field, .. }) if field == "real.friction")
+    );
+    let s = short(
+        paper("simulation-1"),
+        Some(RealSpec {
+            model_mass: 0.0,
+            ..RealSpec::default()
+        }),
+    );
+    assert!(
+        matches!(run(&s), Err(ScenarioError::Rejected { field, .. }) if field == "real.model_mass")
+    );
+    // a bad rate is the run's error, naming it
+    let s = short(
+        paper("simulation-1"),
+        Some(RealSpec {
+            rate: Some(-5.0),
+            ..RealSpec::default()
+        }),
+    );
+    let r = run(&s).unwrap();
+    assert!(
+        r.error.as_deref().unwrap_or("").contains("rate"),
+        "{:?}",
+        r.error
+    );
+}
