@@ -13,13 +13,14 @@
 //!
 //! These are written here rather than taken from an ODE crate because the second-order
 //! structure, the per-step projection and the fallible right-hand side all need to be expressed
-//! directly, on stack-allocated `SVector`s, with no allocation per step.
+//! directly, with no allocation per step at a fixed size.
 //!
 //! One implementation serves every size: the state is any [`StateVector`], a fixed-size
-//! `SVector<f64, N>` (on the stack, no allocation per step, loops the compiler unrolls) or a
-//! run-time-sized `DVector<f64>` (a robot chosen at run time). Lengths of run-time-sized
-//! vectors are checked where they enter (the initial state, and everything the system, the
-//! projection or the constraint returns): a mismatch is [`IntegrateError::DimensionMismatch`].
+//! `SVector<f64, N>` (on the stack, no allocation per step, loops of a length known at compile
+//! time) or a run-time-sized `DVector<f64>` (a robot chosen at run time). Lengths of
+//! run-time-sized vectors are checked where they enter (the initial state, and everything the
+//! system, the projection or the constraint returns): a mismatch is
+//! [`IntegrateError::DimensionMismatch`].
 //!
 //! # Example
 //! ```
@@ -1317,7 +1318,8 @@ impl<S: SecondOrderSystem<V> + ?Sized, V: StateVector> Core<'_, S, V> {
             .system
             .acceleration(t, q, v)
             .map_err(|source| IntegrateError::System { t, source })?;
-        check_len(t, "the system's acceleration", a.dim(), self.n)?;
+        // against `q`'s length, a constant for a fixed size (the check then compiles away)
+        check_len(t, "the system's acceleration", a.dim(), q.dim())?;
         Ok(a)
     }
 
@@ -1667,7 +1669,7 @@ fn dopri5<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
         );
         let err = ((scaled_sq(&eq, &q, &qn, opts.rtol, opts.atol)
             + scaled_sq(&ev, &v, &vn, opts.rtol, opts.atol))
-            / (2 * core.n) as f64)
+            / (2 * q.dim()) as f64)
             .sqrt();
         if !err.is_finite() {
             // a stage went non-finite: retry with a much smaller step
