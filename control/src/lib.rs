@@ -73,8 +73,8 @@ pub use regulator::{
     ToolRegulatorOf,
 };
 pub use simulation::{
-    Controller, DynSample, DynSimulation, Sample, SampleOf, SimOptions, Simulation, SimulationOf,
-    simulate,
+    Controller, DynSample, DynSimulation, Record, Sample, SampleOf, SimOptions, Simulation,
+    SimulationOf, simulate,
 };
 pub use singular::{Preimage, PreimageOptions, Starts, is_regular_value, preimage};
 pub use surface::{Ellipsoid, Plane, Sphere, Surface, ToolConstraint, constraint_jet};

@@ -29,10 +29,10 @@
 
 use crate::error::ControlError;
 use crate::noise::Gaussian;
-use crate::simulation::{Controller, SimOptions, Simulation, SimulationOf, check_start, sample_at};
+use crate::simulation::{Controller, SimOptions, Simulation, check_start, simulation_of};
 use crate::tool::Tool;
 use covariant_geom::ScalarField;
-use covariant_geom::integrate::{self, IntegrateError, IntegrateOptions, SecondOrderSystem, Step};
+use covariant_geom::integrate::{self, IntegrateOptions, Sampler, SecondOrderSystem, Step};
 use covariant_mechanics::{Bound, ChainScale, Lagrangian};
 use nalgebra::SVector;
 use std::collections::VecDeque;
@@ -197,6 +197,8 @@ impl EnergyBalance {
 pub struct RealSimulation<const N: usize, const D: usize> {
     /// The sampled trajectory and its summary.
     pub simulation: Simulation<N, D>,
+    /// Whether any actuator has a torque limit ([`Saturation`]).
+    pub limited: bool,
     /// The fraction of the horizon during which at least one actuator saturated.
     pub saturated_fraction: f64,
     /// The same, per joint.
@@ -414,61 +416,6 @@ where
     }
 }
 
-/// The output grid `0, dt, 2 dt, …` (and the horizon) over the steps of successive segments,
-/// by Hermite interpolation within each step: the sampling of
-/// [`covariant_geom::integrate::integrate`], continued across the restarts at sample instants
-/// (a real loop does not project, so no projection is applied).
-struct Grid<const N: usize> {
-    dt: f64,
-    horizon: f64,
-    k: usize,
-    t: Vec<f64>,
-    q: Vec<SVector<f64, N>>,
-    v: Vec<SVector<f64, N>>,
-    /// The torque held at each sample (sampled control).
-    held: Vec<Option<SVector<f64, N>>>,
-}
-
-impl<const N: usize> Grid<N> {
-    fn push(
-        &mut self,
-        t: f64,
-        q: SVector<f64, N>,
-        v: SVector<f64, N>,
-        held: Option<SVector<f64, N>>,
-    ) {
-        self.t.push(t);
-        self.q.push(q);
-        self.v.push(v);
-        self.held.push(held);
-    }
-
-    fn record(&mut self, step: &Step<'_, SVector<f64, N>>, held: Option<SVector<f64, N>>) {
-        let dt = self.dt;
-        if self.t.is_empty() {
-            self.push(step.t0, *step.q0, *step.v0, held);
-            self.k = 1;
-        }
-        loop {
-            let ts = dt * self.k as f64;
-            if ts >= step.t1 - 1e-12 * dt {
-                break;
-            }
-            let (q, v) = step.interpolate(ts);
-            self.push(ts, q, v, held);
-            self.k += 1;
-        }
-        let ts = dt * self.k as f64;
-        let on_grid = (ts - step.t1).abs() <= 1e-12 * dt;
-        if on_grid || step.t1 >= self.horizon {
-            self.push(step.t1, *step.q1, *step.v1, held);
-            if on_grid {
-                self.k += 1;
-            }
-        }
-    }
-}
-
 /// The 3-point Gauss-Legendre rule on `[0, 1]`: nodes and weights.
 const GAUSS3: [(f64, f64); 3] = [
     (0.112_701_665_379_258_31, 5.0 / 18.0),
@@ -625,24 +572,12 @@ where
             });
         }
         let jet = check_start(self.model, controller, q0, v0, options)?;
-        if !(options.sample_dt.is_finite() && options.sample_dt > 0.0) {
-            return Err(ControlError::Integration(
-                IntegrateError::<ControlError>::InvalidArgument(format!(
-                    "sample interval must be positive, got {}",
-                    options.sample_dt
-                ))
-                .to_string(),
-            ));
-        }
-        let mut grid = Grid {
-            dt: options.sample_dt,
-            horizon,
-            k: 0,
-            t: Vec::new(),
-            q: Vec::new(),
-            v: Vec::new(),
-            held: Vec::new(),
-        };
+        // one sampler over the whole horizon, fed the steps of every restart: the grid
+        // 0, dt, 2 dt, … of the ideal loop across the sample instants
+        let whole = IntegrateOptions::new(options.method, horizon).sampled_every(options.sample_dt);
+        let mut sampler = Sampler::new::<ControlError>(&whole).map_err(ControlError::from)?;
+        // the torque held over each output sample (sampled control)
+        let mut held_at: Vec<Option<SVector<f64, N>>> = Vec::new();
         let mut books = Books {
             actuator_work: 0.0,
             dissipated: 0.0,
@@ -702,7 +637,8 @@ where
             let opts = IntegrateOptions::new(options.method, b).starting_at(a);
             let mut end = (q, v);
             let s = integrate::integrate_with(&segment, &q, &v, &opts, &mut |step| {
-                grid.record(&step, held);
+                sampler.record(&step, 0);
+                held_at.resize(sampler.len(), held);
                 self.account(&mut books, &step, held.as_ref());
                 end = (*step.q1, *step.v1);
             })
@@ -721,36 +657,29 @@ where
             }
             k += 1;
         }
-        let reg = Controller::<Lagrangian<N, Q>, D>::regulator(controller);
-        let mut samples = Vec::with_capacity(grid.t.len());
-        for i in 0..grid.t.len() {
-            let (q, v) = (grid.q[i], grid.v[i]);
-            let tau = match grid.held[i] {
-                Some(tau) => tau,
-                None => self.torque(&q, &v)?.0,
-            };
-            let psi = controller
-                .constraint_jet(self.model, &q, &v)?
-                .map_or(0.0, |(psi, _)| psi);
-            samples.push(sample_at(
-                plant, reg, self.tool, grid.t[i], &q, &v, &tau, psi,
-            )?);
-        }
+        let traj = sampler.finish::<ControlError>(stats)?;
+        let simulation: Simulation<N, D> = simulation_of(
+            plant,
+            self.model,
+            controller,
+            self.tool,
+            &traj,
+            |i, q, v| match held_at[i] {
+                Some(tau) => Ok(tau),
+                None => Ok(self.torque(q, v)?.0),
+            },
+            jet.is_some(),
+            options,
+        )?;
         let energy = EnergyBalance {
             initial: plant.total_energy(q0, v0),
             last: plant.total_energy(&q, &v),
             actuator_work: books.actuator_work,
             dissipated: books.dissipated,
         };
-        let simulation: Simulation<N, D> = SimulationOf {
-            samples,
-            target: reg.target,
-            constrained: jet.is_some(),
-            stats,
-            settle_tol: options.settle_tol,
-        };
         Ok(RealSimulation {
             simulation,
+            limited: self.real.effort.is_some_and(|e| e.iter().any(|x| x.is_finite())),
             saturated_fraction: books.saturated / horizon,
             joint_saturated_fraction: books.joint_saturated / horizon,
             crossings: books.crossings,

@@ -252,11 +252,13 @@ pub struct SimOptions {
     pub start_tol: f64,
     /// Tolerance on `|x − x_d|` for the settling time.
     pub settle_tol: f64,
+    /// Which quantities each sample records.
+    pub record: Record,
 }
 
 impl Default for SimOptions {
     /// Dormand-Prince at `rtol = 1e-10`, samples every 10 ms, no projection, start tolerance
-    /// `1e-9`, settling tolerance `1e-3`.
+    /// `1e-9`, settling tolerance `1e-3`, every quantity recorded.
     fn default() -> Self {
         SimOptions {
             method: Method::dopri5(1e-10),
@@ -264,8 +266,41 @@ impl Default for SimOptions {
             project: false,
             start_tol: 1e-9,
             settle_tol: 1e-3,
+            record: Record::Full,
         }
     }
+}
+
+/// Which quantities of a [`SampleOf`] a simulation computes at each output sample.
+///
+/// # Example
+/// ```
+/// use covariant_control::{Record, SimOptions, Tool, ToolRegulator, simulate};
+/// use covariant_mechanics::{Lagrangian, sample_models::paper_arm};
+/// use nalgebra::{Vector2, Vector3};
+/// let arm = Lagrangian::<2>::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
+/// let tool = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
+/// let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 200.0, 30.0).unwrap();
+/// let (q0, v0) = (Vector2::zeros(), Vector2::zeros());
+/// let full = simulate(&arm, &reg, &q0, &v0, 5.0, &SimOptions::default()).unwrap();
+/// let opts = SimOptions { record: Record::Tool, ..SimOptions::default() };
+/// let tool_only = simulate(&arm, &reg, &q0, &v0, 5.0, &opts).unwrap();
+/// // the same trajectory and summary, without the energy
+/// assert_eq!(tool_only.final_error(), full.final_error());
+/// assert_eq!(tool_only.settling(), full.settling());
+/// assert!(full.energy_recorded() && !tool_only.energy_recorded());
+/// assert!(tool_only.last().energy.is_nan());
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Record {
+    /// Every field: time, state, tool position, `V`, `E`, `Ψ` and `|u|_g` (one torque, one
+    /// gravity torque, one sharp map and one kinetic energy per sample).
+    #[default]
+    Full,
+    /// Time, state, tool position and `Ψ` only: what the final error, the settling time and
+    /// the constraint drift are computed from (a sweep's row). `potential`, `energy` and
+    /// `control` are NaN: not computed.
+    Tool,
 }
 
 /// One output sample of a closed-loop simulation, for `Q` joints: see the aliases [`Sample`]
@@ -316,6 +351,8 @@ where
     pub constrained: bool,
     /// Integrator counters.
     pub stats: integrate::Stats,
+    /// What the samples record.
+    pub record: Record,
     pub(crate) settle_tol: f64,
 }
 
@@ -365,7 +402,13 @@ where
             .then(|| self.samples.iter().map(|s| s.psi.abs()).fold(0.0, f64::max))
     }
 
-    /// Whether `E` never increased between samples by more than `1e-9 (1 + |E₀|)`.
+    /// Whether the samples record `E` (see [`Record`]).
+    pub fn energy_recorded(&self) -> bool {
+        self.record == Record::Full
+    }
+
+    /// Whether `E` never increased between samples by more than `1e-9 (1 + |E₀|)`; `false`
+    /// when `E` is not recorded ([`SimulationOf::energy_recorded`]): check that first.
     pub fn energy_monotone(&self) -> bool {
         let tol = 1e-9 * (1.0 + self.samples[0].energy.abs());
         self.samples
@@ -438,23 +481,80 @@ where
             rattle_constraint(&options.method, constraint, options.project)?;
         integrate::integrate(&closed, q0, v0, &integrate_options).map_err(ControlError::from)
     })?;
+    let tool = &controller.regulator().tool;
+    simulation_of(
+        system,
+        system,
+        controller,
+        tool,
+        &traj,
+        |_, q, v| controller.torque(system, q, v),
+        jet.is_some(),
+        options,
+    )
+}
+
+/// The simulation of the sampled trajectory `traj` of `plant` under `controller`, which
+/// computes with `model` (the plant itself in the ideal loop): at each sample, the tool
+/// position of `tool`, `Ψ` of the controller, and what `options.record` asks for besides, with
+/// `torque(i, q, v)` the torque applied at sample `i`. The one recording of [`simulate`] and
+/// [`crate::simulate_real`].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn simulation_of<M, K, C, const D: usize>(
+    plant: &M,
+    model: &K,
+    controller: &C,
+    tool: &ToolOf<M::Dim, D>,
+    traj: &integrate::Trajectory<OVector<f64, M::Dim>>,
+    mut torque: impl FnMut(
+        usize,
+        &OVector<f64, M::Dim>,
+        &OVector<f64, M::Dim>,
+    ) -> Result<OVector<f64, M::Dim>, ControlError>,
+    constrained: bool,
+    options: &SimOptions,
+) -> Result<SimulationOf<M::Dim, D>, ControlError>
+where
+    M: Model,
+    K: Model<Dim = M::Dim>,
+    C: Controller<K, D>,
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
     let reg = controller.regulator();
     let mut samples = Vec::with_capacity(traj.len());
     for i in 0..traj.len() {
-        let (q, v) = (&traj.q[i], &traj.v[i]);
-        let tau = controller.torque(system, q, v)?;
-        let psi = controller
-            .constraint_jet(system, q, v)?
-            .map_or(0.0, |(psi, _)| psi);
-        samples.push(sample_at(
-            system, reg, &reg.tool, traj.t[i], q, v, &tau, psi,
-        )?);
+        let (t, q, v) = (traj.t[i], &traj.q[i], &traj.v[i]);
+        let psi = if constrained {
+            controller
+                .constraint_jet(model, q, v)?
+                .map_or(0.0, |(psi, _)| psi)
+        } else {
+            0.0
+        };
+        let sample = match options.record {
+            Record::Full => {
+                let tau = torque(i, q, v)?;
+                sample_at(plant, reg, tool, t, q, v, &tau, psi)?
+            }
+            Record::Tool => SampleOf {
+                t,
+                q: q.clone(),
+                v: v.clone(),
+                tool: tool.position(plant, q)?,
+                potential: f64::NAN,
+                energy: f64::NAN,
+                psi,
+                control: f64::NAN,
+            },
+        };
+        samples.push(sample);
     }
     Ok(SimulationOf {
         samples,
         target: reg.target,
-        constrained: jet.is_some(),
+        constrained,
         stats: traj.stats,
+        record: options.record,
         settle_tol: options.settle_tol,
     })
 }
@@ -504,9 +604,9 @@ where
 
 /// One output sample at `(t, q, v)` of `system` under the torque `tau`: the tool position of
 /// `tool`, the potential `V` of `reg`, `E = ½ vᵀ M v + V`, the constraint value `psi`, and
-/// `|u|_g` with `u = G⁻¹ (τ − dU)`. The one sample of [`simulate`] and [`crate::simulate_real`].
+/// `|u|_g` with `u = G⁻¹ (τ − dU)`.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn sample_at<M, const D: usize>(
+fn sample_at<M, const D: usize>(
     system: &M,
     reg: &ToolRegulatorOf<M::Dim, D>,
     tool: &ToolOf<M::Dim, D>,

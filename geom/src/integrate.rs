@@ -946,8 +946,35 @@ where
 }
 
 /// Collects the samples of a [`Trajectory`] from accepted steps: every step, or a uniform grid
-/// by Hermite interpolation (projected if the integration projects).
-pub(crate) struct Sampler<'a, V> {
+/// by Hermite interpolation (projected if the integration projects). [`integrate`] is
+/// [`integrate_with`] feeding one; a caller that restarts the integration (at the sample
+/// instants of a sampled-data controller, say) feeds the steps of every restart to one sampler
+/// made with the whole span, and gets the grid `t0, t0 + dt, …, t1` across the restarts.
+///
+/// # Example
+/// ```
+/// use covariant_geom::integrate::{FnSystem, IntegrateOptions, Method, Sampler, integrate_with};
+/// use nalgebra::Vector1;
+/// let sys = FnSystem(|_t: f64, q: &Vector1<f64>, _v: &Vector1<f64>| -q);
+/// let whole = IntegrateOptions::new(Method::dopri5(1e-11), 1.0).sampled_every(0.1);
+/// let mut sampler = Sampler::new::<()>(&whole).unwrap();
+/// // two integrations, restarted at t = 0.35 (off the grid)
+/// let (mut q, mut v) = (Vector1::new(1.0), Vector1::new(0.0));
+/// for (a, b) in [(0.0, 0.35), (0.35, 1.0)] {
+///     let opts = IntegrateOptions::new(Method::dopri5(1e-11), b).starting_at(a);
+///     let mut end = (q, v);
+///     integrate_with(&sys, &q, &v, &opts, &mut |s| {
+///         sampler.record(&s, 0);
+///         end = (*s.q1, *s.v1);
+///     })
+///     .unwrap();
+///     (q, v) = end;
+/// }
+/// let traj = sampler.finish::<()>(Default::default()).unwrap();
+/// assert_eq!(traj.len(), 11); // 0, 0.1, …, 1.0
+/// assert!((traj.t[4] - 0.4).abs() < 1e-15 && (traj.q[4][0] - 0.4f64.cos()).abs() < 1e-8);
+/// ```
+pub struct Sampler<'a, V> {
     out: Trajectory<V>,
     t0: f64,
     t1: f64,
@@ -959,7 +986,13 @@ pub(crate) struct Sampler<'a, V> {
 }
 
 impl<'a, V: StateVector> Sampler<'a, V> {
-    pub(crate) fn new<E>(opts: &IntegrateOptions<'a, V>) -> Result<Self, IntegrateError<E>> {
+    /// A sampler for the span `opts.t0..opts.t1`, the grid `opts.sample_dt` (every step if
+    /// `None`) and the projection `opts.projection` of interpolated samples.
+    ///
+    /// # Errors
+    /// [`IntegrateError::InvalidArgument`] for a sample interval that is not positive and
+    /// finite.
+    pub fn new<E>(opts: &IntegrateOptions<'a, V>) -> Result<Self, IntegrateError<E>> {
         if let Some(dt) = opts.sample_dt
             && !(dt.is_finite() && dt > 0.0)
         {
@@ -978,8 +1011,9 @@ impl<'a, V: StateVector> Sampler<'a, V> {
         })
     }
 
-    /// Records the samples that `step` (taken in chart `chart`) covers.
-    pub(crate) fn record(&mut self, step: &Step<'_, V>, chart: usize) {
+    /// Records the samples that `step` (taken in chart `chart`) covers. Steps must come in
+    /// time order, each starting where the last ended.
+    pub fn record(&mut self, step: &Step<'_, V>, chart: usize) {
         if self.out.t.is_empty() {
             self.out.push(step.t0, step.q0, step.v0, step.a0, chart);
             self.k = 1;
@@ -1019,8 +1053,23 @@ impl<'a, V: StateVector> Sampler<'a, V> {
         }
     }
 
-    /// The trajectory, or the first projection error met while sampling.
-    pub(crate) fn finish<E>(mut self, stats: Stats) -> Result<Trajectory<V>, IntegrateError<E>> {
+    /// The number of samples recorded so far.
+    pub fn len(&self) -> usize {
+        self.out.t.len()
+    }
+
+    /// Whether no sample is recorded yet.
+    pub fn is_empty(&self) -> bool {
+        self.out.t.is_empty()
+    }
+
+    /// The trajectory with the counters `stats`, or the first projection error met while
+    /// sampling.
+    ///
+    /// # Errors
+    /// [`IntegrateError::Projection`] with the time of the first sample the projection failed
+    /// at.
+    pub fn finish<E>(mut self, stats: Stats) -> Result<Trajectory<V>, IntegrateError<E>> {
         if let Some((t, source)) = self.error {
             return Err(IntegrateError::Projection { t, source });
         }

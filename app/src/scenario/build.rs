@@ -11,7 +11,7 @@ use super::summary::{RealReport, RunReport};
 use crate::tool_frame::tool_point;
 use covariant_control::{
     ConstrainedRegulator, ConstrainedRegulatorOf, ControlError, Ellipsoid, ModelError, Plane,
-    PostureOf, RealLoop, RealPlant, Saturation, SensorNoise, SimOptions, SimulationOf, Sphere,
+    PostureOf, RealLoop, RealPlant, Record, Saturation, SensorNoise, SimOptions, SimulationOf, Sphere,
     Surface, Tool, ToolOf, ToolRegulator, ToolRegulatorOf, simulate, simulate_real,
 };
 use covariant_geom::Real;
@@ -419,13 +419,14 @@ pub(crate) trait RealRun<Q: Dim, const D: usize>: Send + Sync
 where
     DefaultAllocator: JointAllocator<Q, D>,
 {
-    /// Runs the real loop from `(q0, v0)` over `[0, horizon]`: the trajectory and what the real
-    /// loop adds.
+    /// Runs the real loop from `(q0, v0)` over `[0, horizon]`, its samples recording what
+    /// `record` asks for: the trajectory and what the real loop adds.
     fn run(
         &self,
         q0: &OVector<f64, Q>,
         v0: &OVector<f64, Q>,
         horizon: f64,
+        record: Record,
     ) -> Result<(SimulationOf<Q, D>, RealReport), ControlError>;
 }
 
@@ -636,14 +637,28 @@ impl<const N: usize, const D: usize> RealRun<Const<N>, D> for RealSetup<N, D> {
         q0: &SVector<f64, N>,
         v0: &SVector<f64, N>,
         horizon: f64,
+        record: Record,
     ) -> Result<(SimulationOf<Const<N>, D>, RealReport), ControlError> {
         let plant = RealPlant {
             system: &self.plant,
             tool: self.tool,
         };
+        let recorded;
+        let real = if record == self.real.options.record {
+            &self.real
+        } else {
+            recorded = RealLoop {
+                options: SimOptions {
+                    record,
+                    ..self.real.options
+                },
+                ..self.real.clone()
+            };
+            &recorded
+        };
         let run = match &self.constrained {
-            Some(ctrl) => simulate_real(&plant, &self.model, ctrl, q0, v0, horizon, &self.real),
-            None => simulate_real(&plant, &self.model, &self.reg, q0, v0, horizon, &self.real),
+            Some(ctrl) => simulate_real(&plant, &self.model, ctrl, q0, v0, horizon, real),
+            None => simulate_real(&plant, &self.model, &self.reg, q0, v0, horizon, real),
         }?;
         let report = RealReport::of(&run);
         Ok((run.simulation, report))
@@ -685,6 +700,7 @@ where
             project: spec.project,
             start_tol: spec.start_tol,
             settle_tol: spec.settle_tol,
+            record: Record::Full,
         };
         let (surface, constrained) = match s.controller.kind {
             ControllerKind::Regulator | ControllerKind::Lyapunov => {
@@ -748,7 +764,7 @@ where
         v0: &OVector<f64, M::Dim>,
     ) -> Result<(SimulationOf<M::Dim, D>, Option<RealReport>), ControlError> {
         if let Some(r) = &self.real {
-            let (sim, report) = r.run(q0, v0, self.horizon)?;
+            let (sim, report) = r.run(q0, v0, self.horizon, self.options.record)?;
             return Ok((sim, Some(report)));
         }
         let sim = match &self.constrained {

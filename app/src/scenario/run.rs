@@ -5,7 +5,7 @@ use super::build::{AnySurface, ScenarioPlant, Setup, WithSetup, is_planar, repor
 use super::error::ScenarioError;
 use super::format::{ControllerKind, Scenario, check_name};
 use super::summary::{ComponentRow, EquilibriumRow, Finding, RunReport, Trajectory, parameters};
-use covariant_control::{SimulationOf, Surface};
+use covariant_control::{Record, SimulationOf, Surface};
 use covariant_geom::chart::wrap_angle;
 use covariant_mechanics::model::JointAllocator;
 use covariant_mechanics::{Lagrangian, Model};
@@ -171,20 +171,30 @@ impl RunReport {
         }
     }
 
-    /// The fraction of the horizon with an actuator at its limit, for a loop with actuator
-    /// limits; `None` for the ideal loop, the only one today's scenario format describes
-    /// (issue 13, section 1 adds limits: this is where a sweep's `saturated_fraction` column
-    /// reads them).
+    /// The fraction of the horizon during which at least one actuator was at its limit, for a
+    /// real loop (`[real]`) that has actuator limits (`real.effort`, or a URDF's
+    /// `<limit effort>`); `None` for the ideal loop or unlimited actuators. A sweep's
+    /// `saturated_fraction` column reads it.
     ///
     /// # Example
     /// ```
     /// use covariant_app::scenario::{PAPER_SCENARIOS, RunOptions, Scenario, run_with};
-    /// let mut s = Scenario::from_toml(PAPER_SCENARIOS[0].1).unwrap();
+    /// let ideal = Scenario::from_toml(PAPER_SCENARIOS[0].1).unwrap();
+    /// let mut s = ideal.clone();
     /// s.simulation.horizon = 0.1;
     /// assert_eq!(run_with(&s, RunOptions::SUMMARY).unwrap().saturated_fraction(), None);
+    /// // 5 N m actuators: the regulator's first torques exceed them
+    /// let text = format!("{}\n[real]\neffort = [5.0, 5.0]\n", PAPER_SCENARIOS[0].1);
+    /// let mut s = Scenario::from_toml(&text).unwrap();
+    /// s.simulation.horizon = 0.1;
+    /// let f = run_with(&s, RunOptions::SUMMARY).unwrap().saturated_fraction().unwrap();
+    /// assert!(f > 0.5 && f <= 1.0);
     /// ```
     pub fn saturated_fraction(&self) -> Option<f64> {
-        None
+        self.real
+            .as_ref()
+            .filter(|r| r.limited)
+            .map(|r| r.saturated_fraction)
     }
 }
 
@@ -249,6 +259,14 @@ impl WithSetup for RunJob {
                 s.target.x
             ));
         }
+        // a summary needs the tool positions (final error, settling time) and Ψ, not the
+        // energy and control size of every sample
+        let mut setup = setup;
+        setup.options.record = if options.trajectory {
+            Record::Full
+        } else {
+            Record::Tool
+        };
         let result = setup.run_from(&setup.q0, &setup.v0);
         if s.analysis.equilibria && options.analysis {
             M::analyze(s, &setup, &mut report);
@@ -281,7 +299,7 @@ impl WithSetup for RunJob {
         }
         report.settling_time = sim.settling();
         report.max_constraint_drift = sim.max_constraint_drift();
-        report.energy_monotone = Some(sim.energy_monotone());
+        report.energy_monotone = sim.energy_recorded().then(|| sim.energy_monotone());
         if options.trajectory {
             report.trajectory = trajectory(s, &setup.system, &sim, surface_curve);
         }

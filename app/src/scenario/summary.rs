@@ -93,6 +93,8 @@ pub struct CrossingRow {
 /// What a real loop (`[real]`) adds to a run's report.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RealReport {
+    /// Whether any actuator has a torque limit.
+    pub limited: bool,
     /// The fraction of the horizon with at least one actuator saturated.
     pub saturated_fraction: f64,
     /// The same per joint.
@@ -115,6 +117,7 @@ impl RealReport {
         run: &covariant_control::RealSimulation<N, D>,
     ) -> RealReport {
         RealReport {
+            limited: run.limited,
             saturated_fraction: run.saturated_fraction,
             joint_saturated_fraction: run.joint_saturated_fraction.iter().copied().collect(),
             limit_crossings: run
@@ -158,7 +161,8 @@ impl RealReport {
     /// One line for the printed findings.
     pub fn describe(&self) -> String {
         let mut line = format!(
-            "real loop: actuators saturated {:.1}% of the time, {:.3e} J dissipated by damping              and friction, {} position-limit crossing(s)",
+            "real loop: actuators saturated {:.1}% of the time, {:.3e} J dissipated by damping \
+             and friction, {} position-limit crossing(s)",
             100.0 * self.saturated_fraction,
             self.dissipated_energy,
             self.limit_crossings.len()
