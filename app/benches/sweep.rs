@@ -1,7 +1,9 @@
 //! The cost of a sweep around its runs: one sample of `simulation-1-masses` through the sweep
-//! (document with overrides, parse, build, run, row) against the same scenario run directly,
-//! and against the run with one recorded sample instead of 1001 (the library's per-sample
-//! torque, energy and tool evaluations); and writing the files of 10,000 rows.
+//! (document with overrides, parse, build, run, row) against the same scenario run directly
+//! for a summary (tool positions recorded) and in full (torque, energy and control size at
+//! each of the 1001 samples too), and against the run with one recorded sample instead of 1001;
+//! one sample of `simulation-1-model-error` (the real loop with a wrong model: issue 13's speed
+//! target) likewise; and writing the files of 10,000 rows.
 //!
 //! Run with `cargo bench -p covariant-app --bench sweep`.
 
@@ -28,6 +30,28 @@ fn sweep(c: &mut Criterion) {
     });
     group.bench_function("run_with_summary_one_sample", |b| {
         b.iter(|| black_box(run_with(black_box(&coarse), RunOptions::SUMMARY)))
+    });
+    group.bench_function("run_with_full", |b| {
+        b.iter(|| black_box(run_with(black_box(&scenario), RunOptions::FULL)))
+    });
+    group.finish();
+
+    // the speed target of issue 13: Simulation 1 with the controller's model wrong (masses and
+    // inertias within ±20 %), through the real loop
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios/sweeps/simulation-1-model-error.toml");
+    let model_error = Sweep::from_file(&file).expect("the shipped sweep reads");
+    let scenario = model_error.scenario(0).expect("sample 0 builds");
+    let mut group = c.benchmark_group("sweep_sample_model_error");
+    group.sample_size(30);
+    group.bench_function("run_sample", |b| {
+        b.iter(|| black_box(model_error.run_sample(black_box(0))))
+    });
+    group.bench_function("run_with_summary", |b| {
+        b.iter(|| black_box(run_with(black_box(&scenario), RunOptions::SUMMARY)))
+    });
+    group.bench_function("run_with_full", |b| {
+        b.iter(|| black_box(run_with(black_box(&scenario), RunOptions::FULL)))
     });
     group.finish();
 

@@ -24,8 +24,12 @@
 //!
 //! The ideal loop, [`crate::simulate`], is the special case (exact model, no saturation,
 //! continuous control, perfect sensors): with [`RealLoop::default`] and the plant as model,
-//! [`simulate_real`] gives its trajectory (the tests check it). [`crate::simulate`] stays one
-//! code for chains of either size; the real loop is written for chains of fixed size `N`.
+//! [`simulate_real`] gives its trajectory (the tests check it). Both loops share their
+//! machinery: the integrators and the output grid of `covariant_geom::integrate` (one
+//! [`Sampler`] over the whole horizon, fed the steps of every restart), the start check and the
+//! recording of the samples ([`crate::Record`]). [`crate::simulate`] is one code for chains of
+//! either size; the real loop is written for chains of fixed size `N` (its loss torques, energy
+//! and limits are those of [`Lagrangian`]).
 
 use crate::error::ControlError;
 use crate::noise::Gaussian;
@@ -679,7 +683,10 @@ where
         };
         Ok(RealSimulation {
             simulation,
-            limited: self.real.effort.is_some_and(|e| e.iter().any(|x| x.is_finite())),
+            limited: self
+                .real
+                .effort
+                .is_some_and(|e| e.iter().any(|x| x.is_finite())),
             saturated_fraction: books.saturated / horizon,
             joint_saturated_fraction: books.joint_saturated / horizon,
             crossings: books.crossings,

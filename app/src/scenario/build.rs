@@ -11,8 +11,8 @@ use super::summary::{RealReport, RunReport};
 use crate::tool_frame::tool_point;
 use covariant_control::{
     ConstrainedRegulator, ConstrainedRegulatorOf, ControlError, Ellipsoid, ModelError, Plane,
-    PostureOf, RealLoop, RealPlant, Record, Saturation, SensorNoise, SimOptions, SimulationOf, Sphere,
-    Surface, Tool, ToolOf, ToolRegulator, ToolRegulatorOf, simulate, simulate_real,
+    PostureOf, RealLoop, RealPlant, Record, Saturation, SensorNoise, SimOptions, SimulationOf,
+    Sphere, Surface, Tool, ToolOf, ToolRegulator, ToolRegulatorOf, simulate, simulate_real,
 };
 use covariant_geom::Real;
 use covariant_geom::integrate::{Adaptive, Method};

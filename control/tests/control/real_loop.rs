@@ -7,8 +7,8 @@
 use approx::{assert_abs_diff_eq, assert_relative_eq};
 use covariant_control::noise::{Gaussian, SplitMix64, portable_ln};
 use covariant_control::{
-    ControlError, ModelError, RealLoop, RealPlant, Saturation, SensorNoise, SimOptions, Tool,
-    ToolRegulator, simulate, simulate_real,
+    ControlError, ModelError, RealLoop, RealPlant, Record, Saturation, SensorNoise, SimOptions,
+    Tool, ToolRegulator, simulate, simulate_real,
 };
 use covariant_geom::integrate::Method;
 use covariant_mechanics::sample_models::{self, paper_arm, planar_rods};
@@ -332,6 +332,62 @@ fn the_ideal_loop_is_the_special_case() {
     assert_eq!(run.saturated_fraction, 0.0);
     assert!(run.crossings.is_empty());
     assert_abs_diff_eq!(run.energy.residual(), 0.0, epsilon = 1e-7);
+}
+
+/// Recording the tool only ([`Record::Tool`], what a sweep's row needs) changes nothing of the
+/// trajectory, the tool positions, `Ψ` or the real loop's books: the full recording, less the
+/// energy and control size, which are not computed (NaN).
+#[test]
+fn recording_the_tool_only_keeps_the_trajectory_and_the_books() {
+    let arm = Lagrangian::<2>::new(paper_arm(), GRAVITY).unwrap();
+    let tool = Tool::<2, 2>::end_of_planar_arm(arm.chain()).unwrap();
+    let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.6), 200.0, 30.0).unwrap();
+    let model = ModelError {
+        chain: ChainScale {
+            mass: 1.2,
+            ..ChainScale::EXACT
+        },
+        tool: 1.0,
+    }
+    .model(&arm)
+    .unwrap();
+    let plant = RealPlant { system: &arm, tool };
+    let (q0, v0) = (Vector2::zeros(), Vector2::zeros());
+    let tool_only = SimOptions {
+        record: Record::Tool,
+        ..options(0.05)
+    };
+    let a = simulate(&arm, &reg, &q0, &v0, 3.0, &options(0.05)).unwrap();
+    let b = simulate(&arm, &reg, &q0, &v0, 3.0, &tool_only).unwrap();
+    let mut runs = vec![(a, b)];
+    for rate in [None, Some(100.0)] {
+        let real = |options| RealLoop {
+            options,
+            rate,
+            saturation: Saturation::Given(vec![15.0, 8.0]),
+            ..RealLoop::default()
+        };
+        let a = simulate_real(&plant, &model, &reg, &q0, &v0, 3.0, &real(options(0.05))).unwrap();
+        let b = simulate_real(&plant, &model, &reg, &q0, &v0, 3.0, &real(tool_only)).unwrap();
+        assert!(a.saturated_fraction > 0.0);
+        assert_eq!(a.saturated_fraction, b.saturated_fraction);
+        assert_eq!(a.energy, b.energy);
+        runs.push((a.simulation, b.simulation));
+    }
+    for (a, b) in runs {
+        assert!(a.energy_recorded() && !b.energy_recorded());
+        assert_eq!(a.samples.len(), b.samples.len());
+        for (x, y) in a.samples.iter().zip(&b.samples) {
+            assert_eq!(
+                (x.t, x.q, x.v, x.tool, x.psi),
+                (y.t, y.q, y.v, y.tool, y.psi)
+            );
+            assert!(x.energy.is_finite() && x.control.is_finite());
+            assert!(y.energy.is_nan() && y.control.is_nan() && y.potential.is_nan());
+        }
+        assert_eq!(a.final_error(), b.final_error());
+        assert_eq!(a.settling(), b.settling());
+    }
 }
 
 #[test]

@@ -4,7 +4,10 @@
 
 use super::paper;
 use approx::{assert_abs_diff_eq, assert_relative_eq};
-use covariant_app::scenario::{RealSpec, Scenario, ScenarioError, run};
+use covariant_app::scenario::{
+    RealSpec, RunOptions, RunOutcome, Scenario, ScenarioError, run, run_with,
+};
+use covariant_app::sweep::{Shard, Sweep};
 
 fn short(mut s: Scenario, real: Option<RealSpec>) -> Scenario {
     s.analysis.equilibria = false;
@@ -176,4 +179,78 @@ fn bad_real_values_are_named() {
         "{:?}",
         r.error
     );
+}
+
+/// A sweep's summary run of a real loop reports what the full run does (final error,
+/// settling time, the real loop's books), and its `saturated_fraction` column is the real
+/// loop's: `None` for the ideal loop and for unlimited actuators.
+#[test]
+fn the_summary_run_and_the_sweep_row_carry_the_saturated_fraction() {
+    let limited = RealSpec {
+        rate: Some(200.0),
+        effort: Some(vec![15.0, 8.0]),
+        model_mass: 1.1,
+        ..RealSpec::default()
+    };
+    let mut s = short(paper("simulation-1"), Some(limited));
+    s.simulation.horizon = 6.0;
+    let full = run(&s).unwrap();
+    let summary = run_with(&s, RunOptions::SUMMARY).unwrap();
+    assert_eq!(summary.final_error, full.final_error);
+    assert_eq!(summary.settling_time, full.settling_time);
+    assert_eq!(summary.real, full.real);
+    assert!(full.energy_monotone.is_some());
+    assert_eq!(summary.energy_monotone, None);
+    let f = summary.saturated_fraction().unwrap();
+    assert_eq!(f, full.real.as_ref().unwrap().saturated_fraction);
+    assert!(f > 0.0 && f < 0.5);
+    // the model's 10 % extra mass over-compensates gravity: at rest off the target
+    let tol = s.simulation.settle_tol;
+    assert_eq!(summary.outcome(tol), full.outcome(tol));
+    assert_eq!(summary.outcome(tol), RunOutcome::Spurious);
+    // unlimited actuators and the ideal loop: no column value
+    let unlimited = short(paper("simulation-1"), Some(RealSpec::default()));
+    assert_eq!(
+        run_with(&unlimited, RunOptions::SUMMARY)
+            .unwrap()
+            .saturated_fraction(),
+        None
+    );
+    // through a sweep: the rows of efforts 15 (saturating) and 1000 (joint 1 never reaches
+    // it; joint 2 still saturates at 8 N m)
+    let (_, paper_text) = covariant_app::scenario::PAPER_SCENARIOS[0];
+    let text = format!(
+        "{paper_text}\n[real]\nrate = 200.0\neffort = [15.0, 8.0]\n[sweep]\n\"real.effort[0]\" = [15.0, 1000.0]\n\"simulation.horizon\" = [6.0]\n"
+    );
+    let sweep = Sweep::from_toml(&text, None).unwrap();
+    let rows = sweep.run_shard(Shard::ALL, false);
+    assert_eq!(rows.len(), 2);
+    for row in &rows {
+        let full = run(&sweep.scenario(row.index).unwrap()).unwrap();
+        let want = full.real.unwrap().saturated_fraction;
+        assert_eq!(row.saturated_fraction, Some(want));
+        assert!(want > 0.0);
+    }
+    assert!(rows[0].saturated_fraction > rows[1].saturated_fraction);
+}
+
+/// `[real]` on a chain sized at run time (a planar arm of 5 links) is a typed error naming
+/// `real`: the real loop is written for sizes fixed at compile time.
+#[test]
+fn a_real_loop_on_a_chain_sized_at_run_time_is_a_typed_error() {
+    let mut s = short(paper("simulation-1"), Some(RealSpec::default()));
+    s.robot = covariant_app::scenario::RobotSpec::Planar {
+        masses: vec![0.2; 5],
+        lengths: vec![0.2; 5],
+        gravity: [0.0, -9.81, 0.0],
+    };
+    s.initial.q = vec![0.1; 5];
+    s.initial.v = Some(vec![0.0; 5]);
+    match run(&s) {
+        Err(ScenarioError::Invalid { field, reason }) => {
+            assert_eq!(field, "real");
+            assert!(reason.contains("5 joints"), "{reason}");
+        }
+        other => panic!("expected an invalid real table, got {other:?}"),
+    }
 }
