@@ -50,17 +50,61 @@
 //! assert!(a.hypotheses.regular_value && !a.hypotheses.holds());
 //! ```
 
+//! **Any size.** The analysis is written once over nalgebra's dimension `Q` (`Const<N>` for a
+//! chain whose size is fixed at compile time, `Dyn` for one chosen at run time): the types are
+//! [`EquilibriumOf`], [`AnalysisOf`], [`HypothesesOf`] and [`FailureOf`], with the aliases
+//! [`Equilibrium`], [`Analysis`], … for a fixed size and [`DynEquilibrium`], [`DynAnalysis`], …
+//! for a run-time size. The model is any [`Kinematics`] of the chain (a [`KineticMetric`], a
+//! `Lagrangian` or a `DynamicLagrangian`): the potential's Hessian comes from the tool's
+//! analytic Jacobian rates ([`ToolRegulatorOf::potential_second_jet`]), the metric from the
+//! composite-rigid-body algorithm. A general potential of a fixed-size chain goes through
+//! [`analyze`] by automatic differentiation.
+//!
+//! **Budget.** Every analysis runs within [`EquilibriumOptions::budget`] (evaluations and
+//! wall-clock time, shared by all its phases: the preimage of the target, the critical points,
+//! the surface condition, the connected components) and reports what it searched in
+//! [`AnalysisOf::search`]. A search that runs out stops, keeps what it found, and adds
+//! [`FailureOf::Incomplete`] to the hypotheses report, so that the report never claims what an
+//! unfinished search did not show.
+//!
+//! ```
+//! use covariant_control::{DynToolRegulator, DynTool, EquilibriumOptions, Budget};
+//! use covariant_control::equilibria::analyze_regulator;
+//! use covariant_mechanics::{DynamicLagrangian, sample_models::paper_arm};
+//! use nalgebra::{Vector2, Vector3};
+//!
+//! // the paper's arm, its size known only at run time
+//! let arm = DynamicLagrangian::new(paper_arm(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
+//! let tool = DynTool::<2>::end_of_planar_arm(arm.chain()).unwrap();
+//! let reg = DynToolRegulator::new(tool, Vector2::new(0.0, 0.6), 200.0, 30.0).unwrap();
+//! let a = analyze_regulator(&reg, &arm, &EquilibriumOptions::default()).unwrap();
+//! assert_eq!((a.minima().count(), a.spurious().count()), (2, 4));
+//! assert!(!a.search.is_exhausted() && a.search.starts_tried == 128);
+//! // a budget of 50 evaluations is not enough, and the analysis says so
+//! let tight = EquilibriumOptions {
+//!     budget: Budget { evaluations: Some(50), time: None },
+//!     ..Default::default()
+//! };
+//! let a = analyze_regulator(&reg, &arm, &tight).unwrap();
+//! assert!(a.search.is_exhausted() && a.search.evaluations <= 50);
+//! assert!(!a.hypotheses.holds());
+//! ```
+
 use crate::error::ControlError;
-use crate::multistart::{LmOutcome, Problem, Search, Starts, dedup, multistart, solve_from};
-use crate::regulator::ToolRegulator;
-use crate::singular::{PreimageOptions, at_least_one, check_revolute, fmt_vec, positive, preimage};
-use crate::surface::{Surface, ToolConstraint};
-use crate::tool::ToolMap;
-use covariant_geom::chart::second_jet;
-use covariant_geom::spaces::FlatTorus;
-use covariant_geom::{Chart, GeomError, LevelSet, Metric, Real, ScalarField, SmoothMap, calculus};
-use covariant_mechanics::KineticMetric;
-use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+pub use crate::multistart::{Budget, Exhausted, Limit, SearchReport};
+use crate::multistart::{
+    LmOutcome, Meter, Problem, Starts, chord, dedup, distance, multistart, solve_from,
+};
+use crate::regulator::ToolRegulatorOf;
+use crate::singular::{
+    PreimageOptions, at_least_one, check_revolute, config, fmt_vec, positive, preimage_metered,
+};
+use crate::surface::Surface;
+use crate::tool::{ToolMap, ToolOf, is_rank_deficient};
+use covariant_geom::{GeomError, ScalarField};
+use covariant_mechanics::Kinematics;
+use covariant_mechanics::model::JointAllocator;
+use nalgebra::{Const, DMatrix, DVector, DefaultAllocator, Dim, Dyn, OMatrix, OVector, SVector};
 use std::fmt;
 
 /// The type of a critical point, by the Morse index of its (covariant) Hessian on a manifold of
@@ -90,11 +134,15 @@ impl fmt::Display for Kind {
     }
 }
 
-/// One equilibrium `(q, 0)` of the closed loop: a critical point of `V` (or of `V|N`).
+/// One equilibrium `(q, 0)` of the closed loop: a critical point of `V` (or of `V|N`), for `Q`
+/// joints (see the aliases [`Equilibrium`] and [`DynEquilibrium`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Equilibrium<const N: usize, const D: usize> {
+pub struct EquilibriumOf<Q: Dim, const D: usize>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     /// The configuration, each coordinate wrapped to `(−π, π]`.
-    pub q: SVector<f64, N>,
+    pub q: OVector<f64, Q>,
     /// The tool position `x(q)`.
     pub tool: SVector<f64, D>,
     /// The potential `V(q)`.
@@ -121,6 +169,11 @@ pub struct Equilibrium<const N: usize, const D: usize> {
     pub singular: bool,
 }
 
+/// An equilibrium of a chain whose size `N` is fixed at compile time.
+pub type Equilibrium<const N: usize, const D: usize> = EquilibriumOf<Const<N>, D>;
+/// An equilibrium of a chain whose size is known at run time.
+pub type DynEquilibrium<const D: usize> = EquilibriumOf<Dyn, D>;
+
 /// Options of the equilibrium search.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EquilibriumOptions {
@@ -146,8 +199,11 @@ pub struct EquilibriumOptions {
     /// `x(q) − x_d` counts as normal to `S` when its tangential part is at most
     /// `normal_tol · |x(q) − x_d|` (default `1e-6`).
     pub normal_tol: f64,
-    /// Options of the preimage search behind hypothesis (a).
+    /// Options of the preimage search behind hypothesis (a) (its budget is not used: the
+    /// analysis's `budget` covers it).
     pub preimage: PreimageOptions,
+    /// The budget of the whole analysis, every phase included (default [`Budget::default`]).
+    pub budget: Budget,
 }
 
 impl Default for EquilibriumOptions {
@@ -163,6 +219,7 @@ impl Default for EquilibriumOptions {
             rank_tol: 1e-6,
             normal_tol: 1e-6,
             preimage: PreimageOptions::default(),
+            budget: Budget::default(),
         }
     }
 }
@@ -170,6 +227,7 @@ impl Default for EquilibriumOptions {
 impl EquilibriumOptions {
     fn validate(&self) -> Result<(), ControlError> {
         self.starts.validate()?;
+        self.budget.validate()?;
         for (name, x) in [
             ("gradient_tol", self.gradient_tol),
             ("constraint_tol", self.constraint_tol),
@@ -187,7 +245,10 @@ impl EquilibriumOptions {
 
 /// Hypothesis (b) and (c) of Theorem 3.4, for a surface `S = Φ⁻¹(0)` and a target `x_d`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct SurfaceHypotheses<const N: usize> {
+pub struct SurfaceHypothesesOf<Q: Dim>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     /// `Φ(x_d)`, which is `Ψ(q)` at every preimage point `q ∈ x⁻¹(x_d)`.
     pub target_value: f64,
     /// (c) `|Φ(x_d)| ≤ tool_tol`: the target lies on `S`, so `x⁻¹(x_d) ⊂ N`.
@@ -196,19 +257,27 @@ pub struct SurfaceHypotheses<const N: usize> {
     /// `x(q) ≠ x_d`: Theorem 3.4's surface condition.
     pub condition_holds: bool,
     /// The configurations violating (b): `q ∈ N`, `x(q) ≠ x_d`, `x(q) − x_d ⊥ T_{x(q)} S`.
-    pub violations: Vec<SVector<f64, N>>,
+    pub violations: Vec<OVector<f64, Q>>,
     /// Points of `N` met by the search where `dΨ_q` vanishes (`N` is not a submanifold there and
     /// the contact force of Theorem 3.3 is 0/0).
-    pub constraint_singular: Vec<SVector<f64, N>>,
+    pub constraint_singular: Vec<OVector<f64, Q>>,
     /// Whether `N = Ψ⁻¹(0)` was found to be non-empty (some start reached `Ψ = 0`).
     pub surface_reachable: bool,
+    /// What the search for the surface condition searched (its budget may have run out).
+    pub search: SearchReport,
 }
 
-/// One way in which the hypotheses of Theorems 3.2 and 3.4 fail, with its data. `Display` gives
-/// the sentence a report prints (with at most [`Failure::EXAMPLES`] example points; the full
-/// lists are in the variant).
+/// The surface hypotheses of a chain whose size `N` is fixed at compile time.
+pub type SurfaceHypotheses<const N: usize> = SurfaceHypothesesOf<Const<N>>;
+
+/// One way in which the hypotheses of Theorems 3.2 and 3.4 fail, with its data, for `Q` joints
+/// (see the alias [`Failure`]). `Display` gives the sentence a report prints (with at most
+/// [`FailureOf::EXAMPLES`] example points; the full lists are in the variant).
 #[derive(Clone, Debug, PartialEq)]
-pub enum Failure<const N: usize> {
+pub enum FailureOf<Q: Dim>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     /// The target is outside the workspace `x(M)`.
     Unreachable {
         /// Its distance to the workspace (the smallest `|x(q) − x_d|` found).
@@ -220,7 +289,7 @@ pub enum Failure<const N: usize> {
     /// 3.2's hypothesis fails on the goal set itself.
     SingularTarget {
         /// The singular preimage points.
-        points: Vec<SVector<f64, N>>,
+        points: Vec<OVector<f64, Q>>,
     },
     /// Equilibria with `x(q) ≠ x_d`: LaSalle's principle gives convergence to the equilibria, a
     /// larger set than `x⁻¹(x_d) × {0}`; states on their stable manifolds miss the target.
@@ -228,16 +297,16 @@ pub enum Failure<const N: usize> {
         /// Critical points of `V|N` (Theorem 3.4) rather than of `V` (Theorem 3.2).
         constrained: bool,
         /// The spurious configurations.
-        points: Vec<SVector<f64, N>>,
-        /// How many connected components they form ([`Analysis::components`]).
+        points: Vec<OVector<f64, Q>>,
+        /// How many connected components they form ([`AnalysisOf::components`]).
         components: usize,
     },
     /// Equilibria with a zero Hessian eigenvalue: not isolated or not Morse (for example points
     /// of a self-motion manifold of a redundant chain; a posture term makes them isolated).
     Degenerate {
         /// The degenerate configurations.
-        points: Vec<SVector<f64, N>>,
-        /// How many connected components they form ([`Analysis::components`]).
+        points: Vec<OVector<f64, Q>>,
+        /// How many connected components they form ([`AnalysisOf::components`]).
         components: usize,
     },
     /// (c) The target is not on the surface: `Φ(x_d) ≠ 0`, so no configuration of `N` puts the
@@ -251,47 +320,65 @@ pub enum Failure<const N: usize> {
     /// (b) Theorem 3.4's surface condition fails: `x(q) − x_d` is normal to `S` at `x(q) ≠ x_d`.
     SurfaceCondition {
         /// The violating configurations of `N`.
-        points: Vec<SVector<f64, N>>,
+        points: Vec<OVector<f64, Q>>,
     },
     /// `dΨ` vanishes on `N`: `N` is not a submanifold there and the contact force of Theorem
     /// 3.3 is 0/0.
     ConstraintSingular {
         /// The configurations of `N` where `dΨ = 0`.
-        points: Vec<SVector<f64, N>>,
+        points: Vec<OVector<f64, Q>>,
+    },
+    /// The budget ran out before the search ended: the equilibria and hypotheses reported are
+    /// those found so far, and equilibria (or violations) may be missing.
+    Incomplete {
+        /// What was searched, and which limit was reached where.
+        search: SearchReport,
     },
 }
 
-impl<const N: usize> Failure<N> {
+/// A failure of the hypotheses for a chain whose size `N` is fixed at compile time.
+pub type Failure<const N: usize> = FailureOf<Const<N>>;
+/// A failure of the hypotheses for a chain whose size is known at run time.
+pub type DynFailure = FailureOf<Dyn>;
+
+impl<Q: Dim> FailureOf<Q>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     /// How many example points `Display` prints.
     pub const EXAMPLES: usize = 3;
 
     /// The configurations the failure is about (empty for those without points).
-    pub fn points(&self) -> &[SVector<f64, N>] {
+    pub fn points(&self) -> &[OVector<f64, Q>] {
         match self {
-            Failure::SingularTarget { points }
-            | Failure::Spurious { points, .. }
-            | Failure::Degenerate { points, .. }
-            | Failure::SurfaceCondition { points }
-            | Failure::ConstraintSingular { points } => points,
-            Failure::Unreachable { .. }
-            | Failure::TargetOffSurface { .. }
-            | Failure::SurfaceUnreachable => &[],
+            FailureOf::SingularTarget { points }
+            | FailureOf::Spurious { points, .. }
+            | FailureOf::Degenerate { points, .. }
+            | FailureOf::SurfaceCondition { points }
+            | FailureOf::ConstraintSingular { points } => points,
+            FailureOf::Unreachable { .. }
+            | FailureOf::TargetOffSurface { .. }
+            | FailureOf::SurfaceUnreachable
+            | FailureOf::Incomplete { .. } => &[],
         }
     }
 }
 
-impl<const N: usize> fmt::Display for Failure<N> {
+impl<Q: Dim> fmt::Display for FailureOf<Q>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let pts = || join_points(self.points(), Failure::<N>::EXAMPLES);
+        let pts = || join_points(self.points(), Self::EXAMPLES);
         match self {
-            Failure::Unreachable { reason, .. } => write!(f, "x_d is not reachable: {reason}"),
-            Failure::SingularTarget { .. } => write!(
+            FailureOf::Unreachable { reason, .. } => write!(f, "x_d is not reachable: {reason}"),
+            FailureOf::SingularTarget { .. } => write!(
                 f,
                 "(a) x_d is a singular value: x⁻¹(x_d) contains the singular point(s) q = {} \
                  (Theorem 3.2's hypothesis fails on the goal set itself)",
                 pts()
             ),
-            Failure::Spurious {
+            FailureOf::Spurious {
                 constrained,
                 points,
                 components,
@@ -310,7 +397,7 @@ impl<const N: usize> fmt::Display for Failure<N> {
                 pts(),
                 if *constrained { "3.4" } else { "3.2" }
             ),
-            Failure::Degenerate { points, components } => write!(
+            FailureOf::Degenerate { points, components } => write!(
                 f,
                 "{} degenerate equilibria in {components} connected component(s) (a zero \
                  Hessian eigenvalue: not isolated or not Morse, e.g. a self-motion manifold of a \
@@ -318,60 +405,77 @@ impl<const N: usize> fmt::Display for Failure<N> {
                 points.len(),
                 pts()
             ),
-            Failure::TargetOffSurface { value } => write!(
+            FailureOf::TargetOffSurface { value } => write!(
                 f,
                 "(c) x_d is not on S: Φ(x_d) = {value:.6} ≠ 0, so Ψ ≠ 0 on x⁻¹(x_d) and no \
                  configuration of N puts the tool at the target"
             ),
-            Failure::SurfaceUnreachable => write!(
+            FailureOf::SurfaceUnreachable => write!(
                 f,
                 "N = Ψ⁻¹(0) appears empty: no start reached Ψ = 0, so S does not meet the workspace"
             ),
-            Failure::SurfaceCondition { points } => write!(
+            FailureOf::SurfaceCondition { points } => write!(
                 f,
                 "(b) Theorem 3.4's surface condition fails: x(q) − x_d is normal to S at \
                  x(q) ≠ x_d for {} configuration(s), q = {}",
                 points.len(),
                 pts()
             ),
-            Failure::ConstraintSingular { points } => write!(
+            FailureOf::ConstraintSingular { points } => write!(
                 f,
                 "dΨ vanishes on N at {} configuration(s), q = {}: N is not a submanifold there \
                  and the contact force of Theorem 3.3 is 0/0",
                 points.len(),
                 pts()
             ),
+            FailureOf::Incomplete { search } => write!(
+                f,
+                "the search is incomplete: {search}; equilibria may be missing, so nothing here \
+                 shows that the hypotheses hold"
+            ),
         }
     }
 }
 
-/// What Theorems 3.2 and 3.4 assume, checked where it matters, with the reasons it fails.
+/// What Theorems 3.2 and 3.4 assume, checked where it matters, with the reasons it fails, for
+/// `Q` joints (see the alias [`Hypotheses`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Hypotheses<const N: usize> {
-    /// `x_d ∈ x(M)`: the preimage search converged.
+pub struct HypothesesOf<Q: Dim>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    /// `x_d ∈ x(M)`: the preimage search converged (`false` also when the budget ran out
+    /// before it did; then the failures say so).
     pub target_reachable: bool,
     /// The preimage points found, `x⁻¹(x_d)` (samples of it for a redundant chain).
-    pub preimage: Vec<SVector<f64, N>>,
+    pub preimage: Vec<OVector<f64, Q>>,
     /// (a) The singular points in `x⁻¹(x_d)`.
-    pub singular_preimage: Vec<SVector<f64, N>>,
+    pub singular_preimage: Vec<OVector<f64, Q>>,
     /// (a) `x_d` is reachable and a regular value: every preimage point is regular. This is
     /// Theorem 3.2's hypothesis "no singularities" restricted to the goal set, the only place
     /// it can hold on a compact configuration space.
     pub regular_value: bool,
     /// (b), (c): the surface hypotheses of Theorem 3.4 (constrained analyses only).
-    pub surface: Option<SurfaceHypotheses<N>>,
+    pub surface: Option<SurfaceHypothesesOf<Q>>,
     /// What fails, one entry per kind of failure (empty when everything holds): unreachable or
     /// singular targets, spurious or degenerate equilibria, surface-condition violations, a target
-    /// off the surface, vanishing constraint gradients.
-    pub failures: Vec<Failure<N>>,
+    /// off the surface, vanishing constraint gradients, an incomplete search.
+    pub failures: Vec<FailureOf<Q>>,
 }
 
-impl<const N: usize> Hypotheses<N> {
-    /// Whether nothing failed: the target is a reachable regular value, every equilibrium is at
-    /// the target and non-degenerate, and (constrained) `x_d ∈ S` and the surface condition
-    /// holds. If the search found every equilibrium, LaSalle's principle then gives convergence
-    /// to `x⁻¹(x_d)` from every initial state (a multi-start search can miss points; compare
-    /// [`Analysis::euler_sum`] with the Euler characteristic as a check).
+/// The hypotheses report of a chain whose size `N` is fixed at compile time.
+pub type Hypotheses<const N: usize> = HypothesesOf<Const<N>>;
+
+impl<Q: Dim> HypothesesOf<Q>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    /// Whether nothing failed: the search ran to its end, the target is a reachable regular
+    /// value, every equilibrium is at the target and non-degenerate, and (constrained)
+    /// `x_d ∈ S` and the surface condition holds. If the search found every equilibrium,
+    /// LaSalle's principle then gives convergence to `x⁻¹(x_d)` from every initial state (a
+    /// multi-start search can miss points; compare [`AnalysisOf::euler_sum`] with the Euler
+    /// characteristic as a check).
     pub fn holds(&self) -> bool {
         self.failures.is_empty()
     }
@@ -386,10 +490,11 @@ impl<const N: usize> Hypotheses<N> {
 /// critical set: the short-way chord on the torus, in steps of at most
 /// [`Component::STEP`] radians, each point pulled back onto the critical set by Newton, with
 /// consecutive points within three steps of each other. Samples that no such path joins stay
-/// apart (a sparse sampling can split one manifold; it never merges two).
+/// apart (a sparse sampling can split one manifold; it never merges two; nor does a search
+/// whose budget ran out).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Component {
-    /// Indices into [`Analysis::equilibria`], in its order.
+    /// Indices into [`AnalysisOf::equilibria`], in its order.
     pub members: Vec<usize>,
     /// The dimension of the critical manifold: the number of zero Hessian eigenvalues at its
     /// members (0 for a non-degenerate, isolated point; `N − D` for a self-motion manifold of a
@@ -409,33 +514,50 @@ impl Component {
     pub const STEP: f64 = 0.05;
 }
 
-/// The equilibria of the closed loop and the hypotheses report.
+/// The equilibria of the closed loop and the hypotheses report, for `Q` joints (see the aliases
+/// [`Analysis`] and [`DynAnalysis`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Analysis<const N: usize, const D: usize> {
+pub struct AnalysisOf<Q: Dim, const D: usize>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     /// The distinct equilibria found, by increasing `V`.
-    pub equilibria: Vec<Equilibrium<N, D>>,
+    pub equilibria: Vec<EquilibriumOf<Q, D>>,
     /// Whether these are the critical points of `V|N` (constrained) or of `V` on `M`.
     pub constrained: bool,
-    /// Number of starting points tried.
+    /// The number of joints `N`.
+    pub dof: usize,
+    /// Number of starting points tried by the equilibrium search.
     pub starts: usize,
     /// Number of starts that converged (before deduplication).
     pub converged_starts: usize,
+    /// What the whole analysis searched and spent, and whether its budget ran out (the starts
+    /// are those of the equilibrium search; evaluations and time cover every phase).
+    pub search: SearchReport,
     /// The equilibria grouped into connected components (see [`Component`]), by increasing
     /// `V`: a self-motion manifold of a redundant chain is one component however many of its
     /// points the search found.
     pub components: Vec<Component>,
     /// What the theorems assume, and where it fails.
-    pub hypotheses: Hypotheses<N>,
+    pub hypotheses: HypothesesOf<Q>,
 }
 
-impl<const N: usize, const D: usize> Analysis<N, D> {
+/// The analysis of a chain whose size `N` is fixed at compile time.
+pub type Analysis<const N: usize, const D: usize> = AnalysisOf<Const<N>, D>;
+/// The analysis of a chain whose size is known at run time.
+pub type DynAnalysis<const D: usize> = AnalysisOf<Dyn, D>;
+
+impl<Q: Dim, const D: usize> AnalysisOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     /// The non-degenerate minima (the asymptotically stable equilibria).
-    pub fn minima(&self) -> impl Iterator<Item = &Equilibrium<N, D>> {
+    pub fn minima(&self) -> impl Iterator<Item = &EquilibriumOf<Q, D>> {
         self.equilibria.iter().filter(|e| e.kind == Kind::Minimum)
     }
 
     /// The spurious equilibria (`x(q) ≠ x_d`).
-    pub fn spurious(&self) -> impl Iterator<Item = &Equilibrium<N, D>> {
+    pub fn spurious(&self) -> impl Iterator<Item = &EquilibriumOf<Q, D>> {
         self.equilibria.iter().filter(|e| e.spurious)
     }
 
@@ -455,9 +577,9 @@ impl<const N: usize, const D: usize> Analysis<N, D> {
     /// How many equilibria have each Morse index `0..=n` (degenerate ones excluded).
     pub fn index_counts(&self) -> Vec<usize> {
         let n = if self.constrained {
-            N.saturating_sub(1)
+            self.dof.saturating_sub(1)
         } else {
-            N
+            self.dof
         };
         let mut counts = vec![0; n + 1];
         for e in &self.equilibria {
@@ -469,7 +591,10 @@ impl<const N: usize, const D: usize> Analysis<N, D> {
     }
 }
 
-impl<const N: usize, const D: usize> fmt::Display for Analysis<N, D> {
+impl<Q: Dim, const D: usize> fmt::Display for AnalysisOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
@@ -508,6 +633,7 @@ impl<const N: usize, const D: usize> fmt::Display for Analysis<N, D> {
                 if e.singular { ", singular point" } else { "" }
             )?;
         }
+        writeln!(f, "search: {}", self.search)?;
         if self.hypotheses.holds() {
             writeln!(f, "hypotheses: all hold")
         } else {
@@ -520,15 +646,91 @@ impl<const N: usize, const D: usize> fmt::Display for Analysis<N, D> {
     }
 }
 
-/// The equilibria of the unconstrained closed loop `D q'/dt = −grad_g V − k q'` of Theorem 3.2:
-/// the critical points of the potential `V` (any 2π-periodic scalar field on the torus chart,
-/// typically a [`ToolRegulator`], which includes its posture term) for the tool `tool` and target
-/// `target`, classified with the kinetic metric of the tool's chain, and the hypotheses report
-/// (a) (see the module documentation).
+/// A potential `V` on the configuration space as the analysis evaluates it: its value,
+/// differential and coordinate Hessian at a configuration, for `Q` joints. Implemented by
+/// [`RegulatorField`] (a regulator's potential, analytic, any size) and [`AutoDiff`] (any
+/// [`ScalarField`] of a fixed-size chain, by dual numbers).
+pub trait CriticalField<Q: Dim>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    /// `V(q)`, `dV(q)` and the coordinate Hessian `∂²V(q)`.
+    ///
+    /// # Errors
+    /// Where `V` is undefined or `q` does not fit.
+    #[allow(clippy::type_complexity)]
+    fn second_jet(
+        &self,
+        q: &OVector<f64, Q>,
+    ) -> Result<(f64, OVector<f64, Q>, OMatrix<f64, Q, Q>), ControlError>;
+
+    /// `V(q)` (by default from [`CriticalField::second_jet`]).
+    ///
+    /// # Errors
+    /// As [`CriticalField::second_jet`].
+    fn value(&self, q: &OVector<f64, Q>) -> Result<f64, ControlError> {
+        Ok(self.second_jet(q)?.0)
+    }
+}
+
+/// A regulator's potential `V = k₁/2 |x − x_d|² (+ V_p)` on a model of its chain, any size:
+/// [`ToolRegulatorOf::potential_second_jet`] as a [`CriticalField`].
+#[derive(Debug)]
+pub struct RegulatorField<'a, Q: Dim, const D: usize, K>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    /// The regulator.
+    pub regulator: &'a ToolRegulatorOf<Q, D>,
+    /// The model its tool is evaluated on.
+    pub model: &'a K,
+}
+
+impl<Q, K, const D: usize> CriticalField<Q> for RegulatorField<'_, Q, D, K>
+where
+    Q: Dim,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    fn second_jet(
+        &self,
+        q: &OVector<f64, Q>,
+    ) -> Result<(f64, OVector<f64, Q>, OMatrix<f64, Q, Q>), ControlError> {
+        self.regulator.potential_second_jet(self.model, q)
+    }
+    fn value(&self, q: &OVector<f64, Q>) -> Result<f64, ControlError> {
+        self.regulator.potential(self.model, q)
+    }
+}
+
+/// Any scalar field of a fixed-size chain (generic over the scalar) as a [`CriticalField`]:
+/// its Hessian by hyper-dual numbers ([`ScalarField::hessian`]).
+#[derive(Debug)]
+pub struct AutoDiff<'a, V: ?Sized>(pub &'a V);
+
+impl<V, const N: usize> CriticalField<Const<N>> for AutoDiff<'_, V>
+where
+    V: ScalarField<N> + ?Sized,
+{
+    fn second_jet(
+        &self,
+        q: &SVector<f64, N>,
+    ) -> Result<(f64, SVector<f64, N>, nalgebra::SMatrix<f64, N, N>), ControlError> {
+        Ok(self.0.hessian(q))
+    }
+    fn value(&self, q: &SVector<f64, N>) -> Result<f64, ControlError> {
+        Ok(self.0.value(q))
+    }
+}
+
+/// The equilibria of the unconstrained closed loop `D q'/dt = −grad_g V − k q'` of Theorem 3.2
+/// for a fixed-size chain and any 2π-periodic potential `V` (generic over the scalar, Hessians
+/// by automatic differentiation), for the tool `tool` and target `target`, classified with the
+/// kinetic metric of the tool's chain, and the hypotheses report (a) (see the module
+/// documentation). [`analyze_field`] is the same for any size.
 ///
 /// # Errors
-/// Invalid options or target, a chain with a prismatic joint, a metric that is not positive
-/// definite at an equilibrium, or [`GeomError::NotConverged`] if no start converged.
+/// As [`analyze_field`].
 pub fn analyze<V, const N: usize, const D: usize>(
     potential: &V,
     tool: ToolMap<'_, N, D>,
@@ -538,35 +740,73 @@ pub fn analyze<V, const N: usize, const D: usize>(
 where
     V: ScalarField<N> + ?Sized,
 {
+    analyze_field(&AutoDiff(potential), tool.tool, tool.model, target, options)
+}
+
+/// The equilibria of the unconstrained closed loop of Theorem 3.2 for a potential `potential`
+/// on a chain of any size (`model`, any [`Kinematics`] of it), with the tool frame `tool` and
+/// target `target`; classified by the generalized eigenvalues of the Hessian against the
+/// kinetic metric `G(q)` (composite-rigid-body algorithm), and the hypotheses report (a).
+///
+/// The search runs within `options.budget` and reports what it did in
+/// [`AnalysisOf::search`]; a search cut short adds [`FailureOf::Incomplete`].
+///
+/// # Errors
+/// Invalid options or target, a chain with a prismatic joint, a tool frame not on the model, a
+/// metric that is not positive definite at an equilibrium, or [`GeomError::NotConverged`] if
+/// every start was tried and none converged.
+pub fn analyze_field<F, K, Q, const D: usize>(
+    potential: &F,
+    tool: &ToolOf<Q, D>,
+    model: &K,
+    target: &SVector<f64, D>,
+    options: &EquilibriumOptions,
+) -> Result<AnalysisOf<Q, D>, ControlError>
+where
+    Q: Dim,
+    F: CriticalField<Q> + ?Sized,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     options.validate()?;
-    check_revolute(tool)?;
+    check_revolute(model.chain())?;
+    tool.check_model(model)?;
     check_target(target)?;
-    let metric = tool.model;
-    let problem = critical(potential, options);
-    let search = search(&problem, options);
-    if search.found.is_empty() {
-        let (residual, q) = search.best.unwrap_or((f64::INFINITY, SVector::zeros()));
+    let meter = Meter::new(options.budget);
+    let mut hypotheses = goal_hypotheses(tool, model, target, options, &meter)?;
+    meter.phase("equilibria");
+    let problem = Critical {
+        v: potential,
+        dim: model.dim(),
+        tol: options.gradient_tol,
+    };
+    let search = search(&problem, model.dim(), options, &meter);
+    if search.found.is_empty() && meter.exhausted().is_none() {
+        let (residual, q) = search
+            .best
+            .map(|(r, q)| (r, q.iter().copied().collect()))
+            .unwrap_or((f64::INFINITY, vec![0.0; model.chain().dof()]));
         return Err(GeomError::NotConverged {
             what: "critical points of the potential (no start converged)",
             iterations: options.max_iterations,
             residual,
-            estimate: q.iter().copied().collect(),
+            estimate: q,
         }
         .into());
     }
     let mut equilibria = Vec::with_capacity(search.found.len());
-    for &(q, residual, ()) in &search.found {
-        let h = calculus::hessian(metric, potential, &q)?;
-        let (g, _) = metric.factor(&q)?;
-        let eigenvalues =
-            generalized_eigenvalues(&to_dmatrix(&h), &to_dmatrix(&g)).ok_or_else(|| not_pd(&q))?;
-        let (morse_index, kind) = classify(&eigenvalues, N, options.degenerate_tol);
+    for (q, residual, ()) in &search.found {
+        let (value, _, h) = potential.second_jet(q)?;
+        let g = metric_at(model, q)?;
+        let eigenvalues = generalized_eigenvalues(&to_dmatrix(&h), &g).ok_or_else(|| not_pd(q))?;
+        let (morse_index, kind) = classify(&eigenvalues, q.len(), options.degenerate_tol);
         equilibria.push(equilibrium(
             tool,
+            model,
             target,
-            q,
-            potential.value(&q),
-            residual,
+            q.clone(),
+            value,
+            *residual,
             None,
             eigenvalues,
             morse_index,
@@ -575,46 +815,57 @@ where
         ));
     }
     sort_by_value(&mut equilibria);
-    let components = components(&equilibria, &problem, potential, options);
-    let mut hypotheses = goal_hypotheses(tool, target, options)?;
+    meter.phase("components");
+    let components = components(&equilibria, &problem, potential, options, &meter);
     push_equilibrium_failures(&mut hypotheses.failures, &equilibria, &components, false);
-    Ok(Analysis {
+    let report = meter.report(search.planned, search.starts, search.converged);
+    if report.is_exhausted() {
+        hypotheses
+            .failures
+            .push(FailureOf::Incomplete { search: report });
+    }
+    Ok(AnalysisOf {
         equilibria,
         components,
         constrained: false,
+        dof: model.chain().dof(),
         starts: search.starts,
         converged_starts: search.converged,
+        search: report,
         hypotheses,
     })
 }
 
-/// [`analyze`] for a regulator's own potential, tool and target.
+/// [`analyze_field`] for a regulator's own potential, tool and target, on a model of its chain
+/// of either size (a [`KineticMetric`], a `Lagrangian` or a `DynamicLagrangian`).
 ///
 /// # Errors
-/// As [`analyze`].
-pub fn analyze_regulator<const N: usize, const D: usize>(
-    regulator: &ToolRegulator<N, D>,
-    model: &KineticMetric<N>,
+/// As [`analyze_field`].
+pub fn analyze_regulator<Q, K, const D: usize>(
+    regulator: &ToolRegulatorOf<Q, D>,
+    model: &K,
     options: &EquilibriumOptions,
-) -> Result<Analysis<N, D>, ControlError> {
-    analyze(
-        &regulator.potential_on(model),
-        regulator.tool.on(model),
+) -> Result<AnalysisOf<Q, D>, ControlError>
+where
+    Q: Dim,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    analyze_field(
+        &RegulatorField { regulator, model },
+        &regulator.tool,
+        model,
         &regulator.target,
         options,
     )
 }
 
-/// The equilibria of the constrained closed loop of Theorem 3.4: the critical points of
-/// `V|N` on `N = Ψ⁻¹(0)`, `Ψ = Φ ∘ x`, i.e. the solutions `(q, μ)` of `dV = μ dΨ`, `Ψ = 0`,
-/// classified by the covariant Hessian of `V − μ Ψ` restricted to `T_q N = ker dΨ_q`; with the
-/// hypotheses report (a), (b), (c) (see the module documentation and [`surface_condition`]).
-///
-/// If no start reaches `Ψ = 0` the surface misses the workspace: the analysis has no equilibria
-/// and the report says so.
+/// The equilibria of the constrained closed loop of Theorem 3.4 for a fixed-size chain and any
+/// potential generic over the scalar (Hessians by automatic differentiation): see
+/// [`analyze_field_constrained`], the same for any size.
 ///
 /// # Errors
-/// As [`analyze`], except that an empty result is not an error.
+/// As [`analyze_field_constrained`].
 pub fn analyze_constrained<V, S, const N: usize, const D: usize>(
     potential: &V,
     tool: ToolMap<'_, N, D>,
@@ -626,24 +877,72 @@ where
     V: ScalarField<N> + ?Sized,
     S: Surface<D>,
 {
+    analyze_field_constrained(
+        &AutoDiff(potential),
+        tool.tool,
+        tool.model,
+        target,
+        surface,
+        options,
+    )
+}
+
+/// The equilibria of the constrained closed loop of Theorem 3.4: the critical points of
+/// `V|N` on `N = Ψ⁻¹(0)`, `Ψ = Φ ∘ x`, i.e. the solutions `(q, μ)` of `dV = μ dΨ`, `Ψ = 0`,
+/// classified by the Hessian of `V − μ Ψ` restricted to `T_q N = ker dΨ_q` against the
+/// induced metric; with the hypotheses report (a), (b), (c) (see the module documentation and
+/// [`surface_condition_on`]). Any size of chain; `Ψ`'s Hessian is
+/// `dxᵀ ∇²Φ dx + Σᵢ ∂ᵢΦ ∂²xᵢ` from the tool's Jacobian rates.
+///
+/// At a solution `d(V − μΨ) = 0`, so the coordinate Hessian used is the covariant one (to
+/// within the residual times the Christoffel symbols).
+///
+/// If no start reaches `Ψ = 0` the surface misses the workspace: the analysis has no equilibria
+/// and the report says so.
+///
+/// # Errors
+/// As [`analyze_field`], except that an empty result is not an error.
+pub fn analyze_field_constrained<F, S, K, Q, const D: usize>(
+    potential: &F,
+    tool: &ToolOf<Q, D>,
+    model: &K,
+    target: &SVector<f64, D>,
+    surface: &S,
+    options: &EquilibriumOptions,
+) -> Result<AnalysisOf<Q, D>, ControlError>
+where
+    Q: Dim,
+    F: CriticalField<Q> + ?Sized,
+    S: Surface<D>,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     options.validate()?;
-    check_revolute(tool)?;
+    check_revolute(model.chain())?;
+    tool.check_model(model)?;
     check_target(target)?;
-    let metric = tool.model;
-    let psi = ToolConstraint::new(tool, surface);
+    let meter = Meter::new(options.budget);
+    let mut hypotheses = goal_hypotheses(tool, model, target, options, &meter)?;
+    meter.phase("equilibria");
+    let psi = ToolSurface {
+        tool,
+        model,
+        surface,
+    };
     let problem = constrained_critical(potential, &psi, options);
-    let search = search(&problem, options);
+    let search = search(&problem, model.dim(), options, &meter);
     let mut equilibria = Vec::with_capacity(search.found.len());
-    for &(q, residual, mu) in &search.found {
+    for (q, residual, mu) in &search.found {
         let (eigenvalues, morse_index, kind) =
-            classify_constrained(potential, &psi, metric, &q, mu, options)?;
+            classify_constrained(potential, &psi, q, *mu, options)?;
         equilibria.push(equilibrium(
             tool,
+            model,
             target,
-            q,
-            potential.value(&q),
-            residual,
-            Some(mu),
+            q.clone(),
+            potential.value(q)?,
+            *residual,
+            Some(*mu),
             eigenvalues,
             morse_index,
             kind,
@@ -651,26 +950,25 @@ where
         ));
     }
     sort_by_value(&mut equilibria);
-    let mut hypotheses = goal_hypotheses(tool, target, options)?;
-    let surf = surface_condition(tool, target, surface, options)?;
+    let surf = surface_condition_metered(tool, model, target, surface, options, &meter)?;
     let failures = &mut hypotheses.failures;
     if !surf.target_on_surface {
-        failures.push(Failure::TargetOffSurface {
+        failures.push(FailureOf::TargetOffSurface {
             value: surf.target_value,
         });
     }
-    if !surf.surface_reachable {
-        failures.push(Failure::SurfaceUnreachable);
+    if !surf.surface_reachable && !surf.search.is_exhausted() {
+        failures.push(FailureOf::SurfaceUnreachable);
     }
     if !surf.condition_holds {
-        failures.push(Failure::SurfaceCondition {
+        failures.push(FailureOf::SurfaceCondition {
             points: surf.violations.clone(),
         });
     }
-    let mut singular_n: Vec<SVector<f64, N>> = surf.constraint_singular.clone();
+    let mut singular_n: Vec<OVector<f64, Q>> = surf.constraint_singular.clone();
     for e in &equilibria {
         if e.eigenvalues.is_empty() && e.kind == Kind::Degenerate {
-            singular_n.push(e.q);
+            singular_n.push(e.q.clone());
         }
     }
     let singular_n: Vec<_> = dedup(
@@ -681,63 +979,64 @@ where
     .map(|(q, _, ())| q)
     .collect();
     if !singular_n.is_empty() {
-        failures.push(Failure::ConstraintSingular {
+        failures.push(FailureOf::ConstraintSingular {
             points: singular_n.clone(),
         });
     }
-    let components = components(&equilibria, &problem, potential, options);
+    meter.phase("components");
+    let components = components(&equilibria, &problem, potential, options, &meter);
     push_equilibrium_failures(failures, &equilibria, &components, true);
-    hypotheses.surface = Some(SurfaceHypotheses {
+    let report = meter.report(search.planned, search.starts, search.converged);
+    if report.is_exhausted() {
+        failures.push(FailureOf::Incomplete { search: report });
+    }
+    hypotheses.surface = Some(SurfaceHypothesesOf {
         constraint_singular: singular_n,
         ..surf
     });
-    Ok(Analysis {
+    Ok(AnalysisOf {
         equilibria,
         components,
         constrained: true,
+        dof: model.chain().dof(),
         starts: search.starts,
         converged_starts: search.converged,
+        search: report,
         hypotheses,
     })
 }
 
-/// [`analyze_constrained`] for a regulator's own potential, tool and target.
+/// [`analyze_field_constrained`] for a regulator's own potential, tool and target, on a model
+/// of its chain of either size.
 ///
 /// # Errors
-/// As [`analyze_constrained`].
-pub fn analyze_regulator_constrained<S: Surface<D>, const N: usize, const D: usize>(
-    regulator: &ToolRegulator<N, D>,
-    model: &KineticMetric<N>,
+/// As [`analyze_field_constrained`].
+pub fn analyze_regulator_constrained<S, Q, K, const D: usize>(
+    regulator: &ToolRegulatorOf<Q, D>,
+    model: &K,
     surface: &S,
     options: &EquilibriumOptions,
-) -> Result<Analysis<N, D>, ControlError> {
-    analyze_constrained(
-        &regulator.potential_on(model),
-        regulator.tool.on(model),
+) -> Result<AnalysisOf<Q, D>, ControlError>
+where
+    Q: Dim,
+    S: Surface<D>,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    analyze_field_constrained(
+        &RegulatorField { regulator, model },
+        &regulator.tool,
+        model,
         &regulator.target,
         surface,
         options,
     )
 }
 
-/// Theorem 3.4's hypotheses on the surface: (c) whether `x_d ∈ S` (`Φ(x_d) = 0`), and (b) the
-/// surface condition "for every `q ∈ N` with `x(q) − x_d ∈ (T_{x(q)} S)^⊥`, `x(q) = x_d`".
-///
-/// Every `q ∈ N` with `x(q) − x_d = c ∇Φ(x(q))` is a critical point of
-/// `V₀ = ½ |x − x_d|²` on `N` (`dV₀ = dxᵀ (x − x_d) = c dΨ`), and conversely at a regular point
-/// of `x` (`dxᵀ` injective) a critical point of `V₀|N` has `x − x_d` normal to `S`. So the
-/// condition fails exactly when `V₀|N` has a spurious critical point that is a regular point of
-/// `x`, or a spurious singular one where normality happens to hold. This function finds the
-/// critical points of `V₀|N` (as [`analyze_constrained`] does) and tests normality at each
-/// spurious one directly. The condition involves `x`, `x_d` and `S` only, not the gains or a
-/// posture term.
-///
-/// Points of `N` where `dΨ` vanishes (the [`LevelSet`] rank test with the kinetic metric) are
-/// listed separately in [`SurfaceHypotheses::constraint_singular`].
+/// Theorem 3.4's hypotheses on the surface for a fixed-size chain: see [`surface_condition_on`].
 ///
 /// # Errors
-/// Invalid options or target, a chain with a prismatic joint, or a metric that is not positive
-/// definite at a critical point.
+/// As [`surface_condition_on`].
 pub fn surface_condition<S, const N: usize, const D: usize>(
     tool: ToolMap<'_, N, D>,
     target: &SVector<f64, D>,
@@ -747,25 +1046,106 @@ pub fn surface_condition<S, const N: usize, const D: usize>(
 where
     S: Surface<D>,
 {
+    surface_condition_on(tool.tool, tool.model, target, surface, options)
+}
+
+/// Theorem 3.4's hypotheses on the surface: (c) whether `x_d ∈ S` (`Φ(x_d) = 0`), and (b) the
+/// surface condition "for every `q ∈ N` with `x(q) − x_d ∈ (T_{x(q)} S)^⊥`, `x(q) = x_d`", for a
+/// chain of any size.
+///
+/// Every `q ∈ N` with `x(q) − x_d = c ∇Φ(x(q))` is a critical point of
+/// `V₀ = ½ |x − x_d|²` on `N` (`dV₀ = dxᵀ (x − x_d) = c dΨ`), and conversely at a regular point
+/// of `x` (`dxᵀ` injective) a critical point of `V₀|N` has `x − x_d` normal to `S`. So the
+/// condition fails exactly when `V₀|N` has a spurious critical point that is a regular point of
+/// `x`, or a spurious singular one where normality happens to hold. This function finds the
+/// critical points of `V₀|N` (as [`analyze_field_constrained`] does) and tests normality at
+/// each spurious one directly. The condition involves `x`, `x_d` and `S` only, not the gains or
+/// a posture term.
+///
+/// Points of `N` where `dΨ` vanishes (`|grad_g Ψ|² = dΨ G⁻¹ dΨᵀ ≤ 10⁻²⁰`, the rank test of
+/// [`LevelSet`](covariant_geom::LevelSet) with its default tolerance) are listed separately in
+/// [`SurfaceHypothesesOf::constraint_singular`].
+///
+/// # Errors
+/// Invalid options or target, a chain with a prismatic joint, or a metric that is not positive
+/// definite at a critical point.
+pub fn surface_condition_on<S, K, Q, const D: usize>(
+    tool: &ToolOf<Q, D>,
+    model: &K,
+    target: &SVector<f64, D>,
+    surface: &S,
+    options: &EquilibriumOptions,
+) -> Result<SurfaceHypothesesOf<Q>, ControlError>
+where
+    Q: Dim,
+    S: Surface<D>,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     options.validate()?;
-    check_revolute(tool)?;
+    check_revolute(model.chain())?;
+    tool.check_model(model)?;
     check_target(target)?;
+    surface_condition_metered(
+        tool,
+        model,
+        target,
+        surface,
+        options,
+        &Meter::new(options.budget),
+    )
+}
+
+// ---------------------------------------------------------------------------------------------
+
+/// `|grad_g Ψ|²` at or below this is a vanishing constraint gradient: [`LevelSet`]'s default
+/// `gradient_tol = 1e-10`, squared.
+///
+/// [`LevelSet`]: covariant_geom::LevelSet
+const CONSTRAINT_GRADIENT_TOL2: f64 = 1e-20;
+
+fn surface_condition_metered<S, K, Q, const D: usize>(
+    tool: &ToolOf<Q, D>,
+    model: &K,
+    target: &SVector<f64, D>,
+    surface: &S,
+    options: &EquilibriumOptions,
+    meter: &Meter,
+) -> Result<SurfaceHypothesesOf<Q>, ControlError>
+where
+    Q: Dim,
+    S: Surface<D>,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     let target_value = surface.phi(target);
-    let metric = tool.model;
-    let psi = ToolConstraint::new(tool, surface);
-    let level = LevelSet::new(metric, &psi);
-    let v0 = ToolDistance { tool, target };
-    let search = search(&constrained_critical(&v0, &psi, options), options);
+    let psi = ToolSurface {
+        tool,
+        model,
+        surface,
+    };
+    // V₀ = ½ |x − x_d|²: the regulator potential with k₁ = 1 (the damping plays no part)
+    let distance = ToolRegulatorOf::new(*tool, *target, 1.0, 1.0)?;
+    let v0 = RegulatorField {
+        regulator: &distance,
+        model,
+    };
+    meter.phase("surface condition");
+    let search = search(
+        &constrained_critical(&v0, &psi, options),
+        model.dim(),
+        options,
+        meter,
+    );
     let mut violations = Vec::new();
     let mut constraint_singular = Vec::new();
-    for &(q, _, _) in &search.found {
-        let x = tool.value(&q);
+    for (q, _, _) in &search.found {
+        let x = tool.position(model, q)?;
         let e = x - target;
-        let (_, grad_phi) = PhiField(surface).differential(&x);
-        match level.normal_space(&q) {
-            Ok(_) => {}
-            Err(GeomError::RankDeficient { .. }) => constraint_singular.push(q),
-            Err(e) => return Err(e.into()),
+        let (_, grad_phi, _) = surface.jet(&x);
+        let (_, dpsi, _) = psi.jet(q)?;
+        if gradient_vanishes(&dpsi, &metric_at(model, q)?, q)? {
+            constraint_singular.push(q.clone());
         }
         if e.norm() <= options.tool_tol {
             continue;
@@ -778,62 +1158,50 @@ where
         let n = grad_phi / gn;
         let tangential = e - n * e.dot(&n);
         if tangential.norm() <= options.normal_tol * e.norm() {
-            violations.push(q);
+            violations.push(q.clone());
         }
     }
-    Ok(SurfaceHypotheses {
+    Ok(SurfaceHypothesesOf {
         target_value,
         target_on_surface: target_value.abs() <= options.tool_tol,
         condition_holds: violations.is_empty(),
         violations,
         constraint_singular,
         surface_reachable: search.converged > 0,
+        search: meter.report(search.planned, search.starts, search.converged),
     })
 }
 
-// ---------------------------------------------------------------------------------------------
-
-/// `V₀ = ½ |x − x_d|²`.
-struct ToolDistance<'a, const N: usize, const D: usize> {
-    tool: ToolMap<'a, N, D>,
-    target: &'a SVector<f64, D>,
+/// `Ψ = Φ ∘ x` with its differential and coordinate Hessian
+/// `∂²Ψ = dxᵀ ∇²Φ dx + Σᵢ ∂ᵢΦ ∂²xᵢ`, on a model of any size.
+struct ToolSurface<'a, Q: Dim, const D: usize, K, S> {
+    tool: &'a ToolOf<Q, D>,
+    model: &'a K,
+    surface: &'a S,
 }
 
-impl<const N: usize, const D: usize> ScalarField<N> for ToolDistance<'_, N, D> {
-    fn eval<T: Real>(&self, q: &SVector<T, N>) -> T {
-        let x = self.tool.eval(q);
-        let mut s = T::zero();
-        for i in 0..D {
-            let d = x[i] - self.target[i];
-            s += d * d;
-        }
-        s * 0.5
-    }
-}
-
-/// `Φ` as a scalar field on the workspace.
-struct PhiField<'a, S>(&'a S);
-
-impl<S: Surface<D>, const D: usize> ScalarField<D> for PhiField<'_, S> {
-    fn eval<T: Real>(&self, x: &SVector<T, D>) -> T {
-        self.0.phi(x)
-    }
-}
-
-/// The Lagrangian `L = V − μ Ψ`.
-struct LagrangeField<'a, V: ?Sized, C: ?Sized> {
-    v: &'a V,
-    psi: &'a C,
-    mu: f64,
-}
-
-impl<V, C, const N: usize> ScalarField<N> for LagrangeField<'_, V, C>
+impl<Q, K, S, const D: usize> ToolSurface<'_, Q, D, K, S>
 where
-    V: ScalarField<N> + ?Sized,
-    C: SmoothMap<N, 1> + ?Sized,
+    Q: Dim,
+    K: Kinematics<Dim = Q>,
+    S: Surface<D>,
+    DefaultAllocator: JointAllocator<Q, D>,
 {
-    fn eval<T: Real>(&self, q: &SVector<T, N>) -> T {
-        self.v.eval(q) - self.psi.eval(q)[0] * self.mu
+    #[allow(clippy::type_complexity)]
+    fn jet(
+        &self,
+        q: &OVector<f64, Q>,
+    ) -> Result<(f64, OVector<f64, Q>, OMatrix<f64, Q, Q>), ControlError> {
+        self.model.check_vector("q", q)?;
+        let chain = self.model.chain();
+        Ok(self.model.with_links(q, |links| {
+            let p = chain.point_position(links, self.tool.link(), &self.tool.offset());
+            let x = SVector::<f64, D>::from_fn(|r, _| p[r]);
+            let (phi, grad, hess) = self.surface.jet(&x);
+            let (_, j, hx) = self.tool.second_jet_from(chain, links, &grad);
+            let h = j.tr_mul(&(hess * &j)) + hx;
+            (phi, j.tr_mul(&grad), h)
+        }))
     }
 }
 
@@ -848,7 +1216,10 @@ fn check_target<const D: usize>(target: &SVector<f64, D>) -> Result<(), ControlE
     }
 }
 
-fn not_pd<const N: usize>(q: &SVector<f64, N>) -> ControlError {
+fn not_pd<Q: Dim>(q: &OVector<f64, Q>) -> ControlError
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     GeomError::NotPositiveDefinite {
         q: q.iter().copied().collect(),
         pivot: None,
@@ -856,23 +1227,56 @@ fn not_pd<const N: usize>(q: &SVector<f64, N>) -> ControlError {
     .into()
 }
 
+/// The kinetic metric `G(q)` by the composite-rigid-body algorithm.
+fn metric_at<K: Kinematics>(
+    model: &K,
+    q: &OVector<f64, K::Dim>,
+) -> Result<DMatrix<f64>, ControlError>
+where
+    DefaultAllocator: JointAllocator<K::Dim>,
+{
+    Ok(model.chain().mass_matrix_dyn(q.as_slice())?)
+}
+
+/// Whether `dΨ` vanishes for the metric `g`: `|grad_g Ψ|² = dΨ G⁻¹ dΨᵀ ≤ 10⁻²⁰`.
+fn gradient_vanishes<Q: Dim>(
+    dpsi: &OVector<f64, Q>,
+    g: &DMatrix<f64>,
+    q: &OVector<f64, Q>,
+) -> Result<bool, ControlError>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    let chol = g.clone().cholesky().ok_or_else(|| not_pd(q))?;
+    let d = DVector::from_column_slice(dpsi.as_slice());
+    let gram = d.dot(&chol.solve(&d));
+    Ok(gram.is_nan() || gram <= CONSTRAINT_GRADIENT_TOL2)
+}
+
 /// `dV(q) = 0`: the critical points of `V`.
-struct Critical<'a, V: ?Sized> {
-    v: &'a V,
+struct Critical<'a, F: ?Sized, Q> {
+    v: &'a F,
+    dim: Q,
     tol: f64,
 }
 
-impl<V: ScalarField<N> + ?Sized, const N: usize> Problem<N> for Critical<'_, V> {
+impl<F, Q> Problem<Q> for Critical<'_, F, Q>
+where
+    Q: Dim,
+    F: CriticalField<Q> + ?Sized,
+    DefaultAllocator: JointAllocator<Q>,
+{
     type Payload = ();
-    fn start(&self, q: &SVector<f64, N>) -> DVector<f64> {
+    fn start(&self, q: &OVector<f64, Q>) -> DVector<f64> {
         DVector::from_column_slice(q.as_slice())
     }
     fn eval(&self, z: &DVector<f64>) -> Option<(DVector<f64>, DMatrix<f64>)> {
-        let q = SVector::<f64, N>::from_column_slice(z.as_slice());
-        let (_, dv, h) = self.v.hessian(&q);
+        let q = config(self.dim, z)?;
+        let (_, dv, h) = self.v.second_jet(&q).ok()?;
+        let n = q.len();
         Some((
             DVector::from_column_slice(dv.as_slice()),
-            DMatrix::from_column_slice(N, N, h.as_slice()),
+            DMatrix::from_column_slice(n, n, h.as_slice()),
         ))
     }
     fn done(&self, r: &DVector<f64>) -> bool {
@@ -885,45 +1289,50 @@ impl<V: ScalarField<N> + ?Sized, const N: usize> Problem<N> for Critical<'_, V> 
 
 /// The Lagrange system `dV − μ dΨ = 0`, `Ψ = 0` in `(q, μ) ∈ Rᴺ⁺¹`: the critical points of
 /// `V|N` with their multipliers.
-struct ConstrainedCritical<'a, V: ?Sized, C: ?Sized> {
-    v: &'a V,
-    psi: &'a C,
+struct ConstrainedCritical<'a, F: ?Sized, Q: Dim, const D: usize, K, S> {
+    v: &'a F,
+    psi: &'a ToolSurface<'a, Q, D, K, S>,
     gradient_tol: f64,
     constraint_tol: f64,
 }
 
-impl<V, C, const N: usize> Problem<N> for ConstrainedCritical<'_, V, C>
+impl<F, Q, K, S, const D: usize> Problem<Q> for ConstrainedCritical<'_, F, Q, D, K, S>
 where
-    V: ScalarField<N> + ?Sized,
-    C: SmoothMap<N, 1> + ?Sized,
+    Q: Dim,
+    F: CriticalField<Q> + ?Sized,
+    K: Kinematics<Dim = Q>,
+    S: Surface<D>,
+    DefaultAllocator: JointAllocator<Q, D>,
 {
     type Payload = f64;
     /// `μ₀` from the least-squares fit `dV ≈ μ dΨ` at the start.
-    fn start(&self, q: &SVector<f64, N>) -> DVector<f64> {
-        let (_, dv) = self.v.differential(q);
-        let (_, dpsi) = self.psi.jacobian(q);
-        let d2 = dpsi.norm_squared();
-        let mut z0 = DVector::zeros(N + 1);
-        z0.rows_mut(0, N).copy_from_slice(q.as_slice());
-        z0[N] = if d2 > 0.0 { (dpsi * dv)[0] / d2 } else { 0.0 };
+    fn start(&self, q: &OVector<f64, Q>) -> DVector<f64> {
+        let n = q.len();
+        let mut z0 = DVector::zeros(n + 1);
+        z0.rows_mut(0, n).copy_from_slice(q.as_slice());
+        if let (Ok((_, dv, _)), Ok((_, dpsi, _))) = (self.v.second_jet(q), self.psi.jet(q)) {
+            let d2 = dpsi.norm_squared();
+            z0[n] = if d2 > 0.0 { dpsi.dot(&dv) / d2 } else { 0.0 };
+        }
         z0
     }
     fn eval(&self, z: &DVector<f64>) -> Option<(DVector<f64>, DMatrix<f64>)> {
-        let q = SVector::<f64, N>::from_column_slice(&z.as_slice()[..N]);
-        let mu = z[N];
-        let (_, dv, hv) = self.v.hessian(&q);
-        let (val, dpsi, hpsi) = second_jet(self.psi, &q);
-        let mut r = DVector::zeros(N + 1);
-        let mut j = DMatrix::zeros(N + 1, N + 1);
-        for a in 0..N {
-            r[a] = dv[a] - mu * dpsi[(0, a)];
-            for b in 0..N {
-                j[(a, b)] = hv[(a, b)] - mu * hpsi[0][(a, b)];
+        let n = z.len() - 1;
+        let q = config(self.psi.model.dim(), z)?;
+        let mu = z[n];
+        let (_, dv, hv) = self.v.second_jet(&q).ok()?;
+        let (val, dpsi, hpsi) = self.psi.jet(&q).ok()?;
+        let mut r = DVector::zeros(n + 1);
+        let mut j = DMatrix::zeros(n + 1, n + 1);
+        for a in 0..n {
+            r[a] = dv[a] - mu * dpsi[a];
+            for b in 0..n {
+                j[(a, b)] = hv[(a, b)] - mu * hpsi[(a, b)];
             }
-            j[(a, N)] = -dpsi[(0, a)];
-            j[(N, a)] = dpsi[(0, a)];
+            j[(a, n)] = -dpsi[a];
+            j[(n, a)] = dpsi[a];
         }
-        r[N] = val[0];
+        r[n] = val;
         Some((r, j))
     }
     fn done(&self, r: &DVector<f64>) -> bool {
@@ -936,18 +1345,11 @@ where
     }
 }
 
-fn critical<'a, V: ?Sized>(v: &'a V, options: &EquilibriumOptions) -> Critical<'a, V> {
-    Critical {
-        v,
-        tol: options.gradient_tol,
-    }
-}
-
-fn constrained_critical<'a, V: ?Sized, C: ?Sized>(
-    v: &'a V,
-    psi: &'a C,
+fn constrained_critical<'a, F: ?Sized, Q: Dim, const D: usize, K, S>(
+    v: &'a F,
+    psi: &'a ToolSurface<'a, Q, D, K, S>,
     options: &EquilibriumOptions,
-) -> ConstrainedCritical<'a, V, C> {
+) -> ConstrainedCritical<'a, F, Q, D, K, S> {
     ConstrainedCritical {
         v,
         psi,
@@ -956,15 +1358,22 @@ fn constrained_critical<'a, V: ?Sized, C: ?Sized>(
     }
 }
 
-fn search<const N: usize, P: Problem<N>>(
+fn search<Q: Dim, P: Problem<Q>>(
     problem: &P,
+    dim: Q,
     options: &EquilibriumOptions,
-) -> Search<N, P::Payload> {
+    meter: &Meter,
+) -> crate::multistart::Search<Q, P::Payload>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     multistart(
         problem,
+        dim,
         &options.starts,
         options.max_iterations,
         options.dedup_tol,
+        meter,
     )
 }
 
@@ -1004,57 +1413,63 @@ fn classify(eigenvalues: &[f64], n: usize, tol: f64) -> (usize, Kind) {
     (index, kind)
 }
 
-/// Classifies a critical point of `V|N` by the covariant Hessian of `V − μ Ψ` on `ker dΨ_q`,
-/// with the induced metric there; degenerate (no eigenvalues) where `dΨ_q` vanishes.
-fn classify_constrained<V, C, const N: usize>(
-    v: &V,
-    psi: &C,
-    metric: &KineticMetric<N>,
-    q: &SVector<f64, N>,
+/// Classifies a critical point of `V|N` by the Hessian of `V − μ Ψ` on `ker dΨ_q`, with the
+/// induced metric there; degenerate (no eigenvalues) where `dΨ_q` vanishes.
+fn classify_constrained<F, Q, K, S, const D: usize>(
+    v: &F,
+    psi: &ToolSurface<'_, Q, D, K, S>,
+    q: &OVector<f64, Q>,
     mu: f64,
     options: &EquilibriumOptions,
 ) -> Result<(Vec<f64>, usize, Kind), ControlError>
 where
-    V: ScalarField<N> + ?Sized,
-    C: SmoothMap<N, 1> + ?Sized,
+    Q: Dim,
+    F: CriticalField<Q> + ?Sized,
+    K: Kinematics<Dim = Q>,
+    S: Surface<D>,
+    DefaultAllocator: JointAllocator<Q, D>,
 {
-    let level = LevelSet::new(metric, psi);
-    let ns = match level.normal_space(q) {
-        Ok(ns) => ns,
-        Err(GeomError::RankDeficient { .. }) => return Ok((Vec::new(), 0, Kind::Degenerate)),
-        Err(e) => return Err(e.into()),
-    };
-    let lagrangian = LagrangeField { v, psi, mu };
-    let h = calculus::hessian(metric, &lagrangian, q)?;
-    let (g, _) = metric.factor(q)?;
-    let z = kernel_basis(&ns.differential);
-    let hz = z.transpose() * to_dmatrix(&h) * &z;
-    let gz = z.transpose() * to_dmatrix(&g) * &z;
+    let g = metric_at(psi.model, q)?;
+    let (_, dpsi, hpsi) = psi.jet(q)?;
+    if gradient_vanishes(&dpsi, &g, q)? {
+        return Ok((Vec::new(), 0, Kind::Degenerate));
+    }
+    let (_, _, hv) = v.second_jet(q)?;
+    let h = to_dmatrix(&hv) - to_dmatrix(&hpsi) * mu;
+    let z = kernel_basis(dpsi.as_slice());
+    let hz = z.transpose() * h * &z;
+    let gz = z.transpose() * g * &z;
     let eigenvalues = generalized_eigenvalues(&hz, &gz).ok_or_else(|| not_pd(q))?;
-    let (index, kind) = classify(&eigenvalues, N - 1, options.degenerate_tol);
+    let (index, kind) = classify(&eigenvalues, q.len() - 1, options.degenerate_tol);
     Ok((eigenvalues, index, kind))
 }
 
 /// An orthonormal basis (columns, N × (N − 1)) of `ker dΨ` for a non-zero row `dΨ`, from the
 /// Householder reflection that maps `dΨᵀ / |dΨ|` to `∓e₁`.
-fn kernel_basis<const N: usize>(dpsi: &SMatrix<f64, 1, N>) -> DMatrix<f64> {
-    let n = DVector::from_iterator(N, dpsi.iter().copied()) / dpsi.norm();
-    let mut w = n.clone();
-    w[0] += if n[0] >= 0.0 { 1.0 } else { -1.0 };
+fn kernel_basis(dpsi: &[f64]) -> DMatrix<f64> {
+    let n = dpsi.len();
+    let d = DVector::from_column_slice(dpsi);
+    let u = &d / d.norm();
+    let mut w = u.clone();
+    w[0] += if u[0] >= 0.0 { 1.0 } else { -1.0 };
     let w2 = w.norm_squared();
-    let reflector = DMatrix::identity(N, N) - &w * w.transpose() * (2.0 / w2);
-    reflector.columns(1, N - 1).into_owned()
+    let reflector = DMatrix::identity(n, n) - &w * w.transpose() * (2.0 / w2);
+    reflector.columns(1, n - 1).into_owned()
 }
 
-fn to_dmatrix<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
-    DMatrix::from_column_slice(R, C, m.as_slice())
+fn to_dmatrix<R: Dim, C: Dim>(m: &OMatrix<f64, R, C>) -> DMatrix<f64>
+where
+    DefaultAllocator: nalgebra::allocator::Allocator<R, C>,
+{
+    DMatrix::from_column_slice(m.nrows(), m.ncols(), m.as_slice())
 }
 
 #[allow(clippy::too_many_arguments)]
-fn equilibrium<const N: usize, const D: usize>(
-    tool: ToolMap<'_, N, D>,
+fn equilibrium<Q, K, const D: usize>(
+    tool: &ToolOf<Q, D>,
+    model: &K,
     target: &SVector<f64, D>,
-    q: SVector<f64, N>,
+    q: OVector<f64, Q>,
     value: f64,
     residual: f64,
     multiplier: Option<f64>,
@@ -1062,10 +1477,17 @@ fn equilibrium<const N: usize, const D: usize>(
     morse_index: usize,
     kind: Kind,
     options: &EquilibriumOptions,
-) -> Equilibrium<N, D> {
-    let x = tool.value(&q);
+) -> EquilibriumOf<Q, D>
+where
+    Q: Dim,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    let (x, j) = model.with_links(&q, |links| {
+        tool.value_and_jacobian_from(model.chain(), links)
+    });
     let tool_error = (x - target).norm();
-    Equilibrium {
+    EquilibriumOf {
         q,
         tool: x,
         value,
@@ -1076,16 +1498,22 @@ fn equilibrium<const N: usize, const D: usize>(
         kind,
         spurious: tool_error > options.tool_tol,
         tool_error,
-        singular: tool.is_singular(&q, options.rank_tol),
+        singular: is_rank_deficient(&j, options.rank_tol),
     }
 }
 
-fn sort_by_value<const N: usize, const D: usize>(e: &mut [Equilibrium<N, D>]) {
+fn sort_by_value<Q: Dim, const D: usize>(e: &mut [EquilibriumOf<Q, D>])
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     e.sort_by(|a, b| a.value.total_cmp(&b.value));
 }
 
 /// The first `most` points, then how many more there are.
-fn join_points<const N: usize>(points: &[SVector<f64, N>], most: usize) -> String {
+fn join_points<Q: Dim>(points: &[OVector<f64, Q>], most: usize) -> String
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     let shown: Vec<_> = points
         .iter()
         .take(most)
@@ -1098,33 +1526,48 @@ fn join_points<const N: usize>(points: &[SVector<f64, N>], most: usize) -> Strin
 }
 
 /// Hypothesis (a), with its failure reasons.
-fn goal_hypotheses<const N: usize, const D: usize>(
-    tool: ToolMap<'_, N, D>,
+fn goal_hypotheses<Q, K, const D: usize>(
+    tool: &ToolOf<Q, D>,
+    model: &K,
     target: &SVector<f64, D>,
     options: &EquilibriumOptions,
-) -> Result<Hypotheses<N>, ControlError> {
+    meter: &Meter,
+) -> Result<HypothesesOf<Q>, ControlError>
+where
+    Q: Dim,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     let mut failures = Vec::new();
-    let (reachable, points) = match preimage(tool, target, &options.preimage) {
+    let (reachable, points) = match preimage_metered(tool, model, target, &options.preimage, meter)
+    {
         Ok(p) => (true, p.points),
         Err(ControlError::OutsideWorkspace {
             distance, reason, ..
         }) => {
-            failures.push(Failure::Unreachable { distance, reason });
+            failures.push(FailureOf::Unreachable { distance, reason });
             (false, Vec::new())
         }
+        // out of budget: neither reachable nor shown unreachable (the analysis reports it)
+        Err(ControlError::BudgetExhausted { .. }) => (false, Vec::new()),
         Err(e) => return Err(e),
     };
     let singular: Vec<_> = points
         .iter()
-        .filter(|q| tool.is_singular(q, options.preimage.rank_tol))
-        .copied()
+        .filter(|q| {
+            let (_, j) = model.with_links(q, |links| {
+                tool.value_and_jacobian_from(model.chain(), links)
+            });
+            is_rank_deficient(&j, options.preimage.rank_tol)
+        })
+        .cloned()
         .collect();
     if !singular.is_empty() {
-        failures.push(Failure::SingularTarget {
+        failures.push(FailureOf::SingularTarget {
             points: singular.clone(),
         });
     }
-    Ok(Hypotheses {
+    Ok(HypothesesOf {
         target_reachable: reachable,
         regular_value: reachable && singular.is_empty(),
         preimage: points,
@@ -1134,13 +1577,15 @@ fn goal_hypotheses<const N: usize, const D: usize>(
     })
 }
 
-fn push_equilibrium_failures<const N: usize, const D: usize>(
-    failures: &mut Vec<Failure<N>>,
-    equilibria: &[Equilibrium<N, D>],
+fn push_equilibrium_failures<Q: Dim, const D: usize>(
+    failures: &mut Vec<FailureOf<Q>>,
+    equilibria: &[EquilibriumOf<Q, D>],
     components: &[Component],
     constrained: bool,
-) {
-    let count = |pick: &dyn Fn(&Equilibrium<N, D>) -> bool| {
+) where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    let count = |pick: &dyn Fn(&EquilibriumOf<Q, D>) -> bool| {
         components
             .iter()
             .filter(|c| pick(&equilibria[c.members[0]]))
@@ -1149,24 +1594,24 @@ fn push_equilibrium_failures<const N: usize, const D: usize>(
     let spurious: Vec<_> = equilibria
         .iter()
         .filter(|e| e.spurious)
-        .map(|e| e.q)
+        .map(|e| e.q.clone())
         .collect();
     if !spurious.is_empty() {
-        failures.push(Failure::Spurious {
+        failures.push(FailureOf::Spurious {
             constrained,
             points: spurious,
             components: count(&|e| e.spurious),
         });
     }
     let degenerate =
-        |e: &Equilibrium<N, D>| e.kind == Kind::Degenerate && !e.eigenvalues.is_empty();
+        |e: &EquilibriumOf<Q, D>| e.kind == Kind::Degenerate && !e.eigenvalues.is_empty();
     let points: Vec<_> = equilibria
         .iter()
         .filter(|e| degenerate(e))
-        .map(|e| e.q)
+        .map(|e| e.q.clone())
         .collect();
     if !points.is_empty() {
-        failures.push(Failure::Degenerate {
+        failures.push(FailureOf::Degenerate {
             points,
             components: count(&degenerate),
         });
@@ -1184,15 +1629,18 @@ fn nullity(eigenvalues: &[f64], tol: f64) -> usize {
 
 /// Groups equilibria into connected components (see [`Component`]) by Kruskal's algorithm over
 /// candidate pairs, nearest first, each joined only by a verified path on the critical set.
-fn components<V, P, const N: usize, const D: usize>(
-    equilibria: &[Equilibrium<N, D>],
+fn components<F, P, Q, const D: usize>(
+    equilibria: &[EquilibriumOf<Q, D>],
     problem: &P,
-    potential: &V,
+    potential: &F,
     options: &EquilibriumOptions,
+    meter: &Meter,
 ) -> Vec<Component>
 where
-    V: ScalarField<N> + ?Sized,
-    P: Problem<N>,
+    Q: Dim,
+    F: CriticalField<Q> + ?Sized,
+    P: Problem<Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
 {
     let n = equilibria.len();
     let dims: Vec<usize> = equilibria
@@ -1210,7 +1658,7 @@ where
                 && a.spurious == b.spurious
                 && same_value(a.value, b.value)
             {
-                let d = FlatTorus::<N>.difference(&b.q, &a.q).amax();
+                let d = distance(&b.q, &a.q);
                 if d <= std::f64::consts::FRAC_PI_2 {
                     pairs.push((d, i, j));
                 }
@@ -1236,6 +1684,7 @@ where
                 problem,
                 potential,
                 options,
+                meter,
             )
         {
             parent[ri.max(rj)] = ri.min(rj);
@@ -1261,31 +1710,35 @@ where
     out
 }
 
-/// Whether a path along the critical set joins `a` to `b` (see [`Component`]).
-fn joined<V, P, const N: usize>(
-    a: &SVector<f64, N>,
-    b: &SVector<f64, N>,
+/// Whether a path along the critical set joins `a` to `b` (see [`Component`]); `false` when
+/// the budget runs out on the way.
+fn joined<F, P, Q>(
+    a: &OVector<f64, Q>,
+    b: &OVector<f64, Q>,
     value: f64,
     problem: &P,
-    potential: &V,
+    potential: &F,
     options: &EquilibriumOptions,
+    meter: &Meter,
 ) -> bool
 where
-    V: ScalarField<N> + ?Sized,
-    P: Problem<N>,
+    Q: Dim,
+    F: CriticalField<Q> + ?Sized,
+    P: Problem<Q>,
+    DefaultAllocator: JointAllocator<Q>,
 {
-    let chord = FlatTorus::<N>.difference(b, a);
+    let chord = chord(b, a);
     let steps = (chord.amax() / Component::STEP).ceil().max(1.0) as usize;
-    let near = |x: &SVector<f64, N>, y: &SVector<f64, N>| {
-        FlatTorus::<N>.difference(x, y).amax() <= 3.0 * Component::STEP
-    };
-    let mut prev = *a;
+    let near = |x: &OVector<f64, Q>, y: &OVector<f64, Q>| distance(x, y) <= 3.0 * Component::STEP;
+    let mut prev = a.clone();
     for k in 1..steps {
-        let p = a + chord * (k as f64 / steps as f64);
-        let Some((c, _, _)) = solve_from(problem, &p, options.max_iterations) else {
+        let p = a + &chord * (k as f64 / steps as f64);
+        let Some((c, _, _)) = solve_from(problem, &p, options.max_iterations, meter) else {
             return false;
         };
-        let v = potential.value(&c);
+        let Ok(v) = potential.value(&c) else {
+            return false;
+        };
         if !((v - value).abs() <= 1e-8 * (1.0 + value.abs()) && near(&c, &prev)) {
             return false;
         }

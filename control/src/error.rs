@@ -42,6 +42,14 @@ pub enum ControlError {
     Mechanics(MechanicsError),
     /// A closed-loop integration failed; the message carries the time and the cause.
     Integration(String),
+    /// A search ran out of its budget before it found anything, so it can say nothing (neither
+    /// that the target is reachable nor that it is not).
+    BudgetExhausted {
+        /// Which search (`"preimage"`, …).
+        what: &'static str,
+        /// What it searched and which limit it hit.
+        report: crate::multistart::SearchReport,
+    },
 }
 
 impl fmt::Display for ControlError {
@@ -66,6 +74,12 @@ impl fmt::Display for ControlError {
             ControlError::Geom(e) => write!(f, "{e}"),
             ControlError::Mechanics(e) => write!(f, "{e}"),
             ControlError::Integration(msg) => write!(f, "closed-loop integration failed: {msg}"),
+            ControlError::BudgetExhausted { what, report } => {
+                write!(
+                    f,
+                    "the {what} search found nothing within its budget: {report}"
+                )
+            }
         }
     }
 }
@@ -78,7 +92,8 @@ impl std::error::Error for ControlError {
             ControlError::InvalidParameter { .. }
             | ControlError::OutsideWorkspace { .. }
             | ControlError::OffConstraint { .. }
-            | ControlError::Integration(_) => None,
+            | ControlError::Integration(_)
+            | ControlError::BudgetExhausted { .. } => None,
         }
     }
 }

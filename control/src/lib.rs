@@ -27,7 +27,8 @@
 //! `DynTool`, `DynToolRegulator`, `DynConstrainedRegulator` and [`simulate`] on a
 //! [`DynamicLagrangian`](covariant_mechanics::DynamicLagrangian), with `DVector` states. Both
 //! sizes run one implementation, written against [`covariant_mechanics::Model`] (see the
-//! example in [`simulation`]).
+//! example in [`simulation`]); so does the equilibrium analysis ([`DynAnalysis`], within a
+//! [`Budget`]).
 
 #![warn(missing_docs)]
 
@@ -55,8 +56,9 @@ pub use contact::{
 };
 pub use covariant_mechanics as mechanics;
 pub use equilibria::{
-    Analysis, Equilibrium, EquilibriumOptions, Failure, Hypotheses, Kind, analyze_regulator,
-    analyze_regulator_constrained,
+    Analysis, AnalysisOf, Budget, CriticalField, DynAnalysis, DynEquilibrium, DynFailure,
+    Equilibrium, EquilibriumOf, EquilibriumOptions, Failure, FailureOf, Hypotheses, HypothesesOf,
+    Kind, SearchReport, analyze_regulator, analyze_regulator_constrained,
 };
 pub use error::ControlError;
 pub use hamiltonian::{HamiltonianForm, Plant, StateConstraint};
@@ -68,7 +70,10 @@ pub use simulation::{
     Controller, DynSample, DynSimulation, Sample, SampleOf, SimOptions, Simulation, SimulationOf,
     simulate,
 };
-pub use singular::{Preimage, PreimageOptions, Starts, is_regular_value, preimage};
+pub use singular::{
+    DynPreimage, Preimage, PreimageOf, PreimageOptions, Starts, is_regular_value, preimage,
+    preimage_on,
+};
 pub use surface::{Ellipsoid, Plane, Sphere, Surface, ToolConstraint, constraint_jet};
 pub use tool::{DynTool, DynToolJet, Tool, ToolJacobian, ToolJet, ToolJetOf, ToolMap, ToolOf};
 

@@ -109,7 +109,7 @@ where
     }
 
     /// `V_p(q)` at a configuration of the right length.
-    fn value(&self, q: &OVector<f64, Q>) -> f64 {
+    pub(crate) fn value(&self, q: &OVector<f64, Q>) -> f64 {
         (0..q.len())
             .map(|i| self.stiffness[i] * (1.0 - (q[i] - self.target[i]).cos()))
             .sum()
@@ -126,7 +126,7 @@ where
         })
     }
 
-    fn check(&self, q: &OVector<f64, Q>) -> Result<(), ControlError> {
+    pub(crate) fn check(&self, q: &OVector<f64, Q>) -> Result<(), ControlError> {
         if self.stiffness.len() == q.len() {
             return Ok(());
         }
@@ -325,6 +325,53 @@ where
             }
             None => Ok(dv),
         }
+    }
+
+    /// The potential, its differential and its coordinate Hessian at `q`, analytically and for
+    /// any size:
+    ///
+    /// ```text
+    /// V = k₁/2 |e|² + V_p,   e = x(q) − x_d,
+    /// dV = k₁ dxᵀ e + dV_p,
+    /// ∂²V = k₁ (dxᵀ dx + Σᵢ eᵢ ∂²xᵢ) + diag(kᵢ cos(qᵢ − qᵢ*)),
+    /// ```
+    ///
+    /// with `Σᵢ eᵢ ∂²xᵢ` from the tool's Jacobian rates ([`ToolOf::second_jet_from`]), one
+    /// kinematics pass. At a critical point (`dV = 0`) the coordinate Hessian is the covariant
+    /// Hessian `∂²V − Γ dV` of any metric, which the equilibrium analysis classifies.
+    ///
+    /// # Errors
+    /// If `q` does not fit `model` (or the posture term).
+    #[allow(clippy::type_complexity)]
+    pub fn potential_second_jet<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<(f64, OVector<f64, Q>, OMatrix<f64, Q, Q>), ControlError> {
+        self.tool.check_model(model)?;
+        model.check_vector("q", q)?;
+        if let Some(p) = &self.posture {
+            p.check(q)?;
+        }
+        let chain = model.chain();
+        let (e, j, he) = model.with_links(q, |links| {
+            // the weight of the second-derivative term is e = x − x_d
+            let x = chain.point_position(links, self.tool.link(), &self.tool.offset());
+            let e = SVector::<f64, D>::from_fn(|r, _| x[r] - self.target[r]);
+            let (_, j, he) = self.tool.second_jet_from(chain, links, &e);
+            (e, j, he)
+        });
+        let mut value = 0.5 * self.k1 * e.norm_squared();
+        let mut dv = j.tr_mul(&(e * self.k1));
+        let mut h = (j.tr_mul(&j) + he) * self.k1;
+        if let Some(p) = &self.posture {
+            value += p.value(q);
+            dv += p.differential(q);
+            for i in 0..q.len() {
+                h[(i, i)] += p.stiffness[i] * (q[i] - p.target[i]).cos();
+            }
+        }
+        Ok((value, dv, h))
     }
 
     /// The tool error `|x(q) − x_d|`.

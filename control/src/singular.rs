@@ -34,13 +34,12 @@
 //! ```
 
 use crate::error::ControlError;
-pub use crate::multistart::Starts;
-use crate::multistart::{LmOutcome, Problem, multistart};
-use crate::tool::ToolMap;
-use covariant_geom::Chart;
-use covariant_geom::spaces::FlatTorus;
-use covariant_mechanics::JointKind;
-use nalgebra::{DMatrix, DVector, SVector, Vector2};
+pub use crate::multistart::{Budget, Exhausted, Limit, SearchReport, Starts};
+use crate::multistart::{LmOutcome, Meter, Problem, multistart, wrap as wrap_q};
+use crate::tool::{ToolMap, ToolOf};
+use covariant_mechanics::model::JointAllocator;
+use covariant_mechanics::{Chain, JointKind, Kinematics};
+use nalgebra::{Const, DMatrix, DVector, DefaultAllocator, Dim, OVector, SVector, Vector2};
 use std::f64::consts::PI;
 
 /// Relative tolerance on `cos q₂` within which a two-link target counts as lying on a workspace
@@ -62,6 +61,9 @@ pub struct PreimageOptions {
     /// Relative singular-value tolerance of the rank test: `q` is singular when
     /// `σ_min(dx_q) ≤ rank_tol · σ_max(dx_q)` (default `1e-6`; see [`ToolMap::rank`](crate::tool::ToolMap::rank)).
     pub rank_tol: f64,
+    /// The search's budget (default [`Budget::default`]). Inside an equilibrium analysis the
+    /// analysis's own budget is shared instead.
+    pub budget: Budget,
 }
 
 impl Default for PreimageOptions {
@@ -72,6 +74,7 @@ impl Default for PreimageOptions {
             max_iterations: 100,
             dedup_tol: 1e-6,
             rank_tol: 1e-6,
+            budget: Budget::default(),
         }
     }
 }
@@ -82,15 +85,20 @@ impl PreimageOptions {
         positive("tol", self.tol)?;
         positive("dedup_tol", self.dedup_tol)?;
         positive("rank_tol", self.rank_tol)?;
+        self.budget.validate()?;
         at_least_one("max_iterations", self.max_iterations)
     }
 }
 
-/// The points of `x⁻¹(x_d)` found by [`preimage`].
+/// The points of `x⁻¹(x_d)` found by [`preimage`] and [`preimage_on`], for `Q` joints
+/// (`Const<N>` or `Dyn`): see the alias [`Preimage`].
 #[derive(Clone, Debug, PartialEq)]
-pub struct Preimage<const N: usize> {
+pub struct PreimageOf<Q: Dim>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
     /// Distinct preimage points, each coordinate wrapped to `(−π, π]`, sorted lexicographically.
-    pub points: Vec<SVector<f64, N>>,
+    pub points: Vec<OVector<f64, Q>>,
     /// `|x(q) − x_d|` at each point.
     pub residuals: Vec<f64>,
     /// Number of starting points tried.
@@ -103,7 +111,15 @@ pub struct Preimage<const N: usize> {
     /// origin of a two-link arm with `l₁ = l₂`, whose preimage is the circle `{q₂ = π}`); the
     /// points are then samples too, and all singular.
     pub continuous: bool,
+    /// What was searched, and whether the budget ran out (then `points` are those found so
+    /// far).
+    pub search: SearchReport,
 }
+
+/// The preimage of a target under the tool of a chain whose size `N` is fixed at compile time.
+pub type Preimage<const N: usize> = PreimageOf<Const<N>>;
+/// The preimage of a target under the tool of a chain whose size is known at run time.
+pub type DynPreimage = PreimageOf<nalgebra::Dyn>;
 
 /// The answer of [`is_regular_value`].
 #[derive(Clone, Debug, PartialEq)]
@@ -203,26 +219,95 @@ pub fn preimage<const N: usize, const D: usize>(
     x_d: &SVector<f64, D>,
     options: &PreimageOptions,
 ) -> Result<Preimage<N>, ControlError> {
+    preimage_on(tool.tool, tool.model, x_d, options)
+}
+
+/// [`preimage`] for a tool frame on any model of its chain, of any size (`Q = Const<N>` or
+/// `Dyn`): one implementation for both.
+///
+/// # Errors
+/// As [`preimage`]; and [`ControlError::BudgetExhausted`] if the budget ran out before any
+/// start converged (the target is then neither found nor shown unreachable).
+///
+/// # Example
+/// ```
+/// use covariant_control::{DynTool, PreimageOptions, singular::preimage_on};
+/// use covariant_mechanics::{DynamicLagrangian, sample_models::planar_rods};
+/// use nalgebra::{Vector2, Vector3};
+/// let arm = DynamicLagrangian::new(planar_rods(&[1.0; 5], &[0.2; 5]).unwrap(), Vector3::zeros()).unwrap();
+/// let tool = DynTool::<2>::end_of_planar_arm(arm.chain()).unwrap();
+/// let p = preimage_on(&tool, &arm, &Vector2::new(0.5, 0.3), &PreimageOptions::default()).unwrap();
+/// assert!(p.continuous && !p.points.is_empty() && !p.search.is_exhausted());
+/// for q in &p.points {
+///     assert!((tool.position(&arm, q).unwrap() - Vector2::new(0.5, 0.3)).norm() < 1e-10);
+/// }
+/// ```
+pub fn preimage_on<Q, K, const D: usize>(
+    tool: &ToolOf<Q, D>,
+    model: &K,
+    x_d: &SVector<f64, D>,
+    options: &PreimageOptions,
+) -> Result<PreimageOf<Q>, ControlError>
+where
+    Q: Dim,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     options.validate()?;
-    check_revolute(tool)?;
+    preimage_metered(tool, model, x_d, options, &Meter::new(options.budget))
+}
+
+/// [`preimage_on`] spending from `meter` (an analysis's shared budget).
+pub(crate) fn preimage_metered<Q, K, const D: usize>(
+    tool: &ToolOf<Q, D>,
+    model: &K,
+    x_d: &SVector<f64, D>,
+    options: &PreimageOptions,
+    meter: &Meter,
+) -> Result<PreimageOf<Q>, ControlError>
+where
+    Q: Dim,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    options.validate()?;
+    check_revolute(model.chain())?;
+    tool.check_model(model)?;
     if !x_d.iter().all(|x| x.is_finite()) {
         return Err(ControlError::InvalidParameter {
             name: "target",
             reason: "not finite".into(),
         });
     }
+    meter.phase("preimage");
     let search = multistart(
         &Reach {
             tool,
+            model,
             x_d,
             tol: options.tol,
         },
+        model.dim(),
         &options.starts,
         options.max_iterations,
         options.dedup_tol,
+        meter,
     );
+    let report = meter.report(search.planned, search.starts, search.converged);
     if search.found.is_empty() {
-        let (res, q) = search.best.unwrap_or((f64::INFINITY, SVector::zeros()));
+        if report.is_exhausted() {
+            return Err(ControlError::BudgetExhausted {
+                what: "preimage",
+                report,
+            });
+        }
+        let (res, q) = match search.best {
+            Some((r, q)) => (r, wrap_q(&q)),
+            None => (
+                f64::INFINITY,
+                OVector::<f64, Q>::zeros_generic(model.dim(), Const::<1>),
+            ),
+        };
         return Err(ControlError::OutsideWorkspace {
             target: x_d.iter().copied().collect(),
             distance: res,
@@ -232,37 +317,46 @@ pub fn preimage<const N: usize, const D: usize>(
                 fmt_vec(x_d.as_slice()),
                 search.starts,
                 options.tol,
-                fmt_vec(FlatTorus::<N>.wrap(&q).as_slice())
+                fmt_vec(q.as_slice())
             ),
         });
     }
     let (points, residuals) = search.found.into_iter().map(|(q, r, ())| (q, r)).unzip();
-    Ok(Preimage {
+    Ok(PreimageOf {
         points,
         residuals,
         starts: search.starts,
         converged_starts: search.converged,
-        continuous: N > D,
+        continuous: model.chain().dof() > D,
+        search: report,
     })
 }
 
 /// `x(q) − x_d = 0`, the preimage problem.
-struct Reach<'a, const N: usize, const D: usize> {
-    tool: ToolMap<'a, N, D>,
+struct Reach<'a, Q: Dim, K, const D: usize> {
+    tool: &'a ToolOf<Q, D>,
+    model: &'a K,
     x_d: &'a SVector<f64, D>,
     tol: f64,
 }
 
-impl<const N: usize, const D: usize> Problem<N> for Reach<'_, N, D> {
+impl<Q, K, const D: usize> Problem<Q> for Reach<'_, Q, K, D>
+where
+    Q: Dim,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     type Payload = ();
-    fn start(&self, q: &SVector<f64, N>) -> DVector<f64> {
+    fn start(&self, q: &OVector<f64, Q>) -> DVector<f64> {
         DVector::from_column_slice(q.as_slice())
     }
     fn eval(&self, z: &DVector<f64>) -> Option<(DVector<f64>, DMatrix<f64>)> {
-        let q = SVector::<f64, N>::from_column_slice(z.as_slice());
-        let (x, j) = self.tool.value_and_jacobian(&q);
+        let q = config(self.model.dim(), z)?;
+        let (x, j) = self.model.with_links(&q, |links| {
+            self.tool.value_and_jacobian_from(self.model.chain(), links)
+        });
         let r = DVector::from_column_slice((x - self.x_d).as_slice());
-        Some((r, DMatrix::from_column_slice(D, N, j.as_slice())))
+        Some((r, DMatrix::from_column_slice(D, j.ncols(), j.as_slice())))
     }
     fn done(&self, r: &DVector<f64>) -> bool {
         r.norm() <= self.tol
@@ -270,6 +364,17 @@ impl<const N: usize, const D: usize> Problem<N> for Reach<'_, N, D> {
     fn measure(&self, out: &LmOutcome) -> (f64, ()) {
         (out.residual.norm(), ())
     }
+}
+
+/// The configuration `q`, the first `dim` entries of `z`, if finite.
+pub(crate) fn config<Q: Dim>(dim: Q, z: &DVector<f64>) -> Option<OVector<f64, Q>>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    let q = &z.as_slice()[..dim.value()];
+    q.iter()
+        .all(|x| x.is_finite())
+        .then(|| OVector::<f64, Q>::from_column_slice_generic(dim, Const::<1>, q))
 }
 
 /// Whether `x_d` is a regular value of the tool: every point of `x⁻¹(x_d)` found by
@@ -350,12 +455,8 @@ fn outside_annulus(x_d: &Vector2<f64>, inner: f64, outer: f64) -> ControlError {
 }
 
 /// The configuration space must be a torus: every joint revolute.
-pub(crate) fn check_revolute<const N: usize, const D: usize>(
-    tool: ToolMap<'_, N, D>,
-) -> Result<(), ControlError> {
-    if let Some(link) = tool
-        .model
-        .chain()
+pub(crate) fn check_revolute(chain: &Chain) -> Result<(), ControlError> {
+    if let Some(link) = chain
         .links()
         .iter()
         .find(|l| l.joint.kind != JointKind::Revolute)

@@ -308,6 +308,71 @@ where
         }
     }
 
+    /// `Ok` if this frame fits `model`: its link exists there.
+    ///
+    /// # Errors
+    /// [`MechanicsError::LinkIndexOutOfRange`] otherwise.
+    pub fn check_model<K: Kinematics<Dim = Q>>(&self, model: &K) -> Result<(), ControlError> {
+        let links = model.chain().dof();
+        if self.link >= links {
+            return Err(MechanicsError::LinkIndexOutOfRange {
+                index: self.link,
+                links,
+            }
+            .into());
+        }
+        Ok(())
+    }
+
+    /// The tool's second jet contracted with a covector `w` of the workspace, from link states
+    /// of `chain` at `q`: the position `x(q)`, the Jacobian `dx_q` (D × N) and the symmetric
+    /// `N × N` matrix `Σᵢ wᵢ ∂²xᵢ/∂q∂q`, the second-derivative term of the Hessian of any
+    /// `f ∘ x`: `∂²(f ∘ x) = dxᵀ ∇²f dx + Σᵢ ∂ᵢf ∂²xᵢ` with `w = ∇f(x)`.
+    ///
+    /// Row `a` is `wᵀ ∂ₐ(dx)`, the Jacobian rate along the unit vector `eₐ`
+    /// ([`Chain::point_jacobian_rate`]): `N` analytic passes of `O(N)`, no dual numbers, the
+    /// same code for both sizes. The tests check it against a second-order dual-number Hessian.
+    pub fn second_jet_from(
+        &self,
+        chain: &Chain,
+        links: &[LinkState<f64>],
+        w: &SVector<f64, D>,
+    ) -> (SVector<f64, D>, ToolJacobian<Q, D>, OMatrix<f64, Q, Q>) {
+        let n = links.len();
+        debug_assert!(self.link < n && chain.dof() == n);
+        let q_dim = Q::from_usize(n);
+        let mut jac = OMatrix::<f64, Q, U3>::zeros_generic(q_dim, U3);
+        let mut jac_dot = OMatrix::<f64, Q, U3>::zeros_generic(q_dim, U3);
+        let mut e = OVector::<f64, Q>::zeros_generic(q_dim, Const::<1>);
+        let mut h = OMatrix::<f64, Q, Q>::zeros_generic(q_dim, q_dim);
+        let mut x = Vector3::zeros();
+        // columns past the tool's link do not move it: their rows of the Hessian are zero
+        for a in 0..=self.link {
+            e[a] = 1.0;
+            x = chain.point_jacobian_rate(
+                links,
+                self.link,
+                &self.offset,
+                e.as_slice(),
+                jac.as_mut_slice(),
+                jac_dot.as_mut_slice(),
+            );
+            e[a] = 0.0;
+            // jac_dot (N × 3 column-major) is ∂ₐ(dx) transposed: entry (b, r) = ∂ₐ∂_b x_r
+            for b in 0..n {
+                let mut s = 0.0;
+                for r in 0..D {
+                    s += w[r] * jac_dot[(b, r)];
+                }
+                h[(a, b)] = s;
+            }
+        }
+        // symmetrize (the analytic rows agree to round-off)
+        let h = (&h + h.transpose()) * 0.5;
+        let j = OMatrix::<f64, Const<D>, Q>::from_fn_generic(Const::<D>, q_dim, |r, c| jac[(c, r)]);
+        (SVector::from_fn(|r, _| x[r]), j, h)
+    }
+
     /// `Ok` if this frame's link exists on `model` and `q` fits it.
     fn check_on<K: Kinematics<Dim = Q>>(
         &self,
@@ -410,13 +475,7 @@ impl<const N: usize, const D: usize> ToolMap<'_, N, D> {
     /// The singular values of `dx_q`, largest first.
     pub fn singular_values(&self, q: &SVector<f64, N>) -> SVector<f64, D> {
         let (_, j) = self.value_and_jacobian(q);
-        // SVD of J itself (not the eigenvalues of J Jᵀ, which square the condition number and
-        // lose half the digits of the small singular values near a singularity)
-        let svd = nalgebra::DMatrix::from_column_slice(D, N, j.as_slice()).svd(false, false);
-        let mut s: Vec<f64> = svd.singular_values.iter().copied().collect();
-        s.resize(D, 0.0); // a chain with fewer joints than tool coordinates
-        s.sort_by(|a, b| b.total_cmp(a));
-        SVector::from_vec(s)
+        singular_values_of::<D>(j.as_slice())
     }
 
     /// Yoshikawa's manipulability `sqrt(det(J Jᵀ))`, the product of the singular values (for the
@@ -427,11 +486,7 @@ impl<const N: usize, const D: usize> ToolMap<'_, N, D> {
 
     /// The rank of `dx_q`: the number of singular values above `tol` times the largest.
     pub fn rank(&self, q: &SVector<f64, N>, tol: f64) -> usize {
-        let s = self.singular_values(q);
-        let smax = s[0];
-        s.iter()
-            .filter(|&&x| x > tol * smax.max(f64::MIN_POSITIVE))
-            .count()
+        rank_of(&self.singular_values(q), tol)
     }
 
     /// Whether `q` is a singular point (`rank dx_q < D`, relative tolerance `tol`).
@@ -449,4 +504,36 @@ impl<const N: usize, const D: usize> SmoothMap<N, D> for ToolMap<'_, N, D> {
             .point_position(&links, self.tool.link, &self.tool.offset);
         SVector::from_fn(|r, _| p[r])
     }
+}
+
+/// The singular values of a tool Jacobian `dx_q` (D × N column-major in `j`, any `N`),
+/// largest first, padded with zeros when `N < D`.
+fn singular_values_of<const D: usize>(j: &[f64]) -> SVector<f64, D> {
+    // SVD of J itself (not the eigenvalues of J Jᵀ, which square the condition number and
+    // lose half the digits of the small singular values near a singularity)
+    let svd = nalgebra::DMatrix::from_column_slice(D, j.len() / D, j).svd(false, false);
+    let mut s: Vec<f64> = svd.singular_values.iter().copied().collect();
+    s.resize(D, 0.0); // a chain with fewer joints than tool coordinates
+    s.sort_by(|a, b| b.total_cmp(a));
+    SVector::from_fn(|i, _| s[i])
+}
+
+/// The number of singular values above `tol` times the largest.
+fn rank_of<const D: usize>(s: &SVector<f64, D>, tol: f64) -> usize {
+    let smax = s[0];
+    s.iter()
+        .filter(|&&x| x > tol * smax.max(f64::MIN_POSITIVE))
+        .count()
+}
+
+/// Whether a tool Jacobian has rank below `D` (relative singular-value tolerance `tol`): the
+/// singular-point test of [`ToolMap::is_singular`], for any size.
+pub(crate) fn is_rank_deficient<Q: Dim, const D: usize>(
+    j: &OMatrix<f64, Const<D>, Q>,
+    tol: f64,
+) -> bool
+where
+    DefaultAllocator: nalgebra::allocator::Allocator<Const<D>, Q>,
+{
+    rank_of(&singular_values_of::<D>(j.as_slice()), tol) < D
 }

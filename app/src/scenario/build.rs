@@ -6,7 +6,6 @@ use super::error::{ScenarioError, invalid, rejected};
 use super::format::{
     AngleKind, ControllerKind, Elbow, Integrator, RobotSpec, Scenario, SimulationSpec, SurfaceSpec,
 };
-use super::summary::RunReport;
 use crate::tool_frame::tool_point;
 use covariant_control::{
     ConstrainedRegulatorOf, ControlError, Ellipsoid, Plane, PostureOf, SimOptions, SimulationOf,
@@ -369,43 +368,21 @@ where
 
 /// The plant model of a scenario: a [`Lagrangian`] when the chain's size is one the app
 /// compiles a fixed-size path for (planar arms of 1 to 4 links, chains of 1 to 7 joints: the
-/// fastest kernels, and the equilibrium analysis), a [`DynamicLagrangian`] for every other size.
-/// Everything else — the regulators, the contact force, the closed loop, the report — is the
-/// same code for both, generic over [`Model`].
+/// fastest kernels), a [`DynamicLagrangian`] for every other size. Everything else — the
+/// regulators, the contact force, the closed loop, the equilibrium analysis, the report — is
+/// the same code for both, generic over [`Model`]: the fixed sizes are a fast path, not a
+/// limit on features.
 pub(crate) trait ScenarioPlant: covariant_control::Plant + Sync
 where
     DefaultAllocator: JointAllocator<Self::Dim>,
 {
     /// The plant of `chain` under `gravity`.
     fn build(chain: Chain, gravity: Vector3<f64>) -> Result<Self, MechanicsError>;
-
-    /// The equilibrium analysis of the scenario's closed loop into `report`, where this size
-    /// has one (a note otherwise).
-    fn analyze<const D: usize>(s: &Scenario, setup: &Setup<Self, D>, report: &mut RunReport)
-    where
-        DefaultAllocator: JointAllocator<Self::Dim, D>;
-
-    /// The distance from the target to the workspace when the preimage search finds the target
-    /// unreachable (`None` when it is reachable or this size has no search).
-    fn unreachable<const D: usize>(setup: &Setup<Self, D>) -> Option<f64>
-    where
-        DefaultAllocator: JointAllocator<Self::Dim, D>;
 }
 
 impl<const N: usize> ScenarioPlant for Lagrangian<N> {
     fn build(chain: Chain, gravity: Vector3<f64>) -> Result<Self, MechanicsError> {
         Lagrangian::<N>::new(chain, gravity)
-    }
-    fn analyze<const D: usize>(s: &Scenario, setup: &Setup<Self, D>, report: &mut RunReport) {
-        super::run::analyze_equilibria(s, setup, report);
-    }
-    fn unreachable<const D: usize>(setup: &Setup<Self, D>) -> Option<f64> {
-        use covariant_control::{PreimageOptions, preimage};
-        let tool = setup.reg.tool.on(setup.system.metric());
-        match preimage(tool, &setup.reg.target, &PreimageOptions::default()) {
-            Err(ControlError::OutsideWorkspace { distance, .. }) => Some(distance),
-            _ => None,
-        }
     }
 }
 
@@ -413,16 +390,20 @@ impl ScenarioPlant for DynamicLagrangian {
     fn build(chain: Chain, gravity: Vector3<f64>) -> Result<Self, MechanicsError> {
         DynamicLagrangian::new(chain, gravity)
     }
-    fn analyze<const D: usize>(s: &Scenario, setup: &Setup<Self, D>, report: &mut RunReport) {
-        let _ = s;
-        report.notes.push(format!(
-            "the equilibrium analysis runs for sizes fixed at compile time (planar arms of 1 to 4 \
-             links, chains of 1 to 7 joints); it was skipped for this {}-joint chain",
-            setup.system.dof()
-        ));
-    }
-    fn unreachable<const D: usize>(_setup: &Setup<Self, D>) -> Option<f64> {
-        None
+}
+
+/// The distance from the target to the workspace when the preimage search finds the target
+/// unreachable (`None` when it is reachable, or the chain has a prismatic joint and there is no
+/// search), for a plant of either size.
+pub(crate) fn unreachable<M: ScenarioPlant, const D: usize>(setup: &Setup<M, D>) -> Option<f64>
+where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
+    use covariant_control::{PreimageOptions, preimage_on};
+    let options = PreimageOptions::default();
+    match preimage_on(&setup.reg.tool, &setup.system, &setup.reg.target, &options) {
+        Err(ControlError::OutsideWorkspace { distance, .. }) => Some(distance),
+        _ => None,
     }
 }
 
@@ -547,8 +528,8 @@ pub(crate) trait WithSetup {
 
 /// Builds the robot once and hands the [`Setup`] to `job`: with a plant of size fixed at
 /// compile time for planar arms of 1 to 4 links and chains of 1 to 7 joints (the fastest
-/// kernels and the equilibrium analysis), and sized at run time for any other chain. Both run
-/// the same library code.
+/// kernels), and sized at run time for any other chain. Both run the same library code,
+/// equilibrium analysis included.
 pub(crate) fn with_setup<J: WithSetup>(s: &Scenario, job: J) -> Result<J::Output, ScenarioError> {
     let robot = Robot::from_spec(&s.robot)?;
     let n = robot.chain.dof();

@@ -312,8 +312,14 @@ impl Default for SimulationSpec {
 pub struct AnalysisSpec {
     /// Find and classify the closed loop's equilibria.
     pub equilibria: bool,
-    /// Multi-start grid size per angle for the equilibrium search.
+    /// Multi-start grid size per angle for the equilibrium search (a grid of `grid²` cells for
+    /// two joints, `grid²` Kronecker points for more).
     pub grid: usize,
+    /// The equilibrium analysis's wall-clock budget in seconds (default 20): a long chain's
+    /// search stops there and the report says so.
+    pub budget_seconds: f64,
+    /// The equilibrium analysis's budget of residual evaluations (default 1 000 000).
+    pub budget_evaluations: usize,
 }
 
 impl Default for AnalysisSpec {
@@ -321,6 +327,8 @@ impl Default for AnalysisSpec {
         AnalysisSpec {
             equilibria: true,
             grid: 12,
+            budget_seconds: 20.0,
+            budget_evaluations: 1_000_000,
         }
     }
 }

@@ -7,8 +7,8 @@ use super::format::{ControllerKind, Scenario, check_name};
 use super::summary::{ComponentRow, EquilibriumRow, Finding, RunReport, Trajectory, parameters};
 use covariant_control::{SimulationOf, Surface};
 use covariant_geom::chart::wrap_angle;
+use covariant_mechanics::Model;
 use covariant_mechanics::model::JointAllocator;
-use covariant_mechanics::{Lagrangian, Model};
 use nalgebra::{DefaultAllocator, OVector, SVector};
 
 /// Runs a scenario. Invalid setups (a start off the surface, a vanishing constraint gradient at
@@ -239,7 +239,7 @@ impl WithSetup for RunJob {
             }
         }
         if options.analysis
-            && let Some(distance) = M::unreachable(&setup)
+            && let Some(distance) = super::build::unreachable(&setup)
         {
             report.target_distance = Some(distance);
             report.notes.push(format!(
@@ -250,7 +250,7 @@ impl WithSetup for RunJob {
         }
         let result = setup.simulate_from(&setup.q0, &setup.v0);
         if s.analysis.equilibria && options.analysis {
-            M::analyze(s, &setup, &mut report);
+            analyze_equilibria(s, &setup, &mut report);
         }
         let sim = match result {
             Ok(sim) => sim,
@@ -375,29 +375,43 @@ where
     tr
 }
 
-/// Finds and classifies the closed loop's equilibria (critical points of `V`, or of `V|N`),
-/// and records the hypotheses that fail; a failed analysis is a note.
-pub(crate) fn analyze_equilibria<const N: usize, const D: usize>(
+/// Finds and classifies the closed loop's equilibria (critical points of `V`, or of `V|N`) for
+/// a plant of either size, within the scenario's budget, and records the hypotheses that fail;
+/// a failed analysis is a note, and so is a search that ran out of budget.
+pub(crate) fn analyze_equilibria<M: ScenarioPlant, const D: usize>(
     s: &Scenario,
-    setup: &Setup<Lagrangian<N>, D>,
+    setup: &Setup<M, D>,
     report: &mut RunReport,
-) {
+) where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
     use covariant_control::equilibria::{analyze_regulator, analyze_regulator_constrained};
     use covariant_control::singular::Starts;
     let grid = s.analysis.grid.max(1);
+    let Ok(time) = std::time::Duration::try_from_secs_f64(s.analysis.budget_seconds) else {
+        report.notes.push(format!(
+            "equilibrium analysis skipped: analysis.budget_seconds = {} is not a duration",
+            s.analysis.budget_seconds
+        ));
+        return;
+    };
     let options = covariant_control::EquilibriumOptions {
-        starts: if N <= 2 {
+        starts: if setup.system.chain().dof() <= 2 {
             Starts::Grid { per_axis: grid }
         } else {
             Starts::Kronecker { count: grid * grid }
+        },
+        budget: covariant_control::Budget {
+            evaluations: Some(s.analysis.budget_evaluations),
+            time: Some(time),
         },
         ..Default::default()
     };
     let analysis = match (s.controller.kind, &setup.surface) {
         (ControllerKind::Constrained, Some(surface)) => {
-            analyze_regulator_constrained(&setup.reg, setup.system.metric(), surface, &options)
+            analyze_regulator_constrained(&setup.reg, &setup.system, surface, &options)
         }
-        _ => analyze_regulator(&setup.reg, setup.system.metric(), &options),
+        _ => analyze_regulator(&setup.reg, &setup.system, &options),
     };
     let analysis = match analysis {
         Ok(a) => a,
@@ -408,6 +422,13 @@ pub(crate) fn analyze_equilibria<const N: usize, const D: usize>(
             return;
         }
     };
+    if analysis.search.is_exhausted() {
+        report.notes.push(format!(
+            "the equilibrium search of this {}-joint chain stopped at its budget: {}",
+            setup.system.chain().dof(),
+            analysis.search
+        ));
+    }
     report.equilibria = analysis
         .equilibria
         .iter()

@@ -101,6 +101,31 @@ fn a_twelve_link_planar_arm_runs_a_regulator_and_a_constrained_regulator() {
     assert!(free["final_error"].as_f64().unwrap() < 1e-3, "{free}");
     assert_eq!(free["energy_monotone"], Value::Bool(true));
     assert_eq!(free["final_q"].as_array().unwrap().len(), n);
+    // the equilibrium analysis runs at this size too (the same library code as a fixed size),
+    // within its budget: its minima at the target are samples of the 10-dimensional
+    // self-motion manifold
+    let equilibria = free["equilibria"].as_array().unwrap();
+    assert!(
+        equilibria
+            .iter()
+            .any(|e| e["spurious"] == Value::Bool(false)),
+        "{free}"
+    );
+    assert!(
+        free["components"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c["dimension"] == 10 && c["spurious"] == Value::Bool(false)),
+        "{free}"
+    );
+    let notes = free["notes"].as_array().unwrap();
+    assert!(
+        !notes
+            .iter()
+            .any(|n| n.as_str().unwrap().contains("skipped")),
+        "{free}"
+    );
     let line = format!(
         "[surface]\nkind = \"line\"\nnormal = [0.0, 1.0]\noffset = {:?}\n",
         x0[1]

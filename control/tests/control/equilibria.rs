@@ -493,3 +493,304 @@ fn self_motion_manifolds_are_reported_as_connected_components() {
         assert_eq!(all, (0..a.equilibria.len()).collect::<Vec<_>>());
     }
 }
+
+/// Asserts that a run-time-sized analysis equals a fixed-size one of the same chain: the same
+/// equilibria (configurations to 1e-9, values, kinds, indices, eigenvalues to round-off), the
+/// same components and the same failures.
+fn assert_same_analysis<const N: usize, const D: usize>(
+    fixed: &Analysis<N, D>,
+    dynamic: &covariant_control::DynAnalysis<D>,
+) {
+    assert_eq!(
+        fixed.equilibria.len(),
+        dynamic.equilibria.len(),
+        "{fixed}\n{dynamic}"
+    );
+    assert_eq!(
+        (fixed.starts, fixed.converged_starts),
+        (dynamic.starts, dynamic.converged_starts)
+    );
+    assert_eq!(fixed.dof, dynamic.dof);
+    for (a, b) in fixed.equilibria.iter().zip(&dynamic.equilibria) {
+        assert_eq!(b.q.len(), N);
+        assert!(torus_distance(&a.q, &SVector::<f64, N>::from_column_slice(b.q.as_slice())) < 1e-9);
+        assert!((a.tool - b.tool).norm() < 1e-9);
+        assert_abs_diff_eq!(a.value, b.value, epsilon = 1e-9 * (1.0 + a.value.abs()));
+        assert_eq!(
+            (a.kind, a.morse_index, a.spurious, a.singular),
+            (b.kind, b.morse_index, b.spurious, b.singular)
+        );
+        assert_eq!(a.eigenvalues.len(), b.eigenvalues.len());
+        let scale = a.eigenvalues.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+        for (x, y) in a.eigenvalues.iter().zip(&b.eigenvalues) {
+            assert!((x - y).abs() < 1e-7 * scale, "{x} vs {y}");
+        }
+        match (a.multiplier, b.multiplier) {
+            (Some(x), Some(y)) => assert_abs_diff_eq!(x, y, epsilon = 1e-7 * (1.0 + x.abs())),
+            (None, None) => {}
+            other => panic!("multipliers differ: {other:?}"),
+        }
+    }
+    assert_eq!(fixed.components, dynamic.components);
+    let names = |f: &[String]| f.to_vec();
+    let fa: Vec<String> = fixed
+        .hypotheses
+        .failures
+        .iter()
+        .map(|f| format!("{:?}", std::mem::discriminant(f)))
+        .collect();
+    let fb: Vec<String> = dynamic
+        .hypotheses
+        .failures
+        .iter()
+        .map(|f| format!("{:?}", std::mem::discriminant(f)))
+        .collect();
+    assert_eq!(names(&fa), names(&fb));
+    assert_eq!(
+        fixed.hypotheses.regular_value,
+        dynamic.hypotheses.regular_value
+    );
+    assert_eq!(
+        fixed.hypotheses.preimage.len(),
+        dynamic.hypotheses.preimage.len()
+    );
+    assert!(!fixed.search.is_exhausted() && !dynamic.search.is_exhausted());
+}
+
+/// One implementation for both sizes: the analysis of the paper's arm (Simulation 1, free and on
+/// the centred circle) and of a three-link arm with a posture term, run on a run-time-sized
+/// `DynamicLagrangian`, equals the fixed-size analysis on the `KineticMetric`; the fixed-size
+/// results are checked against hand analysis and finite differences in the tests above.
+#[test]
+fn run_time_analysis_equals_the_fixed_size_one() {
+    use covariant_control::{DynPosture, DynTool, DynToolRegulator};
+    use covariant_mechanics::DynamicLagrangian;
+    use nalgebra::DVector;
+    let g = Vector3::new(0.0, -9.81, 0.0);
+    // the paper's arm
+    let (arm, reg) = paper_regulator(Vector2::new(0.0, 0.6));
+    let plant = DynamicLagrangian::new(paper_arm(), g).unwrap();
+    let dyn_reg = DynToolRegulator::new(
+        DynTool::<2>::end_of_planar_arm(plant.chain()).unwrap(),
+        reg.target,
+        200.0,
+        30.0,
+    )
+    .unwrap();
+    let opts = EquilibriumOptions::default();
+    let fixed = analyze_regulator(&reg, &arm, &opts).unwrap();
+    let dynamic = analyze_regulator(&dyn_reg, &plant, &opts).unwrap();
+    assert_eq!(dynamic.equilibria.len(), 6);
+    assert_same_analysis(&fixed, &dynamic);
+    let (arm, reg) = paper_regulator(Vector2::new(0.0, 0.7));
+    let dyn_reg = DynToolRegulator::new(dyn_reg.tool, reg.target, 200.0, 30.0).unwrap();
+    let circle = Sphere::<2>::new(Vector2::zeros(), 0.7).unwrap();
+    let fixed = analyze_regulator_constrained(&reg, &arm, &circle, &opts).unwrap();
+    let dynamic = analyze_regulator_constrained(&dyn_reg, &plant, &circle, &opts).unwrap();
+    assert_eq!(dynamic.equilibria.len(), 4);
+    assert_same_analysis(&fixed, &dynamic);
+    let (sf, sd) = (
+        fixed.hypotheses.surface.unwrap(),
+        dynamic.hypotheses.surface.unwrap(),
+    );
+    assert_eq!(
+        (sf.violations.len(), sf.condition_holds),
+        (sd.violations.len(), sd.condition_holds)
+    );
+    // a three-link arm with a posture term (Morse), and without (a self-motion manifold)
+    let chain = planar_rods(&[1.0, 0.8, 0.6], &[0.5, 0.4, 0.3]).unwrap();
+    let arm = KineticMetric::<3>::new(chain.clone()).unwrap();
+    let plant = DynamicLagrangian::new(chain.clone(), g).unwrap();
+    let x_d = Vector2::new(0.8, 0.6);
+    let reg = ToolRegulator::new(
+        Tool::<3, 2>::end_of_planar_arm(&chain).unwrap(),
+        x_d,
+        200.0,
+        30.0,
+    )
+    .unwrap();
+    let dyn_reg = DynToolRegulator::new(
+        DynTool::<2>::end_of_planar_arm(&chain).unwrap(),
+        x_d,
+        200.0,
+        30.0,
+    )
+    .unwrap();
+    let opts = EquilibriumOptions {
+        starts: Starts::Grid { per_axis: 6 },
+        ..Default::default()
+    };
+    let fixed = analyze_regulator(&reg, &arm, &opts).unwrap();
+    let dynamic = analyze_regulator(&dyn_reg, &plant, &opts).unwrap();
+    assert_same_analysis(&fixed, &dynamic);
+    let q_star = fixed.hypotheses.preimage[0];
+    let reg = reg.with_posture(Posture::new(Vector3::new(1.0, 1.0, 1.0), q_star).unwrap());
+    let dyn_reg = dyn_reg.with_posture(
+        DynPosture::new(
+            DVector::from_element(3, 1.0),
+            DVector::from_column_slice(q_star.as_slice()),
+        )
+        .unwrap(),
+    );
+    let fixed = analyze_regulator(&reg, &arm, &opts).unwrap();
+    let dynamic = analyze_regulator(&dyn_reg, &plant, &opts).unwrap();
+    assert_eq!(dynamic.minima().count(), 1);
+    assert_eq!(dynamic.euler_sum(), Some(0));
+    assert_same_analysis(&fixed, &dynamic);
+}
+
+/// The analytic Hessian of the regulator's potential (the tool's Jacobian rates, any size)
+/// against hyper-dual automatic differentiation of the same potential, on a random spatial
+/// chain and on the three-link planar arm with a posture term.
+#[test]
+fn analytic_potential_hessian_matches_automatic_differentiation() {
+    use covariant_control::{DynTool, DynToolRegulator};
+    use covariant_geom::ScalarField;
+    use covariant_mechanics::DynamicLagrangian;
+    use covariant_mechanics::sample_models::random_spatial;
+    use nalgebra::DVector;
+    let chain = random_spatial(5, 7);
+    let arm = KineticMetric::<5>::new(chain.clone()).unwrap();
+    let tool = Tool::<5, 3>::new(&chain, 4, Vector3::new(0.1, -0.2, 0.3)).unwrap();
+    let reg = ToolRegulator::new(tool, Vector3::new(0.2, 0.1, 0.4), 50.0, 3.0).unwrap();
+    let plant = DynamicLagrangian::new(chain.clone(), Vector3::zeros()).unwrap();
+    let dyn_reg = DynToolRegulator::new(
+        DynTool::<3>::new(&chain, 4, tool.offset()).unwrap(),
+        reg.target,
+        50.0,
+        3.0,
+    )
+    .unwrap();
+    for k in 0..5 {
+        let q = SVector::<f64, 5>::from_fn(|i, _| (0.7 * (i + 2 * k) as f64).sin() * 2.0);
+        let (v, dv, h) = reg.potential_on(&arm).hessian(&q);
+        let (va, dva, ha) = reg.potential_second_jet(&arm, &q).unwrap();
+        let scale = h.amax().max(1.0);
+        assert_abs_diff_eq!(v, va, epsilon = 1e-12 * (1.0 + v.abs()));
+        assert!((dv - dva).amax() < 1e-11 * scale);
+        assert!((h - ha).amax() < 1e-11 * scale, "{h} vs {ha}");
+        let (vd, dvd, hd) = dyn_reg
+            .potential_second_jet(&plant, &DVector::from_column_slice(q.as_slice()))
+            .unwrap();
+        assert_abs_diff_eq!(v, vd, epsilon = 1e-12 * (1.0 + v.abs()));
+        assert!((DVector::from_column_slice(dv.as_slice()) - dvd).amax() < 1e-11 * scale);
+        assert!((DMatrix::from_column_slice(5, 5, h.as_slice()) - hd).amax() < 1e-11 * scale);
+    }
+    let chain = planar_rods(&[1.0, 0.8, 0.6], &[0.5, 0.4, 0.3]).unwrap();
+    let arm = KineticMetric::<3>::new(chain.clone()).unwrap();
+    let reg = ToolRegulator::new(
+        Tool::<3, 2>::end_of_planar_arm(&chain).unwrap(),
+        Vector2::new(0.3, 0.4),
+        200.0,
+        3.0,
+    )
+    .unwrap()
+    .with_posture(Posture::new(Vector3::new(1.0, 0.5, 2.0), Vector3::new(0.1, -0.4, 1.0)).unwrap());
+    let q = Vector3::new(0.4, -1.1, 2.5);
+    let (_, _, h) = reg.potential_on(&arm).hessian(&q);
+    let (_, _, ha) = reg.potential_second_jet(&arm, &q).unwrap();
+    assert!((h - ha).amax() < 1e-11 * h.amax());
+    // a configuration of the wrong length is an error, not a panic
+    assert!(
+        dyn_reg
+            .potential_second_jet(&plant, &DVector::zeros(3))
+            .is_err()
+    );
+}
+
+/// A 12-link planar arm chosen at run time: its analysis stops within its budget and says so
+/// (evaluation budget exactly, time budget within a generous margin), keeping only true
+/// equilibria (dV = 0 by the analytic Jacobian) and reporting the search as incomplete. With
+/// enough budget and 32 starts it completes, and the minima it finds are samples of the
+/// self-motion manifold x⁻¹(x_d), of dimension N − D = 10 (ten zero Hessian eigenvalues).
+#[test]
+fn a_twelve_link_arms_analysis_stops_within_its_budget_and_says_so() {
+    use covariant_control::equilibria::Limit;
+    use covariant_control::{Budget, DynTool, DynToolRegulator};
+    use covariant_mechanics::DynamicLagrangian;
+    use std::time::Duration;
+    let chain = planar_rods(&[0.5; 12], &[0.1; 12]).unwrap();
+    let plant = DynamicLagrangian::new(chain.clone(), Vector3::new(0.0, -9.81, 0.0)).unwrap();
+    let tool = DynTool::<2>::end_of_planar_arm(&chain).unwrap();
+    let reg = DynToolRegulator::new(tool, Vector2::new(0.6, 0.5), 100.0, 10.0).unwrap();
+    let by_count = EquilibriumOptions {
+        budget: Budget {
+            evaluations: Some(2_000),
+            time: None,
+        },
+        ..Default::default()
+    };
+    let a = analyze_regulator(&reg, &plant, &by_count).unwrap();
+    let s = a.search;
+    assert_eq!(
+        s.exhausted.map(|e| e.limit),
+        Some(Limit::Evaluations(2_000)),
+        "{a}"
+    );
+    assert!(s.evaluations <= 2_000);
+    assert!(
+        s.starts_tried < s.starts_planned && s.starts_planned == 128,
+        "{s}"
+    );
+    assert!(!a.hypotheses.holds());
+    assert!(
+        a.hypotheses
+            .failures
+            .iter()
+            .any(|f| matches!(f, covariant_control::FailureOf::Incomplete { .. }))
+    );
+    assert!(a.to_string().contains("the budget ran out"), "{a}");
+    for e in &a.equilibria {
+        assert!(reg.potential_differential(&plant, &e.q).unwrap().norm() < 1e-8);
+    }
+    let by_time = EquilibriumOptions {
+        starts: Starts::Kronecker { count: 1_000_000 },
+        budget: Budget {
+            evaluations: None,
+            time: Some(Duration::from_millis(200)),
+        },
+        ..Default::default()
+    };
+    let a = analyze_regulator(&reg, &plant, &by_time).unwrap();
+    assert_eq!(
+        a.search.exhausted.map(|e| e.limit),
+        Some(Limit::Time(Duration::from_millis(200)))
+    );
+    assert!(a.search.seconds < 5.0, "{}", a.search);
+    assert!(a.search.starts_tried < 1_000_000);
+    // enough budget for 32 starts: complete, and the minima are 10-dimensional manifolds
+    let few = EquilibriumOptions {
+        starts: Starts::Kronecker { count: 32 },
+        budget: Budget::UNLIMITED,
+        ..Default::default()
+    };
+    let a = analyze_regulator(&reg, &plant, &few).unwrap();
+    assert!(
+        !a.search.is_exhausted() && a.search.starts_tried == 32,
+        "{a}"
+    );
+    let at_target: Vec<_> = a.equilibria.iter().filter(|e| !e.spurious).collect();
+    assert!(!at_target.is_empty(), "{a}");
+    for e in at_target {
+        assert_eq!(e.kind, Kind::Degenerate);
+        let scale = e.eigenvalues.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        assert_eq!(
+            e.eigenvalues
+                .iter()
+                .filter(|x| x.abs() <= 1e-6 * scale)
+                .count(),
+            10,
+            "{:?}",
+            e.eigenvalues
+        );
+    }
+    // a zero budget is a typed error
+    let zero = EquilibriumOptions {
+        budget: Budget {
+            evaluations: Some(0),
+            time: None,
+        },
+        ..Default::default()
+    };
+    assert!(analyze_regulator(&reg, &plant, &zero).is_err());
+}
