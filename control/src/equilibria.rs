@@ -54,7 +54,7 @@
 //! chain whose size is fixed at compile time, `Dyn` for one chosen at run time): the types are
 //! [`EquilibriumOf`], [`AnalysisOf`], [`HypothesesOf`] and [`FailureOf`], with the aliases
 //! [`Equilibrium`], [`Analysis`], … for a fixed size and [`DynEquilibrium`], [`DynAnalysis`], …
-//! for a run-time size. The model is any [`Kinematics`] of the chain (a [`KineticMetric`], a
+//! for a run-time size. The model is any [`Kinematics`] of the chain (a [`KineticMetric`](covariant_mechanics::KineticMetric), a
 //! `Lagrangian` or a `DynamicLagrangian`): the potential's Hessian comes from the tool's
 //! analytic Jacobian rates ([`ToolRegulatorOf::potential_second_jet`]), the metric from the
 //! composite-rigid-body algorithm. A general potential of a fixed-size chain goes through
@@ -837,7 +837,7 @@ where
 }
 
 /// [`analyze_field`] for a regulator's own potential, tool and target, on a model of its chain
-/// of either size (a [`KineticMetric`], a `Lagrangian` or a `DynamicLagrangian`).
+/// of either size (a [`KineticMetric`](covariant_mechanics::KineticMetric), a `Lagrangian` or a `DynamicLagrangian`).
 ///
 /// # Errors
 /// As [`analyze_field`].
