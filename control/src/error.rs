@@ -48,7 +48,7 @@ pub enum ControlError {
         /// Which search (`"preimage"`, …).
         what: &'static str,
         /// What it searched and which limit it hit.
-        report: crate::multistart::SearchReport,
+        report: Box<crate::multistart::SearchReport>,
     },
 }
 

@@ -298,7 +298,7 @@ where
         if report.is_exhausted() {
             return Err(ControlError::BudgetExhausted {
                 what: "preimage",
-                report,
+                report: Box::new(report),
             });
         }
         let (res, q) = match search.best {

@@ -379,14 +379,7 @@ where
         model: &K,
         q: &OVector<f64, Q>,
     ) -> Result<(), ControlError> {
-        let links = model.chain().dof();
-        if self.link >= links {
-            return Err(MechanicsError::LinkIndexOutOfRange {
-                index: self.link,
-                links,
-            }
-            .into());
-        }
+        self.check_model(model)?;
         Ok(model.check_vector("q", q)?)
     }
 
