@@ -21,12 +21,31 @@
 //! `Hess Ψ(v, v) = vᵀ ∇²Ψ v − dΨ(Γ(v, v))`, from the tool's jet and the geodesic spray alone, so
 //! the same code serves chains of any size (one factorization of `M`, no `∂M`).
 //!
+//! # Several constraints (codimension c)
+//!
+//! For `Ψ: Q → Rᶜ` (a tool held on a line in space, two planes; on a circle, a sphere and a
+//! plane) the same argument gives `u⊥ = Σₐ λₐ grad_g Ψₐ` with `λ ∈ Rᶜ` from the `c × c` Gram
+//! system
+//!
+//! ```text
+//! A λ = −(Hess Ψₐ(v, v) + 2α Ψₐ' + β² Ψₐ)ₐ,      Aₐᵦ = g(grad Ψₐ, grad Ψᵦ) = dΨₐ M⁻¹ dΨᵦᵀ,
+//! ```
+//!
+//! which is exactly the Lagrange multiplier of the KKT system
+//! `[M Jᵀ; J 0] [a; −λ] = [τ − b; −J̇ v]` with `J = DΨ` (the tests solve that system densely).
+//! [`ConstraintForceOf`] holds the result; the single-constraint [`ContactOf`] is its `c = 1`
+//! case, computed by the same code. Where the gradients lose rank (one vanishes, or one lies in
+//! the span of the others) `A` is singular and `λ` undefined: a [`GeomError::RankDeficient`]
+//! naming the first dependent constraint (see
+//! [`gram_cholesky`](covariant_geom::submanifold::gram_cholesky)).
+//!
 //! Numerical integration drifts off `N`; [`Stabilization`] adds Baumgarte terms,
 //! `Ψ'' = −2α Ψ' − β² Ψ`, i.e. `λ = (−g(D_v grad Ψ, v) − 2α Ψ' − β² Ψ) / |grad Ψ|²`, which leave
 //! the exact solution (`Ψ = Ψ' = 0`) unchanged and make the constraint attractive.
 
 use crate::error::ControlError;
 use covariant_geom::chart::second_jet;
+use covariant_geom::submanifold::gram_cholesky;
 use covariant_geom::{GeomError, LeviCivita, Metric, SmoothMap};
 use covariant_mechanics::model::JointAllocator;
 use nalgebra::{Const, DefaultAllocator, Dim, Dyn, OVector, SMatrix, SVector};
@@ -106,9 +125,173 @@ pub type ConstraintJet<const N: usize> = ConstraintJetOf<Const<N>>;
 
 impl<const N: usize> Copy for ConstraintJetOf<Const<N>> {}
 
-/// The one home of Theorem 3.3's multiplier: the contact at `(q, v)` from the constraint's jet,
-/// `grad_g Ψ = G⁻¹ dΨ` and the geodesic spray `Γ(v, v)`, with
-/// `λ = −(Hess Ψ(v, v) + 2α Ψ' + β² Ψ) / |grad Ψ|²` and `Hess Ψ(v, v) = vᵀ ∇²Ψ v − dΨ(Γ(v, v))`.
+/// The normal geometry of `c` constraints `Ψ: Q → Rᶜ` at `(q, v)` and the constraint force
+/// `u⊥ = Σₐ λₐ grad_g Ψₐ` of Theorem 3.3 in codimension `c`, for `Q` joints: see the aliases
+/// [`ConstraintForce`] and [`DynConstraintForce`]. For `c = 1` it is [`ContactOf`]'s data.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConstraintForceOf<Q: Dim, const C: usize>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    /// `Ψ(q)`.
+    pub psi: SVector<f64, C>,
+    /// `Ψ' = DΨ(v)`.
+    pub psi_dot: SVector<f64, C>,
+    /// The differentials `dΨₐ(q)` (covectors, the rows of `J = DΨ`).
+    pub differentials: [OVector<f64, Q>; C],
+    /// The normal gradients `grad_g Ψₐ = M⁻¹ dΨₐᵀ`.
+    pub gradients: [OVector<f64, Q>; C],
+    /// The Gram matrix `Aₐᵦ = g(grad Ψₐ, grad Ψᵦ) = dΨₐ(grad Ψᵦ)`.
+    pub gram: SMatrix<f64, C, C>,
+    /// The Cholesky factor of `gram`.
+    gram_chol: SMatrix<f64, C, C>,
+    /// The covariant Hessians along `v`, `Hess Ψₐ(v, v) = vᵀ ∇²Ψₐ v − dΨₐ(Γ(v, v))`.
+    pub hessian_vv: SVector<f64, C>,
+    /// The multipliers `λ` (with the stabilization terms, if any).
+    pub lambda: SVector<f64, C>,
+    /// The normal control `u⊥ = Σₐ λₐ grad_g Ψₐ`.
+    pub normal_force: OVector<f64, Q>,
+}
+
+/// The constraint force for a chain whose size `N` is fixed at compile time.
+pub type ConstraintForce<const N: usize, const C: usize> = ConstraintForceOf<Const<N>, C>;
+/// The constraint force for a chain whose size is known at run time.
+pub type DynConstraintForce<const C: usize> = ConstraintForceOf<Dyn, C>;
+
+impl<const N: usize, const C: usize> Copy for ConstraintForceOf<Const<N>, C> {}
+
+impl<Q: Dim, const C: usize> ConstraintForceOf<Q, C>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    /// The coefficients `μ = A⁻¹ DΨ(w)` of the g-normal part `w^⊥ = Σ μₐ grad Ψₐ` of `w`.
+    pub fn normal_coefficients(&self, w: &OVector<f64, Q>) -> SVector<f64, C> {
+        let dw = SVector::<f64, C>::from_fn(|a, _| self.differentials[a].dot(w));
+        covariant_geom::scalar::cholesky_solve(&self.gram_chol, &dw)
+    }
+
+    /// The g-orthogonal projection of `w` onto `T_q N = (grad Ψ₁, …, grad Ψ_c)^⊥`:
+    /// `w − Σₐ grad Ψₐ (A⁻¹ DΨ(w))ₐ`.
+    pub fn tangent_part(&self, w: &OVector<f64, Q>) -> OVector<f64, Q> {
+        let mu = self.normal_coefficients(w);
+        let mut out = w.clone();
+        for (a, g) in self.gradients.iter().enumerate() {
+            out.axpy(-mu[a], g, 1.0);
+        }
+        out
+    }
+
+    /// Solves `A x = b` with the Gram matrix.
+    pub fn solve_gram(&self, b: &SVector<f64, C>) -> SVector<f64, C> {
+        covariant_geom::scalar::cholesky_solve(&self.gram_chol, b)
+    }
+}
+
+impl<Q: Dim> From<ConstraintForceOf<Q, 1>> for ContactOf<Q>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    /// The single-constraint view of the `c = 1` constraint force.
+    fn from(f: ConstraintForceOf<Q, 1>) -> Self {
+        let [differential] = f.differentials;
+        let [gradient] = f.gradients;
+        ContactOf {
+            psi: f.psi[0],
+            psi_dot: f.psi_dot[0],
+            differential,
+            gradient,
+            gradient_norm2: f.gram[(0, 0)],
+            hessian_vv: f.hessian_vv[0],
+            covariant_derivative: None,
+            lambda: f.lambda[0],
+            normal_force: f.normal_force,
+        }
+    }
+}
+
+/// Relative tolerance of the Gram matrix's rank test in [`normal_contacts`]: constraint `a`
+/// counts as dependent when the part of `grad Ψₐ` g-orthogonal to the earlier gradients has
+/// squared norm below `RANK_TOL · |grad Ψₐ|²` (as [`LevelSet`](covariant_geom::LevelSet)'s
+/// default).
+pub const RANK_TOL: f64 = 1e-12;
+
+/// The one home of Theorem 3.3's multiplier, for `c` constraints: the force at `(q, v)` from
+/// the constraints' jets, their gradients `grad_g Ψₐ = G⁻¹ dΨₐ` and the geodesic spray
+/// `Γ(v, v)`, with `A λ = −(Hess Ψₐ(v, v) + 2α Ψₐ' + β² Ψₐ)ₐ` and
+/// `Hess Ψₐ(v, v) = vᵀ ∇²Ψₐ v − dΨₐ(Γ(v, v))`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn normal_contacts<Q: Dim, const C: usize>(
+    q: &OVector<f64, Q>,
+    jets: &[ConstraintJetOf<Q>; C],
+    v: &OVector<f64, Q>,
+    gradients: [OVector<f64, Q>; C],
+    gamma_vv: &OVector<f64, Q>,
+    stabilization: &Stabilization,
+    tol: f64,
+) -> Result<ConstraintForceOf<Q, C>, ControlError>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    let mut psi = SVector::<f64, C>::zeros();
+    let mut psi_dot = SVector::<f64, C>::zeros();
+    let mut worst = None::<usize>;
+    for (a, jet) in jets.iter().enumerate() {
+        if !(jet.value.is_finite()
+            && jet.differential.iter().all(|x| x.is_finite())
+            && jet.hessian_v.iter().all(|x| x.is_finite()))
+        {
+            return Err(GeomError::NonFinite {
+                what: "constraint",
+                q: q.iter().copied().collect(),
+            }
+            .into());
+        }
+        psi[a] = jet.value;
+        psi_dot[a] = jet.differential.dot(v);
+        if !(psi[a].abs() <= tol && psi_dot[a].abs() <= tol) {
+            let size = |b: usize| psi[b].abs().max(psi_dot[b].abs());
+            if worst.is_none_or(|b| size(a) > size(b)) {
+                worst = Some(a);
+            }
+        }
+    }
+    if let Some(a) = worst {
+        return Err(off_constraint(q.as_slice(), psi[a], psi_dot[a], tol));
+    }
+    let gram = SMatrix::<f64, C, C>::from_fn(|a, b| {
+        0.5 * (jets[a].differential.dot(&gradients[b]) + jets[b].differential.dot(&gradients[a]))
+    });
+    let gram_chol = gram_cholesky(&gram, GRADIENT_TOL, RANK_TOL).map_err(|a| {
+        ControlError::from(GeomError::RankDeficient {
+            q: q.iter().copied().collect(),
+            constraint: a,
+        })
+    })?;
+    let hessian_vv = SVector::<f64, C>::from_fn(|a, _| {
+        jets[a].hessian_v.dot(v) - jets[a].differential.dot(gamma_vv)
+    });
+    let rhs = -hessian_vv
+        - psi_dot * (2.0 * stabilization.alpha)
+        - psi * (stabilization.beta * stabilization.beta);
+    let lambda = covariant_geom::scalar::cholesky_solve(&gram_chol, &rhs);
+    let mut normal_force = OVector::<f64, Q>::zeros_generic(q.shape_generic().0, Const::<1>);
+    for (a, g) in gradients.iter().enumerate() {
+        normal_force.axpy(lambda[a], g, 1.0);
+    }
+    Ok(ConstraintForceOf {
+        psi,
+        psi_dot,
+        differentials: std::array::from_fn(|a| jets[a].differential.clone()),
+        gradients,
+        gram,
+        gram_chol,
+        hessian_vv,
+        lambda,
+        normal_force,
+    })
+}
+
+/// The single-constraint case of [`normal_contacts`].
 pub(crate) fn normal_contact<Q: Dim>(
     q: &OVector<f64, Q>,
     jet: &ConstraintJetOf<Q>,
@@ -121,45 +304,8 @@ pub(crate) fn normal_contact<Q: Dim>(
 where
     DefaultAllocator: JointAllocator<Q>,
 {
-    let value = jet.value;
-    if !(value.is_finite()
-        && jet.differential.iter().all(|x| x.is_finite())
-        && jet.hessian_v.iter().all(|x| x.is_finite()))
-    {
-        return Err(GeomError::NonFinite {
-            what: "constraint",
-            q: q.iter().copied().collect(),
-        }
-        .into());
-    }
-    let psi_dot = jet.differential.dot(v);
-    if !(value.abs() <= tol && psi_dot.abs() <= tol) {
-        return Err(off_constraint(q.as_slice(), value, psi_dot, tol));
-    }
-    let gradient_norm2 = jet.differential.dot(&gradient);
-    if gradient_norm2.is_nan() || gradient_norm2 <= GRADIENT_TOL * GRADIENT_TOL {
-        return Err(GeomError::RankDeficient {
-            q: q.iter().copied().collect(),
-            constraint: 0,
-        }
-        .into());
-    }
-    let hessian_vv = jet.hessian_v.dot(v) - jet.differential.dot(gamma_vv);
-    let lambda = (-hessian_vv
-        - 2.0 * stabilization.alpha * psi_dot
-        - stabilization.beta * stabilization.beta * value)
-        / gradient_norm2;
-    Ok(ContactOf {
-        psi: value,
-        psi_dot,
-        differential: jet.differential.clone(),
-        normal_force: &gradient * lambda,
-        gradient,
-        gradient_norm2,
-        hessian_vv,
-        covariant_derivative: None,
-        lambda,
-    })
+    let jets = std::array::from_ref(jet);
+    normal_contacts(q, jets, v, [gradient], gamma_vv, stabilization, tol).map(ContactOf::from)
 }
 
 /// The default bound on `|Ψ(q)|` and `|dΨ_q(v)|` for [`contact`]: the force of Theorem 3.3 is
@@ -294,6 +440,55 @@ where
 {
     let lc = LeviCivita::at(metric, q)?;
     contact_with(&lc, psi, v, stabilization, tol)
+}
+
+/// The constraint force of Theorem 3.3 for `c` constraints `Ψ: Rᴺ → Rᶜ` at `(q, v)` on
+/// `metric` (`Ψ`'s jet by second-order dual numbers), accepting states with `|Ψₐ(q)| ≤ tol`
+/// and `|dΨₐ(v)| ≤ tol` (pass `f64::INFINITY` to evaluate the formula anywhere).
+///
+/// # Example
+/// ```
+/// use covariant_control::contact::{Stabilization, constraint_force_within};
+/// use covariant_geom::{Real, SmoothMap, metric::Flat};
+/// use nalgebra::{SVector, Vector2, Vector3};
+/// /// A particle in R³ held on the unit circle of the plane z = 0 (a sphere and a plane).
+/// struct Circle;
+/// impl SmoothMap<3, 2> for Circle {
+///     fn eval<T: Real>(&self, q: &SVector<T, 3>) -> SVector<T, 2> {
+///         Vector2::new(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] - T::one(), q[2])
+///     }
+/// }
+/// let (q, v) = (Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, 2.0, 0.0));
+/// let f = constraint_force_within(&Flat, &Circle, &q, &v, &Stabilization::default(), 1e-12).unwrap();
+/// // the centripetal acceleration |v|²/r = 4 towards the centre
+/// assert!((f.normal_force - Vector3::new(-4.0, 0.0, 0.0)).norm() < 1e-12);
+/// ```
+///
+/// # Errors
+/// [`ControlError::OffConstraint`] beyond `tol` (naming the constraint farthest off);
+/// [`GeomError::RankDeficient`] naming the first vanishing or dependent constraint; a metric
+/// that is not positive definite; a non-finite constraint.
+pub fn constraint_force_within<G, F, const N: usize, const C: usize>(
+    metric: &G,
+    psi: &F,
+    q: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+    stabilization: &Stabilization,
+    tol: f64,
+) -> Result<ConstraintForce<N, C>, ControlError>
+where
+    G: Metric<N> + ?Sized,
+    F: SmoothMap<N, C> + ?Sized,
+{
+    let lc = LeviCivita::at(metric, q)?;
+    let (value, jac, hess) = second_jet(psi, q);
+    let jets: [ConstraintJet<N>; C] = std::array::from_fn(|a| ConstraintJet {
+        value: value[a],
+        differential: jac.row(a).transpose(),
+        hessian_v: hess[a] * v,
+    });
+    let gradients = std::array::from_fn(|a| lc.sharp(&jets[a].differential));
+    normal_contacts(q, &jets, v, gradients, &lc.gamma_vv(v), stabilization, tol)
 }
 
 #[cold]

@@ -36,6 +36,15 @@ pub enum ControlError {
         /// The tolerance on both.
         tol: f64,
     },
+    /// `constraints ≥ workspace` constraints on a tool in `R^workspace`: their common zero set
+    /// is isolated points (or empty), the tool cannot move along it, and a regulator on it has
+    /// nothing to regulate (every configuration of `N` at rest is an equilibrium).
+    DegenerateConstraint {
+        /// The number of constraints `c`.
+        constraints: usize,
+        /// The workspace dimension `D`.
+        workspace: usize,
+    },
     /// A geometric computation failed (e.g. a vanishing constraint gradient).
     Geom(GeomError),
     /// A mechanical computation failed.
@@ -63,6 +72,16 @@ impl fmt::Display for ControlError {
                 "the contact force is defined on the constraint with tangent velocity, but at \
                  q = {q:?} Psi = {psi:.3e} and dPsi(v) = {psi_dot:.3e} (tolerance {tol:.1e})"
             ),
+            ControlError::DegenerateConstraint {
+                constraints,
+                workspace,
+            } => write!(
+                f,
+                "{constraints} constraints on a tool in R^{workspace} meet in isolated points: \
+                 the tool cannot move along them, so there is nothing to regulate (use at most \
+                 {} constraints)",
+                workspace.saturating_sub(1)
+            ),
             ControlError::Geom(e) => write!(f, "{e}"),
             ControlError::Mechanics(e) => write!(f, "{e}"),
             ControlError::Integration(msg) => write!(f, "closed-loop integration failed: {msg}"),
@@ -78,6 +97,7 @@ impl std::error::Error for ControlError {
             ControlError::InvalidParameter { .. }
             | ControlError::OutsideWorkspace { .. }
             | ControlError::OffConstraint { .. }
+            | ControlError::DegenerateConstraint { .. }
             | ControlError::Integration(_) => None,
         }
     }

@@ -5,8 +5,10 @@
 //! [`singular`]), the Riemannian PD regulator of Theorem 3.2 and its posture (Lyapunov) variant
 //! ([`regulator`]), surfaces ([`surface`]), the normal contact force of Theorem 3.3
 //! ([`contact`](mod@contact)), regulation on a surface, Theorem 3.4 ([`constrained`]), the equilibria of the
-//! closed loop and the theorems' hypotheses ([`equilibria`]), and closed-loop simulation
-//! ([`simulation`]). The page [`theorems`] states each theorem, its hypotheses, where they fail,
+//! closed loop and the theorems' hypotheses ([`equilibria`]), closed-loop simulation
+//! ([`simulation`]), and one-sided contact with lift-off, touchdown and the plastic impact
+//! ([`hybrid`]). Several constraints at once (a tool on a line or a circle in space) go through
+//! the same contact force and regulator ([`Surfaces`]). The page [`theorems`] states each theorem, its hypotheses, where they fail,
 //! and what the code checks.
 //!
 //! ```
@@ -36,6 +38,7 @@ pub mod contact;
 pub mod equilibria;
 pub mod error;
 pub mod hamiltonian;
+pub mod hybrid;
 mod multistart;
 pub mod regulator;
 pub mod simulation;
@@ -50,7 +53,8 @@ pub use constrained::{
     ConstrainedRegulator, ConstrainedRegulatorOf, DynConstrainedRegulator, SurfaceProjection,
 };
 pub use contact::{
-    ConstraintJet, ConstraintJetOf, Contact, ContactOf, DynContact, Stabilization, contact,
+    ConstraintForce, ConstraintForceOf, ConstraintJet, ConstraintJetOf, Contact, ContactOf,
+    DynConstraintForce, DynContact, Stabilization, constraint_force_within, contact,
     contact_within,
 };
 pub use covariant_mechanics as mechanics;
@@ -60,6 +64,9 @@ pub use equilibria::{
 };
 pub use error::ControlError;
 pub use hamiltonian::{HamiltonianForm, Plant, StateConstraint};
+pub use hybrid::{
+    HybridOptions, HybridSimulation, HybridSimulationOf, Impact, simulate_unilateral,
+};
 pub use regulator::{
     DynPosture, DynToolRegulator, Posture, PostureOf, RegulatorPotential, ToolRegulator,
     ToolRegulatorOf,
@@ -69,7 +76,10 @@ pub use simulation::{
     simulate,
 };
 pub use singular::{Preimage, PreimageOptions, Starts, is_regular_value, preimage};
-pub use surface::{Ellipsoid, Plane, Sphere, Surface, ToolConstraint, constraint_jet};
+pub use surface::{
+    Ellipsoid, Plane, Sphere, Surface, Surfaces, ToolConstraint, circle_in_space, constraint_jet,
+    constraint_jets, line_in_space,
+};
 pub use tool::{DynTool, DynToolJet, Tool, ToolJacobian, ToolJet, ToolJetOf, ToolMap, ToolOf};
 
 /// The items a controller script reaches for, for `use covariant_control::prelude::*`: tools,

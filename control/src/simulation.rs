@@ -30,7 +30,7 @@ use crate::constrained::ConstrainedRegulatorOf;
 use crate::error::ControlError;
 use crate::hamiltonian::{HamiltonianForm, Plant, StateConstraint, rattle_constraint};
 use crate::regulator::ToolRegulatorOf;
-use crate::surface::{Surface, constraint_jet};
+use crate::surface::{Surfaces, constraint_jets};
 use covariant_geom::GeomError;
 use covariant_geom::hamiltonian::HamiltonianSystem;
 use covariant_geom::integrate::{
@@ -82,7 +82,8 @@ where
     fn regulator(&self) -> &ToolRegulatorOf<M::Dim, D>;
 
     /// The constraint value `Ψ(q)` and its rate `dΨ_q(v)`, if the tool is constrained to a
-    /// surface (`None` by default).
+    /// surface (`None` by default); for several constraints, the `Ψₐ` and the `dΨₐ(v)` largest
+    /// in absolute value.
     ///
     /// # Errors
     /// If the constraint is undefined at `q`.
@@ -159,8 +160,8 @@ where
     }
 }
 
-impl<M: Model, const D: usize, S: Surface<D>> Controller<M, D>
-    for ConstrainedRegulatorOf<M::Dim, D, S>
+impl<M: Model, const D: usize, const C: usize, S: Surfaces<D, C>> Controller<M, D>
+    for ConstrainedRegulatorOf<M::Dim, D, S, C>
 where
     DefaultAllocator: JointAllocator<M::Dim, D>,
 {
@@ -193,8 +194,19 @@ where
         v: &OVector<f64, M::Dim>,
     ) -> Result<Option<(f64, f64)>, ControlError> {
         let tool = self.regulator.tool.jet(system, q, v)?;
-        let jet = constraint_jet(&self.surface, &tool, v);
-        Ok(Some((jet.value, jet.differential.dot(v))))
+        let jets = constraint_jets(&self.surface, &tool, v);
+        // several constraints: the one farthest from zero, for each of Ψ and Ψ'
+        let largest = |x: &mut f64, y: f64| {
+            if y.abs() > x.abs() || y.is_nan() {
+                *x = y;
+            }
+        };
+        let (mut psi, mut psi_dot) = (0.0, 0.0);
+        for jet in &jets {
+            largest(&mut psi, jet.value);
+            largest(&mut psi_dot, jet.differential.dot(v));
+        }
+        Ok(Some((psi, psi_dot)))
     }
     fn with_constraint<R>(
         &self,

@@ -4,6 +4,12 @@
 //! `Φ: R^D → R` is written once, generic over the scalar; built-ins are the plane (a line in the
 //! plane), the sphere (a circle) and the axis-aligned ellipsoid (an ellipse, the paper's
 //! example). The tool's constraint on the configuration space is `N = Ψ⁻¹(0) = x⁻¹(S)`.
+//!
+//! Several constraints `Φ = (Φ₁, …, Φ_c): R^D → Rᶜ` hold the tool on the intersection of their
+//! zero sets ([`Surfaces`]): every [`Surface`] is the case `c = 1`, an array `[S; c]` or a pair
+//! `(A, B)` of surfaces is their intersection. A line in space is two planes
+//! ([`line_in_space`]), a circle in space a sphere and a plane through its centre
+//! ([`circle_in_space`]).
 
 use crate::contact::{ConstraintJet, ConstraintJetOf};
 use crate::error::ControlError;
@@ -13,7 +19,7 @@ use crate::tool::{ToolJet, ToolJetOf, ToolMap};
 use covariant_geom::chart::second_jet;
 use covariant_geom::{Real, SmoothMap};
 use covariant_mechanics::model::JointAllocator;
-use nalgebra::{DefaultAllocator, Dim, OVector, SMatrix, SVector, Vector1};
+use nalgebra::{DefaultAllocator, Dim, OVector, SMatrix, SVector, Vector1, Vector3};
 
 /// A function `Φ: R^D → R` whose zero set is a surface (curve, for `D = 2`) in the workspace.
 pub trait Surface<const D: usize> {
@@ -29,6 +35,116 @@ pub trait Surface<const D: usize> {
         let (value, jac, hess) = second_jet(&PhiMap(self), x);
         (value[0], jac.transpose(), hess[0])
     }
+}
+
+/// `c` workspace constraints `Φ = (Φ₁, …, Φ_c): R^D → Rᶜ`: the tool is held on the
+/// intersection of their zero sets, a submanifold of codimension `c` where the gradients
+/// `∇Φₐ` are independent. Implemented by every [`Surface`] (`c = 1`), by arrays `[S; c]` and
+/// by pairs `(A, B)` of surfaces.
+pub trait Surfaces<const D: usize, const C: usize> {
+    /// `Φ(x)`.
+    fn phis<T: Real>(&self, x: &SVector<T, D>) -> SVector<T, C>;
+
+    /// Each `Φₐ(x)` with its gradient and Hessian at an `f64` point.
+    fn jets(&self, x: &SVector<f64, D>) -> [(f64, SVector<f64, D>, SMatrix<f64, D, D>); C];
+}
+
+impl<const D: usize, S: Surface<D>> Surfaces<D, 1> for S {
+    fn phis<T: Real>(&self, x: &SVector<T, D>) -> SVector<T, 1> {
+        Vector1::new(self.phi(x))
+    }
+    fn jets(&self, x: &SVector<f64, D>) -> [(f64, SVector<f64, D>, SMatrix<f64, D, D>); 1] {
+        [self.jet(x)]
+    }
+}
+
+impl<const D: usize, const C: usize, S: Surface<D>> Surfaces<D, C> for [S; C] {
+    fn phis<T: Real>(&self, x: &SVector<T, D>) -> SVector<T, C> {
+        SVector::from_fn(|a, _| self[a].phi(x))
+    }
+    fn jets(&self, x: &SVector<f64, D>) -> [(f64, SVector<f64, D>, SMatrix<f64, D, D>); C] {
+        std::array::from_fn(|a| self[a].jet(x))
+    }
+}
+
+impl<const D: usize, A: Surface<D>, B: Surface<D>> Surfaces<D, 2> for (A, B) {
+    fn phis<T: Real>(&self, x: &SVector<T, D>) -> SVector<T, 2> {
+        nalgebra::Vector2::new(self.0.phi(x), self.1.phi(x))
+    }
+    fn jets(&self, x: &SVector<f64, D>) -> [(f64, SVector<f64, D>, SMatrix<f64, D, D>); 2] {
+        [self.0.jet(x), self.1.jet(x)]
+    }
+}
+
+/// The straight line `{p + s d}` in space as two planes through it, with unit normals `n₁, n₂`
+/// orthogonal to `d` and to each other (so the two constraint gradients are independent
+/// wherever the tool Jacobian has full rank).
+///
+/// # Example
+/// ```
+/// use covariant_control::{Surfaces, line_in_space};
+/// use nalgebra::{Vector2, Vector3};
+/// let line = line_in_space(Vector3::new(0.1, 0.2, 0.3), Vector3::new(1.0, 1.0, 0.0)).unwrap();
+/// let on: Vector2<f64> = line.phis(&Vector3::new(0.1 + 2.0, 0.2 + 2.0, 0.3));
+/// assert!(on.norm() < 1e-14);
+/// let off: Vector2<f64> = line.phis(&Vector3::new(0.1, 0.2, 1.3));
+/// assert!((off.norm() - 1.0).abs() < 1e-14);
+/// ```
+///
+/// # Errors
+/// If the direction is zero or anything is not finite.
+pub fn line_in_space(
+    point: Vector3<f64>,
+    direction: Vector3<f64>,
+) -> Result<[Plane<3>; 2], ControlError> {
+    let norm = direction.norm();
+    if !(point.iter().all(|x| x.is_finite()) && norm.is_finite() && norm > 0.0) {
+        return Err(ControlError::InvalidParameter {
+            name: "line",
+            reason: format!(
+                "the direction must be non-zero and everything finite, got point {point:?}, \
+                 direction {direction:?}"
+            ),
+        });
+    }
+    let [n1, n2] = normal_pair(&(direction / norm));
+    Ok([
+        Plane::new(n1, n1.dot(&point))?,
+        Plane::new(n2, n2.dot(&point))?,
+    ])
+}
+
+/// The circle of radius `r` about `c` in the plane through `c` with normal `n`, as the sphere
+/// `|x − c|² = r²` and the plane `n · (x − c) = 0`.
+///
+/// # Example
+/// ```
+/// use covariant_control::{Surfaces, circle_in_space};
+/// use nalgebra::Vector3;
+/// let circle = circle_in_space(Vector3::zeros(), Vector3::z(), 0.5).unwrap();
+/// let on: nalgebra::Vector2<f64> = circle.phis(&Vector3::new(0.3, 0.4, 0.0));
+/// assert!(on.norm() < 1e-15);
+/// ```
+///
+/// # Errors
+/// If the radius is not positive, the normal is zero, or anything is not finite.
+pub fn circle_in_space(
+    center: Vector3<f64>,
+    normal: Vector3<f64>,
+    radius: f64,
+) -> Result<(Sphere<3>, Plane<3>), ControlError> {
+    let sphere = Sphere::new(center, radius)?;
+    let plane = Plane::new(normal, normal.dot(&center))?;
+    Ok((sphere, plane))
+}
+
+/// Two unit vectors completing a unit `d` to an orthonormal frame.
+fn normal_pair(d: &Vector3<f64>) -> [Vector3<f64>; 2] {
+    // the coordinate axis least aligned with d
+    let i = d.iamin();
+    let e = Vector3::ith(i, 1.0);
+    let n1 = (e - d * d[i]).normalize();
+    [n1, d.cross(&n1)]
 }
 
 /// A surface function as a smooth map `R^D → R¹`.
@@ -184,7 +300,7 @@ pub struct ToolConstraint<'a, const N: usize, const D: usize, S> {
     pub surface: &'a S,
 }
 
-impl<'a, const N: usize, const D: usize, S: Surface<D>> ToolConstraint<'a, N, D, S> {
+impl<'a, const N: usize, const D: usize, S> ToolConstraint<'a, N, D, S> {
     /// The constraint `Ψ = Φ ∘ x` of `tool` (a frame evaluated on a model, [`Tool::on`]) and
     /// `surface`.
     ///
@@ -213,7 +329,10 @@ impl<'a, const N: usize, const D: usize, S: Surface<D>> ToolConstraint<'a, N, D,
     /// ```
     ///
     /// with `J = dx_q` and `D_v J` from [`Tool::jet_from`].
-    pub fn jet_from(&self, tool: &ToolJet<N, D>, v: &SVector<f64, N>) -> ConstraintJet<N> {
+    pub fn jet_from(&self, tool: &ToolJet<N, D>, v: &SVector<f64, N>) -> ConstraintJet<N>
+    where
+        S: Surface<D>,
+    {
         constraint_jet(self.surface, tool, v)
     }
 }
@@ -228,7 +347,34 @@ pub fn constraint_jet<Q: Dim, const D: usize, S: Surface<D>>(
 where
     DefaultAllocator: JointAllocator<Q, D>,
 {
-    let (value, grad_phi, hess_phi) = surface.jet(&tool.position);
+    jet_through(surface.jet(&tool.position), tool, v)
+}
+
+/// The jets of `Ψₐ = Φₐ ∘ x` for `c` constraints at `q` along `v` from the tool's jet there,
+/// for a chain of either size (each as [`constraint_jet`]).
+pub fn constraint_jets<Q: Dim, const D: usize, const C: usize, S: Surfaces<D, C>>(
+    surfaces: &S,
+    tool: &ToolJetOf<Q, D>,
+    v: &OVector<f64, Q>,
+) -> [ConstraintJetOf<Q>; C]
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    surfaces
+        .jets(&tool.position)
+        .map(|phi| jet_through(phi, tool, v))
+}
+
+/// `dΨ = Jᵀ ∇Φ`, `∇²Ψ v = Jᵀ ∇²Φ (J v) + (D_v J)ᵀ ∇Φ` from `Φ`'s jet at the tool point.
+#[inline]
+fn jet_through<Q: Dim, const D: usize>(
+    (value, grad_phi, hess_phi): (f64, SVector<f64, D>, SMatrix<f64, D, D>),
+    tool: &ToolJetOf<Q, D>,
+    v: &OVector<f64, Q>,
+) -> ConstraintJetOf<Q>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     let j = &tool.jacobian;
     ConstraintJetOf {
         value,
@@ -237,10 +383,10 @@ where
     }
 }
 
-impl<const N: usize, const D: usize, S: Surface<D>> SmoothMap<N, 1>
+impl<const N: usize, const D: usize, const C: usize, S: Surfaces<D, C>> SmoothMap<N, C>
     for ToolConstraint<'_, N, D, S>
 {
-    fn eval<T: Real>(&self, q: &SVector<T, N>) -> SVector<T, 1> {
-        Vector1::new(self.surface.phi(&self.tool.eval(q)))
+    fn eval<T: Real>(&self, q: &SVector<T, N>) -> SVector<T, C> {
+        self.surface.phis(&self.tool.eval(q))
     }
 }

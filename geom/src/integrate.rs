@@ -1209,6 +1209,133 @@ where
     .map(|(stats, _)| stats)
 }
 
+/// Where an event function changed sign during an integration: see [`integrate_until`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Crossing<V> {
+    /// The located time: the first `t` at which the event function is `≤ 0`, to within
+    /// `1e-12 (1 + |t|)` on the step's dense output.
+    pub t: f64,
+    /// Position at `t` (interpolated).
+    pub q: V,
+    /// Velocity at `t` (interpolated).
+    pub v: V,
+    /// The event function at `t` (`≤ 0`, and `0` up to the location tolerance).
+    pub value: f64,
+}
+
+/// [`integrate_with`] until the event function `g(t, q, v)` falls from positive to `≤ 0`: each
+/// accepted step is handed to `observer` (the step that contains the event too, in full), then
+/// `g` is evaluated at the step's end; when it is no longer positive while it was positive at
+/// the step's start, the crossing is located by the Illinois variant of regula falsi on the
+/// step's dense output ([`Step::interpolate`], quintic Hermite), so to the integrator's own
+/// accuracy, and the integration stops there. `g ≤ 0` at the start arms nothing until `g` has
+/// become positive (a motion that starts on the switching surface and leaves it).
+///
+/// Only sign changes visible at step ends are found: an event function that dips below zero and
+/// comes back within one step is missed, as in every step-end event detector; the adaptive
+/// step of [`Method::Dopri5`] keeps steps short where the motion changes fast.
+///
+/// # Example
+/// ```
+/// use covariant_geom::integrate::{FnSystem, IntegrateOptions, Method, integrate_until};
+/// use nalgebra::Vector1;
+/// // free fall from 1 m: the ground q = 0 is reached at t = √(2/g)
+/// let g = 9.81;
+/// let sys = FnSystem(move |_t: f64, _q: &Vector1<f64>, _v: &Vector1<f64>| Vector1::new(-g));
+/// let opts = IntegrateOptions::new(Method::dopri5(1e-10), 5.0);
+/// let (_, hit) = integrate_until(&sys, &Vector1::new(1.0), &Vector1::new(0.0), &opts,
+///     &mut |_t, q, _v| Ok(q[0]), &mut |_step| {}).unwrap();
+/// let hit = hit.unwrap();
+/// assert!((hit.t - (2.0 / g).sqrt()).abs() < 1e-10);
+/// assert!((hit.v[0] + (2.0 * g).sqrt()).abs() < 1e-9);
+/// ```
+///
+/// # Errors
+/// As [`integrate`]; an error of `g` is an [`IntegrateError::System`] at the time it was
+/// evaluated.
+#[allow(clippy::type_complexity)]
+pub fn integrate_until<S, V: StateVector>(
+    system: &S,
+    q0: &V,
+    v0: &V,
+    opts: &IntegrateOptions<'_, V>,
+    event: &mut dyn FnMut(f64, &V, &V) -> Result<f64, S::Error>,
+    observer: &mut dyn FnMut(Step<'_, V>),
+) -> Result<(Stats, Option<Crossing<V>>), IntegrateError<S::Error>>
+where
+    S: SecondOrderSystem<V> + ?Sized,
+{
+    let mut prev =
+        event(opts.t0, q0, v0).map_err(|source| IntegrateError::System { t: opts.t0, source })?;
+    let mut outcome: Result<Option<Crossing<V>>, IntegrateError<S::Error>> = Ok(None);
+    let (stats, _) = drive(system, q0, v0, opts, false, &mut |step| {
+        observer(step);
+        let g1 = match event(step.t1, step.q1, step.v1) {
+            Ok(g) => g,
+            Err(source) => {
+                outcome = Err(IntegrateError::System { t: step.t1, source });
+                return ControlFlow::Break(());
+            }
+        };
+        if prev > 0.0 && !(g1 > 0.0) {
+            outcome = locate(&step, prev, g1, event).map(Some);
+            return ControlFlow::Break(());
+        }
+        prev = g1;
+        ControlFlow::Continue(())
+    })?;
+    outcome.map(|c| (stats, c))
+}
+
+/// The Illinois iteration on a step whose event function goes from `ga > 0` at `t0` to
+/// `gb ≤ 0` at `t1`; keeps the bracket's non-positive end.
+fn locate<V: StateVector, E>(
+    step: &Step<'_, V>,
+    mut ga: f64,
+    mut gb: f64,
+    event: &mut dyn FnMut(f64, &V, &V) -> Result<f64, E>,
+) -> Result<Crossing<V>, IntegrateError<E>> {
+    let (mut a, mut b) = (step.t0, step.t1);
+    let (mut qb, mut vb) = (step.q1.clone(), step.v1.clone());
+    let mut side = 0i8;
+    for _ in 0..200 {
+        if b - a <= 1e-12 * (1.0 + b.abs()) {
+            break;
+        }
+        // regula falsi, falling back to bisection where the secant leaves the bracket (a NaN
+        // end value)
+        let mut t = b - gb * (b - a) / (gb - ga);
+        if !(t > a && t < b) {
+            t = 0.5 * (a + b);
+        }
+        let (q, v) = step.interpolate(t);
+        let g = event(t, &q, &v).map_err(|source| IntegrateError::System { t, source })?;
+        if g > 0.0 {
+            a = t;
+            ga = g;
+            if side == 1 {
+                gb *= 0.5;
+            }
+            side = 1;
+        } else {
+            b = t;
+            gb = g;
+            qb = q;
+            vb = v;
+            if side == -1 {
+                ga *= 0.5;
+            }
+            side = -1;
+        }
+    }
+    Ok(Crossing {
+        t: b,
+        q: qb,
+        v: vb,
+        value: gb,
+    })
+}
+
 /// The one integration loop behind [`integrate_with`] and the atlas integrators: validates the
 /// arguments, runs the method and hands each accepted step to `observer`, which may stop the
 /// integration early (`ControlFlow::Break`). Returns the counters and whether it was stopped.

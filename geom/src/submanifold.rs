@@ -70,6 +70,64 @@ impl<const N: usize, const C: usize> NormalSpace<N, C> {
     }
 }
 
+/// The Cholesky factor `L` (`A = L Lᵀ`) of the Gram matrix `Aₐᵦ = g(grad Ψₐ, grad Ψᵦ)` of `c`
+/// constraint gradients, or the index of the first constraint that makes `A` rank deficient:
+/// the one home of that test, used by [`LevelSet`] and by the contact force of several
+/// constraints in `covariant-control`.
+///
+/// Constraint `a` is rejected when its gradient vanishes, `Aₐₐ ≤ gradient_tol²`, or when it
+/// depends on the constraints before it: the squared g-norm of the part of `grad Ψₐ`
+/// g-orthogonal to `grad Ψ₀, …, grad Ψₐ₋₁` (the Schur pivot `Aₐₐ − Σₖ Lₐₖ²`) is at most
+/// `rank_tol · Aₐₐ`. The factorization runs in the constraints' own order rather than with
+/// diagonal pivoting: `A` is symmetric positive semi-definite, so Cholesky needs no pivoting
+/// for stability, and the order makes the reported index mean "the first constraint that lies
+/// in the span of the earlier ones" (for two identical constraints, index 1). `NaN` entries
+/// are rejected at their index.
+///
+/// # Example
+/// ```
+/// use covariant_geom::submanifold::gram_cholesky;
+/// use nalgebra::Matrix2;
+/// // grad Ψ₀ = (1, 0), grad Ψ₁ = (2, 0) in the flat plane: Ψ₁ depends on Ψ₀
+/// let a = Matrix2::new(1.0, 2.0, 2.0, 4.0);
+/// assert_eq!(gram_cholesky(&a, 1e-10, 1e-12), Err(1));
+/// let l = gram_cholesky(&Matrix2::new(4.0, 2.0, 2.0, 5.0), 1e-10, 1e-12).unwrap();
+/// assert!((l * l.transpose() - Matrix2::new(4.0, 2.0, 2.0, 5.0)).norm() < 1e-15);
+/// ```
+///
+/// # Errors
+/// The index of the first vanishing or dependent constraint.
+pub fn gram_cholesky<const C: usize>(
+    gram: &SMatrix<f64, C, C>,
+    gradient_tol: f64,
+    rank_tol: f64,
+) -> Result<SMatrix<f64, C, C>, usize> {
+    for a in 0..C {
+        if gram[(a, a)].is_nan() || gram[(a, a)] <= gradient_tol * gradient_tol {
+            return Err(a);
+        }
+    }
+    let mut lg = SMatrix::<f64, C, C>::zeros();
+    for j in 0..C {
+        let mut d = gram[(j, j)];
+        for k in 0..j {
+            d -= lg[(j, k)] * lg[(j, k)];
+        }
+        if d.is_nan() || d <= rank_tol * gram[(j, j)] {
+            return Err(j);
+        }
+        lg[(j, j)] = d.sqrt();
+        for i in (j + 1)..C {
+            let mut s = gram[(i, j)];
+            for k in 0..j {
+                s -= lg[(i, k)] * lg[(j, k)];
+            }
+            lg[(i, j)] = s / lg[(j, j)];
+        }
+    }
+    Ok(lg)
+}
+
 /// A level set `Ψ⁻¹(0)` of a constraint `Ψ: Rᴺ → Rᶜ` in a chart with a metric.
 ///
 /// # Example
@@ -159,34 +217,12 @@ where
         }
         let gradients = metric_factor.solve_columns(&differential.transpose());
         let gram = differential * gradients;
-        let rank_err = |a| GeomError::RankDeficient {
-            q: q.iter().copied().collect(),
-            constraint: a,
-        };
-        for a in 0..C {
-            if gram[(a, a)].is_nan() || gram[(a, a)] <= self.gradient_tol * self.gradient_tol {
-                return Err(rank_err(a));
+        let lg = gram_cholesky(&gram, self.gradient_tol, self.rank_tol).map_err(|a| {
+            GeomError::RankDeficient {
+                q: q.iter().copied().collect(),
+                constraint: a,
             }
-        }
-        // Cholesky with the relative pivot test.
-        let mut lg = SMatrix::<f64, C, C>::zeros();
-        for j in 0..C {
-            let mut d = gram[(j, j)];
-            for k in 0..j {
-                d -= lg[(j, k)] * lg[(j, k)];
-            }
-            if d.is_nan() || d <= self.rank_tol * gram[(j, j)] {
-                return Err(rank_err(j));
-            }
-            lg[(j, j)] = d.sqrt();
-            for i in (j + 1)..C {
-                let mut s = gram[(i, j)];
-                for k in 0..j {
-                    s -= lg[(i, k)] * lg[(j, k)];
-                }
-                lg[(i, j)] = s / lg[(j, j)];
-            }
-        }
+        })?;
         Ok(NormalSpace {
             value,
             differential,

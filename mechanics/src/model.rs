@@ -201,7 +201,32 @@ where
         q: &OVector<f64, Self::Dim>,
         v: &OVector<f64, Self::Dim>,
         w: [&OVector<f64, Self::Dim>; K],
-    ) -> Result<(OVector<f64, Self::Dim>, [OVector<f64, Self::Dim>; K]), MechanicsError>;
+    ) -> Result<(OVector<f64, Self::Dim>, [OVector<f64, Self::Dim>; K]), MechanicsError> {
+        let (gamma, sharps, []) = self.spray_and_sharp_groups(q, v, w, [])?;
+        Ok((gamma, sharps))
+    }
+
+    /// [`Model::spray_and_sharps`] for two groups of covectors, `K` and `L` of them, from one
+    /// factorization of `M(q)`: a controller held on `c` constraints needs the sharps of the
+    /// `c` constraint differentials and of `dV`, and `c + 1` is not a const expression.
+    ///
+    /// # Errors
+    /// As [`Model::spray_and_sharps`].
+    #[allow(clippy::type_complexity)]
+    fn spray_and_sharp_groups<const K: usize, const L: usize>(
+        &self,
+        q: &OVector<f64, Self::Dim>,
+        v: &OVector<f64, Self::Dim>,
+        a: [&OVector<f64, Self::Dim>; K],
+        b: [&OVector<f64, Self::Dim>; L],
+    ) -> Result<
+        (
+            OVector<f64, Self::Dim>,
+            [OVector<f64, Self::Dim>; K],
+            [OVector<f64, Self::Dim>; L],
+        ),
+        MechanicsError,
+    >;
 
     /// The geodesic spray `Γ(v, v) = M(q)⁻¹ C(q, v) v` of the kinetic-energy metric.
     ///
@@ -301,17 +326,30 @@ impl<const N: usize, P: ScalarField<N>> Model for Lagrangian<N, P> {
         Ok(Lagrangian::sharp(self, q, tau)?)
     }
     #[inline]
-    fn spray_and_sharps<const K: usize>(
+    #[allow(clippy::type_complexity)]
+    fn spray_and_sharp_groups<const K: usize, const L: usize>(
         &self,
         q: &OVector<f64, Const<N>>,
         v: &OVector<f64, Const<N>>,
-        w: [&OVector<f64, Const<N>>; K],
-    ) -> Result<(OVector<f64, Const<N>>, [OVector<f64, Const<N>>; K]), MechanicsError> {
-        for wk in w {
+        a: [&OVector<f64, Const<N>>; K],
+        b: [&OVector<f64, Const<N>>; L],
+    ) -> Result<
+        (
+            OVector<f64, Const<N>>,
+            [OVector<f64, Const<N>>; K],
+            [OVector<f64, Const<N>>; L],
+        ),
+        MechanicsError,
+    > {
+        for wk in a.iter().chain(b.iter()) {
             self.check_vector("covector", wk)?;
         }
         let (m, cv) = self.mass_factor_and_coriolis(q, v)?;
-        Ok((m.solve(&cv), w.map(|wk| m.solve(wk))))
+        Ok((
+            m.solve(&cv),
+            a.map(|wk| m.solve(wk)),
+            b.map(|wk| m.solve(wk)),
+        ))
     }
 }
 
@@ -369,23 +407,30 @@ impl Model for DynamicLagrangian {
         solve(&m, &mut rhs, q)?;
         Ok(DVector::from_column_slice(rhs.as_slice()))
     }
-    fn spray_and_sharps<const K: usize>(
+    #[allow(clippy::type_complexity)]
+    fn spray_and_sharp_groups<const K: usize, const L: usize>(
         &self,
         q: &DVector<f64>,
         v: &DVector<f64>,
-        w: [&DVector<f64>; K],
-    ) -> Result<(DVector<f64>, [DVector<f64>; K]), MechanicsError> {
-        for wk in w {
+        a: [&DVector<f64>; K],
+        b: [&DVector<f64>; L],
+    ) -> Result<(DVector<f64>, [DVector<f64>; K], [DVector<f64>; L]), MechanicsError> {
+        for wk in a.iter().chain(b.iter()) {
             self.check_vector("covector", wk)?;
         }
         let n = self.dof();
         let m = DynamicLagrangian::mass_matrix(self, q.as_slice())?;
         let cv = self.coriolis_torque(q.as_slice(), v.as_slice())?;
-        let mut rhs = DMatrix::from_fn(n, K + 1, |i, j| if j == 0 { cv[i] } else { w[j - 1][i] });
+        let mut rhs = DMatrix::from_fn(n, K + L + 1, |i, j| match j {
+            0 => cv[i],
+            j if j <= K => a[j - 1][i],
+            j => b[j - 1 - K][i],
+        });
         solve(&m, &mut rhs, q)?;
         Ok((
             rhs.column(0).into_owned(),
             std::array::from_fn(|k| rhs.column(k + 1).into_owned()),
+            std::array::from_fn(|k| rhs.column(k + 1 + K).into_owned()),
         ))
     }
 }

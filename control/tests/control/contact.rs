@@ -84,6 +84,7 @@ proptest! {
         let a = sys.forward_dynamics(&q, &v, &tau).unwrap();
         prop_assert!(psi_ddot(&a).abs() < 1e-8 * (1.0 + speed * speed));
         let (_, c) = ctrl.acceleration(&sys, &q, &v).unwrap();
+        let c = covariant_control::Contact::from(c);
         let a_other = sys.forward_dynamics(&q, &v, &(tau + sys.flat(&q, &(c.gradient * delta)))).unwrap();
         prop_assert!((psi_ddot(&a_other) - delta * c.gradient_norm2).abs() < 1e-8 * (1.0 + delta * c.gradient_norm2));
     }
@@ -184,7 +185,7 @@ fn paper_constrained_setup_as_printed_is_invalid() {
     )
     .unwrap();
     let ctrl = ConstrainedRegulator::new(reg, paper_ellipse());
-    assert!(ctrl.psi(sys.metric(), &Vector2::zeros()).abs() < 1e-12);
+    assert!(ctrl.psi(sys.metric(), &Vector2::zeros())[0].abs() < 1e-12);
     let err = simulate(
         &sys,
         &ctrl,

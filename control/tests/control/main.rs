@@ -1,8 +1,10 @@
 //! Tests of the control layer.
 
+mod codimension;
 mod contact;
 mod equilibria;
 mod fast_paths;
+mod hybrid;
 mod regulator;
 mod runtime;
 mod singular;

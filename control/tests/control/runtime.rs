@@ -203,7 +203,7 @@ fn the_run_time_contact_force_keeps_the_tool_on_the_surface() {
     assert_close(a.as_slice(), b.as_slice(), 1e-10);
     let (_, c) = dyn_ctrl.acceleration(&dynamic, &q, &v).unwrap();
     let (_, d) = ctrl.acceleration(&fixed, &qs, &vs).unwrap();
-    assert!((c.lambda - d.lambda).abs() < 1e-10 * (1.0 + d.lambda.abs()));
+    assert!((c.lambda[0] - d.lambda[0]).abs() < 1e-10 * (1.0 + d.lambda[0].abs()));
     // and the plant under the controller's torque accelerates the same way
     let tau = Controller::torque(&dyn_ctrl, &dynamic, &q, &v).unwrap();
     let e = dynamic
