@@ -17,7 +17,7 @@
 //!
 //! The same law holds the tool on the intersection of `c` surfaces ([`Surfaces`]; a line or a
 //! circle in space, `c = 2`), with `u⊥ = Σₐ λₐ grad Ψₐ` from the Gram system (see
-//! [`crate::contact`]) and `P` the g-orthogonal projection onto
+//! [`crate::contact`](mod@crate::contact)) and `P` the g-orthogonal projection onto
 //! `T_q N = (grad Ψ₁, …, grad Ψ_c)^⊥`. LaSalle's argument is unchanged: on `N` (invariant, with
 //! `Ψ = Ψ' = 0`) `E = ½|v|² + V` has `E' = −k |P v|²`, so bounded motions approach the critical
 //! points of `V|N`. With `c ≥ D` the constraints in the workspace meet in isolated points (or

@@ -37,7 +37,7 @@
 //! case, computed by the same code. Where the gradients lose rank (one vanishes, or one lies in
 //! the span of the others) `A` is singular and `λ` undefined: a [`GeomError::RankDeficient`]
 //! naming the first dependent constraint (see
-//! [`gram_cholesky`](covariant_geom::submanifold::gram_cholesky)).
+//! [`covariant_geom::submanifold::gram_cholesky`]).
 //!
 //! Numerical integration drifts off `N`; [`Stabilization`] adds Baumgarte terms,
 //! `Ψ'' = −2α Ψ' − β² Ψ`, i.e. `λ = (−g(D_v grad Ψ, v) − 2α Ψ' − β² Ψ) / |grad Ψ|²`, which leave
@@ -209,7 +209,7 @@ where
     }
 }
 
-/// Relative tolerance of the Gram matrix's rank test in [`normal_contacts`]: constraint `a`
+/// Relative tolerance of the Gram matrix's rank test of the contact force: constraint `a`
 /// counts as dependent when the part of `grad Ψₐ` g-orthogonal to the earlier gradients has
 /// squared norm below `RANK_TOL · |grad Ψₐ|²` (as [`LevelSet`](covariant_geom::LevelSet)'s
 /// default).

@@ -11,7 +11,7 @@
 //!
 //! which is Theorem 3.3's multiplier for the motion `u_free` wants, i.e. the Lagrange multiplier
 //! of the KKT system `[M Jᵀ; J 0][a; −f] = [τ − b; −J̇ v]` (computed by the one home of that
-//! formula, [`crate::contact`], with the spray replaced by the free acceleration). The Cartesian
+//! formula, [`crate::contact`](mod@crate::contact), with the spray replaced by the free acceleration). The Cartesian
 //! normal force on the tool is `f ∇Φ(x)`, of size `f |∇Φ|` newtons.
 //!
 //! A surface can only push (Signorini's condition, frictionless): the motion is hybrid.
@@ -239,6 +239,7 @@ where
     DefaultAllocator: JointAllocator<M::Dim, D>,
 {
     /// The acceleration `a_free + f grad Ψ` and the contact terms.
+    #[allow(clippy::type_complexity)]
     fn reaction(
         &self,
         q: &OVector<f64, M::Dim>,
@@ -344,6 +345,8 @@ where
     let (mut q, mut v) = (q0.clone(), v0.clone());
     let mut liftoffs = Vec::new();
     let mut impacts = Vec::new();
+    // (t, q, v, in contact) of every sample, evaluated once the run is done
+    #[allow(clippy::type_complexity)]
     let mut raw: Vec<(f64, OVector<f64, M::Dim>, OVector<f64, M::Dim>, bool)> = Vec::new();
     let mut stats = Stats::default();
 

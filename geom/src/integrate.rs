@@ -1277,7 +1277,7 @@ where
                 return ControlFlow::Break(());
             }
         };
-        if prev > 0.0 && !(g1 > 0.0) {
+        if prev > 0.0 && (g1 <= 0.0 || g1.is_nan()) {
             outcome = locate(&step, prev, g1, event).map(Some);
             return ControlFlow::Break(());
         }

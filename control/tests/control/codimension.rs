@@ -207,8 +207,8 @@ fn spatial6_holds_its_tool_on_a_line_and_reaches_the_target() {
     let psi = ToolConstraint::new(ctrl.regulator.tool.on(arm.metric()), &ctrl.surface);
     let a = ctrl.closed_loop_acceleration(&arm, &mid.q, &mid.v).unwrap();
     let (_, jac, hess) = covariant_geom::chart::second_jet(&psi, &mid.q);
-    for c in 0..2 {
-        let psi_ddot = (jac * a)[c] + (hess[c] * mid.v).dot(&mid.v);
+    for (c, h) in hess.iter().enumerate() {
+        let psi_ddot = (jac * a)[c] + (h * mid.v).dot(&mid.v);
         assert!(psi_ddot.abs() < 1e-9, "Psi_{c}'' = {psi_ddot:e}");
     }
 }
