@@ -665,6 +665,47 @@ fn runtime_control(c: &mut Criterion) {
     group.finish();
 }
 
+/// The line-constrained 6-joint regulator (Theorem 3.4 in codimension 2: the tool of the
+/// spatial6 fixture on a line in space, two planes) against the same regulator on one plane
+/// through that line, and the chain's forward dynamics, at the fixture's states.
+fn codimension(c: &mut Criterion) {
+    let spatial_g = Vector3::new(0.0, 0.0, -9.81);
+    let chain = chain_from_urdf_str(include_str!(
+        "../mechanics/tests/data/pinocchio/spatial6.urdf"
+    ))
+    .expect("fixture URDF");
+    let sys = Lagrangian::<6>::new(chain.clone(), spatial_g).expect("chain");
+    let states = fixture_states::<6>(include_str!(
+        "../mechanics/tests/data/pinocchio/spatial6.json"
+    ));
+    let tool = Tool::<6, 3>::new(&chain, 5, Vector3::new(0.0, 0.0, 0.05)).expect("tool");
+    let q0 = SVector::<f64, 6>::from_column_slice(&[0.1, -0.4, 0.5, 0.2, -0.3, 0.1]);
+    let x0 = tool.position(&sys, &q0).expect("tool");
+    let d = Vector3::new(1.0, -0.5, 0.3);
+    let line = covariant::control::line_in_space(x0, d).expect("line");
+    let reg = ToolRegulator::new(tool, x0 + d.normalize() * 0.05, 100.0, 10.0).expect("regulator");
+    let on_line = ConstrainedRegulator::new(reg.clone(), line);
+    let on_plane = ConstrainedRegulator::new(reg, line[0]);
+    let line_loop = covariant::control::simulation::ClosedLoop::<_, _, 3> {
+        system: &sys,
+        controller: &on_line,
+    };
+    let plane_loop = covariant::control::simulation::ClosedLoop::<_, _, 3> {
+        system: &sys,
+        controller: &on_plane,
+    };
+    cycle(c, "closed_loop_rhs", "line_spatial6", &states, |q, v, _| {
+        line_loop.acceleration(0.0, q, v)
+    });
+    cycle(
+        c,
+        "closed_loop_rhs",
+        "plane_spatial6",
+        &states,
+        |q, v, _| plane_loop.acceleration(0.0, q, v),
+    );
+}
+
 criterion_group!(
     benches,
     two_link_ad_vs_closed_form,
@@ -672,6 +713,7 @@ criterion_group!(
     closed_loop,
     scaling,
     structure_preserving,
-    runtime_control
+    runtime_control,
+    codimension
 );
 criterion_main!(benches);

@@ -35,7 +35,7 @@ mod torus;
 mod workspace;
 
 pub use basin::basin_map;
-pub use series::time_series;
+pub use series::{time_series, time_series_shaded};
 pub use sphere::{SphereCircle, sphere_charts};
 pub use sweep::{histogram, success_rate};
 pub use torus::{flat_torus, torus_donut};

@@ -3,7 +3,7 @@
 
 use crate::figures::{
     EquilibriumMark, FigureError, RGBColor, arm_animation, arm_snapshots, basin_map, flat_torus,
-    histogram, success_rate, time_series, torus_donut,
+    histogram, success_rate, time_series, time_series_shaded, torus_donut,
 };
 use crate::scenario::{BasinMap, Outcome, RunOutcome, RunReport};
 use crate::sweep::{Header, KeyPath, SweepRow, Values};
@@ -19,7 +19,8 @@ const FRAMES: usize = 100;
 ///
 /// Planar runs get the arm at snapshots with the tool path and the target (and the constraint
 /// curve), joint angles and tool error against time, `V` and `E` on a log scale, `|Ψ|` for
-/// constrained runs, and the animation; two-link runs also get the trajectory on the torus, as
+/// constrained runs, the normal contact force with the lift-off intervals shaded for a
+/// one-sided contact, and the animation; two-link runs also get the trajectory on the torus, as
 /// the embedded donut and as the flat square with the singular set and the equilibria. Runs
 /// with an error have no figures.
 ///
@@ -104,6 +105,24 @@ pub fn write_figures(report: &RunReport, dir: &Path) -> Result<Vec<PathBuf>, Fig
             &[("|Ψ|", &abs_psi)],
             "|Ψ| [-]",
             true,
+        )?;
+        written.push(p);
+    }
+    if let Some(contact) = report
+        .contact
+        .as_ref()
+        .filter(|c| c.normal_force.len() == t.len())
+    {
+        let p = path("contact-force");
+        time_series_shaded(
+            &p,
+            &format!("{name}: normal contact force (one-sided surface)"),
+            t,
+            &[("normal force [N]", &contact.normal_force)],
+            "force [N]",
+            false,
+            &contact.liftoff_intervals,
+            "lifted off (free flight)",
         )?;
         written.push(p);
     }

@@ -53,11 +53,12 @@
 //! // resting on the table at the end, pressed with the force k₁ · 0.1 m = 10 N
 //! let last = run.samples.last().unwrap();
 //! assert!(last.in_contact && (last.normal_force - 10.0).abs() < 1e-3);
+//! assert!((last.sample.tool.y + 0.3).abs() < 1e-9);
 //! ```
 
 use crate::contact::{ContactOf, Stabilization, normal_contact};
 use crate::error::ControlError;
-use crate::simulation::Controller;
+use crate::simulation::{Controller, SampleOf, SimulationOf};
 use crate::surface::{Surface, constraint_jet};
 use covariant_geom::integrate::{
     IntegrateOptions, Method, SecondOrderSystem, Stats, Step, integrate_until,
@@ -97,30 +98,21 @@ impl Default for HybridOptions {
     }
 }
 
-/// One output sample of a hybrid run, for `Q` joints.
+/// One output sample of a hybrid run, for `Q` joints: the closed-loop sample (with
+/// `psi = Φ(x(q))`, the tool's clearance, `0` in contact) and the contact's state.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HybridSampleOf<Q: Dim, const D: usize>
 where
     DefaultAllocator: JointAllocator<Q, D>,
 {
-    /// Time, s.
-    pub t: f64,
-    /// Joint coordinates.
-    pub q: OVector<f64, Q>,
-    /// Joint velocities.
-    pub v: OVector<f64, Q>,
-    /// Tool position `x(q)`.
-    pub tool: SVector<f64, D>,
-    /// `Φ(x(q))`: the tool's clearance function (`0` in contact).
-    pub phi: f64,
+    /// Time, state, tool position, `V`, `E`, `Φ(x(q))` as `psi`, and the control size.
+    pub sample: SampleOf<Q, D>,
     /// Whether the tool is on the surface (the contact phase).
     pub in_contact: bool,
     /// The multiplier `f` of the reaction `f dΨ` (`0` in free motion).
     pub lambda: f64,
     /// The size of the Cartesian normal force on the tool, `f |∇Φ(x)|`, N (`0` in free motion).
     pub normal_force: f64,
-    /// `E = ½ |v|²_g + V` with the controller's potential `V`.
-    pub energy: f64,
 }
 
 /// A hybrid-run sample of a chain whose size `N` is fixed at compile time.
@@ -172,7 +164,7 @@ where
     pub fn final_error(&self) -> f64 {
         self.samples
             .last()
-            .map_or(f64::NAN, |s| (s.tool - self.target).norm())
+            .map_or(f64::NAN, |s| (s.sample.tool - self.target).norm())
     }
 
     /// The touchdown times, s.
@@ -185,10 +177,23 @@ where
         self.impacts.iter().map(|i| i.energy_lost).collect()
     }
 
+    /// The run as a [`SimulationOf`] (its samples with `psi = Φ(x(q))`, for the reports that
+    /// read one), with the settling tolerance `settle_tol`. It is not a constrained run: the
+    /// tool leaves the surface, so no constraint drift is reported.
+    pub fn simulation(&self, settle_tol: f64) -> SimulationOf<Q, D> {
+        SimulationOf {
+            samples: self.samples.iter().map(|s| s.sample.clone()).collect(),
+            target: self.target,
+            constrained: false,
+            stats: self.stats,
+            settle_tol,
+        }
+    }
+
     /// The intervals `[t_lift-off, t_touchdown]` of free motion that follow a contact phase
     /// (the last one open-ended at the horizon), for the figure's shading.
     pub fn liftoff_intervals(&self) -> Vec<(f64, f64)> {
-        let end = self.samples.last().map_or(0.0, |s| s.t);
+        let end = self.samples.last().map_or(0.0, |s| s.sample.t);
         self.liftoffs
             .iter()
             .map(|&t0| {
@@ -474,13 +479,19 @@ where
             (0.0, 0.0)
         };
         let potential = reg.potential(system, &q)?;
+        let w = controller.torque(system, &q, &v)? - system.gravity_torque(&q)?;
+        let u = system.sharp(&q, &w)?;
         samples.push(HybridSampleOf {
-            t,
-            energy: system.kinetic_energy(&q, &v)? + potential,
-            phi: surface.phi(&x),
-            tool: x,
-            q,
-            v,
+            sample: SampleOf {
+                t,
+                energy: system.kinetic_energy(&q, &v)? + potential,
+                potential,
+                psi: surface.phi(&x),
+                control: w.dot(&u).max(0.0).sqrt(),
+                tool: x,
+                q,
+                v,
+            },
             in_contact,
             lambda,
             normal_force,

@@ -327,7 +327,7 @@ where
     pub constrained: bool,
     /// Integrator counters.
     pub stats: integrate::Stats,
-    settle_tol: f64,
+    pub(crate) settle_tol: f64,
 }
 
 /// The simulation of a chain whose size `N` is fixed at compile time.

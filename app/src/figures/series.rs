@@ -9,6 +9,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
+/// The fill of shaded time intervals (a light grey-blue).
+const SHADE: RGBColor = RGBColor(214, 226, 240);
+
 /// Non-positive values on a log axis are drawn at this fraction of the largest value.
 pub(super) const LOG_FLOOR: f64 = 1e-16;
 
@@ -18,6 +21,8 @@ struct TimeSeries<'a> {
     series: &'a [(&'a str, &'a [f64])],
     y_label: &'a str,
     log_y: bool,
+    /// Time intervals shaded behind the lines, with their legend label.
+    shaded: (&'a [(f64, f64)], &'a str),
 }
 
 /// Writes a number as a power of ten with superscript exponent: `10⁻⁶`.
@@ -126,6 +131,9 @@ impl Plot for TimeSeries<'_> {
             };
             let y_range = KeyedAxis::new(y0..y1, bold, light);
             let mut chart = builder.build_cartesian_2d(t0..t1, y_range)?;
+            chart.draw_series(self.shaded.0.iter().map(|&(a, b)| {
+                Rectangle::new([(a.max(t0), y0), (b.min(t1), y1)], SHADE.filled())
+            }))?;
             chart
                 .configure_mesh()
                 .x_desc("t [s]")
@@ -146,6 +154,9 @@ impl Plot for TimeSeries<'_> {
             }
         } else {
             let mut chart = builder.build_cartesian_2d(t0..t1, y0..y1)?;
+            chart.draw_series(self.shaded.0.iter().map(|&(a, b)| {
+                Rectangle::new([(a.max(t0), y0), (b.min(t1), y1)], SHADE.filled())
+            }))?;
             chart
                 .configure_mesh()
                 .x_desc("t [s]")
@@ -181,6 +192,9 @@ impl Plot for TimeSeries<'_> {
                 )
             })
             .collect();
+        if !self.shaded.0.is_empty() {
+            entries.push(Entry::new(Key::Swatch(SHADE), self.shaded.1));
+        }
         if clipped {
             entries.push(Entry::new(Key::Note, "values < 10⁻¹⁶ × max (incl. 0)"));
             entries.push(Entry::new(Key::Note, "are drawn at that floor"));
@@ -215,6 +229,28 @@ pub fn time_series(
     y_label: &str,
     log_y: bool,
 ) -> Result<(), FigureError> {
+    time_series_shaded(out, title, t, series, y_label, log_y, &[], "")
+}
+
+/// [`time_series`] with the time intervals `shaded` (`[t_start, t_end]`, clipped to the
+/// range of `t`) filled behind the lines and listed in the legend as `shade_label`: e.g. the
+/// contact force of a one-sided contact with its lift-off (free-flight) intervals shaded.
+///
+/// # Errors
+/// As [`time_series`], and [`FigureError::NonFinite`] for an interval end that is not finite.
+#[allow(clippy::too_many_arguments)]
+pub fn time_series_shaded(
+    out: &Path,
+    title: &str,
+    t: &[f64],
+    series: &[(&str, &[f64])],
+    y_label: &str,
+    log_y: bool,
+    shaded: &[(f64, f64)],
+    shade_label: &str,
+) -> Result<(), FigureError> {
+    let ends: Vec<f64> = shaded.iter().flat_map(|&(a, b)| [a, b]).collect();
+    check_values("shaded", &ends)?;
     check_at_least("t", t, 2)?;
     check_values("t", t)?;
     check_nonempty("series", series)?;
@@ -254,6 +290,7 @@ pub fn time_series(
             series,
             y_label,
             log_y,
+            shaded: (shaded, shade_label),
         },
     )
 }

@@ -7,6 +7,7 @@ use super::format::{
     AngleKind, ControllerKind, Elbow, Integrator, RobotSpec, Scenario, SimulationSpec, SurfaceSpec,
 };
 use crate::tool_frame::tool_point;
+use covariant_control::hybrid::{HybridOptions, simulate_unilateral};
 use covariant_control::{
     ConstrainedRegulatorOf, ControlError, Ellipsoid, Plane, PostureOf, SimOptions, SimulationOf,
     Sphere, Surface, ToolOf, ToolRegulatorOf, simulate,
@@ -93,17 +94,20 @@ impl SurfaceSpec {
             None => Ok(SVector::zeros()),
         };
         match self {
-            SurfaceSpec::Plane { normal, offset } => {
+            SurfaceSpec::Plane { normal, offset, .. } => {
                 Plane::new(vector::<D>("surface.normal", normal)?, *offset)
                     .map(AnySurface::Plane)
                     .map_err(|e| rejected("surface.normal", e))
             }
-            SurfaceSpec::Sphere { center: c, radius } => Sphere::new(center(c)?, *radius)
+            SurfaceSpec::Sphere {
+                center: c, radius, ..
+            } => Sphere::new(center(c)?, *radius)
                 .map(AnySurface::Sphere)
                 .map_err(|e| rejected("surface.radius", e)),
             SurfaceSpec::Ellipsoid {
                 center: c,
                 semi_axes,
+                ..
             } => Ellipsoid::new(center(c)?, vector::<D>("surface.semi_axes", semi_axes)?)
                 .map(AnySurface::Ellipsoid)
                 .map_err(|e| rejected("surface.semi_axes", e)),
@@ -415,8 +419,13 @@ where
 {
     pub system: M,
     pub reg: ToolRegulatorOf<M::Dim, D>,
+    /// The one constraint surface of a constrained run (the equilibrium analysis uses it).
     pub surface: Option<AnySurface<D>>,
     pub constrained: Option<ConstrainedRegulatorOf<M::Dim, D, AnySurface<D>>>,
+    /// A constrained run on two surfaces (a line or a circle in space).
+    pub constrained2: Option<ConstrainedRegulatorOf<M::Dim, D, [AnySurface<D>; 2], 2>>,
+    /// The one-sided surface of a regulator run with contact.
+    pub unilateral: Option<AnySurface<D>>,
     pub q0: OVector<f64, M::Dim>,
     pub v0: OVector<f64, M::Dim>,
     pub horizon: f64,
@@ -459,38 +468,84 @@ where
             start_tol: spec.start_tol,
             settle_tol: spec.settle_tol,
         };
-        let (surface, constrained) = match s.controller.kind {
-            ControllerKind::Regulator | ControllerKind::Lyapunov => {
-                if s.surface.is_some() {
+        let mut surfaces = Vec::with_capacity(s.surface.len());
+        for spec in &s.surface {
+            surfaces.push(spec.build::<D>()?);
+        }
+        let one_sided = s.surface.iter().filter(|x| x.unilateral()).count();
+        let (mut surface, mut constrained, mut constrained2, mut unilateral) =
+            (None, None, None, None);
+        match s.controller.kind {
+            ControllerKind::Regulator | ControllerKind::Lyapunov => match surfaces.as_slice() {
+                [] => {}
+                [one] if one_sided == 1 => unilateral = Some(*one),
+                _ => {
                     return Err(invalid(
                         "surface",
-                        "a surface needs controller.kind = \"constrained\"",
+                        "a regulator takes one surface with unilateral = true (a one-sided \
+                         contact); surfaces to hold the tool on need controller.kind = \
+                         \"constrained\"",
                     ));
                 }
-                (None, None)
-            }
+            },
             ControllerKind::Constrained => {
-                let surface = s
-                    .surface
-                    .as_ref()
-                    .ok_or_else(|| {
-                        invalid("surface", "required by controller.kind = \"constrained\"")
-                    })?
-                    .build::<D>()?;
-                let mut ctrl = ConstrainedRegulatorOf::new(reg.clone(), surface);
-                if let Some([a, b]) = s.controller.baumgarte {
-                    ctrl = ctrl
-                        .with_stabilization(a, b)
-                        .map_err(|e| rejected("controller.baumgarte", e))?;
+                if one_sided > 0 {
+                    return Err(invalid(
+                        "surface",
+                        "controller.kind = \"constrained\" holds the tool on its surfaces: a \
+                         one-sided (unilateral) surface needs controller.kind = \"regulator\" \
+                         or \"lyapunov\"",
+                    ));
                 }
-                (Some(surface), Some(ctrl))
+                // the Baumgarte terms, for a regulator on one or on two surfaces
+                macro_rules! stabilized {
+                    ($c:expr) => {
+                        match s.controller.baumgarte {
+                            Some([a, b]) => $c
+                                .with_stabilization(a, b)
+                                .map_err(|e| rejected("controller.baumgarte", e)),
+                            None => Ok($c),
+                        }
+                    };
+                }
+                match surfaces.as_slice() {
+                    [] => {
+                        return Err(invalid(
+                            "surface",
+                            "required by controller.kind = \"constrained\"",
+                        ));
+                    }
+                    [one] => {
+                        surface = Some(*one);
+                        constrained =
+                            Some(stabilized!(ConstrainedRegulatorOf::new(reg.clone(), *one))?);
+                    }
+                    [a, b] => {
+                        constrained2 = Some(stabilized!(ConstrainedRegulatorOf::new(
+                            reg.clone(),
+                            [*a, *b],
+                        ))?);
+                    }
+                    more => {
+                        return Err(invalid(
+                            "surface",
+                            format!(
+                                "at most two constraints are supported, got {}: three or more \
+                                 surfaces leave a tool in 3-D isolated points",
+                                more.len()
+                            ),
+                        ));
+                    }
+                }
             }
-        };
+        }
         Ok(Setup {
             system,
             reg,
             surface,
             constrained,
+            constrained2,
+            unilateral,
             q0,
             v0,
             horizon: spec.horizon,
@@ -504,11 +559,73 @@ where
         q0: &OVector<f64, M::Dim>,
         v0: &OVector<f64, M::Dim>,
     ) -> Result<SimulationOf<M::Dim, D>, ControlError> {
-        match &self.constrained {
-            Some(ctrl) => simulate(&self.system, ctrl, q0, v0, self.horizon, &self.options),
-            None => simulate(&self.system, &self.reg, q0, v0, self.horizon, &self.options),
-        }
+        self.simulate_with_contact(q0, v0).map(|(sim, _)| sim)
     }
+
+    /// [`Setup::simulate_from`], with the contact events of a one-sided surface.
+    pub(crate) fn simulate_with_contact(
+        &self,
+        q0: &OVector<f64, M::Dim>,
+        v0: &OVector<f64, M::Dim>,
+    ) -> Result<(SimulationOf<M::Dim, D>, Option<ContactEvents>), ControlError> {
+        if let Some(ctrl) = &self.constrained {
+            return Ok((
+                simulate(&self.system, ctrl, q0, v0, self.horizon, &self.options)?,
+                None,
+            ));
+        }
+        if let Some(ctrl) = &self.constrained2 {
+            return Ok((
+                simulate(&self.system, ctrl, q0, v0, self.horizon, &self.options)?,
+                None,
+            ));
+        }
+        let Some(surface) = &self.unilateral else {
+            return Ok((
+                simulate(&self.system, &self.reg, q0, v0, self.horizon, &self.options)?,
+                None,
+            ));
+        };
+        let options = HybridOptions {
+            method: self.options.method,
+            sample_dt: self.options.sample_dt,
+            start_tol: self.options.start_tol,
+            ..HybridOptions::default()
+        };
+        let run = simulate_unilateral(
+            &self.system,
+            &self.reg,
+            surface,
+            q0,
+            v0,
+            self.horizon,
+            &options,
+        )?;
+        let events = ContactEvents {
+            liftoff_times: run.liftoffs.clone(),
+            touchdown_times: run.touchdowns(),
+            energy_lost: run.energy_lost(),
+            normal_force: run.samples.iter().map(|s| s.normal_force).collect(),
+            liftoff_intervals: run.liftoff_intervals(),
+        };
+        Ok((run.simulation(self.options.settle_tol), Some(events)))
+    }
+}
+
+/// What a one-sided contact did during a run: the event times, the energy lost at each impact,
+/// and the normal force at each sample (for the contact-force figure).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ContactEvents {
+    /// Lift-off times, s.
+    pub liftoff_times: Vec<f64>,
+    /// Touchdown times, s.
+    pub touchdown_times: Vec<f64>,
+    /// Kinetic energy lost at each touchdown's plastic impact, J.
+    pub energy_lost: Vec<f64>,
+    /// The normal contact force at each sample, N (0 in free flight).
+    pub normal_force: Vec<f64>,
+    /// The free-flight intervals after each lift-off, s.
+    pub liftoff_intervals: Vec<(f64, f64)>,
 }
 
 /// Something to do with the typed closed loop of a scenario, once its plant is built.

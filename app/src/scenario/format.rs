@@ -22,9 +22,12 @@ pub struct Scenario {
     pub controller: ControllerSpec,
     /// The tool target.
     pub target: TargetSpec,
-    /// The constraint surface (constrained controllers only).
-    #[serde(default)]
-    pub surface: Option<SurfaceSpec>,
+    /// The surfaces: one `[surface]` table or an array of `[[surface]]` tables. A
+    /// constrained controller holds the tool on all of them (on their intersection: two
+    /// planes make a line in space, a sphere and a plane a circle); a regulator may have one
+    /// surface with `unilateral = true`, which the tool can touch and leave but not cross.
+    #[serde(default, deserialize_with = "one_or_many")]
+    pub surface: Vec<SurfaceSpec>,
     /// The initial state.
     pub initial: InitialSpec,
     /// Horizon, integrator and tolerances.
@@ -142,6 +145,9 @@ pub enum SurfaceSpec {
         /// The offset `c` (default 0).
         #[serde(default)]
         offset: f64,
+        /// One-sided contact: the tool stays on the side `n · x ≥ c` (default false).
+        #[serde(default)]
+        unilateral: bool,
     },
     /// `|x − center| = radius`.
     #[serde(alias = "circle")]
@@ -151,6 +157,9 @@ pub enum SurfaceSpec {
         center: Option<Vec<f64>>,
         /// The radius.
         radius: f64,
+        /// One-sided contact: the tool stays outside, `|x − center| ≥ radius` (default false).
+        #[serde(default)]
+        unilateral: bool,
     },
     /// `Σᵢ ((xᵢ − centerᵢ) / semi_axesᵢ)² = 1`.
     #[serde(alias = "ellipse")]
@@ -160,7 +169,40 @@ pub enum SurfaceSpec {
         center: Option<Vec<f64>>,
         /// The semi-axes.
         semi_axes: Vec<f64>,
+        /// One-sided contact: the tool stays outside (default false).
+        #[serde(default)]
+        unilateral: bool,
     },
+}
+
+impl SurfaceSpec {
+    /// Whether the surface is one-sided (`unilateral = true`).
+    pub fn unilateral(&self) -> bool {
+        match self {
+            SurfaceSpec::Plane { unilateral, .. }
+            | SurfaceSpec::Sphere { unilateral, .. }
+            | SurfaceSpec::Ellipsoid { unilateral, .. } => *unilateral,
+        }
+    }
+}
+
+/// `surface` as one table or an array of tables, with the surface's own error messages.
+fn one_or_many<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<SurfaceSpec>, D::Error> {
+    struct OneOrMany;
+    impl<'de> serde::de::Visitor<'de> for OneOrMany {
+        type Value = Vec<SurfaceSpec>;
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str("a [surface] table or an array of [[surface]] tables")
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Self::Value, A::Error> {
+            SurfaceSpec::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+                .map(|s| vec![s])
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<Self::Value, A::Error> {
+            Vec::<SurfaceSpec>::deserialize(serde::de::value::SeqAccessDeserializer::new(seq))
+        }
+    }
+    d.deserialize_any(OneOrMany)
 }
 
 /// The initial state.
@@ -379,7 +421,7 @@ impl Scenario {
     /// use covariant_app::scenario::{PAPER_SCENARIOS, Scenario, SurfaceSpec};
     /// let s = Scenario::from_toml(PAPER_SCENARIOS[3].1).unwrap();
     /// assert_eq!(s.name, "constrained-consistent");
-    /// assert!(matches!(s.surface, Some(SurfaceSpec::Ellipsoid { .. })));
+    /// assert!(matches!(s.surface.as_slice(), [SurfaceSpec::Ellipsoid { .. }]));
     /// ```
     pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
         let s: Scenario =

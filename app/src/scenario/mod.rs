@@ -21,10 +21,12 @@
 //! [target]
 //! x = [0.0, 0.6]
 //!
-//! # [surface]            # required by "constrained"
-//! # kind = "ellipse"      # "line"/"plane", "circle"/"sphere", "ellipse"/"ellipsoid"
-//! # center = [0.0, 0.0]
+//! # [surface]            # required by "constrained"; [[surface]] tables for several (the
+//! # kind = "ellipse"      # tool on their intersection: two planes are a line in space)
+//! # center = [0.0, 0.0]   # "line"/"plane", "circle"/"sphere", "ellipse"/"ellipsoid"
 //! # semi_axes = [0.3, 0.6]
+//! # unilateral = true     # with "regulator"/"lyapunov": a one-sided surface the tool can
+//! #                       # touch, leave and land on (lift-off, touchdown, plastic impact)
 //!
 //! [initial]
 //! q = [0.0, 0.0]          # planar arms: the paper's absolute angles unless angles = "relative"
@@ -56,7 +58,7 @@ pub mod run;
 pub mod summary;
 
 pub use basins::{BasinMap, Outcome, basins};
-pub use build::AnySurface;
+pub use build::{AnySurface, ContactEvents};
 pub use error::{NameProblem, ScenarioError};
 pub use format::{
     AnalysisSpec, AngleKind, ControllerKind, ControllerSpec, Elbow, InitialSpec, Integrator,

@@ -221,10 +221,17 @@ impl WithSetup for RunJob {
             energy_monotone: None,
             equilibria: Vec::new(),
             components: Vec::new(),
+            contact: None,
             trajectory: Trajectory::default(),
         };
         let options = self.options;
         let mut surface_curve = Vec::new();
+        if let Some(surface) = setup.unilateral.as_ref()
+            && D == 2
+            && options.trajectory
+        {
+            surface_curve = sample_curve(surface);
+        }
         if let Some(surface) = setup.surface.as_ref().filter(|_| options.analysis) {
             if D == 2 && options.trajectory {
                 surface_curve = sample_curve(surface);
@@ -248,12 +255,15 @@ impl WithSetup for RunJob {
                 s.target.x
             ));
         }
-        let result = setup.simulate_from(&setup.q0, &setup.v0);
+        let result = setup.simulate_with_contact(&setup.q0, &setup.v0);
         if s.analysis.equilibria && options.analysis {
             analyze_equilibria(s, &setup, &mut report);
         }
         let sim = match result {
-            Ok(sim) => sim,
+            Ok((sim, contact)) => {
+                report.contact = contact;
+                sim
+            }
             Err(e) => {
                 report.error = Some(e.to_string());
                 return Ok(report);
@@ -387,6 +397,18 @@ pub(crate) fn analyze_equilibria<M: ScenarioPlant, const D: usize>(
 {
     use covariant_control::equilibria::{analyze_regulator, analyze_regulator_constrained};
     use covariant_control::singular::Starts;
+    if setup.constrained2.is_some() || setup.unilateral.is_some() {
+        report.notes.push(
+            if setup.unilateral.is_some() {
+                "the equilibrium analysis does not cover a one-sided contact (equilibria \
+                 pressed on the surface): skipped"
+            } else {
+                "the equilibrium analysis on N of codimension 2 is not implemented yet: skipped"
+            }
+            .to_string(),
+        );
+        return;
+    }
     let grid = s.analysis.grid.max(1);
     let Ok(time) = std::time::Duration::try_from_secs_f64(s.analysis.budget_seconds) else {
         report.notes.push(format!(

@@ -117,6 +117,8 @@ pub struct RunReport {
     /// The equilibria grouped into connected components (empty if the analysis did not group
     /// them).
     pub components: Vec<ComponentRow>,
+    /// The lift-offs, touchdowns and impacts of a one-sided contact (`None` without one).
+    pub contact: Option<super::build::ContactEvents>,
     /// The sampled trajectory (empty for an invalid setup).
     pub trajectory: Trajectory,
 }
@@ -206,7 +208,9 @@ impl RunReport {
     /// `equilibria` (each with `q`, `tool`, `morse_index`, `kind`, `spurious`; every one found),
     /// `equilibrium_counts` (per kind), `components` (each with `dimension`, `morse_index`,
     /// `value`, `spurious` and its `members`, indices into `equilibria`), `hypotheses` (each failure with its sentence and all its
-    /// points), plus `error` (null for a valid run), `notes` and `parameters`.
+    /// points), `liftoff_times`, `touchdown_times` and `impact_energy_lost` (s, s and J per
+    /// impact, for a one-sided contact; null otherwise), plus `error` (null for a valid run),
+    /// `notes` and `parameters`.
     pub fn summary_json(&self) -> serde_json::Value {
         let eq: Vec<serde_json::Value> = self
             .equilibria
@@ -253,6 +257,9 @@ impl RunReport {
             "equilibrium_counts": counts,
             "components": components,
             "hypotheses": hypotheses,
+            "liftoff_times": self.contact.as_ref().map(|c| &c.liftoff_times),
+            "touchdown_times": self.contact.as_ref().map(|c| &c.touchdown_times),
+            "impact_energy_lost": self.contact.as_ref().map(|c| &c.energy_lost),
             "error": self.error,
             "notes": self.notes,
             "parameters": self.parameters,

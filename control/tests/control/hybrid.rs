@@ -95,7 +95,7 @@ fn mass_on_a_rod_sliding_on_a_table_has_the_hand_computed_normal_force() {
     for s in &run.samples {
         assert!(s.in_contact);
         assert!((s.normal_force - m2 * G).abs() < 1e-9, "{}", s.normal_force);
-        assert!((s.q[0] - 1.5 * s.t).abs() < 1e-9 && s.q[1].abs() < 1e-9);
+        assert!((s.sample.q[0] - 1.5 * s.sample.t).abs() < 1e-9 && s.sample.q[1].abs() < 1e-9);
     }
 }
 
@@ -123,23 +123,23 @@ fn lift_off_instant_of_a_mass_driven_over_a_hump() {
         run.liftoffs[0]
     );
     for x in run.samples.iter().filter(|x| x.in_contact) {
-        let cos = x.q[1] / x.q.norm();
+        let cos = x.sample.q[1] / x.sample.q.norm();
         let hand = m2 * (G * cos - s * s / r);
         assert!(
             (x.normal_force - hand).abs() < 1e-6,
             "{} vs {hand}",
             x.normal_force
         );
-        assert!((x.v.norm() - s).abs() < 1e-7);
+        assert!((x.sample.v.norm() - s).abs() < 1e-7);
     }
     // after it the mass flies clear of the hump
     assert!(
         run.samples
             .iter()
             .filter(|x| !x.in_contact)
-            .all(|x| x.phi >= -1e-12)
+            .all(|x| x.sample.psi >= -1e-12)
     );
-    assert!(run.samples.last().unwrap().phi > 1e-3);
+    assert!(run.samples.last().unwrap().sample.psi > 1e-3);
 }
 
 /// A mass dropped from 0.2 m while moving at 1 m/s lands on the table at `√(2h/g)` and the
@@ -165,7 +165,7 @@ fn plastic_impact_on_a_table_loses_the_normal_kinetic_energy() {
     assert!((impact.kinetic_before - impact.kinetic_after - impact.energy_lost).abs() < 1e-10);
     assert!(run.liftoffs.is_empty());
     let last = run.samples.last().unwrap();
-    assert!(last.in_contact && (last.v - Vector2::new(1.0, 0.0)).norm() < 1e-9);
+    assert!(last.in_contact && (last.sample.v - Vector2::new(1.0, 0.0)).norm() < 1e-9);
     assert!((last.normal_force - m2 * G).abs() < 1e-9);
 }
 
@@ -186,9 +186,13 @@ fn plastic_impact_is_the_kinetic_energy_projection() {
     assert_eq!(run.impacts.len(), 1);
     let impact = run.impacts[0];
     // the samples either side of the impact, at its instant
-    let at: Vec<_> = run.samples.iter().filter(|s| s.t == impact.t).collect();
+    let at: Vec<_> = run
+        .samples
+        .iter()
+        .filter(|s| s.sample.t == impact.t)
+        .collect();
     assert_eq!(at.len(), 2);
-    let (before, after) = (at[0].v, at[1].v);
+    let (before, after) = (at[0].sample.v, at[1].sample.v);
     let m = Matrix2::new(m1 + m2, 0.0, 0.0, m2);
     let mut k = nalgebra::Matrix3::<f64>::zeros();
     k.fixed_view_mut::<2, 2>(0, 0).copy_from(&m);

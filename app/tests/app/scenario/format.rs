@@ -52,6 +52,7 @@ fn old_surface_spellings_parse() {
             SurfaceSpec::Plane {
                 normal: vec![0.0, 1.0],
                 offset: 0.5,
+                unilateral: false,
             },
         ),
         (
@@ -59,6 +60,7 @@ fn old_surface_spellings_parse() {
             SurfaceSpec::Plane {
                 normal: vec![0.0, 1.0],
                 offset: 0.0,
+                unilateral: false,
             },
         ),
         (
@@ -66,6 +68,7 @@ fn old_surface_spellings_parse() {
             SurfaceSpec::Sphere {
                 center: None,
                 radius: 0.6,
+                unilateral: false,
             },
         ),
         (
@@ -73,6 +76,7 @@ fn old_surface_spellings_parse() {
             SurfaceSpec::Sphere {
                 center: Some(vec![0.1, 0.0]),
                 radius: 0.6,
+                unilateral: false,
             },
         ),
         (
@@ -80,6 +84,7 @@ fn old_surface_spellings_parse() {
             SurfaceSpec::Ellipsoid {
                 center: Some(vec![0.0, 0.0]),
                 semi_axes: vec![0.3, 0.6],
+                unilateral: false,
             },
         ),
         (
@@ -87,12 +92,13 @@ fn old_surface_spellings_parse() {
             SurfaceSpec::Ellipsoid {
                 center: None,
                 semi_axes: vec![0.3, 0.6],
+                unilateral: false,
             },
         ),
     ];
     for (text, want) in cases {
         let s = Scenario::from_toml(&constrained(text)).unwrap_or_else(|e| panic!("{text}: {e}"));
-        assert_eq!(s.surface, Some(want), "{text}");
+        assert_eq!(s.surface, vec![want], "{text}");
     }
     // a field of another kind, or an unknown kind, is a parse error that names it
     let err = Scenario::from_toml(&constrained(

@@ -1,5 +1,6 @@
 //! Scenario files and `summary.json` against the control layer's own results.
 
+mod contact;
 mod format;
 mod integrators;
 mod summary;

@@ -36,6 +36,7 @@ fn report(equilibria: Vec<EquilibriumRow>, components: Vec<ComponentRow>) -> Run
         energy_monotone: None,
         equilibria,
         components,
+        contact: None,
         trajectory: Trajectory::default(),
     }
 }
