@@ -665,6 +665,45 @@ fn runtime_control(c: &mut Criterion) {
     group.finish();
 }
 
+/// The closed-loop right-hand side of the full-pose regulator on the 6-joint fixture chain
+/// (position and trace-form orientation, one law), with the point regulator of the same chain
+/// and tool as its peer in the same sitting.
+fn pose_control(c: &mut Criterion) {
+    use covariant::control::pose::{Orientation, PoseRegulator};
+    let chain = chain_from_urdf_str(include_str!(
+        "../mechanics/tests/data/pinocchio/spatial6.urdf"
+    ))
+    .expect("fixture URDF");
+    let arm = Lagrangian::<6>::new(chain.clone(), Vector3::new(0.0, 0.0, -9.81)).expect("chain");
+    let tool = Tool::<6, 3>::new(&chain, 5, Vector3::new(0.0, 0.0, 0.05)).expect("tool");
+    let q1 = SVector::<f64, 6>::from_column_slice(&[-0.49, 0.42, -0.50, -1.18, 0.69, 0.04]);
+    let frame = tool.frame(&arm, &q1).expect("frame");
+    let point = ToolRegulator::new(tool, frame.position, 200.0, 8.0).expect("regulator");
+    let pose = PoseRegulator::new(
+        point.clone(),
+        Orientation::rotation(frame.rotation, 5.0).expect("rotation"),
+    );
+    let states = seeded_states::<6>(6, 16);
+    let closed = covariant::control::simulation::ClosedLoop::<_, _, 3> {
+        system: &arm,
+        controller: &pose,
+    };
+    let peer = covariant::control::simulation::ClosedLoop::<_, _, 3> {
+        system: &arm,
+        controller: &point,
+    };
+    cycle(c, "closed_loop_rhs", "pose_spatial6", &states, |q, v, _| {
+        closed.acceleration(0.0, q, v)
+    });
+    cycle(
+        c,
+        "closed_loop_rhs",
+        "point_spatial6",
+        &states,
+        |q, v, _| peer.acceleration(0.0, q, v),
+    );
+}
+
 criterion_group!(
     benches,
     two_link_ad_vs_closed_form,
@@ -672,6 +711,7 @@ criterion_group!(
     closed_loop,
     scaling,
     structure_preserving,
-    runtime_control
+    runtime_control,
+    pose_control
 );
 criterion_main!(benches);

@@ -37,6 +37,7 @@ pub mod equilibria;
 pub mod error;
 pub mod hamiltonian;
 mod multistart;
+pub mod pose;
 pub mod regulator;
 pub mod simulation;
 pub mod singular;
@@ -60,9 +61,10 @@ pub use equilibria::{
 };
 pub use error::ControlError;
 pub use hamiltonian::{HamiltonianForm, Plant, StateConstraint};
+pub use pose::{DynPoseRegulator, Orientation, PosePotential, PoseRegulator, PoseRegulatorOf};
 pub use regulator::{
-    DynPosture, DynToolRegulator, Posture, PostureOf, RegulatorPotential, ToolRegulator,
-    ToolRegulatorOf,
+    DynPosture, DynToolRegulator, IntrinsicRegulator, Posture, PostureOf, RegulatorPotential,
+    TaskPotential, ToolRegulator, ToolRegulatorOf,
 };
 pub use simulation::{
     Controller, DynSample, DynSimulation, Sample, SampleOf, SimOptions, Simulation, SimulationOf,
@@ -70,15 +72,18 @@ pub use simulation::{
 };
 pub use singular::{Preimage, PreimageOptions, Starts, is_regular_value, preimage};
 pub use surface::{Ellipsoid, Plane, Sphere, Surface, ToolConstraint, constraint_jet};
-pub use tool::{DynTool, DynToolJet, Tool, ToolJacobian, ToolJet, ToolJetOf, ToolMap, ToolOf};
+pub use tool::{
+    DynTool, DynToolFrame, DynToolJet, Tool, ToolFrame, ToolFrameOf, ToolJacobian, ToolJet,
+    ToolJetOf, ToolMap, ToolOf,
+};
 
 /// The items a controller script reaches for, for `use covariant_control::prelude::*`: tools,
 /// regulators, surfaces, the contact force, simulation and the equilibrium analysis.
 pub mod prelude {
     pub use crate::{
-        Analysis, ConstrainedRegulator, Contact, ControlError, Ellipsoid, EquilibriumOptions, Kind,
-        Plane, Posture, SimOptions, Simulation, Sphere, Stabilization, Surface, Tool,
-        ToolConstraint, ToolRegulator, analyze_regulator, analyze_regulator_constrained, contact,
-        simulate,
+        Analysis, ConstrainedRegulator, Contact, ControlError, Ellipsoid, EquilibriumOptions,
+        IntrinsicRegulator, Kind, Orientation, Plane, PoseRegulator, Posture, SimOptions,
+        Simulation, Sphere, Stabilization, Surface, Tool, ToolConstraint, ToolRegulator,
+        analyze_regulator, analyze_regulator_constrained, contact, simulate,
     };
 }

@@ -22,7 +22,123 @@ use crate::tool::{ToolJetOf, ToolOf};
 use covariant_geom::{Real, ScalarField, SmoothMap};
 use covariant_mechanics::model::JointAllocator;
 use covariant_mechanics::{Kinematics, KineticMetric, Model};
+use nalgebra::allocator::Allocator;
 use nalgebra::{Const, DefaultAllocator, Dim, Dyn, OMatrix, OVector, SVector};
+
+/// An artificial potential `V: M → R` of a task (a tool point, a pointing direction, a pose),
+/// with its differential `dV` in the joint coordinates: what the intrinsic law of
+/// [`IntrinsicRegulator`] needs. Implemented by the point regulator [`ToolRegulatorOf`] and the
+/// frame regulator [`PoseRegulatorOf`](crate::pose::PoseRegulatorOf); implement it for a task
+/// of your own to get the law, the closed loop and its energy for free.
+pub trait TaskPotential<Q: Dim>
+where
+    DefaultAllocator: Allocator<Q> + Allocator<Q, Q>,
+{
+    /// `V(q)` on `model`.
+    ///
+    /// # Errors
+    /// If `q` does not fit `model` or the task.
+    fn task_potential<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<f64, ControlError>;
+
+    /// The differential `dV_q`, a covector.
+    ///
+    /// # Errors
+    /// If `q` does not fit `model` or the task.
+    fn task_differential<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<OVector<f64, Q>, ControlError>;
+}
+
+/// The intrinsic PD law of Theorem 3.2 for any [`TaskPotential`] `V` and damping `k > 0`,
+/// written once:
+///
+/// ```text
+/// u = grad_g U − k v − grad_g V,     τ = G u = dU − k G v − dV,
+/// ```
+///
+/// so that the closed loop is `D q'/dt = −grad_g V − k q'` and its energy `E = ½ |v|²_g + V`
+/// decays as `dE/dt = −k |v|²_g`. LaSalle's principle then gives convergence of `(q, v)` to the
+/// equilibria `{dV = 0} × {0}` (on a compact configuration space, or whenever the sublevel sets
+/// of `E` are compact): the critical points of `V`, not only its minima.
+///
+/// Every method is provided; an implementation gives the damping.
+pub trait IntrinsicRegulator<Q: Dim>: TaskPotential<Q>
+where
+    DefaultAllocator: Allocator<Q> + Allocator<Q, Q>,
+{
+    /// The damping `k`.
+    fn damping(&self) -> f64;
+
+    /// The control torque `τ = dU − k G v − dV` (a covector), for `system`.
+    ///
+    /// # Errors
+    /// If `q` or `v` does not fit `system` or the task.
+    fn torque<M: Model<Dim = Q>>(
+        &self,
+        system: &M,
+        q: &OVector<f64, Q>,
+        v: &OVector<f64, Q>,
+    ) -> Result<OVector<f64, Q>, ControlError> {
+        system.check_vector("v", v)?;
+        Ok(system.gravity_torque(q)?
+            - system.mass_matrix(q)? * v * self.damping()
+            - self.task_differential(system, q)?)
+    }
+
+    /// The control acceleration `u = grad_g U − k v − grad_g V` (a vector), the paper's form.
+    ///
+    /// # Errors
+    /// If `q` or `v` does not fit `system`, or the mass matrix is not positive definite at `q`.
+    fn acceleration<M: Model<Dim = Q>>(
+        &self,
+        system: &M,
+        q: &OVector<f64, Q>,
+        v: &OVector<f64, Q>,
+    ) -> Result<OVector<f64, Q>, ControlError> {
+        system.check_vector("v", v)?;
+        let grad = system.sharp(
+            q,
+            &(system.gravity_torque(q)? - self.task_differential(system, q)?),
+        )?;
+        Ok(grad - v * self.damping())
+    }
+
+    /// The closed-loop acceleration `q'' = −k v − M⁻¹ (C(q, v) v + dV)`: the plant under
+    /// [`IntrinsicRegulator::torque`], whose gravity compensation cancels the plant's potential
+    /// exactly, so one dynamics pass without gravity and the task's differential suffice.
+    ///
+    /// # Errors
+    /// If `q` or `v` does not fit `system`, or the mass matrix is not positive definite at `q`.
+    #[inline]
+    fn closed_loop_acceleration<M: Model<Dim = Q>>(
+        &self,
+        system: &M,
+        q: &OVector<f64, Q>,
+        v: &OVector<f64, Q>,
+    ) -> Result<OVector<f64, Q>, ControlError> {
+        let dv = self.task_differential(system, q)?;
+        Ok(system.compensated_dynamics(q, v, &(-dv))? - v * self.damping())
+    }
+
+    /// The closed-loop energy `E = ½ |v|²_g + V`, non-increasing along the motion.
+    ///
+    /// # Errors
+    /// If `q` or `v` does not fit `system`.
+    fn energy<M: Model<Dim = Q>>(
+        &self,
+        system: &M,
+        q: &OVector<f64, Q>,
+        v: &OVector<f64, Q>,
+    ) -> Result<f64, ControlError> {
+        Ok(system.kinetic_energy(q, v)? + self.task_potential(system, q)?)
+    }
+}
 
 /// A posture term `V_p(q) = Σᵢ kᵢ (1 − cos(qᵢ − qᵢ*))` on revolute joint coordinates: the
 /// Lyapunov variant of the paper's abstract. For the two-link arm in relative angles,
@@ -311,7 +427,7 @@ where
     }
 
     #[inline]
-    fn differential_at(
+    pub(crate) fn differential_at(
         &self,
         q: &OVector<f64, Q>,
         x: &SVector<f64, D>,
@@ -339,7 +455,8 @@ where
         Ok((self.tool.position(model, q)? - self.target).norm())
     }
 
-    /// The control torque `τ = dU − k G v − dV` (a covector), for `system`.
+    /// The control torque `τ = dU − k G v − dV` (a covector), for `system`: the law of
+    /// [`IntrinsicRegulator::torque`].
     ///
     /// # Errors
     /// If `q` or `v` does not fit `system`.
@@ -349,13 +466,11 @@ where
         q: &OVector<f64, Q>,
         v: &OVector<f64, Q>,
     ) -> Result<OVector<f64, Q>, ControlError> {
-        system.check_vector("v", v)?;
-        Ok(system.gravity_torque(q)?
-            - system.mass_matrix(q)? * v * self.k
-            - self.potential_differential(system, q)?)
+        IntrinsicRegulator::torque(self, system, q, v)
     }
 
-    /// The control acceleration `u = grad_g U − k v − grad_g V` (a vector), the paper's form.
+    /// The control acceleration `u = grad_g U − k v − grad_g V` (a vector), the paper's form
+    /// ([`IntrinsicRegulator::acceleration`]).
     ///
     /// # Errors
     /// If `q` or `v` does not fit `system`, or the mass matrix is not positive definite at `q`.
@@ -365,17 +480,11 @@ where
         q: &OVector<f64, Q>,
         v: &OVector<f64, Q>,
     ) -> Result<OVector<f64, Q>, ControlError> {
-        system.check_vector("v", v)?;
-        let grad = system.sharp(
-            q,
-            &(system.gravity_torque(q)? - self.potential_differential(system, q)?),
-        )?;
-        Ok(grad - v * self.k)
+        IntrinsicRegulator::acceleration(self, system, q, v)
     }
 
-    /// The closed-loop acceleration `q'' = −k v − M⁻¹ (C(q, v) v + dV)`: the plant under
-    /// [`ToolRegulatorOf::torque`], whose gravity compensation cancels the plant's potential
-    /// exactly, so one dynamics pass without gravity and the tool Jacobian suffice.
+    /// The closed-loop acceleration `q'' = −k v − M⁻¹ (C(q, v) v + dV)`
+    /// ([`IntrinsicRegulator::closed_loop_acceleration`]).
     ///
     /// # Errors
     /// If `q` or `v` does not fit `system`, or the mass matrix is not positive definite at `q`.
@@ -386,8 +495,7 @@ where
         q: &OVector<f64, Q>,
         v: &OVector<f64, Q>,
     ) -> Result<OVector<f64, Q>, ControlError> {
-        let dv = self.potential_differential(system, q)?;
-        Ok(system.compensated_dynamics(q, v, &(-dv))? - v * self.k)
+        IntrinsicRegulator::closed_loop_acceleration(self, system, q, v)
     }
 
     /// The closed-loop energy `E = ½ |v|²_g + V`, non-increasing along the motion.
@@ -400,7 +508,38 @@ where
         q: &OVector<f64, Q>,
         v: &OVector<f64, Q>,
     ) -> Result<f64, ControlError> {
-        Ok(system.kinetic_energy(q, v)? + self.potential(system, q)?)
+        IntrinsicRegulator::energy(self, system, q, v)
+    }
+}
+
+/// The point task: `V = k₁/2 |x − x_d|²` plus the posture term.
+impl<Q: Dim, const D: usize> TaskPotential<Q> for ToolRegulatorOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    fn task_potential<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<f64, ControlError> {
+        self.potential(model, q)
+    }
+    #[inline]
+    fn task_differential<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<OVector<f64, Q>, ControlError> {
+        self.potential_differential(model, q)
+    }
+}
+
+impl<Q: Dim, const D: usize> IntrinsicRegulator<Q> for ToolRegulatorOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    fn damping(&self) -> f64 {
+        self.k
     }
 }
 

@@ -29,7 +29,8 @@
 use crate::constrained::ConstrainedRegulatorOf;
 use crate::error::ControlError;
 use crate::hamiltonian::{HamiltonianForm, Plant, StateConstraint, rattle_constraint};
-use crate::regulator::ToolRegulatorOf;
+use crate::pose::PoseRegulatorOf;
+use crate::regulator::{IntrinsicRegulator, TaskPotential, ToolRegulatorOf};
 use crate::surface::{Surface, constraint_jet};
 use covariant_geom::GeomError;
 use covariant_geom::hamiltonian::HamiltonianSystem;
@@ -80,6 +81,16 @@ where
 
     /// The tool regulator (tool map, target, potential `V`, gains).
     fn regulator(&self) -> &ToolRegulatorOf<M::Dim, D>;
+
+    /// The artificial potential `V(q)` of the closed loop, whose energy `½ |v|²_g + V` the
+    /// samples report: the regulator's by default; a law with more terms (the tool frame's
+    /// orientation, [`PoseRegulatorOf`]) overrides it.
+    ///
+    /// # Errors
+    /// If `q` does not fit `system`.
+    fn potential(&self, system: &M, q: &OVector<f64, M::Dim>) -> Result<f64, ControlError> {
+        self.regulator().potential(system, q)
+    }
 
     /// The constraint value `Ψ(q)` and its rate `dΨ_q(v)`, if the tool is constrained to a
     /// surface (`None` by default).
@@ -156,6 +167,39 @@ where
     }
     fn hamiltonian_form(&self) -> HamiltonianForm {
         HamiltonianForm::Mechanical
+    }
+}
+
+/// The tool-frame regulator: position and orientation by the same intrinsic law. Its closed loop
+/// has no [`HamiltonianForm::Mechanical`] form here (that form carries the point regulator's
+/// potential only), so the structure-preserving methods run it in the exact
+/// [`HamiltonianForm::Forced`] form.
+impl<M: Model, const D: usize> Controller<M, D> for PoseRegulatorOf<M::Dim, D>
+where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
+    fn torque(
+        &self,
+        system: &M,
+        q: &OVector<f64, M::Dim>,
+        v: &OVector<f64, M::Dim>,
+    ) -> Result<OVector<f64, M::Dim>, ControlError> {
+        IntrinsicRegulator::torque(self, system, q, v)
+    }
+    #[inline]
+    fn acceleration(
+        &self,
+        system: &M,
+        q: &OVector<f64, M::Dim>,
+        v: &OVector<f64, M::Dim>,
+    ) -> Result<OVector<f64, M::Dim>, ControlError> {
+        self.closed_loop_acceleration(system, q, v)
+    }
+    fn regulator(&self) -> &ToolRegulatorOf<M::Dim, D> {
+        &self.point
+    }
+    fn potential(&self, system: &M, q: &OVector<f64, M::Dim>) -> Result<f64, ControlError> {
+        self.task_potential(system, q)
     }
 }
 
@@ -468,7 +512,7 @@ where
         let tau = controller.torque(system, q, v)?;
         let w = tau - system.gravity_torque(q)?;
         let u = system.sharp(q, &w)?;
-        let potential = reg.potential(system, q)?;
+        let potential = controller.potential(system, q)?;
         let psi = controller
             .constraint_jet(system, q, v)?
             .map_or(0.0, |(psi, _)| psi);

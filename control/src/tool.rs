@@ -8,8 +8,9 @@ use crate::error::ControlError;
 use covariant_geom::{Real, SmoothMap};
 use covariant_mechanics::model::JointAllocator;
 use covariant_mechanics::{Chain, Kinematics, KineticMetric, LinkState, MechanicsError};
+use nalgebra::allocator::Allocator;
 use nalgebra::{
-    Const, DefaultAllocator, Dim, Dyn, OMatrix, OVector, SMatrix, SVector, U3, Vector3,
+    Const, DefaultAllocator, Dim, Dyn, Matrix3, OMatrix, OVector, SMatrix, SVector, U3, Vector3,
 };
 use std::marker::PhantomData;
 
@@ -71,6 +72,64 @@ where
         self.position == other.position
             && self.jacobian == other.jacobian
             && self.jacobian_rate == other.jacobian_rate
+    }
+}
+
+/// The tool as a frame at `q`, for `Q` joints: its origin `x(q)` (the tool point), its
+/// orientation `R(q)` (`world_from_link` of the tool's link: the tool's axes are its link's), and
+/// their Jacobians, both in **world** axes:
+///
+/// ```text
+/// x' = J_v q',     R' Rᵀ = hat(ω),   ω = J_ω q'.
+/// ```
+///
+/// The body-frame angular velocity is `Rᵀ ω`. Made by [`ToolOf::frame`] and [`ToolOf::frame_from`].
+pub struct ToolFrameOf<Q: Dim>
+where
+    DefaultAllocator: Allocator<U3, Q>,
+{
+    /// The tool point `x(q)` in the world.
+    pub position: Vector3<f64>,
+    /// The tool's orientation `R(q)` (`world_from_link`).
+    pub rotation: Matrix3<f64>,
+    /// The translational Jacobian `J_v` of the tool point (3 × N, world axes).
+    pub jacobian: OMatrix<f64, U3, Q>,
+    /// The orientation Jacobian `J_ω` (3 × N, world axes): `ω = J_ω q'`.
+    pub angular_jacobian: OMatrix<f64, U3, Q>,
+}
+
+/// The tool frame of a chain whose size `N` is fixed at compile time.
+pub type ToolFrame<const N: usize> = ToolFrameOf<Const<N>>;
+/// The tool frame of a chain whose size is known at run time.
+pub type DynToolFrame = ToolFrameOf<Dyn>;
+
+impl<Q: Dim> Clone for ToolFrameOf<Q>
+where
+    DefaultAllocator: Allocator<U3, Q>,
+{
+    fn clone(&self) -> Self {
+        ToolFrameOf {
+            position: self.position,
+            rotation: self.rotation,
+            jacobian: self.jacobian.clone(),
+            angular_jacobian: self.angular_jacobian.clone(),
+        }
+    }
+}
+
+impl<const N: usize> Copy for ToolFrameOf<Const<N>> {}
+
+impl<Q: Dim> std::fmt::Debug for ToolFrameOf<Q>
+where
+    DefaultAllocator: Allocator<U3, Q>,
+{
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ToolFrame")
+            .field("position", &self.position)
+            .field("rotation", &self.rotation)
+            .field("jacobian", &self.jacobian)
+            .field("angular_jacobian", &self.angular_jacobian)
+            .finish()
     }
 }
 
@@ -370,6 +429,65 @@ where
         self.check_on(model, q)?;
         model.check_vector("v", v)?;
         Ok(model.with_links(q, |links| self.jet_from(model.chain(), links, v)))
+    }
+
+    /// The tool's frame (origin, orientation and both Jacobians, world axes) from link states of
+    /// `chain` already computed at `q`.
+    pub fn frame_from(&self, chain: &Chain, links: &[LinkState<f64>]) -> ToolFrameOf<Q> {
+        let n = Q::from_usize(links.len());
+        // 3 × N row-major scratch = N × 3 column-major (on the stack for a fixed size)
+        let mut jac = OMatrix::<f64, Q, U3>::zeros_generic(n, U3);
+        let mut ang = OMatrix::<f64, Q, U3>::zeros_generic(n, U3);
+        chain.point_jacobian(links, self.link, &self.offset, jac.as_mut_slice());
+        chain.angular_jacobian(links, self.link, ang.as_mut_slice());
+        ToolFrameOf {
+            position: chain.point_position(links, self.link, &self.offset),
+            rotation: links[self.link].rotation,
+            jacobian: jac.transpose(),
+            angular_jacobian: ang.transpose(),
+        }
+    }
+
+    /// The tool's orientation `R(q)` on `model` (any size): the `world_from_link` rotation of
+    /// its link.
+    ///
+    /// # Errors
+    /// As [`ToolOf::position`].
+    pub fn rotation<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<Matrix3<f64>, ControlError> {
+        self.check_on(model, q)?;
+        Ok(model.with_links(q, |links| links[self.link].rotation))
+    }
+
+    /// The tool's frame on `model` (any size): origin `x(q)`, orientation `R(q)`, and the
+    /// Jacobians `J_v`, `J_ω` in world axes, from one forward-kinematics pass.
+    ///
+    /// # Errors
+    /// As [`ToolOf::position`].
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_control::Tool;
+    /// use covariant_mechanics::{KineticMetric, sample_models::paper_arm};
+    /// use nalgebra::{Rotation3, Vector2, Vector3};
+    /// let arm = KineticMetric::<2>::new(paper_arm()).unwrap();
+    /// let tool = Tool::<2, 3>::end_of_planar_arm(arm.chain()).unwrap();
+    /// let f = tool.frame(&arm, &Vector2::new(0.4, 0.7)).unwrap();
+    /// // a planar arm's last link is turned about z by the sum of the relative angles
+    /// let r = Rotation3::from_axis_angle(&Vector3::z_axis(), 1.1);
+    /// assert!((f.rotation - r.matrix()).norm() < 1e-15);
+    /// assert_eq!(f.angular_jacobian.row(2).iter().copied().collect::<Vec<_>>(), [1.0, 1.0]);
+    /// ```
+    pub fn frame<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<ToolFrameOf<Q>, ControlError> {
+        self.check_on(model, q)?;
+        Ok(model.with_links(q, |links| self.frame_from(model.chain(), links)))
     }
 }
 

@@ -841,6 +841,38 @@ impl Chain {
         w
     }
 
+    /// The orientation Jacobian (3 × n, row-major into `jac`) of link `link`, in **world** axes:
+    /// the link's angular velocity is `ω = J_ω q'` with `R'(q) Rᵀ(q) = hat(ω)`, `R` its
+    /// `world_from_link` rotation. Column `i ≤ link` is the joint axis `zᵢ` (world) of a revolute
+    /// joint and zero for a prismatic one (the angular part `Sᵢ.ω` of the joint's motion
+    /// subspace); later columns are zero. The body-frame Jacobian is `Rᵀ J_ω`.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_mechanics::{LinkState, sample_models::paper_arm};
+    /// let arm = paper_arm();
+    /// let mut links = [LinkState::zero(); 2];
+    /// arm.forward_kinematics(&[0.3, -1.1], &mut links);
+    /// let mut j = [0.0; 6];
+    /// arm.angular_jacobian(&links, 1, &mut j);
+    /// // a planar arm turns about z: ω = (0, 0, q'₁ + q'₂)
+    /// assert_eq!(j, [0.0, 0.0, 0.0, 0.0, 1.0, 1.0]);
+    /// ```
+    pub fn angular_jacobian<T: Real>(&self, links: &[LinkState<T>], link: usize, jac: &mut [T]) {
+        let n = self.dof();
+        debug_assert_eq!(jac.len(), 3 * n);
+        for i in 0..n {
+            let col = if i > link {
+                Vector3::zeros()
+            } else {
+                links[i].subspace.w
+            };
+            for r in 0..3 {
+                jac[r * n + i] = col[r];
+            }
+        }
+    }
+
     /// Mass matrix at `q` on the run-time-sized path.
     ///
     /// # Errors

@@ -4,13 +4,14 @@
 
 use super::error::{ScenarioError, invalid, rejected};
 use super::format::{
-    AngleKind, ControllerKind, Elbow, Integrator, RobotSpec, Scenario, SimulationSpec, SurfaceSpec,
+    AngleKind, ControllerKind, Elbow, Integrator, RobotSpec, RotationSpec, Scenario,
+    SimulationSpec, SurfaceSpec,
 };
 use super::summary::RunReport;
 use crate::tool_frame::tool_point;
 use covariant_control::{
-    ConstrainedRegulatorOf, ControlError, Ellipsoid, Plane, PostureOf, SimOptions, SimulationOf,
-    Sphere, Surface, ToolOf, ToolRegulatorOf, simulate,
+    ConstrainedRegulatorOf, ControlError, Ellipsoid, Orientation, Plane, PoseRegulatorOf,
+    PostureOf, SimOptions, SimulationOf, Sphere, Surface, ToolOf, ToolRegulatorOf, simulate,
 };
 use covariant_geom::Real;
 use covariant_geom::integrate::{Adaptive, Method};
@@ -19,7 +20,10 @@ use covariant_mechanics::model::JointAllocator;
 use covariant_mechanics::sample_models::planar_rods;
 use covariant_mechanics::urdf::UrdfModel;
 use covariant_mechanics::{Chain, DynamicLagrangian, Lagrangian, MechanicsError, Model};
-use nalgebra::{Const, DefaultAllocator, Dim, OVector, SVector, Vector3};
+use nalgebra::{
+    Const, DefaultAllocator, Dim, Matrix3, OVector, Quaternion, Rotation3, SVector, Unit,
+    UnitQuaternion, Vector3,
+};
 
 /// A built-in surface in `R^D`, chosen at run time.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -309,6 +313,113 @@ fn elbow_angle(lengths: &[f64], x: &[f64], elbow: Elbow) -> Result<f64, Scenario
     })
 }
 
+/// How far a scenario's unit vector or quaternion may be from unit length (it is then
+/// normalized): numbers written to 8 digits pass, a wrong vector does not.
+const UNIT_TOL: f64 = 1e-6;
+
+/// A unit 3-vector of the field `field`, normalized within [`UNIT_TOL`].
+fn unit_vector(field: &str, x: &[f64]) -> Result<Vector3<f64>, ScenarioError> {
+    let v = vector::<3>(field, x)?;
+    let n = v.norm();
+    if (n - 1.0).abs() > UNIT_TOL {
+        return Err(invalid(
+            field,
+            format!("must be a unit vector, got norm {n}"),
+        ));
+    }
+    Ok(v / n)
+}
+
+/// The orientation target of `[target]` (`axis` with `tool_axis`, or `rotation`) with the gain
+/// `controller.k_r`, if the scenario has one.
+///
+/// # Errors
+/// [`ScenarioError::Invalid`] naming the key: both `axis` and `rotation`, `tool_axis` without
+/// `axis`, a vector or quaternion that is not unit (within 1e-6), a non-finite angle, a missing
+/// or non-positive `k_r` (or `k_r` without a target), an orientation target on a planar arm or
+/// with a surface.
+pub(crate) fn orientation(s: &Scenario) -> Result<Option<Orientation>, ScenarioError> {
+    let t = &s.target;
+    let k_r = s.controller.k_r;
+    if t.axis.is_none() && t.rotation.is_none() {
+        if t.tool_axis.is_some() {
+            return Err(invalid(
+                "target.tool_axis",
+                "needs target.axis (the direction to point along)",
+            ));
+        }
+        if k_r.is_some() {
+            return Err(invalid(
+                "controller.k_r",
+                "an orientation gain needs an orientation target (target.axis or target.rotation)",
+            ));
+        }
+        return Ok(None);
+    }
+    if is_planar(s) {
+        return Err(invalid(
+            "target",
+            "orientation targets need a spatial (URDF) robot",
+        ));
+    }
+    if s.controller.kind == ControllerKind::Constrained {
+        return Err(invalid(
+            "target",
+            "orientation targets are regulated without a surface: use controller.kind = \"regulator\" or \"lyapunov\"",
+        ));
+    }
+    let k_r = k_r.ok_or_else(|| invalid("controller.k_r", "required by an orientation target"))?;
+    let gain = |e: ControlError| rejected("controller.k_r", e);
+    match (&t.axis, &t.rotation) {
+        (Some(_), Some(_)) => Err(invalid(
+            "target.rotation",
+            "give target.axis (pointing) or target.rotation (full pose), not both",
+        )),
+        (Some(axis), None) => {
+            let d = unit_vector("target.axis", axis)?;
+            let e = match &t.tool_axis {
+                Some(e) => unit_vector("target.tool_axis", e)?,
+                None => Vector3::z(),
+            };
+            Orientation::pointing(e, d, k_r).map(Some).map_err(gain)
+        }
+        (None, Some(r)) => {
+            let r_d = rotation_matrix(r)?;
+            Orientation::rotation(r_d, k_r).map(Some).map_err(gain)
+        }
+        (None, None) => Ok(None),
+    }
+}
+
+/// The rotation matrix of a scenario's `rotation`.
+fn rotation_matrix(r: &RotationSpec) -> Result<Matrix3<f64>, ScenarioError> {
+    match r {
+        RotationSpec::AxisAngle([x, y, z, angle]) => {
+            let axis = unit_vector("target.rotation.axis_angle", &[*x, *y, *z])?;
+            if !angle.is_finite() {
+                return Err(invalid(
+                    "target.rotation.axis_angle",
+                    "the angle must be finite",
+                ));
+            }
+            Ok(*Rotation3::from_axis_angle(&Unit::new_unchecked(axis), *angle).matrix())
+        }
+        RotationSpec::Quaternion([w, x, y, z]) => {
+            let q = Quaternion::new(*w, *x, *y, *z);
+            let n = q.norm();
+            if !(q.coords.iter().all(|c| c.is_finite()) && (n - 1.0).abs() <= UNIT_TOL) {
+                return Err(invalid(
+                    "target.rotation.quaternion",
+                    format!("must be a unit quaternion [w, x, y, z], got norm {n}"),
+                ));
+            }
+            Ok(*UnitQuaternion::from_quaternion(q)
+                .to_rotation_matrix()
+                .matrix())
+        }
+    }
+}
+
 fn regulator<Q: Dim, const D: usize>(
     s: &Scenario,
     tool: ToolOf<Q, D>,
@@ -434,6 +545,9 @@ where
 {
     pub system: M,
     pub reg: ToolRegulatorOf<M::Dim, D>,
+    /// The tool-frame regulator (position and orientation), for a scenario with an orientation
+    /// target.
+    pub pose: Option<PoseRegulatorOf<M::Dim, D>>,
     pub surface: Option<AnySurface<D>>,
     pub constrained: Option<ConstrainedRegulatorOf<M::Dim, D, AnySurface<D>>>,
     pub q0: OVector<f64, M::Dim>,
@@ -452,6 +566,7 @@ where
             M::build(robot.chain.clone(), gravity(s)).map_err(|e| rejected("robot.gravity", e))?;
         let dim = system.dim();
         let reg = regulator(s, robot.tool::<M::Dim, D>()?, dim)?;
+        let pose = orientation(s)?.map(|o| PoseRegulatorOf::new(reg.clone(), o));
         let q0 = to_relative(
             s,
             s.initial.angles,
@@ -508,6 +623,7 @@ where
         Ok(Setup {
             system,
             reg,
+            pose,
             surface,
             constrained,
             q0,
@@ -523,9 +639,10 @@ where
         q0: &OVector<f64, M::Dim>,
         v0: &OVector<f64, M::Dim>,
     ) -> Result<SimulationOf<M::Dim, D>, ControlError> {
-        match &self.constrained {
-            Some(ctrl) => simulate(&self.system, ctrl, q0, v0, self.horizon, &self.options),
-            None => simulate(&self.system, &self.reg, q0, v0, self.horizon, &self.options),
+        match (&self.constrained, &self.pose) {
+            (Some(ctrl), _) => simulate(&self.system, ctrl, q0, v0, self.horizon, &self.options),
+            (None, Some(pose)) => simulate(&self.system, pose, q0, v0, self.horizon, &self.options),
+            (None, None) => simulate(&self.system, &self.reg, q0, v0, self.horizon, &self.options),
         }
     }
 }

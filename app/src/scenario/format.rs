@@ -97,6 +97,10 @@ pub struct ControllerSpec {
     /// Baumgarte stabilization `[α, β]` of the constraint (constrained only).
     #[serde(default)]
     pub baumgarte: Option<[f64; 2]>,
+    /// The orientation stiffness `k_r` of `V_R` (required with an orientation target in
+    /// `[target]`).
+    #[serde(default)]
+    pub k_r: Option<f64>,
 }
 
 /// The control laws.
@@ -127,6 +131,29 @@ pub enum Elbow {
 pub struct TargetSpec {
     /// `x_d` (2 entries for planar arms, 3 for URDF chains).
     pub x: Vec<f64>,
+    /// A pointing target (URDF chains): the world direction `d` (unit) the tool axis must point
+    /// along, `V_R = k_r (1 − d · R e)`. Not together with `rotation`.
+    #[serde(default)]
+    pub axis: Option<Vec<f64>>,
+    /// The tool axis `e` (unit, in the frame of the tool's link) that `axis` aims (default
+    /// `[0, 0, 1]`).
+    #[serde(default)]
+    pub tool_axis: Option<Vec<f64>>,
+    /// A full orientation target `R_d` of the tool link's frame (URDF chains), with the trace
+    /// form `V_R = k_r (3 − tr(R_dᵀ R))`. Not together with `axis`.
+    #[serde(default)]
+    pub rotation: Option<RotationSpec>,
+}
+
+/// A rotation in a scenario file: `{ axis_angle = [ax, ay, az, angle] }` (a unit axis and an
+/// angle in rad) or `{ quaternion = [w, x, y, z] }` (unit).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum RotationSpec {
+    /// A unit axis and an angle, rad.
+    AxisAngle([f64; 4]),
+    /// A unit quaternion `(w, x, y, z)`.
+    Quaternion([f64; 4]),
 }
 
 /// A built-in surface `Φ⁻¹(0)`, tagged by `kind`. The planar and spatial names are

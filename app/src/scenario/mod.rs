@@ -60,7 +60,8 @@ pub use build::AnySurface;
 pub use error::{NameProblem, ScenarioError};
 pub use format::{
     AnalysisSpec, AngleKind, ControllerKind, ControllerSpec, Elbow, InitialSpec, Integrator,
-    PAPER_SCENARIOS, RobotSpec, Scenario, SimulationSpec, SurfaceSpec, TargetSpec, check_name,
+    PAPER_SCENARIOS, RobotSpec, RotationSpec, Scenario, SimulationSpec, SurfaceSpec, TargetSpec,
+    check_name,
 };
 pub use run::{REST_SPEED, RunOptions, RunOutcome, run, run_with};
 pub use summary::{ComponentRow, EquilibriumRow, Finding, RunReport, Trajectory};

@@ -215,6 +215,7 @@ impl WithSetup for RunJob {
             final_v: Vec::new(),
             final_tool: Vec::new(),
             final_error: None,
+            final_orientation_error: None,
             target_distance: None,
             settling_time: None,
             max_constraint_drift: None,
@@ -267,6 +268,9 @@ impl WithSetup for RunJob {
         report.final_v = reported(s, &last.v);
         report.final_tool = last.tool.iter().copied().collect();
         report.final_error = Some(sim.final_error());
+        if let Some(pose) = &setup.pose {
+            report.final_orientation_error = pose.orientation_error(&setup.system, &last.q).ok();
+        }
         if let Some(d) = report.target_distance {
             report.notes.push(format!(
                 "the tool ended {:.3e} m from the unreachable target, {:.3e} m beyond the \
@@ -375,6 +379,10 @@ where
     tr
 }
 
+/// The orientation error (rad) beyond which an equilibrium of a pose scenario is spurious
+/// (the tool point's own tolerance is the analysis's).
+const ORIENTATION_TOL: f64 = 1e-6;
+
 /// Finds and classifies the closed loop's equilibria (critical points of `V`, or of `V|N`),
 /// and records the hypotheses that fail; a failed analysis is a note.
 pub(crate) fn analyze_equilibria<const N: usize, const D: usize>(
@@ -393,11 +401,19 @@ pub(crate) fn analyze_equilibria<const N: usize, const D: usize>(
         },
         ..Default::default()
     };
-    let analysis = match (s.controller.kind, &setup.surface) {
-        (ControllerKind::Constrained, Some(surface)) => {
-            analyze_regulator_constrained(&setup.reg, setup.system.metric(), surface, &options)
+    let metric = setup.system.metric();
+    let analysis = match (s.controller.kind, &setup.surface, &setup.pose) {
+        (ControllerKind::Constrained, Some(surface), _) => {
+            analyze_regulator_constrained(&setup.reg, metric, surface, &options)
         }
-        _ => analyze_regulator(&setup.reg, setup.system.metric(), &options),
+        // the critical points of the whole potential V = V_x + V_p + V_R
+        (_, _, Some(pose)) => covariant_control::equilibria::analyze(
+            &pose.potential_on(metric),
+            pose.point.tool.on(metric),
+            &pose.point.target,
+            &options,
+        ),
+        _ => analyze_regulator(&setup.reg, metric, &options),
     };
     let analysis = match analysis {
         Ok(a) => a,
@@ -419,7 +435,12 @@ pub(crate) fn analyze_equilibria<const N: usize, const D: usize>(
             tool: e.tool.iter().copied().collect(),
             morse_index: e.morse_index,
             kind: e.kind,
-            spurious: e.spurious,
+            // the analysis measures the tool point; a pose is reached only with its orientation
+            spurious: e.spurious
+                || setup.pose.as_ref().is_some_and(|p| {
+                    p.orientation_error(&setup.system, &e.q)
+                        .map_or(true, |r| r > ORIENTATION_TOL)
+                }),
         })
         .collect();
     report.hypotheses = analysis

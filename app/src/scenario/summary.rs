@@ -101,6 +101,10 @@ pub struct RunReport {
     pub final_tool: Vec<f64>,
     /// `|x − x_d|` at the end of the horizon.
     pub final_error: Option<f64>,
+    /// The tool's orientation error at the end of the horizon, rad (geodesic: the angle of
+    /// `R_dᵀ R`, or between the tool axis and its target direction), for a scenario with an
+    /// orientation target.
+    pub final_orientation_error: Option<f64>,
     /// For a target outside the workspace `x(M)`: its distance to the workspace, the smallest
     /// `|x(q) − x_d|` the preimage search found before the run (a lower bound on any final
     /// error). `None` for a reachable target, or where the search does not apply (prismatic
@@ -161,8 +165,14 @@ pub(crate) fn parameters(s: &Scenario) -> String {
         RobotSpec::Urdf { urdf, .. } => format!("URDF {}", urdf.display()),
     };
     let c = &s.controller;
+    let t = &s.target;
+    let orientation = match (&t.axis, &t.rotation, c.k_r) {
+        (Some(a), _, Some(k_r)) => format!(", pointing axis {a:?} with k_r = {k_r}"),
+        (None, Some(r), Some(k_r)) => format!(", orientation {r:?} with k_r = {k_r}"),
+        _ => String::new(),
+    };
     format!(
-        "{robot}; {:?} k1 = {}, k = {}{}",
+        "{robot}; {:?} k1 = {}, k = {}{}{orientation}",
         c.kind,
         c.k1,
         c.k,
@@ -201,6 +211,7 @@ pub fn kind_counts<'a>(kinds: impl IntoIterator<Item = &'a Kind>) -> Vec<(Kind, 
 
 impl RunReport {
     /// The row of `summary.json`: `name`, `x_d`, `final_q`, `final_tool`, `final_error`,
+    /// `final_orientation_error` (rad; null without an orientation target),
     /// `target_distance` (null for a reachable target),
     /// `settling_time`, `max_constraint_drift` (null if unconstrained), `energy_monotone`,
     /// `equilibria` (each with `q`, `tool`, `morse_index`, `kind`, `spurious`; every one found),
@@ -245,6 +256,7 @@ impl RunReport {
             "final_q": self.final_q,
             "final_tool": self.final_tool,
             "final_error": opt_num(self.final_error),
+            "final_orientation_error": opt_num(self.final_orientation_error),
             "target_distance": opt_num(self.target_distance),
             "settling_time": opt_num(self.settling_time),
             "max_constraint_drift": opt_num(self.max_constraint_drift),

@@ -3,6 +3,7 @@
 mod contact;
 mod equilibria;
 mod fast_paths;
+mod pose;
 mod regulator;
 mod runtime;
 mod singular;

@@ -2,6 +2,7 @@
 
 mod format;
 mod integrators;
+mod pose;
 mod summary;
 
 use covariant_app::scenario::{PAPER_SCENARIOS, Scenario, ScenarioError, basins, run};

@@ -33,6 +33,7 @@ fn report(equilibria: Vec<EquilibriumRow>, components: Vec<ComponentRow>) -> Run
         final_error: None,
         settling_time: None,
         max_constraint_drift: None,
+        final_orientation_error: None,
         energy_monotone: None,
         equilibria,
         components,

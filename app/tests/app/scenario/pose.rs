@@ -1,0 +1,180 @@
+//! Orientation targets in scenario files: `pose-spatial6.toml` through `covariant simulate`
+//! against the library's own frame of the chain, a pointing variant, and the typed errors of
+//! bad orientation keys.
+
+use covariant_app::scenario::{Scenario, ScenarioError, run};
+use covariant_control::Tool;
+use covariant_mechanics::Lagrangian;
+use covariant_mechanics::urdf::chain_from_urdf_str;
+use nalgebra::{Rotation3, SVector, Unit, Vector3};
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn pose_file() -> PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join("pose-spatial6.toml")
+}
+
+/// The configuration whose frame the shipped scenario targets (its comment says so).
+const Q1: [f64; 6] = [-0.49, 0.42, -0.50, -1.18, 0.69, 0.04];
+
+/// `covariant simulate` runs the shipped full-pose scenario; its target is the library's frame
+/// of spatial6 at `Q1` (forward kinematics, not the file's numbers), and the run reaches it:
+/// `final_error` < 1e-6 m and `final_orientation_error` < 1e-6 rad, with the energy monotone.
+#[test]
+fn pose_spatial6_reaches_the_frame_of_q1() {
+    let s = Scenario::from_file(&pose_file()).unwrap();
+    let chain = chain_from_urdf_str(include_str!(
+        "../../../../mechanics/tests/data/pinocchio/spatial6.urdf"
+    ))
+    .unwrap();
+    let arm = Lagrangian::<6>::new(chain, Vector3::new(0.0, 0.0, -9.81)).unwrap();
+    let tool = Tool::<6, 3>::new(arm.chain(), 5, Vector3::new(0.0, 0.0, 0.05)).unwrap();
+    let f = tool.frame(&arm, &SVector::from_column_slice(&Q1)).unwrap();
+    let x_d = Vector3::from_column_slice(&s.target.x);
+    assert!((x_d - f.position).norm() < 1e-12);
+    let Some(covariant_app::scenario::RotationSpec::AxisAngle([a, b, c, angle])) =
+        s.target.rotation
+    else {
+        panic!("the shipped scenario gives an axis and an angle");
+    };
+    let r_d = Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::new(a, b, c)), angle);
+    assert!((r_d.matrix() - f.rotation).abs().max() < 1e-12);
+
+    let dir = std::env::temp_dir().join(format!("covariant-pose-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_covariant"))
+        .args([
+            "simulate",
+            pose_file().to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .expect("the binary runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let row = &summary[0];
+    assert_eq!(row["error"], Value::Null);
+    assert_eq!(row["energy_monotone"], Value::Bool(true));
+    let pos = row["final_error"].as_f64().unwrap();
+    let rot = row["final_orientation_error"].as_f64().unwrap();
+    assert!(
+        pos < 1e-6 && rot < 1e-6,
+        "position {pos} m, orientation {rot} rad"
+    );
+    // the start was well away from the pose: R(q0) is 0.3 rad or more from R_d
+    let q0 = SVector::<f64, 6>::from_column_slice(&s.initial.q);
+    let r0 = tool.rotation(&arm, &q0).unwrap();
+    let start = Rotation3::from_matrix_unchecked(r_d.matrix().transpose() * r0).angle();
+    assert!(start > 0.3, "start {start} rad from R_d");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The pointing form of the same scenario (`target.axis` with the default `tool_axis` z): the
+/// tool's z axis ends along the target direction; the summary names the error in rad.
+#[test]
+fn a_pointing_target_in_a_scenario_file() {
+    let text = std::fs::read_to_string(pose_file()).unwrap();
+    let s = Scenario::from_file(&pose_file()).unwrap();
+    let Some(covariant_app::scenario::RotationSpec::AxisAngle([a, b, c, angle])) =
+        s.target.rotation
+    else {
+        panic!("axis and angle");
+    };
+    let r_d = Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::new(a, b, c)), angle);
+    let d = r_d * Vector3::z();
+    let line = text.lines().find(|l| l.starts_with("rotation")).unwrap();
+    let pointing = text.replace(
+        line,
+        &format!("axis = [{:?}, {:?}, {:?}]", d[0], d[1], d[2]),
+    );
+    let mut s = Scenario::from_toml(&pointing).unwrap();
+    // the URDF path is relative to the shipped file's folder
+    if let covariant_app::scenario::RobotSpec::Urdf { urdf, .. } = &mut s.robot {
+        *urdf = pose_file().parent().unwrap().join(&*urdf);
+    }
+    let report = run(&s).unwrap();
+    assert!(report.error.is_none(), "{:?}", report.error);
+    let rot = report.final_orientation_error.unwrap();
+    assert!(rot < 1e-6, "pointing error {rot} rad");
+    assert!(report.final_error.unwrap() < 1e-6);
+    assert_eq!(report.energy_monotone, Some(true));
+}
+
+fn field_of(e: ScenarioError) -> String {
+    match e {
+        ScenarioError::Invalid { field, .. } | ScenarioError::Rejected { field, .. } => field,
+        other => panic!("not a field error: {other}"),
+    }
+}
+
+/// Bad orientation keys are typed errors naming the key.
+#[test]
+fn bad_orientation_keys_name_the_key() {
+    let text = std::fs::read_to_string(pose_file()).unwrap();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("rotation"))
+        .unwrap()
+        .to_string();
+    let build = |t: &str| {
+        let mut s = Scenario::from_toml(t)?;
+        if let covariant_app::scenario::RobotSpec::Urdf { urdf, .. } = &mut s.robot {
+            *urdf = pose_file().parent().unwrap().join(&*urdf);
+        }
+        run(&s).map(|_| ())
+    };
+    let cases = [
+        (
+            text.replace(&line, "rotation = { axis_angle = [1.0, 1.0, 0.0, 0.5] }"),
+            "target.rotation.axis_angle",
+        ),
+        (
+            text.replace(&line, "rotation = { quaternion = [1.0, 0.1, 0.0, 0.0] }"),
+            "target.rotation.quaternion",
+        ),
+        (text.replace(&line, "axis = [0.0, 0.0, 2.0]"), "target.axis"),
+        (
+            text.replace(&line, "axis = [0.0, 0.0, 1.0]\ntool_axis = [0.5, 0.0, 0.0]"),
+            "target.tool_axis",
+        ),
+        (
+            text.replace(&line, &format!("{line}\naxis = [0.0, 0.0, 1.0]")),
+            "target.rotation",
+        ),
+        (text.replace("k_r = 5.0\n", ""), "controller.k_r"),
+        (text.replace("k_r = 5.0", "k_r = -1.0"), "controller.k_r"),
+        (text.replace(&line, ""), "controller.k_r"),
+    ];
+    for (t, field) in cases {
+        let e = build(&t).unwrap_err();
+        let msg = e.to_string();
+        assert_eq!(field_of(e), field, "{msg}");
+    }
+    // a unit quaternion is accepted and means the same rotation
+    let s = Scenario::from_file(&pose_file()).unwrap();
+    let Some(covariant_app::scenario::RotationSpec::AxisAngle([a, b, c, angle])) =
+        s.target.rotation
+    else {
+        panic!("axis and angle");
+    };
+    let q = nalgebra::UnitQuaternion::from_axis_angle(
+        &Unit::new_normalize(Vector3::new(a, b, c)),
+        angle,
+    );
+    let quat = text.replace(
+        &line,
+        &format!(
+            "rotation = {{ quaternion = [{:?}, {:?}, {:?}, {:?}] }}",
+            q.w, q.i, q.j, q.k
+        ),
+    );
+    assert!(build(&quat.replace("horizon = 8.0", "horizon = 0.01")).is_ok());
+}
