@@ -452,6 +452,7 @@ pub(crate) fn analyze_equilibria<const N: usize, const D: usize>(
             points: f.points().iter().map(|q| q.as_slice().to_vec()).collect(),
         })
         .collect();
+    let rows = &report.equilibria;
     report.components = analysis
         .components
         .iter()
@@ -459,8 +460,30 @@ pub(crate) fn analyze_equilibria<const N: usize, const D: usize>(
             dimension: c.dimension,
             morse_index: c.morse_index,
             value: c.value,
-            spurious: c.spurious,
+            spurious: c.spurious
+                || c.members
+                    .iter()
+                    .any(|&m| rows.get(m).is_some_and(|e| e.spurious)),
             members: c.members.clone(),
         })
         .collect();
+    if setup.pose.is_some() {
+        let (by_orientation, total) =
+            analysis
+                .equilibria
+                .iter()
+                .zip(rows)
+                .fold((0, 0), |(o, t), (e, row)| {
+                    (
+                        o + usize::from(row.spurious && !e.spurious),
+                        t + usize::from(row.spurious),
+                    )
+                });
+        report.notes.push(format!(
+            "{total} of the {} equilibria are spurious (the tool point or its orientation off \
+             target); {by_orientation} of them have the tool point at x_d with the orientation \
+             off target (for the trace form, rotations by pi)",
+            rows.len()
+        ));
+    }
 }

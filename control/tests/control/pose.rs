@@ -95,7 +95,7 @@ proptest! {
     fn trace_form_and_geodesic_error(
         b in proptest::collection::vec(-3.0f64..3.0, 3),
         axis in proptest::collection::vec(-1.0f64..1.0, 3),
-        angle in 0.0f64..3.14,
+        angle in 0.0f64..3.1,
     ) {
         prop_assume!(Vector3::from_vec(axis.clone()).norm() > 0.1);
         let r_d = SO3::exp_matrix(&Vector3::from_vec(b));

@@ -178,3 +178,54 @@ fn bad_orientation_keys_name_the_key() {
     );
     assert!(build(&quat.replace("horizon = 8.0", "horizon = 0.01")).is_ok());
 }
+
+/// The equilibrium analysis of the pose scenario finds the critical set the trace form predicts:
+/// besides the target pose (a minimum, `V = 0`), the rotations by π about every axis with the
+/// tool point at `x_d` form 2-dimensional critical manifolds at `V = 4 k_r` of index 1 (the plain
+/// trace form's degenerate maxima `−2 k_r n nᵀ` on SO(3), a projective plane, on each
+/// inverse-kinematics branch), which the report marks spurious although the tool point is at
+/// `x_d`.
+#[test]
+fn pose_analysis_finds_the_half_turn_manifold() {
+    let mut s = Scenario::from_file(&pose_file()).unwrap();
+    s.analysis.equilibria = true;
+    s.analysis.grid = 12;
+    s.simulation.horizon = 0.01;
+    let report = run(&s).unwrap();
+    let k_r = s.controller.k_r.unwrap();
+    let minima: Vec<_> = report
+        .equilibria
+        .iter()
+        .filter(|e| e.morse_index == 0 && !e.spurious)
+        .collect();
+    // the target pose (on some inverse-kinematics branch; other minima are spurious local ones)
+    assert!(!minima.is_empty(), "{:?}", report.findings());
+    let half_turns: Vec<_> = report
+        .components
+        .iter()
+        .filter(|c| (c.value - 4.0 * k_r).abs() < 1e-6)
+        .collect();
+    // one manifold per inverse-kinematics branch of the half-turned poses that the search reached
+    assert!(!half_turns.is_empty(), "{:?}", report.findings());
+    for c in half_turns {
+        assert_eq!((c.dimension, c.morse_index, c.spurious), (2, 1, true));
+        // its members have the tool point at x_d and the orientation half a turn off
+        for &m in &c.members {
+            let e = &report.equilibria[m];
+            let d: f64 = e
+                .tool
+                .iter()
+                .zip(&s.target.x)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(d < 1e-6, "tool {:?}", e.tool);
+        }
+    }
+    assert!(
+        report
+            .notes
+            .iter()
+            .any(|n| n.contains("orientation off target"))
+    );
+}
