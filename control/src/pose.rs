@@ -39,13 +39,14 @@
 //! stacked Jacobian `[J_v; J_ω]ᵀ`) annihilates the task's covector: the singular
 //! configurations of the chain, as for the point tool ([`crate::equilibria`]).
 
+use crate::equilibria::CriticalField;
 use crate::error::ControlError;
 use crate::regulator::{IntrinsicRegulator, TaskPotential, ToolRegulatorOf};
 use crate::tool::ToolOf;
 use covariant_geom::{Real, ScalarField};
 use covariant_mechanics::model::JointAllocator;
 use covariant_mechanics::{Kinematics, KineticMetric};
-use nalgebra::{Const, DefaultAllocator, Dim, Dyn, Matrix3, OVector, SVector, Vector3};
+use nalgebra::{Const, DefaultAllocator, Dim, Dyn, Matrix3, OMatrix, OVector, SVector, Vector3};
 
 /// How far a vector may be from unit length, or a matrix from a rotation, to be accepted.
 const UNIT_TOL: f64 = 1e-9;
@@ -353,6 +354,94 @@ where
         q: &OVector<f64, Q>,
     ) -> Result<f64, ControlError> {
         Ok(self.orientation.error(&self.point.tool.rotation(model, q)?))
+    }
+}
+
+impl<Q: Dim, const D: usize> PoseRegulatorOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    /// `V`, `dV` and the coordinate Hessian `∂²V` at `q`, in closed form, for the equilibrium
+    /// analysis of any size: the point part from
+    /// [`ToolRegulatorOf::potential_second_jet`], and for the orientation, with `zⱼ` the
+    /// world axis of joint `j` (column `j` of `J_ω`, zero for a prismatic joint) and `aᵢ = R eᵢ`,
+    ///
+    /// ```text
+    /// ∂ⱼ aᵢ = zⱼ × aᵢ,   ∂ₖ zⱼ = zₖ × zⱼ (k < j), 0 (k ≥ j),
+    /// ∂ₖ∂ⱼ V_R = −Σᵢ kᵢ dᵢ · (z_min(j,k) × (z_max(j,k) × aᵢ))
+    /// ```
+    ///
+    /// (by the Jacobi identity for `k < j`: `(zₖ × zⱼ) × a + zⱼ × (zₖ × a) = zₖ × (zⱼ × a)`).
+    ///
+    /// # Errors
+    /// If `q` does not fit `model` (or the posture term).
+    #[allow(clippy::type_complexity)]
+    pub fn potential_second_jet<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<(f64, OVector<f64, Q>, OMatrix<f64, Q, Q>), ControlError> {
+        let (mut value, mut dv, mut h) = self.point.potential_second_jet(model, q)?;
+        let f = self.point.tool.frame(model, q)?;
+        let o = &self.orientation;
+        value += o.value(&f.rotation);
+        dv += f.angular_jacobian.tr_mul(&o.covector(&f.rotation));
+        let n = q.len();
+        let z = |j: usize| f.angular_jacobian.column(j).into_owned();
+        for i in 0..o.terms {
+            let a = f.rotation * o.axes[i];
+            let d = o.targets[i] * o.gains[i];
+            for j in 0..n {
+                let zj = z(j);
+                for k in j..n {
+                    let hjk = -d.dot(&zj.cross(&z(k).cross(&a)));
+                    h[(j, k)] += hjk;
+                    if k != j {
+                        h[(k, j)] += hjk;
+                    }
+                }
+            }
+        }
+        Ok((value, dv, h))
+    }
+
+    /// The potential on `model` as a [`CriticalField`] for
+    /// [`analyze_field`](crate::equilibria::analyze_field), any size.
+    pub fn field<'a, K: Kinematics<Dim = Q>>(&'a self, model: &'a K) -> PoseField<'a, Q, D, K> {
+        PoseField {
+            regulator: self,
+            model,
+        }
+    }
+}
+
+/// The tool-frame regulator's potential on a model, any size, as a [`CriticalField`] (closed-form
+/// second jet, [`PoseRegulatorOf::potential_second_jet`]): made by [`PoseRegulatorOf::field`].
+#[derive(Debug)]
+pub struct PoseField<'a, Q: Dim, const D: usize, K>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    /// The regulator.
+    pub regulator: &'a PoseRegulatorOf<Q, D>,
+    /// The model its tool is evaluated on.
+    pub model: &'a K,
+}
+
+impl<Q, K, const D: usize> CriticalField<Q> for PoseField<'_, Q, D, K>
+where
+    Q: Dim,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    fn second_jet(
+        &self,
+        q: &OVector<f64, Q>,
+    ) -> Result<(f64, OVector<f64, Q>, OMatrix<f64, Q, Q>), ControlError> {
+        self.regulator.potential_second_jet(self.model, q)
+    }
+    fn value(&self, q: &OVector<f64, Q>) -> Result<f64, ControlError> {
+        self.regulator.task_potential(self.model, q)
     }
 }
 

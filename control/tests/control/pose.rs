@@ -408,3 +408,59 @@ fn runtime_pose_regulator_matches_the_fixed_size_one() {
             .is_err()
     );
 }
+
+/// The closed-form second jet of the pose potential (for the analysis of any size) against
+/// automatic differentiation of `V(q)` through the forward kinematics (hyper-dual numbers), for
+/// a full rotation and a pointing target, on the fixture chain and a 7-joint chain; the
+/// run-time-sized model gives the same jet.
+#[test]
+fn pose_second_jet_is_the_hessian() {
+    fn check<const N: usize>(chain: Chain, q: &[f64]) {
+        let arm = Lagrangian::<N>::new(chain.clone(), gravity()).unwrap();
+        let dyn_arm = DynamicLagrangian::new(chain, gravity()).unwrap();
+        let q = SVector::<f64, N>::from_column_slice(q);
+        let q1 = q.map(|x| 0.7 * x.sin() + 0.2);
+        let reg = pose_regulator(&arm, &q1, 50.0, 3.0, 2.0);
+        let pointing = PoseRegulator::new(
+            reg.point.clone(),
+            Orientation::pointing(Vector3::x(), Vector3::new(0.0, 0.6, -0.8), 4.0).unwrap(),
+        );
+        let weighted = PoseRegulator::new(
+            reg.point.clone(),
+            Orientation::rotation_weighted(
+                reg.orientation.target_rotation().unwrap(),
+                Vector3::new(3.0, 2.0, 1.0),
+            )
+            .unwrap(),
+        );
+        for r in [&reg, &pointing, &weighted] {
+            let (v, dv, h) = r.potential_second_jet(&arm, &q).unwrap();
+            let (va, dva, ha) = r.potential_on(arm.metric()).hessian(&q);
+            assert!((v - va).abs() < 1e-12);
+            assert!((dv - dva).norm() < 1e-11 * (1.0 + dva.norm()));
+            assert!((h - ha).norm() < 1e-10 * (1.0 + ha.norm()), "{h} vs {ha}");
+            let dyn_reg = DynPoseRegulator::new(
+                DynToolRegulator::new(
+                    DynTool::<3>::new(dyn_arm.chain(), N - 1, r.tool().offset()).unwrap(),
+                    r.point.target,
+                    r.point.k1,
+                    r.point.k,
+                )
+                .unwrap(),
+                r.orientation,
+            );
+            let (_, _, hd) = dyn_reg
+                .potential_second_jet(&dyn_arm, &DVector::from_column_slice(q.as_slice()))
+                .unwrap();
+            assert!(
+                (hd - nalgebra::DMatrix::from_column_slice(N, N, h.as_slice())).norm()
+                    < 1e-12 * (1.0 + h.norm())
+            );
+        }
+    }
+    check::<6>(spatial6(), &[0.1, -0.4, 0.5, 0.2, -0.3, 0.1]);
+    check::<7>(
+        random_spatial(7, 11),
+        &[2.1, 1.4, -2.5, 0.7, 3.0, -1.1, 0.4],
+    );
+}
