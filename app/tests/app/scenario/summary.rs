@@ -37,6 +37,7 @@ fn report(equilibria: Vec<EquilibriumRow>, components: Vec<ComponentRow>) -> Run
         energy_monotone: None,
         equilibria,
         components,
+        contact: None,
         trajectory: Trajectory::default(),
     }
 }
