@@ -248,17 +248,7 @@ impl<const N: usize> LeviCivita<N> {
     /// large: `N³` numbers, 64 KB at `N = 20`, and writing in place saves copying it).
     #[inline]
     pub fn christoffel_first_into(&self, first: &mut [SMatrix<f64, N, N>; N]) {
-        let dg = &self.dg;
-        for (k, fk) in first.iter_mut().enumerate() {
-            // Γₖᵢⱼ = ½ (∂ᵢ gⱼₖ + ∂ⱼ gᵢₖ − ∂ₖ gᵢⱼ), symmetric in (i, j): fill j ≥ i, mirror.
-            for j in 0..N {
-                for i in 0..=j {
-                    let x = 0.5 * (dg[i][(j, k)] + dg[j][(i, k)] - dg[k][(i, j)]);
-                    fk[(i, j)] = x;
-                    fk[(j, i)] = x;
-                }
-            }
-        }
+        christoffel_first_kind(&self.dg, first);
     }
 
     /// Both kinds of Christoffel symbols.
@@ -277,6 +267,41 @@ impl<const N: usize> LeviCivita<N> {
     pub fn christoffel_into(&self, out: &mut Christoffel<N>) {
         self.christoffel_first_into(&mut out.first);
         raise_index(&self.factor.inverse(), &out.first, &mut out.second);
+    }
+}
+
+/// The Christoffel symbols of the first kind from the partial derivatives of the metric,
+/// `first[k][(i, j)] = Γₖᵢⱼ = ½ (∂ᵢ gⱼₖ + ∂ⱼ gᵢₖ − ∂ₖ gᵢⱼ)` with `dg[k] = ∂ₖ G`, for matrices
+/// of any storage (stack `SMatrix` for a fixed size, `DMatrix` at run time): the one home of
+/// this assembly. `dg` and `first` hold `n` matrices of `n × n`.
+///
+/// # Example
+/// ```
+/// use covariant_geom::connection::christoffel_first_kind;
+/// use nalgebra::DMatrix;
+/// // G(q) = diag(1, q₀²) at q₀ = 2: ∂₀G = diag(0, 4), ∂₁G = 0, so Γ₁₀₁ = Γ₁₁₀ = 2, Γ₀₁₁ = −2
+/// let dg = [DMatrix::from_row_slice(2, 2, &[0.0, 0.0, 0.0, 4.0]), DMatrix::zeros(2, 2)];
+/// let mut first = vec![DMatrix::zeros(2, 2); 2];
+/// christoffel_first_kind(&dg, &mut first);
+/// assert_eq!((first[1][(0, 1)], first[1][(1, 0)], first[0][(1, 1)]), (2.0, 2.0, -2.0));
+/// ```
+#[inline]
+pub fn christoffel_first_kind<M, O>(dg: &[M], first: &mut [O])
+where
+    M: std::ops::Index<(usize, usize), Output = f64>,
+    O: std::ops::IndexMut<(usize, usize), Output = f64>,
+{
+    let n = dg.len();
+    debug_assert_eq!(first.len(), n);
+    for (k, fk) in first.iter_mut().enumerate() {
+        // symmetric in (i, j): fill j ≥ i, mirror
+        for j in 0..n {
+            for i in 0..=j {
+                let x = 0.5 * (dg[i][(j, k)] + dg[j][(i, k)] - dg[k][(i, j)]);
+                fk[(i, j)] = x;
+                fk[(j, i)] = x;
+            }
+        }
     }
 }
 

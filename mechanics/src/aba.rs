@@ -287,16 +287,24 @@ impl Chain {
         let mut work = vec![AbaLink::zero(); n];
         let mut qdd = DVector::zeros(n);
         self.aba(q, v, tau, gravity, &mut work, qdd.as_mut_slice());
-        if let Some(k) = (0..n)
-            .rev()
-            .find(|&k| !(work[k].d > 0.0 && work[k].d.is_finite()))
-        {
-            return Err(GeomError::NotPositiveDefinite {
-                q: q.to_vec(),
-                pivot: Some(k),
-            }
-            .into());
-        }
+        check_pivots(&work, q)?;
         Ok(qdd)
+    }
+}
+
+/// `Ok` if every articulated inertia `Dₖ` of a finished [`Chain::aba`] pass is positive and
+/// finite (`M(q)` positive definite); else [`GeomError::NotPositiveDefinite`] naming `q` and the
+/// first failing joint from the tip.
+pub(crate) fn check_pivots(work: &[AbaLink<f64>], q: &[f64]) -> Result<(), MechanicsError> {
+    match (0..work.len())
+        .rev()
+        .find(|&k| !(work[k].d > 0.0 && work[k].d.is_finite()))
+    {
+        Some(k) => Err(GeomError::NotPositiveDefinite {
+            q: q.to_vec(),
+            pivot: Some(k),
+        }
+        .into()),
+        None => Ok(()),
     }
 }

@@ -5,9 +5,10 @@
 //! the same generic recursions of [`Chain`] (forward kinematics, composite-rigid-body mass matrix,
 //! recursive Newton-Euler) run on `Vec` scratch, the forward dynamics is the articulated-body
 //! algorithm ([`crate::aba`]), and the partial derivatives of the mass matrix (hence the
-//! Christoffel symbols) come from `n` directional passes of first-order dual numbers
-//! ([`num_dual::Dual64`]) through the kinematics and the composite-rigid-body algorithm, exactly
-//! as [`covariant_geom::LeviCivita::at`] does for a fixed size.
+//! Christoffel symbols) come from the analytic kernel of the fixed-size path
+//! ([`crate::derivatives::mass_matrix_partials_into`]) on a vector workspace, the first-kind
+//! assembly is geom's ([`covariant_geom::connection::christoffel_first_kind`]) and the raise is
+//! one block solve ([`crate::dense::spd_solve`], faer where it is faster).
 //!
 //! # Example
 //! ```
@@ -26,12 +27,11 @@
 //! ```
 
 use crate::chain::{Chain, LinkState};
-use crate::dense::failing_pivot;
+use crate::dense::{DenseError, spd_solve};
 use crate::error::MechanicsError;
 use crate::spatial::{Force, SpatialInertia};
 use covariant_geom::{GeomError, Real};
 use nalgebra::{DMatrix, DVector, Vector3};
-use num_dual::Dual64;
 
 /// The Christoffel symbols at a point, both kinds, with the same index order as
 /// [`covariant_geom::Christoffel`]: `first[k][(i, j)] = Γₖᵢⱼ`, `second[k][(i, j)] = Γᵏᵢⱼ`.
@@ -113,8 +113,9 @@ impl DynamicLagrangian {
         Ok(self.mass_matrix_from(&self.links(q)))
     }
 
-    /// The mass matrix and its partial derivatives, `partials[k] = ∂M/∂qₖ`, by `dof` directional
-    /// passes of [`Dual64`] through the kinematics and the composite-rigid-body algorithm.
+    /// The mass matrix and its partial derivatives, `partials[k] = ∂M/∂qₖ`, analytically from
+    /// one kinematics pass: the kernel of the fixed-size path
+    /// ([`crate::derivatives::mass_matrix_partials_into`]) on a vector workspace.
     ///
     /// # Errors
     /// If `q` does not have `dof` finite entries.
@@ -124,48 +125,49 @@ impl DynamicLagrangian {
     ) -> Result<(DMatrix<f64>, Vec<DMatrix<f64>>), MechanicsError> {
         self.chain.check_state("q", q)?;
         let n = self.dof();
+        let links = self.links(q);
+        let mut composite = vec![SpatialInertia::zero(); n];
+        let mut forces = vec![Force::zero(); n];
         let mut m = DMatrix::zeros(n, n);
-        let mut partials = Vec::with_capacity(n);
-        if n == 0 {
-            return Ok((m, partials));
-        }
-        for k in 0..n {
-            let qd: Vec<Dual64> = (0..n)
-                .map(|i| Dual64::new(q[i], if i == k { 1.0 } else { 0.0 }))
-                .collect();
-            let md = self.mass_matrix_from(&self.links(&qd));
-            if k == 0 {
-                m = md.map(|d| d.re);
-            }
-            partials.push(md.map(|d| d.eps));
-        }
+        let mut partials = vec![DMatrix::zeros(n, n); n];
+        crate::derivatives::mass_matrix_partials_into(
+            &links,
+            &mut composite,
+            &mut forces,
+            &mut m,
+            &mut partials,
+        );
         Ok((m, partials))
     }
 
-    /// The Christoffel symbols of both kinds at `q`.
+    /// The Christoffel symbols of both kinds at `q`: the first kind by the one assembly of
+    /// [`covariant_geom::connection::christoffel_first_kind`] from the analytic `∂ₖM`, the
+    /// second by one solve `M X = [Γₗᵢⱼ]` against the `n(n+1)/2` symmetric pairs `i ≤ j`
+    /// ([`crate::dense::spd_solve`]: faer from `n = 6`, measured).
     ///
     /// # Errors
     /// If `q` does not have `dof` finite entries or `M(q)` is not positive definite.
     pub fn christoffel(&self, q: &[f64]) -> Result<DynamicChristoffel, MechanicsError> {
         let (m, dm) = self.mass_matrix_partials(q)?;
         let n = self.dof();
-        let first: Vec<DMatrix<f64>> = (0..n)
-            .map(|k| {
-                DMatrix::from_fn(n, n, |i, j| {
-                    0.5 * (dm[i][(k, j)] + dm[j][(k, i)] - dm[k][(i, j)])
-                })
-            })
-            .collect();
-        let chol = factor(m, q)?;
+        let mut first = vec![DMatrix::zeros(n, n); n];
+        covariant_geom::connection::christoffel_first_kind(&dm, &mut first);
+        // right-hand sides: column p = (i, j), i ≤ j, holds Γₗᵢⱼ over l
+        let pairs: Vec<(usize, usize)> =
+            (0..n).flat_map(|j| (0..=j).map(move |i| (i, j))).collect();
+        let mut rhs = DMatrix::from_fn(n, pairs.len(), |l, p| first[l][pairs[p]]);
+        spd_solve(&m, &mut rhs).map_err(|e| match e {
+            DenseError::NotPositiveDefinite { pivot } => GeomError::NotPositiveDefinite {
+                q: q.to_vec(),
+                pivot: Some(pivot),
+            },
+            DenseError::Shape { .. } => unreachable!("M is n × n and the block has n rows"),
+        })?;
         let mut second = vec![DMatrix::zeros(n, n); n];
-        for i in 0..n {
-            for j in i..n {
-                let rhs = DVector::from_fn(n, |l, _| first[l][(i, j)]);
-                let x = chol.solve(&rhs);
-                for k in 0..n {
-                    second[k][(i, j)] = x[k];
-                    second[k][(j, i)] = x[k];
-                }
+        for (p, &(i, j)) in pairs.iter().enumerate() {
+            for (k, sk) in second.iter_mut().enumerate() {
+                sk[(i, j)] = rhs[(k, p)];
+                sk[(j, i)] = rhs[(k, p)];
             }
         }
         Ok(DynamicChristoffel { first, second })
@@ -295,21 +297,10 @@ impl DynamicLagrangian {
     }
 }
 
-/// The Cholesky factorization of a mass matrix, or the geometric error naming `q` and the first
-/// failing pivot.
-fn factor(m: DMatrix<f64>, q: &[f64]) -> Result<nalgebra::Cholesky<f64, nalgebra::Dyn>, GeomError> {
-    let n = m.nrows();
-    let copy = m.clone();
-    nalgebra::Cholesky::new(m).ok_or_else(|| GeomError::NotPositiveDefinite {
-        q: q.to_vec(),
-        pivot: Some(failing_pivot(&copy).unwrap_or(n.saturating_sub(1))),
-    })
-}
-
-/// The index of the first non-positive pivot of the Cholesky factorization of `m`.
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dense::failing_pivot;
 
     #[test]
     fn failing_pivot_finds_the_first_bad_pivot() {
@@ -325,10 +316,5 @@ mod tests {
             failing_pivot(&DMatrix::from_row_slice(1, 1, &[-1.0])),
             Some(0)
         );
-        let q = [0.0, 0.0];
-        match factor(DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]), &q) {
-            Err(GeomError::NotPositiveDefinite { pivot, .. }) => assert_eq!(pivot, Some(1)),
-            other => panic!("{other:?}"),
-        }
     }
 }

@@ -10,6 +10,7 @@
 //! `E = ½ |v|²_g + U` obeys the power identity `dE/dt = g(u, q') = τ · q'` (the paper's
 //! Theorem 3.1).
 
+use crate::aba::{AbaLink, check_pivots};
 use crate::chain::LinkState;
 use crate::error::MechanicsError;
 use crate::kinetic::KineticMetric;
@@ -19,6 +20,12 @@ use covariant_geom::integrate::SecondOrderSystem;
 use covariant_geom::scalar::SpdFactor;
 use covariant_geom::{GeomError, LeviCivita, ScalarField};
 use nalgebra::{SMatrix, SVector, Vector3};
+
+/// From this many joints on, [`Lagrangian::forward_dynamics`] runs the articulated-body
+/// algorithm instead of the composite-rigid-body solve: measured on the fixed-size path (stack
+/// workspaces, `BENCHMARKS.md`, "Long chains (mechanics)"), ABA takes 2.8x the solve's time on
+/// `planar2`, 1.02x on `spatial6` and 0.58x on `spatial20`: the crossover is at about N = 6.
+pub const ABA_FROM: usize = 7;
 
 /// A chain with uniform gravity and an optional extra potential `P`.
 ///
@@ -151,12 +158,16 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
         self.rnea(&links, v, Some(a), &self.gravity) + self.extra.differential(q).1
     }
 
-    /// Forward dynamics `q'' = M(q)⁻¹ (τ − C(q, v) v − dU(q))`: one kinematics pass shared by
-    /// the composite-rigid-body and Newton-Euler recursions, then an `L D Lᵀ` solve.
+    /// Forward dynamics `q'' = M(q)⁻¹ (τ − C(q, v) v − dU(q))`, by the faster algorithm for the
+    /// size ([`ABA_FROM`]): below `N = 7`, one kinematics pass shared by the
+    /// composite-rigid-body and Newton-Euler recursions, then an `L D Lᵀ` solve; from `N = 7`,
+    /// the articulated-body algorithm ([`crate::Chain::aba`]) on a stack workspace, `O(N)`
+    /// (the extra potential's differential enters as a torque `−dU_extra`).
     ///
     /// # Errors
     /// [`MechanicsError::NonFinite`] for a non-finite state or torque; a geometric error if the
-    /// mass matrix is not positive definite.
+    /// mass matrix is not positive definite (a non-positive pivot of the `L D Lᵀ`
+    /// factorization, or of the articulated inertias from the tip).
     pub fn forward_dynamics(
         &self,
         q: &SVector<f64, N>,
@@ -166,6 +177,21 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
         self.check(q, v)?;
         if !tau.iter().all(|x| x.is_finite()) {
             return Err(MechanicsError::NonFinite { what: "tau" });
+        }
+        if N >= ABA_FROM {
+            let tau = tau - self.extra.differential(q).1;
+            let mut work = [AbaLink::<f64>::zero(); N];
+            let mut qdd = SVector::<f64, N>::zeros();
+            self.chain().aba(
+                q.as_slice(),
+                v.as_slice(),
+                tau.as_slice(),
+                &self.gravity,
+                &mut work,
+                qdd.as_mut_slice(),
+            );
+            check_pivots(&work, q.as_slice())?;
+            return Ok(qdd);
         }
         let (l, bias) = self.factor_and_bias(q, v)?;
         Ok(l.solve(&(tau - bias)))

@@ -36,3 +36,33 @@ fn aba_on_a_stack_workspace_does_not_allocate() {
         0
     );
 }
+
+/// `Lagrangian::<N>::forward_dynamics` stays allocation-free on both of its paths: the
+/// composite-rigid-body solve below `ABA_FROM` and ABA from it.
+#[test]
+fn fixed_size_forward_dynamics_does_not_allocate_on_either_path() {
+    use covariant_mechanics::Lagrangian;
+    use nalgebra::SVector;
+    let gravity = Vector3::new(0.0, 0.0, -9.81);
+    let six = Lagrangian::<6>::new(random_spatial(6, 1), gravity).unwrap();
+    let eight = Lagrangian::<8>::new(random_spatial(8, 1), gravity).unwrap();
+    let (q6, v6) = (
+        SVector::<f64, 6>::from_element(0.3),
+        SVector::<f64, 6>::from_element(-0.2),
+    );
+    let (q8, v8) = (
+        SVector::<f64, 8>::from_element(0.3),
+        SVector::<f64, 8>::from_element(-0.2),
+    );
+    let mut a6 = SVector::zeros();
+    let mut a8 = SVector::zeros();
+    assert_eq!(
+        allocations(|| a6 = six.forward_dynamics(&q6, &v6, &v6).unwrap()),
+        0
+    );
+    assert_eq!(
+        allocations(|| a8 = eight.forward_dynamics(&q8, &v8, &v8).unwrap()),
+        0
+    );
+    assert!(a6.iter().chain(a8.iter()).all(|x| x.is_finite()));
+}

@@ -168,13 +168,65 @@ fn aba_on_a_stack_workspace_matches_the_fixed_size_path() {
             &mut work,
             &mut qdd,
         );
-        let want = sys.forward_dynamics(&q, &v, &tau).unwrap();
+        // Lagrangian::<7> runs ABA (N >= ABA_FROM): the same numbers as the raw kernel
+        let got = sys.forward_dynamics(&q, &v, &tau).unwrap();
+        assert_eq!(got.as_slice(), &qdd);
+        // and the composite-rigid-body solve M⁻¹ (τ − C v − g), with the bias by Newton-Euler
+        let m = sys.mass_matrix(&q);
+        let bias = sys.inverse_dynamics(&q, &v, &SVector::zeros());
+        let want = m.cholesky().unwrap().solve(&(tau - bias));
         assert!(rel_err(&qdd, want.as_slice()) < TOL);
         // the pivots are those of M(q): their product is det M
         let det: f64 = work.iter().map(|w| w.pivot()).product();
-        let m = sys.mass_matrix(&q);
         approx::assert_relative_eq!(det, m.determinant(), max_relative = 1e-9);
     }
+}
+
+/// A smooth extra potential for the ABA path of `Lagrangian`: `U = 2 q₀² + cos q₃`.
+struct Springs;
+
+impl covariant_geom::ScalarField<8> for Springs {
+    fn eval<T: covariant_geom::Real>(&self, q: &SVector<T, 8>) -> T {
+        q[0] * q[0] * 2.0 + q[3].cos()
+    }
+}
+
+/// `Lagrangian::<N>` chooses its forward dynamics by size (`ABA_FROM = 7`): at N = 6 the
+/// composite-rigid-body solve, at N = 8 ABA with an extra potential entering as a torque. Both
+/// undo inverse dynamics (Newton-Euler, a different algorithm) to round-off.
+#[test]
+fn lagrangian_forward_dynamics_switches_to_aba_and_inverts_newton_euler() {
+    use covariant_mechanics::lagrangian::ABA_FROM;
+    assert_eq!(ABA_FROM, 7);
+    let gravity = Vector3::new(0.0, 0.0, -9.81);
+    let mut rng = Lcg(11);
+    let six = Lagrangian::<6>::new(random_spatial(6, 2), gravity).unwrap();
+    let eight = Lagrangian::<8>::new(random_spatial(8, 4), gravity)
+        .unwrap()
+        .with_potential(Springs);
+    for _ in 0..10 {
+        let q = SVector::<f64, 6>::from_vec(rng.vec(6, -3.0, 3.0));
+        let v = SVector::<f64, 6>::from_vec(rng.vec(6, -2.0, 2.0));
+        let tau = SVector::<f64, 6>::from_vec(rng.vec(6, -5.0, 5.0));
+        let a = six.forward_dynamics(&q, &v, &tau).unwrap();
+        assert!(rel_err(six.inverse_dynamics(&q, &v, &a).as_slice(), tau.as_slice()) < TOL);
+        let q = SVector::<f64, 8>::from_vec(rng.vec(8, -3.0, 3.0));
+        let v = SVector::<f64, 8>::from_vec(rng.vec(8, -2.0, 2.0));
+        let tau = SVector::<f64, 8>::from_vec(rng.vec(8, -5.0, 5.0));
+        let a = eight.forward_dynamics(&q, &v, &tau).unwrap();
+        assert!(
+            rel_err(
+                eight.inverse_dynamics(&q, &v, &a).as_slice(),
+                tau.as_slice()
+            ) < TOL
+        );
+    }
+    let bad = SVector::<f64, 8>::from_element(f64::NAN);
+    assert!(
+        eight
+            .forward_dynamics(&bad, &SVector::zeros(), &SVector::zeros())
+            .is_err()
+    );
 }
 
 #[test]

@@ -142,3 +142,81 @@ fn dynamic_path_rejects_bad_states() {
         DynamicLagrangian::new(sys.chain().clone(), Vector3::new(f64::INFINITY, 0.0, 0.0)).is_err()
     );
 }
+
+/// Both sizes give the same numbers, to round-off, on every fixture with a fixed-size path:
+/// `Lagrangian::<N>` (stack workspaces, compact and planar kernels, ABA from N = 7) against
+/// `DynamicLagrangian` (vector workspaces): M, g, C(q, v) v, qdd, ∂ₖM and both kinds of
+/// Christoffel symbols, at every fixture state. (Each path is checked against Pinocchio's
+/// numbers by `check_robot` and the fixture suite.)
+fn both_sizes_agree<const N: usize>(name: &str) {
+    use covariant_mechanics::derivatives::mass_matrix_partials;
+    let model = UrdfModel::from_urdf_str(&read(&format!("{name}.urdf"))).unwrap();
+    let data = json(&format!("{name}.json"));
+    let g = vec1(&data["gravity"]);
+    let gravity = Vector3::new(g[0], g[1], g[2]);
+    let dynamic = DynamicLagrangian::new(model.chain.clone(), gravity).unwrap();
+    let fixed = Lagrangian::<N>::new(model.chain, gravity).unwrap();
+    let mut worst = Worst::default();
+    for s in data["states"].as_array().unwrap() {
+        let ctx = format!(
+            "{name} state `{}` (fixed vs dynamic)",
+            s["label"].as_str().unwrap()
+        );
+        let (q, v, tau) = (vec1(&s["q"]), vec1(&s["v"]), vec1(&s["tau"]));
+        let (qs, vs, ts) = (
+            SVector::<f64, N>::from_column_slice(&q),
+            SVector::<f64, N>::from_column_slice(&v),
+            SVector::<f64, N>::from_column_slice(&tau),
+        );
+        let mut check =
+            |what: &str, a: &[f64], b: &[f64]| worst.check(what, &ctx, rel_err(a, b), 1e-12);
+        let m = fixed.mass_matrix(&qs);
+        check(
+            "M",
+            dynamic.mass_matrix(&q).unwrap().as_slice(),
+            m.as_slice(),
+        );
+        check(
+            "g",
+            dynamic.gravity_torque(&q).unwrap().as_slice(),
+            fixed.gravity_torque(&qs).as_slice(),
+        );
+        check(
+            "Cv",
+            dynamic.coriolis_torque(&q, &v).unwrap().as_slice(),
+            fixed.coriolis_torque(&qs, &vs).as_slice(),
+        );
+        check(
+            "qdd",
+            dynamic.forward_dynamics(&q, &v, &tau).unwrap().as_slice(),
+            fixed.forward_dynamics(&qs, &vs, &ts).unwrap().as_slice(),
+        );
+        let (_, dm_fixed) = mass_matrix_partials(&fixed.metric().links(&qs));
+        let (_, dm) = dynamic.mass_matrix_partials(&q).unwrap();
+        let gamma = dynamic.christoffel(&q).unwrap();
+        let reference = LeviCivita::at(fixed.metric(), &qs).unwrap().christoffel();
+        for k in 0..N {
+            check("dM", dm[k].as_slice(), dm_fixed[k].as_slice());
+            check(
+                "Gamma1",
+                gamma.first[k].as_slice(),
+                reference.first[k].as_slice(),
+            );
+            check(
+                "Gamma2",
+                gamma.second[k].as_slice(),
+                reference.second[k].as_slice(),
+            );
+        }
+    }
+    worst.report(&format!("{name} fixed vs dynamic"));
+}
+
+#[test]
+fn both_sizes_give_the_same_numbers_on_every_fixture() {
+    both_sizes_agree::<2>("planar2");
+    both_sizes_agree::<3>("planar3");
+    both_sizes_agree::<4>("spatial4p");
+    both_sizes_agree::<6>("spatial6");
+    both_sizes_agree::<20>("spatial20");
+}
