@@ -121,8 +121,9 @@ fn forward_dynamics(c: &mut Criterion) {
     group.finish();
 }
 
-/// The fixed-size path for comparison: `Lagrangian::<N>::forward_dynamics` (stack CRBA and
-/// `L D Lᵀ`) against ABA on a stack workspace.
+/// The fixed-size path for comparison: `Lagrangian::<N>::forward_dynamics` (its automatic
+/// choice: stack CRBA and `L D Lᵀ` below `ABA_FROM = 7`, ABA from it) against ABA called
+/// directly on a stack workspace.
 fn fixed_size_pair<const N: usize>(c: &mut Criterion, name: &str) {
     let mut group = c.benchmark_group("fixed_size_forward_dynamics");
     let r = robot(name);
@@ -134,7 +135,7 @@ fn fixed_size_pair<const N: usize>(c: &mut Criterion, name: &str) {
         .map(|s| s.clone().map(|x| SVector::from_column_slice(&x)))
         .collect();
     let mut i = 0;
-    group.bench_function(BenchmarkId::new("crba_ldlt", N), |b| {
+    group.bench_function(BenchmarkId::new("lagrangian", N), |b| {
         b.iter(|| {
             let [q, v, tau] = &states[i % ns];
             i += 1;
@@ -266,5 +267,33 @@ fn dense(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, forward_dynamics, fixed_size, mass_matrix, dense);
+/// The full Christoffel tensor (both kinds) of `spatial50` on the run-time path:
+/// `DynamicLagrangian::christoffel` (analytic `∂ₖM`, the first-kind assembly, the raise by one
+/// `dense::spd_solve` block), cycling over the fixture's states.
+fn christoffel(c: &mut Criterion) {
+    let mut group = c.benchmark_group("christoffel_run_time");
+    for name in ["spatial20", "spatial50"] {
+        let r = robot(name);
+        let sys = covariant_mechanics::DynamicLagrangian::new(r.chain.clone(), r.gravity).unwrap();
+        let ns = r.states.len();
+        let mut i = 0;
+        group.bench_function(BenchmarkId::new("dynamic", name), |b| {
+            b.iter(|| {
+                let q = &r.states[i % ns][0];
+                i += 1;
+                black_box(sys.christoffel(q).unwrap())
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    forward_dynamics,
+    fixed_size,
+    mass_matrix,
+    dense,
+    christoffel
+);
 criterion_main!(benches);
