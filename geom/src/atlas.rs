@@ -16,7 +16,7 @@
 //! [`crate::spaces::TwoChartAtlas`].
 //!
 //! Every method crosses chart switches but RATTLE:
-//! - the explicit methods (RK4, Dormand-Prince) restart in the new chart from the carried state;
+//! - the explicit methods (RK4, Dormand-Prince 5(4) and 8(5,3)) restart in the new chart from the carried state;
 //! - Gauss-Legendre and its conformal variant run on the system's Hamiltonian form in each chart
 //!   ([`AtlasSystem::hamiltonian`]; [`AtlasGeodesic`] has one). At a switch the momentum is
 //!   recomputed as `p = G(φ(q)) Dφ(q) v`, which is the cotangent lift `Dφ⁻ᵀ p` of the transition
@@ -467,8 +467,8 @@ where
 }
 
 /// The exponential map on an atlas: `exp_q(v) = c(1)` for the geodesic with `c(0) = q`,
-/// `c'(0) = v` (`q`, `v` in chart `chart`), integrated by Dormand-Prince 5(4) at relative
-/// tolerance `rtol` with chart switching. Returns the chart of the end point and the point.
+/// `c'(0) = v` (`q`, `v` in chart `chart`), integrated at relative tolerance `rtol` by the
+/// method [`integrate::Method::adaptive`] picks, with chart switching. Returns the chart of the end point and the point.
 ///
 /// # Example
 /// ```
@@ -494,7 +494,7 @@ pub fn exp_on_atlas<const N: usize>(
     v: &SVector<f64, N>,
     rtol: f64,
 ) -> Result<(usize, SVector<f64, N>), IntegrateError<GeomError>> {
-    let opts = IntegrateOptions::new(integrate::Method::dopri5(rtol), 1.0);
+    let opts = IntegrateOptions::new(integrate::Method::adaptive(rtol), 1.0);
     let (_, (c, p, _)) =
         integrate_on_atlas_with(&AtlasGeodesic(atlas), chart, q, v, &opts, &mut |_, _| {})?;
     Ok((c, p))

@@ -565,7 +565,8 @@ pub fn geodesic_with_character<G: Metric<N> + ?Sized, const N: usize>(
 }
 
 /// The exponential map `exp_q(v) = c(1)` for the geodesic with `c(0) = q`, `c'(0) = v`,
-/// integrated by Dormand-Prince 5(4) at relative tolerance `rtol`.
+/// integrated at relative tolerance `rtol` by the adaptive method [`Method::adaptive`] picks
+/// (DOP853 from `rtol ≤ 1e-8`, where it needs fewer evaluations, else Dormand-Prince 5(4)).
 ///
 /// # Example
 /// ```
@@ -586,7 +587,7 @@ pub fn exp<G: Metric<N> + ?Sized, const N: usize>(
     rtol: f64,
 ) -> Result<SVector<f64, N>, IntegrateError<GeomError>> {
     let mut end = *q;
-    let opts = IntegrateOptions::new(Method::dopri5(rtol), 1.0);
+    let opts = IntegrateOptions::new(Method::adaptive(rtol), 1.0);
     integrate::integrate_with(&Geodesic(metric), q, v, &opts, &mut |s| {
         end = *s.q1;
     })?;

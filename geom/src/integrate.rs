@@ -1,9 +1,16 @@
 //! Integrators for second-order systems `q'' = a(t, q, q')` on a chart.
 //!
-//! Two methods, chosen with [`Method`]:
+//! The explicit methods, chosen with [`Method`]:
 //! - [`Method::Rk4`]: classical fourth-order Runge-Kutta with a fixed step;
 //! - [`Method::Dopri5`]: the Dormand-Prince 5(4) embedded pair with error control (FSAL, the
-//!   standard step-size controller of Hairer, Nørsett & Wanner, *Solving ODEs I*, II.4).
+//!   standard step-size controller of Hairer, Nørsett & Wanner, *Solving ODEs I*, II.4);
+//! - [`Method::Dop853`]: the Dormand-Prince 8(5,3) pair of Hairer, Nørsett & Wanner (II.10),
+//!   order 8 with the same controller, for smooth problems at tight tolerances, where it takes
+//!   far fewer evaluations than Dopri5 ([`Method::adaptive`] chooses between the two by `rtol`).
+//!
+//! Both adaptive pairs run one stepper over their Butcher tableaux.
+//! The implicit and constrained methods (Gauss-Legendre, RATTLE) are described on their
+//! variants.
 //!
 //! Output is sampled either at every step or on a uniform grid, by Hermite interpolation of
 //! position (quintic, from `q, q', q''` at both ends of a step) and velocity (its derivative). An optional
@@ -445,7 +452,7 @@ impl<E: std::error::Error + 'static> std::error::Error for IntegrateError<E> {
     }
 }
 
-/// Settings of the adaptive Dormand-Prince 5(4) method.
+/// Settings of the adaptive methods, Dormand-Prince 5(4) and 8(5,3).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Adaptive {
     /// Relative tolerance per component.
@@ -507,6 +514,16 @@ pub enum Method {
     },
     /// Adaptive Dormand-Prince 5(4).
     Dopri5(Adaptive),
+    /// Adaptive Dormand-Prince 8(5,3) ("DOP853", Hairer, Nørsett & Wanner, *Solving ODEs I*,
+    /// §II.10): 12 stages of order 8 per step (11 new evaluations of the right-hand side and
+    /// the FSAL one at the accepted end), with the combined fifth- and third-order error
+    /// estimate of Hairer's code. Dense output (a sampled grid, [`Step::interpolate`]) is the
+    /// quintic Hermite interpolant shared with the other methods, not DOP853's own
+    /// seventh-order one (three more evaluations per step): across DOP853's long steps it is
+    /// less accurate than the steps themselves (order 6 in position, 5 in velocity), so where
+    /// samples between steps must meet the tolerance, bound the step with
+    /// [`Adaptive::h_max`] or use [`Method::Dopri5`].
+    Dop853(Adaptive),
     /// Implicit Gauss-Legendre collocation with `stages` stages (order `2 · stages`; 1 to 3
     /// stages) and a fixed step, applied to the system's Hamiltonian form `(q, p)`
     /// ([`SecondOrderSystem::hamiltonian`]). It is symplectic for any Hamiltonian, separable or
@@ -563,7 +580,8 @@ impl Method {
     }
 
     /// A short name of the method's kind, as a tagged serialization would use it:
-    /// `"rk4"`, `"dopri5"`, `"gauss_legendre"`, `"conformal_gauss_legendre"`, `"rattle"`.
+    /// `"rk4"`, `"dopri5"`, `"dop853"`, `"gauss_legendre"`, `"conformal_gauss_legendre"`,
+    /// `"rattle"`.
     ///
     /// # Example
     /// ```
@@ -573,11 +591,13 @@ impl Method {
     /// assert_eq!(Method::rattle(0.01).name(), "rattle");
     /// assert_eq!(Method::conformal_gauss_legendre(0.1).name(), "conformal_gauss_legendre");
     /// assert_eq!(Method::rk4(0.1).name(), "rk4");
+    /// assert_eq!(Method::dop853(1e-10).name(), "dop853");
     /// ```
     pub fn name(&self) -> &'static str {
         match self {
             Method::Rk4 { .. } => "rk4",
             Method::Dopri5(_) => "dopri5",
+            Method::Dop853(_) => "dop853",
             Method::GaussLegendre { .. } => "gauss_legendre",
             Method::ConformalGaussLegendre { .. } => "conformal_gauss_legendre",
             Method::Rattle { .. } => "rattle",
@@ -588,6 +608,35 @@ impl Method {
     /// generous step limits.
     pub fn dopri5(rtol: f64) -> Method {
         Method::Dopri5(Adaptive::with_rtol(rtol))
+    }
+
+    /// DOP853 with relative tolerance `rtol`, absolute tolerance `rtol * 1e-2`, and generous
+    /// step limits.
+    pub fn dop853(rtol: f64) -> Method {
+        Method::Dop853(Adaptive::with_rtol(rtol))
+    }
+
+    /// The adaptive explicit method that takes fewer evaluations at `rtol` on smooth
+    /// problems: [`Method::dop853`] from `rtol ≤ 1e-8`, [`Method::dopri5`] above.
+    ///
+    /// Measured on geodesics over `t ∈ [0, 1]` (`exp`), evaluations of the right-hand side
+    /// Dopri5 → DOP853: on a torus of revolution 67 → 49 at `rtol = 1e-7`, 85 → 61 at `1e-8`,
+    /// 199 → 85 at `1e-10`, 481 → 133 at `1e-12`; on a great circle of the unit sphere 37 → 49
+    /// at `1e-6`, 61 → 61 at `1e-8`, 127 → 85 at `1e-10`, 295 → 121 at `1e-12`, each at the
+    /// same or a smaller error. At loose tolerances Dopri5's cheaper steps win.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::integrate::Method;
+    /// assert_eq!(Method::adaptive(1e-10), Method::dop853(1e-10));
+    /// assert_eq!(Method::adaptive(1e-6), Method::dopri5(1e-6));
+    /// ```
+    pub fn adaptive(rtol: f64) -> Method {
+        if rtol <= 1e-8 {
+            Method::dop853(rtol)
+        } else {
+            Method::dopri5(rtol)
+        }
     }
 }
 
@@ -1267,6 +1316,7 @@ where
     match opts.method {
         Method::Rk4 { step } => rk4(&mut core, step, start, t1)?,
         Method::Dopri5(ref adaptive) => dopri5(&mut core, adaptive, start, t1)?,
+        Method::Dop853(ref adaptive) => dop853(&mut core, adaptive, start, t1)?,
         Method::GaussLegendre { step, stages } => {
             gauss_legendre(&mut core, step, stages, false, start, t1)?
         }
@@ -1497,38 +1547,307 @@ fn rk4<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
     Ok(())
 }
 
-// Dormand-Prince 5(4) coefficients.
-const C2: f64 = 1.0 / 5.0;
-const C3: f64 = 3.0 / 10.0;
-const C4: f64 = 4.0 / 5.0;
-const C5: f64 = 8.0 / 9.0;
-const A21: f64 = 1.0 / 5.0;
-const A31: f64 = 3.0 / 40.0;
-const A32: f64 = 9.0 / 40.0;
-const A41: f64 = 44.0 / 45.0;
-const A42: f64 = -56.0 / 15.0;
-const A43: f64 = 32.0 / 9.0;
-const A51: f64 = 19372.0 / 6561.0;
-const A52: f64 = -25360.0 / 2187.0;
-const A53: f64 = 64448.0 / 6561.0;
-const A54: f64 = -212.0 / 729.0;
-const A61: f64 = 9017.0 / 3168.0;
-const A62: f64 = -355.0 / 33.0;
-const A63: f64 = 46732.0 / 5247.0;
-const A64: f64 = 49.0 / 176.0;
-const A65: f64 = -5103.0 / 18656.0;
-const B1: f64 = 35.0 / 384.0;
-const B3: f64 = 500.0 / 1113.0;
-const B4: f64 = 125.0 / 192.0;
-const B5: f64 = -2187.0 / 6784.0;
-const B6: f64 = 11.0 / 84.0;
-// error coefficients: b - b̂
-const E1: f64 = 71.0 / 57600.0;
-const E3: f64 = -71.0 / 16695.0;
-const E4: f64 = 71.0 / 1920.0;
-const E5: f64 = -17253.0 / 339200.0;
-const E6: f64 = 22.0 / 525.0;
-const E7: f64 = -1.0 / 40.0;
+/// An explicit embedded Runge-Kutta pair of `S` stages, as its Butcher tableau: the data that
+/// [`explicit_adaptive`] steps with. Stage `i` is `kᵢ = f(t + cᵢ h, y + h Σⱼ aᵢⱼ kⱼ)`, the
+/// solution `y₁ = y + h Σ bᵢ kᵢ`, and the error estimate `h (Σ eᵢ kᵢ + e_end f(t + h, y₁))`
+/// (the last term is the first stage of the next step, FSAL).
+struct Pair<const S: usize> {
+    /// The nodes `cᵢ`.
+    c: [f64; S],
+    /// The coefficients `aᵢⱼ`, strictly lower triangular (zeros are skipped).
+    a: [[f64; S]; S],
+    /// The weights `bᵢ` of the solution carried on.
+    b: [f64; S],
+    /// The error weights `eᵢ` of the stages.
+    e: [f64; S],
+    /// The error weight of `f(t + h, y₁)`; when it is 0 that evaluation waits until the step is
+    /// accepted (a rejected step then costs one evaluation less).
+    e_end: f64,
+    /// A second error estimate of lower order (DOP853's third-order one), combined with the
+    /// first as `err₅² / sqrt(err₅² + 0.01 err₃²)` (Hairer, Nørsett & Wanner, II.10).
+    e_low: Option<[f64; S]>,
+    /// The step-size controller's `1 / (q + 1)`, `q` the order of the error estimate.
+    exponent: f64,
+}
+
+/// Dormand-Prince 5(4) (Dormand & Prince 1980; Hairer, Nørsett & Wanner, *Solving ODEs I*,
+/// Table II.5.2): 6 stages plus the FSAL one, which the error estimate uses.
+const DOPRI5: Pair<6> = {
+    const Z: f64 = 0.0;
+    Pair {
+        c: [Z, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0],
+        a: [
+            [Z; 6],
+            [1.0 / 5.0, Z, Z, Z, Z, Z],
+            [3.0 / 40.0, 9.0 / 40.0, Z, Z, Z, Z],
+            [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, Z, Z, Z],
+            [
+                19372.0 / 6561.0,
+                -25360.0 / 2187.0,
+                64448.0 / 6561.0,
+                -212.0 / 729.0,
+                Z,
+                Z,
+            ],
+            [
+                9017.0 / 3168.0,
+                -355.0 / 33.0,
+                46732.0 / 5247.0,
+                49.0 / 176.0,
+                -5103.0 / 18656.0,
+                Z,
+            ],
+        ],
+        b: [
+            35.0 / 384.0,
+            Z,
+            500.0 / 1113.0,
+            125.0 / 192.0,
+            -2187.0 / 6784.0,
+            11.0 / 84.0,
+        ],
+        // b − b̂
+        e: [
+            71.0 / 57600.0,
+            Z,
+            -71.0 / 16695.0,
+            71.0 / 1920.0,
+            -17253.0 / 339200.0,
+            22.0 / 525.0,
+        ],
+        e_end: -1.0 / 40.0,
+        e_low: None,
+        exponent: 1.0 / 5.0,
+    }
+};
+
+/// DOP853, the Dormand-Prince 8(5,3) pair of Hairer, Nørsett & Wanner (*Solving ODEs I*, 2nd
+/// ed., §II.10, and the coefficients of Hairer's code `dop853.f`): 12 stages of order 8, with a
+/// fifth-order and a third-order error estimate from the same stages; the FSAL evaluation at the
+/// new point only starts the next step.
+const DOP853: Pair<12> = {
+    const Z: f64 = 0.0;
+    const B: [f64; 12] = [
+        5.42937341165687622380535766363e-2,
+        Z,
+        Z,
+        Z,
+        Z,
+        4.45031289275240888144113950566,
+        1.89151789931450038304281599044,
+        -5.8012039600105847814672114227,
+        3.1116436695781989440891606237e-1,
+        -1.52160949662516078556178806805e-1,
+        2.01365400804030348374776537501e-1,
+        4.47106157277725905176885569043e-2,
+    ];
+    Pair {
+        c: [
+            Z,
+            0.526001519587677318785587544488e-1,
+            0.789002279381515978178381316732e-1,
+            0.118350341907227396726757197510,
+            0.281649658092772603273242802490,
+            0.333333333333333333333333333333,
+            0.25,
+            0.307692307692307692307692307692,
+            0.651282051282051282051282051282,
+            0.6,
+            0.857142857142857142857142857142,
+            1.0,
+        ],
+        a: [
+            [Z; 12],
+            [
+                5.26001519587677318785587544488e-2,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+            ],
+            [
+                1.97250569845378994544595329183e-2,
+                5.91751709536136983633785987549e-2,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+            ],
+            [
+                2.95875854768068491816892993775e-2,
+                Z,
+                8.87627564304205475450678981324e-2,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+            ],
+            [
+                2.41365134159266685502369798665e-1,
+                Z,
+                -8.84549479328286085344864962717e-1,
+                9.24834003261792003115737966543e-1,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+            ],
+            [
+                3.7037037037037037037037037037e-2,
+                Z,
+                Z,
+                1.70828608729473871279604482173e-1,
+                1.25467687566822425016691814123e-1,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+            ],
+            [
+                3.7109375e-2,
+                Z,
+                Z,
+                1.70252211019544039314978060272e-1,
+                6.02165389804559606850219397283e-2,
+                -1.7578125e-2,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+            ],
+            [
+                3.70920001185047927108779319836e-2,
+                Z,
+                Z,
+                1.70383925712239993810214054705e-1,
+                1.07262030446373284651809199168e-1,
+                -1.53194377486244017527936158236e-2,
+                8.27378916381402288758473766002e-3,
+                Z,
+                Z,
+                Z,
+                Z,
+                Z,
+            ],
+            [
+                6.24110958716075717114429577812e-1,
+                Z,
+                Z,
+                -3.36089262944694129406857109825,
+                -8.68219346841726006818189891453e-1,
+                2.75920996994467083049415600797e1,
+                2.01540675504778934086186788979e1,
+                -4.34898841810699588477366255144e1,
+                Z,
+                Z,
+                Z,
+                Z,
+            ],
+            [
+                4.77662536438264365890433908527e-1,
+                Z,
+                Z,
+                -2.48811461997166764192642586468,
+                -5.90290826836842996371446475743e-1,
+                2.12300514481811942347288949897e1,
+                1.52792336328824235832596922938e1,
+                -3.32882109689848629194453265587e1,
+                -2.03312017085086261358222928593e-2,
+                Z,
+                Z,
+                Z,
+            ],
+            [
+                -9.3714243008598732571704021658e-1,
+                Z,
+                Z,
+                5.18637242884406370830023853209,
+                1.09143734899672957818500254654,
+                -8.14978701074692612513997267357,
+                -1.85200656599969598641566180701e1,
+                2.27394870993505042818970056734e1,
+                2.49360555267965238987089396762,
+                -3.0467644718982195003823669022,
+                Z,
+                Z,
+            ],
+            [
+                2.27331014751653820792359768449,
+                Z,
+                Z,
+                -1.05344954667372501984066689879e1,
+                -2.00087205822486249909675718444,
+                -1.79589318631187989172765950534e1,
+                2.79488845294199600508499808837e1,
+                -2.85899827713502369474065508674,
+                -8.87285693353062954433549289258,
+                1.23605671757943030647266201528e1,
+                6.43392746015763530355970484046e-1,
+                Z,
+            ],
+        ],
+        b: B,
+        // the fifth-order estimate b − b̂₅
+        e: [
+            0.1312004499419488073250102996e-1,
+            Z,
+            Z,
+            Z,
+            Z,
+            -0.1225156446376204440720569753e1,
+            -0.4957589496572501915214079952,
+            0.1664377182454986536961530415e1,
+            -0.3503288487499736816886487290,
+            0.3341791187130174790297318841,
+            0.8192320648511571246570742613e-1,
+            -0.2235530786388629525884427845e-1,
+        ],
+        e_end: Z,
+        // the third-order estimate b − b̂₃ (b̂₃ on stages 1, 9 and 12)
+        e_low: Some([
+            B[0] - 0.244094488188976377952755905512,
+            Z,
+            Z,
+            Z,
+            Z,
+            B[5],
+            B[6],
+            B[7],
+            B[8] - 0.733846688281611857341361741547,
+            B[9],
+            B[10],
+            B[11] - 0.220588235294117647058823529412e-1,
+        ]),
+        exponent: 1.0 / 8.0,
+    }
+};
 
 /// Adaptive Dormand-Prince 5(4) (FSAL), with the standard step-size controller.
 fn dopri5<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
@@ -1536,6 +1855,43 @@ fn dopri5<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
     opts: &Adaptive,
     start: State<V>,
     t1: f64,
+) -> Result<(), IntegrateError<S::Error>> {
+    explicit_adaptive(core, opts, start, t1, &DOPRI5)
+}
+
+/// Adaptive DOP853, with the same step-size controller.
+fn dop853<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
+    core: &mut Core<'_, S, V>,
+    opts: &Adaptive,
+    start: State<V>,
+    t1: f64,
+) -> Result<(), IntegrateError<S::Error>> {
+    explicit_adaptive(core, opts, start, t1, &DOP853)
+}
+
+/// `h Σᵢ wᵢ kᵢ` over the nonzero weights, from zero (an error estimate).
+#[inline(always)]
+fn weighted<V: StateVector, const S: usize>(zero: &V, h: f64, w: &[f64; S], k: &[V; S]) -> V {
+    let mut out = zero.clone();
+    for (wi, ki) in w.iter().zip(k) {
+        if *wi != 0.0 {
+            out.add_scaled(h * wi, ki);
+        }
+    }
+    out
+}
+
+/// An adaptive explicit embedded pair on `q'' = a(t, q, v)` as the first-order system
+/// `(q, v)' = (v, a)`: the stage derivatives are the stage velocities `kq` and accelerations
+/// `kv`. Step-size control as Hairer, Nørsett & Wanner, II.4: the scaled RMS error `err`
+/// (atol + rtol · max(|y|, |y₁|) per component), steps accepted at `err ≤ 1`, the next step
+/// `h · clamp(0.9 err^(−exponent), 0.2, 10)` (no growth right after a rejection).
+fn explicit_adaptive<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST: usize>(
+    core: &mut Core<'_, S, V>,
+    opts: &Adaptive,
+    start: State<V>,
+    t1: f64,
+    pair: &Pair<ST>,
 ) -> Result<(), IntegrateError<S::Error>> {
     let t0 = start.t;
     let State {
@@ -1577,6 +1933,11 @@ fn dopri5<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
         }
     };
     h = h.clamp(opts.h_min, opts.h_max.min(span));
+    let zero = q.zeros_like();
+    // the stage derivatives: kq[i] is stage i's velocity, kv[i] its acceleration
+    let mut kq: [V; ST] = std::array::from_fn(|_| zero.clone());
+    let mut kv: [V; ST] = std::array::from_fn(|_| zero.clone());
+    let n_components = (2 * q.dim()) as f64;
     let mut t = t0;
     let mut steps = 0usize;
     let mut last_rejected = false;
@@ -1589,88 +1950,58 @@ fn dopri5<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
         if last {
             h = t1 - t;
         }
-        let (k1q, k1v) = (&v, &a);
-        let q2 = combine(&q, h, [(A21, k1q)]);
-        let v2 = combine(&v, h, [(A21, k1v)]);
-        let k2v = core.eval(t + C2 * h, &q2, &v2)?;
-        let k2q = v2;
-        let q3 = combine(&q, h, [(A31, k1q), (A32, &k2q)]);
-        let v3 = combine(&v, h, [(A31, k1v), (A32, &k2v)]);
-        let k3v = core.eval(t + C3 * h, &q3, &v3)?;
-        let k3q = v3;
-        let q4 = combine(&q, h, [(A41, k1q), (A42, &k2q), (A43, &k3q)]);
-        let v4 = combine(&v, h, [(A41, k1v), (A42, &k2v), (A43, &k3v)]);
-        let k4v = core.eval(t + C4 * h, &q4, &v4)?;
-        let k4q = v4;
-        let q5 = combine(&q, h, [(A51, k1q), (A52, &k2q), (A53, &k3q), (A54, &k4q)]);
-        let v5 = combine(&v, h, [(A51, k1v), (A52, &k2v), (A53, &k3v), (A54, &k4v)]);
-        let k5v = core.eval(t + C5 * h, &q5, &v5)?;
-        let k5q = v5;
-        let q6 = combine(
-            &q,
-            h,
-            [
-                (A61, k1q),
-                (A62, &k2q),
-                (A63, &k3q),
-                (A64, &k4q),
-                (A65, &k5q),
-            ],
-        );
-        let v6 = combine(
-            &v,
-            h,
-            [
-                (A61, k1v),
-                (A62, &k2v),
-                (A63, &k3v),
-                (A64, &k4v),
-                (A65, &k5v),
-            ],
-        );
-        let k6v = core.eval(t + h, &q6, &v6)?;
-        let k6q = v6;
-        let qn = combine(
-            &q,
-            h,
-            [(B1, k1q), (B3, &k3q), (B4, &k4q), (B5, &k5q), (B6, &k6q)],
-        );
-        let vn = combine(
-            &v,
-            h,
-            [(B1, k1v), (B3, &k3v), (B4, &k4v), (B5, &k5v), (B6, &k6v)],
-        );
-        let k7v = core.eval(t + h, &qn, &vn)?;
-        let k7q = &vn;
-        let zero = q.zeros_like();
-        let eq = combine(
-            &zero,
-            h,
-            [
-                (E1, k1q),
-                (E3, &k3q),
-                (E4, &k4q),
-                (E5, &k5q),
-                (E6, &k6q),
-                (E7, k7q),
-            ],
-        );
-        let ev = combine(
-            &zero,
-            h,
-            [
-                (E1, k1v),
-                (E3, &k3v),
-                (E4, &k4v),
-                (E5, &k5v),
-                (E6, &k6v),
-                (E7, &k7v),
-            ],
-        );
-        let err = ((scaled_sq(&eq, &q, &qn, opts.rtol, opts.atol)
-            + scaled_sq(&ev, &v, &vn, opts.rtol, opts.atol))
-            / (2 * q.dim()) as f64)
-            .sqrt();
+        kq[0].clone_from(&v);
+        kv[0].clone_from(&a);
+        for i in 1..ST {
+            let mut qi = q.clone();
+            let mut vi = v.clone();
+            for j in 0..i {
+                let aij = pair.a[i][j];
+                if aij != 0.0 {
+                    qi.add_scaled(h * aij, &kq[j]);
+                    vi.add_scaled(h * aij, &kv[j]);
+                }
+            }
+            kv[i] = core.eval(t + pair.c[i] * h, &qi, &vi)?;
+            kq[i] = vi;
+        }
+        let mut qn = q.clone();
+        let mut vn = v.clone();
+        for (j, bj) in pair.b.iter().enumerate() {
+            if *bj != 0.0 {
+                qn.add_scaled(h * bj, &kq[j]);
+                vn.add_scaled(h * bj, &kv[j]);
+            }
+        }
+        let mut eq = weighted(&zero, h, &pair.e, &kq);
+        let mut ev = weighted(&zero, h, &pair.e, &kv);
+        let end = if pair.e_end != 0.0 {
+            let an = core.eval(t + h, &qn, &vn)?;
+            eq.add_scaled(h * pair.e_end, &vn);
+            ev.add_scaled(h * pair.e_end, &an);
+            Some(an)
+        } else {
+            None
+        };
+        let sq = scaled_sq(&eq, &q, &qn, opts.rtol, opts.atol)
+            + scaled_sq(&ev, &v, &vn, opts.rtol, opts.atol);
+        let err = match pair.e_low {
+            None => (sq / n_components).sqrt(),
+            Some(ref e_low) => {
+                let lq = weighted(&zero, h, e_low, &kq);
+                let lv = weighted(&zero, h, e_low, &kv);
+                let sl = scaled_sq(&lq, &q, &qn, opts.rtol, opts.atol)
+                    + scaled_sq(&lv, &v, &vn, opts.rtol, opts.atol);
+                let denominator = sq + 0.01 * sl;
+                if denominator > 0.0 {
+                    sq / (n_components * denominator).sqrt()
+                } else if denominator == 0.0 {
+                    0.0
+                } else {
+                    f64::NAN
+                }
+            }
+        };
         if !err.is_finite() {
             // a stage went non-finite: retry with a much smaller step
             core.stats.rejected += 1;
@@ -1684,7 +2015,7 @@ fn dopri5<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
         if err <= 1.0 {
             let tn = if last { t1 } else { t + h };
             let from = State { t, q, v, a };
-            match core.accept(&from, tn, qn, vn, Some(k7v), true)? {
+            match core.accept(&from, tn, qn, vn, end, true)? {
                 Accepted::Next(next) => (t, q, v, a) = (next.t, next.q, next.v, next.a),
                 Accepted::Stopped => return Ok(()),
                 Accepted::Retry => {
@@ -1698,7 +2029,7 @@ fn dopri5<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
                     continue;
                 }
             }
-            let mut fac = 0.9 * err.max(1e-10).powf(-0.2);
+            let mut fac = 0.9 * err.max(1e-10).powf(-pair.exponent);
             fac = fac.clamp(0.2, 10.0);
             if last_rejected {
                 fac = fac.min(1.0);
@@ -1708,7 +2039,7 @@ fn dopri5<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
         } else {
             core.stats.rejected += 1;
             last_rejected = true;
-            h *= (0.9 * err.powf(-0.2)).max(0.2);
+            h *= (0.9 * err.powf(-pair.exponent)).max(0.2);
             if h < opts.h_min {
                 return Err(IntegrateError::StepSizeCollapsed { t, h });
             }
@@ -1716,7 +2047,6 @@ fn dopri5<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
     }
     Ok(())
 }
-
 /// The Butcher tableau `(A, b, c)` of `s`-stage Gauss-Legendre collocation (`s ≤ 3`), stored in
 /// 3 × 3 arrays.
 fn gauss_tableau(s: usize) -> ([[f64; 3]; 3], [f64; 3], [f64; 3]) {

@@ -19,9 +19,12 @@
 //! derivative along `δq` is `δa = −G⁻¹ (δb + (D_{δq} G) a)`. The covariant derivative is
 //! `DJ/dt = δq′ + Γ(c′, J)`.
 //!
-//! The geodesic is integrated by the adaptive Dormand-Prince method; the variational equations
-//! ride along on the same steps, by classical RK4 with the geodesic's Hermite interpolant at the
-//! stage times. With `J(0) = 0` and `DJ/dt(0) = w` the field at `t = 1` is the differential of
+//! The geodesic is integrated by the adaptive Dormand-Prince 5(4) method; the variational
+//! equations ride along on the same steps, by classical RK4 with the geodesic's Hermite
+//! interpolant at the stage times. (Not by DOP853, even at tight tolerances where it takes fewer
+//! evaluations: its steps are several times longer, and the quintic Hermite interpolant across
+//! them is no longer accurate to the tolerance. Measured on the sphere of radius 2 at
+//! `rtol = 1e-10`: the normal Jacobi field's error grew past 1e-8 against `2 sin(t/2)`.) With `J(0) = 0` and `DJ/dt(0) = w` the field at `t = 1` is the differential of
 //! the exponential map: `J(1) = d(exp_q)_v · w`. A point `c(t)` is conjugate to `c(0)` where
 //! such a field vanishes, i.e. where `det J(t) = 0` for the fields with `DJ/dt(0) = eᵢ`.
 

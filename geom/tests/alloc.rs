@@ -51,6 +51,11 @@ fn fixed_size_integrators_do_not_allocate() {
     for (name, opts) in [
         ("rk4", IntegrateOptions::new(Method::rk4(0.01), 2.0)),
         ("dopri5", IntegrateOptions::new(Method::dopri5(1e-10), 2.0)),
+        ("dop853", IntegrateOptions::new(Method::dop853(1e-10), 2.0)),
+        (
+            "dop853 with a projection",
+            IntegrateOptions::new(Method::dop853(1e-10), 2.0).projected_by(&speed),
+        ),
         (
             "dopri5 with a projection",
             IntegrateOptions::new(Method::dopri5(1e-10), 2.0).projected_by(&speed),

@@ -154,6 +154,7 @@ fn methods() -> Vec<(&'static str, Method)> {
     vec![
         ("rk4", Method::rk4(0.01)),
         ("dopri5", Method::dopri5(1e-10)),
+        ("dop853", Method::dop853(1e-10)),
         (
             "gauss_legendre_1",
             Method::GaussLegendre {
@@ -318,6 +319,21 @@ fn forty_run_time_sized_oscillators_follow_their_closed_form() {
     assert_eq!(t, 10.0);
     assert_relative_eq!(q, qe, epsilon = 1e-8);
     assert_relative_eq!(v, ve, epsilon = 1e-8);
+    // DOP853 at every step it takes (its steps, not a grid: between them the output is the
+    // shared quintic Hermite interpolant, less accurate than the method across its long steps)
+    let traj = integrate(
+        &sys,
+        &q0,
+        &v0,
+        &IntegrateOptions::new(Method::dop853(1e-11), 10.0),
+    )
+    .unwrap();
+    assert_eq!(traj.last().0, 10.0);
+    for i in 0..traj.len() {
+        let (qe, ve) = exact(traj.t[i]);
+        assert_relative_eq!(traj.q[i], qe, epsilon = 1e-8);
+        assert_relative_eq!(traj.v[i], ve, epsilon = 1e-8);
+    }
 }
 
 /// A coupled, non-separable chain of 40 oscillators at run time: the energy

@@ -68,16 +68,35 @@ fn orders(errors: &[f64]) -> Vec<f64> {
     errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect()
 }
 
-/// Fixed-step Dormand-Prince: every step accepted (huge tolerances) with `h0 = h_max = h`.
-fn dopri5_fixed(h: f64) -> Method {
-    Method::Dopri5(Adaptive {
+/// Settings that make an adaptive method take fixed steps: every step accepted (huge
+/// tolerances) with `h0 = h_max = h`.
+fn fixed_steps(h: f64) -> Adaptive {
+    Adaptive {
         rtol: 1e10,
         atol: 1e10,
         h0: Some(h),
         h_max: h,
         h_min: 1e-6 * h,
         max_steps: 1_000_000,
-    })
+    }
+}
+
+/// Fixed-step Dormand-Prince 5(4).
+fn dopri5_fixed(h: f64) -> Method {
+    Method::Dopri5(fixed_steps(h))
+}
+
+/// Observed orders `log(e₁ / e₂) / log(n₂ / n₁)` between consecutive step counts `n`.
+fn slopes(n: &[usize], errors: &[f64]) -> Vec<f64> {
+    n.windows(2)
+        .zip(errors.windows(2))
+        .map(|(n, e)| (e[0] / e[1]).ln() / (n[1] as f64 / n[0] as f64).ln())
+        .collect()
+}
+
+/// Fixed-step DOP853.
+fn dop853_fixed(h: f64) -> Method {
+    Method::Dop853(fixed_steps(h))
 }
 
 #[test]
@@ -233,6 +252,178 @@ fn dopri5_error_follows_tolerance() {
         t1,
     );
     assert!((q[0] - t1.cos()).abs() <= 1e-8 && (v[0] + t1.sin()).abs() <= 1e-8);
+}
+
+/// The great circle on the unit sphere in spherical coordinates from `q0` with velocity `v0`:
+/// the embedded position `x(t) = cos(s t) x₀ + sin(s t) u₀ / s` and velocity, with
+/// `u₀ = dx(q0) v0` and `s = |u₀|`.
+fn great_circle(q0: &V2, v0: &V2, t: f64) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
+    let (x0, u0) = embed_sphere(q0, v0);
+    let s = u0.norm();
+    let (sn, cs) = (s * t).sin_cos();
+    (x0 * cs + u0 * (sn / s), -x0 * (s * sn) + u0 * cs)
+}
+
+/// The embedding `(sin θ cos φ, sin θ sin φ, cos θ)` of the unit sphere and its differential
+/// applied to `v`.
+fn embed_sphere(q: &V2, v: &V2) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
+    let (st, ct) = q[0].sin_cos();
+    let (sp, cp) = q[1].sin_cos();
+    (
+        nalgebra::Vector3::new(st * cp, st * sp, ct),
+        nalgebra::Vector3::new(ct * cp, ct * sp, -st) * v[0]
+            + nalgebra::Vector3::new(-st * sp, st * cp, 0.0) * v[1],
+    )
+}
+
+/// DOP853 forced to fixed steps converges at order 8: globally on the harmonic oscillator and
+/// on a great circle of the sphere (the geodesic equation of `diag(1, sin²θ)`, against the
+/// closed-form circle in the embedding), and locally (one step) at order 9 on the nonlinear
+/// Pinney equation. (Pinney's global error at t = 5 is not monotone in the step at these sizes,
+/// its solution's singularities at t = ±i being close; and below about 1e-12 round-off takes
+/// over, which bounds the step counts used.)
+#[test]
+fn dop853_converges_at_order_eight_with_fixed_steps() {
+    let run = |sys: &dyn SecondOrderSystem<SVector<f64, 1>, Error = std::convert::Infallible>,
+               t1: f64,
+               n: usize,
+               q0: f64,
+               v0: f64| {
+        let traj = integrate(
+            sys,
+            &V1::new(q0),
+            &V1::new(v0),
+            &IntegrateOptions::new(dop853_fixed(t1 / n as f64), t1),
+        )
+        .unwrap();
+        assert_eq!(traj.stats.rejected, 0);
+        assert!(
+            traj.stats.accepted == n || traj.stats.accepted == n + 1,
+            "{:?} for {n} steps",
+            traj.stats
+        );
+        let (t, q, v) = traj.last();
+        assert_eq!(t, t1);
+        (q, v)
+    };
+    let t1 = 5.0;
+    let (n_osc, n_circle) = ([5, 10, 20], [12, 18, 27]);
+    let osc: Vec<f64> = n_osc
+        .iter()
+        .map(|&n| {
+            let (q, v) = run(&oscillator(), t1, n, 1.0, 0.0);
+            ((q[0] - t1.cos()).powi(2) + (v[0] + t1.sin()).powi(2)).sqrt()
+        })
+        .collect();
+    let sphere = covariant_geom::spaces::SphereSpherical::unit();
+    let (q0, v0) = (V2::new(1.0, 0.3), V2::new(0.4, 0.7));
+    let circle: Vec<f64> = n_circle
+        .iter()
+        .map(|&n| {
+            let traj = geodesic(&sphere, &q0, &v0, t1, &dop853_fixed(t1 / n as f64), None).unwrap();
+            let (t, q, v) = traj.last();
+            assert_eq!(t, t1);
+            let (x, u) = embed_sphere(&q, &v);
+            let (xe, ue) = great_circle(&q0, &v0, t1);
+            ((x - xe).norm_squared() + (u - ue).norm_squared()).sqrt()
+        })
+        .collect();
+    for (ns, errors) in [(n_osc, &osc), (n_circle, &circle)] {
+        for p in slopes(&ns, errors) {
+            assert!(
+                (7.4..=8.6).contains(&p),
+                "DOP853 orders {:?} from errors {errors:?} at {ns:?} steps",
+                slopes(&ns, errors)
+            );
+        }
+    }
+    // one step from the exact state at t = 1 (not t = 0, where the solution is even and the
+    // h⁹ term of the local error vanishes): local error O(h⁹)
+    let (ts, hs) = (1.0, [0.4, 0.3, 0.2]);
+    let local: Vec<f64> = hs
+        .iter()
+        .map(|&h| {
+            let q0 = (1.0f64 + ts * ts).sqrt();
+            let traj = integrate(
+                &pinney(),
+                &V1::new(q0),
+                &V1::new(ts / q0),
+                &IntegrateOptions::new(dop853_fixed(h), ts + h).starting_at(ts),
+            )
+            .unwrap();
+            assert_eq!(traj.stats.accepted, 1);
+            let (t, q, v) = traj.last();
+            pinney_error(t, &q, &v)
+        })
+        .collect();
+    let local_orders: Vec<f64> = local
+        .windows(2)
+        .zip(hs.windows(2))
+        .map(|(e, h)| (e[0] / e[1]).ln() / (h[0] / h[1]).ln())
+        .collect();
+    for p in &local_orders {
+        assert!(
+            (8.5..=9.5).contains(p),
+            "local orders {local_orders:?} from errors {local:?}"
+        );
+    }
+}
+
+/// Adaptive DOP853 follows its tolerance on the circular Kepler orbit (within a modest multiple
+/// of `rtol` from 1e-6 to 1e-12), and at tight tolerances it needs fewer evaluations of the
+/// right-hand side than Dormand-Prince 5(4) for the same or a smaller error: at `rtol = 1e-10`
+/// and `1e-12` on Kepler, and for the great circle of the sphere.
+#[test]
+fn dop853_error_follows_tolerance_with_fewer_evaluations() {
+    let t1 = 10.0;
+    let kepler_error = |method: Method| {
+        let traj = integrate(
+            &kepler(),
+            &V2::new(1.0, 0.0),
+            &V2::new(0.0, 1.0),
+            &IntegrateOptions::new(method, t1),
+        )
+        .unwrap();
+        let (_, q, v) = traj.last();
+        let e = ((q - V2::new(t1.cos(), t1.sin())).norm_squared()
+            + (v - V2::new(-t1.sin(), t1.cos())).norm_squared())
+        .sqrt();
+        (e, traj.stats.evaluations)
+    };
+    let mut previous = f64::INFINITY;
+    for rtol in [1e-6, 1e-8, 1e-10, 1e-12] {
+        let (e, evaluations) = kepler_error(Method::dop853(rtol));
+        assert!(e <= 100.0 * rtol, "error {e:e} at rtol {rtol:e}");
+        assert!(
+            e < previous,
+            "error {e:e} at rtol {rtol:e} after {previous:e}"
+        );
+        previous = e;
+        if rtol <= 1e-10 {
+            let (e5, evaluations5) = kepler_error(Method::dopri5(rtol));
+            assert!(
+                evaluations < evaluations5 && e <= 2.0 * e5,
+                "rtol {rtol:e}: DOP853 {evaluations} evaluations (error {e:.1e}), Dopri5 \
+                 {evaluations5} (error {e5:.1e})"
+            );
+        }
+    }
+    let sphere = covariant_geom::spaces::SphereSpherical::unit();
+    let (q0, v0) = (V2::new(1.0, 0.3), V2::new(0.4, 0.7));
+    let circle = |method: Method| {
+        let traj = geodesic(&sphere, &q0, &v0, t1, &method, None).unwrap();
+        let (_, q, v) = traj.last();
+        let (x, u) = embed_sphere(&q, &v);
+        let (xe, ue) = great_circle(&q0, &v0, t1);
+        (
+            ((x - xe).norm_squared() + (u - ue).norm_squared()).sqrt(),
+            traj.stats.evaluations,
+        )
+    };
+    let (e8, n8) = circle(Method::dop853(1e-10));
+    let (e5, n5) = circle(Method::dopri5(1e-10));
+    assert!(e8 <= 1e-8 && e5 <= 1e-8, "errors {e8:e}, {e5:e}");
+    assert!(n8 < n5, "DOP853 {n8} evaluations, Dopri5 {n5}");
 }
 
 /// Interpolation error bounds on a step of length `h` for a solution whose derivatives are
@@ -628,15 +819,12 @@ fn invalid_arguments_are_rejected() {
             ..base
         },
     ] {
-        assert!(
-            invalid(integrate(
-                &sys,
-                &q,
-                &v,
-                &IntegrateOptions::new(Method::Dopri5(bad), 1.0)
-            )),
-            "{bad:?}"
-        );
+        for method in [Method::Dopri5(bad), Method::Dop853(bad)] {
+            assert!(
+                invalid(integrate(&sys, &q, &v, &IntegrateOptions::new(method, 1.0))),
+                "{method:?}"
+            );
+        }
     }
     // a valid call with the same system succeeds
     assert!(integrate(&sys, &q, &v, &IntegrateOptions::new(m, 1.0)).is_ok());
