@@ -566,7 +566,7 @@ pub fn geodesic_with_character<G: Metric<N> + ?Sized, const N: usize>(
 
 /// The exponential map `exp_q(v) = c(1)` for the geodesic with `c(0) = q`, `c'(0) = v`,
 /// integrated at relative tolerance `rtol` by the adaptive method [`Method::adaptive`] picks
-/// (DOP853 from `rtol ≤ 1e-8`, where it needs fewer evaluations, else Dormand-Prince 5(4)).
+/// (DOP853 from `rtol ≤ 1e-7`, where it needs fewer evaluations, else Dormand-Prince 5(4)).
 ///
 /// # Example
 /// ```

@@ -617,13 +617,13 @@ impl Method {
     }
 
     /// The adaptive explicit method that takes fewer evaluations at `rtol` on smooth
-    /// problems: [`Method::dop853`] from `rtol ≤ 1e-8`, [`Method::dopri5`] above.
+    /// problems: [`Method::dop853`] from `rtol ≤ 1e-7`, [`Method::dopri5`] above.
     ///
     /// Measured on geodesics over `t ∈ [0, 1]` (`exp`), evaluations of the right-hand side
-    /// Dopri5 → DOP853: on a torus of revolution 67 → 49 at `rtol = 1e-7`, 85 → 61 at `1e-8`,
-    /// 199 → 85 at `1e-10`, 481 → 133 at `1e-12`; on a great circle of the unit sphere 37 → 49
-    /// at `1e-6`, 61 → 61 at `1e-8`, 127 → 85 at `1e-10`, 295 → 121 at `1e-12`, each at the
-    /// same or a smaller error. At loose tolerances Dopri5's cheaper steps win.
+    /// Dopri5 → DOP853: on a torus of revolution 43 → 38 at `rtol = 1e-6`, 67 → 38 at `1e-7`,
+    /// 199 → 74 at `1e-10`, 481 → 122 at `1e-12`; on a great circle of the unit sphere 37 → 38
+    /// at `1e-6`, 61 → 50 at `1e-8`, 127 → 74 at `1e-10`, 295 → 110 at `1e-12`, each at a
+    /// comparable or smaller error. At loose tolerances Dopri5's cheaper steps win.
     ///
     /// # Example
     /// ```
@@ -632,7 +632,7 @@ impl Method {
     /// assert_eq!(Method::adaptive(1e-6), Method::dopri5(1e-6));
     /// ```
     pub fn adaptive(rtol: f64) -> Method {
-        if rtol <= 1e-8 {
+        if rtol <= 1e-7 {
             Method::dop853(rtol)
         } else {
             Method::dopri5(rtol)
@@ -1568,6 +1568,10 @@ struct Pair<const S: usize> {
     e_low: Option<[f64; S]>,
     /// The step-size controller's `1 / (q + 1)`, `q` the order of the error estimate.
     exponent: f64,
+    /// `Some(p)`: choose the first step as Hairer's `hinit` does for a method of order `p`
+    /// (one more evaluation, an explicit Euler step, to estimate the second derivative);
+    /// `None`: from the first derivative alone (`0.01 |y| / |y'|` in the scaled norm).
+    initial_step_order: Option<i32>,
 }
 
 /// Dormand-Prince 5(4) (Dormand & Prince 1980; Hairer, Nørsett & Wanner, *Solving ODEs I*,
@@ -1618,6 +1622,7 @@ const DOPRI5: Pair<6> = {
         e_end: -1.0 / 40.0,
         e_low: None,
         exponent: 1.0 / 5.0,
+        initial_step_order: None,
     }
 };
 
@@ -1846,6 +1851,7 @@ const DOP853: Pair<12> = {
             B[11] - 0.220588235294117647058823529412e-1,
         ]),
         exponent: 1.0 / 8.0,
+        initial_step_order: Some(8),
     }
 };
 
@@ -1929,7 +1935,37 @@ fn explicit_adaptive<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST:
             } else {
                 0.01 * (d0 / d1).sqrt()
             };
-            h0.min(span)
+            let h0 = h0.min(span).min(opts.h_max);
+            match pair.initial_step_order {
+                None => h0,
+                Some(order) => {
+                    // Hairer's hinit: the second derivative from an explicit Euler step of h0,
+                    // then the step whose leading error term h^p max(|y'|, |y''|) is 0.01
+                    let q1 = combine(&q, h0, [(1.0, &v)]);
+                    let v1 = combine(&v, h0, [(1.0, &a)]);
+                    let a1 = core.eval(t0 + h0, &q1, &v1)?;
+                    let mut d2 = 0.0;
+                    for ((((&qi, &vi), &ai), &v1i), &a1i) in q
+                        .components()
+                        .iter()
+                        .zip(v.components())
+                        .zip(a.components())
+                        .zip(v1.components())
+                        .zip(a1.components())
+                    {
+                        d2 += ((v1i - vi) / scale(qi, qi)).powi(2)
+                            + ((a1i - ai) / scale(vi, vi)).powi(2);
+                    }
+                    let d2 = d2.sqrt() / h0;
+                    let d12 = d2.max(d1.sqrt());
+                    let h1 = if d12 <= 1e-15 {
+                        (h0 * 1e-3).max(1e-6)
+                    } else {
+                        (0.01 / d12).powf(1.0 / order as f64)
+                    };
+                    (100.0 * h0).min(h1)
+                }
+            }
         }
     };
     h = h.clamp(opts.h_min, opts.h_max.min(span));
