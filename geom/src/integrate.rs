@@ -1629,7 +1629,9 @@ const DOPRI5: Pair<6> = {
 /// DOP853, the Dormand-Prince 8(5,3) pair of Hairer, Nørsett & Wanner (*Solving ODEs I*, 2nd
 /// ed., §II.10, and the coefficients of Hairer's code `dop853.f`): 12 stages of order 8, with a
 /// fifth-order and a third-order error estimate from the same stages; the FSAL evaluation at the
-/// new point only starts the next step.
+/// new point only starts the next step. The coefficients are quoted with the published digits
+/// (beyond `f64`'s), so that they can be checked against the source line by line.
+#[allow(clippy::excessive_precision)]
 const DOP853: Pair<12> = {
     const Z: f64 = 0.0;
     const B: [f64; 12] = [
