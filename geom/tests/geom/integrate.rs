@@ -81,6 +81,38 @@ fn fixed_steps(h: f64) -> Adaptive {
     }
 }
 
+/// A scalar second-order system with no errors.
+type Scalar1 = dyn SecondOrderSystem<SVector<f64, 1>, Error = std::convert::Infallible>;
+
+/// Integrates `sys` from `(q0, v0)` over `[0, t1]` in `n` fixed steps of the method
+/// `fixed(t1 / n)` (a fixed-step setting of an adaptive one): every step must be accepted and
+/// the last must land on `t1`. Returns the final state.
+fn run_fixed(
+    sys: &Scalar1,
+    fixed: fn(f64) -> Method,
+    t1: f64,
+    n: usize,
+    q0: f64,
+    v0: f64,
+) -> (V1, V1) {
+    let traj = integrate(
+        sys,
+        &V1::new(q0),
+        &V1::new(v0),
+        &IntegrateOptions::new(fixed(t1 / n as f64), t1),
+    )
+    .unwrap();
+    assert_eq!(traj.stats.rejected, 0);
+    assert!(
+        traj.stats.accepted == n || traj.stats.accepted == n + 1,
+        "{:?} for {n} steps",
+        traj.stats
+    );
+    let (t, q, v) = traj.last();
+    assert_eq!(t, t1);
+    (q, v)
+}
+
 /// Fixed-step Dormand-Prince 5(4).
 fn dopri5_fixed(h: f64) -> Method {
     Method::Dopri5(fixed_steps(h))
@@ -145,28 +177,8 @@ fn pinney_error(t: f64, q: &V1, v: &V1) -> f64 {
 #[test]
 fn dopri5_converges_at_order_five_with_fixed_steps() {
     let t1 = 5.0;
-    let run = |sys: &dyn SecondOrderSystem<SVector<f64, 1>, Error = std::convert::Infallible>,
-               n: usize,
-               q0: f64,
-               v0: f64| {
-        let h = t1 / n as f64;
-        let traj = integrate(
-            sys,
-            &V1::new(q0),
-            &V1::new(v0),
-            &IntegrateOptions::new(dopri5_fixed(h), t1),
-        )
-        .unwrap();
-        assert_eq!(traj.stats.rejected, 0);
-        assert!(
-            traj.stats.accepted == n || traj.stats.accepted == n + 1,
-            "{:?} for {n} steps",
-            traj.stats
-        );
-        let (t, q, v) = traj.last();
-        assert_eq!(t, t1);
-        (q, v)
-    };
+    let run =
+        |sys: &Scalar1, n: usize, q0: f64, v0: f64| run_fixed(sys, dopri5_fixed, t1, n, q0, v0);
     let osc: Vec<f64> = [20, 40, 80, 160]
         .iter()
         .map(|&n| {
@@ -284,27 +296,8 @@ fn embed_sphere(q: &V2, v: &V2) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f6
 /// over, which bounds the step counts used.)
 #[test]
 fn dop853_converges_at_order_eight_with_fixed_steps() {
-    let run = |sys: &dyn SecondOrderSystem<SVector<f64, 1>, Error = std::convert::Infallible>,
-               t1: f64,
-               n: usize,
-               q0: f64,
-               v0: f64| {
-        let traj = integrate(
-            sys,
-            &V1::new(q0),
-            &V1::new(v0),
-            &IntegrateOptions::new(dop853_fixed(t1 / n as f64), t1),
-        )
-        .unwrap();
-        assert_eq!(traj.stats.rejected, 0);
-        assert!(
-            traj.stats.accepted == n || traj.stats.accepted == n + 1,
-            "{:?} for {n} steps",
-            traj.stats
-        );
-        let (t, q, v) = traj.last();
-        assert_eq!(t, t1);
-        (q, v)
+    let run = |sys: &Scalar1, t1: f64, n: usize, q0: f64, v0: f64| {
+        run_fixed(sys, dop853_fixed, t1, n, q0, v0)
     };
     let t1 = 5.0;
     let (n_osc, n_circle) = ([5, 10, 20], [12, 18, 27]);
