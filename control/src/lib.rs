@@ -44,6 +44,7 @@ pub mod hamiltonian;
 pub mod hybrid;
 mod multistart;
 pub mod noise;
+pub mod pose;
 pub mod real;
 pub mod regulator;
 pub mod simulation;
@@ -73,13 +74,16 @@ pub use hamiltonian::{HamiltonianForm, Plant, StateConstraint};
 pub use hybrid::{
     HybridOptions, HybridSimulation, HybridSimulationOf, Impact, simulate_unilateral,
 };
+pub use pose::{
+    DynPoseRegulator, Orientation, PoseField, PosePotential, PoseRegulator, PoseRegulatorOf,
+};
 pub use real::{
     EnergyBalance, LimitCrossing, ModelError, RealLoop, RealPlant, RealSimulation, Saturation,
     SensorNoise, simulate_real,
 };
 pub use regulator::{
-    DynPosture, DynToolRegulator, Posture, PostureOf, RegulatorPotential, ToolRegulator,
-    ToolRegulatorOf,
+    DynPosture, DynToolRegulator, IntrinsicRegulator, Posture, PostureOf, RegulatorPotential,
+    TaskPotential, ToolRegulator, ToolRegulatorOf,
 };
 pub use simulation::{
     Controller, DynSample, DynSimulation, Record, Sample, SampleOf, SimOptions, Simulation,
@@ -93,15 +97,18 @@ pub use surface::{
     Ellipsoid, Plane, Sphere, Surface, Surfaces, ToolConstraint, circle_in_space, constraint_jet,
     constraint_jets, line_in_space,
 };
-pub use tool::{DynTool, DynToolJet, Tool, ToolJacobian, ToolJet, ToolJetOf, ToolMap, ToolOf};
+pub use tool::{
+    DynTool, DynToolFrame, DynToolJet, Tool, ToolFrame, ToolFrameOf, ToolJacobian, ToolJet,
+    ToolJetOf, ToolMap, ToolOf,
+};
 
 /// The items a controller script reaches for, for `use covariant_control::prelude::*`: tools,
 /// regulators, surfaces, the contact force, simulation and the equilibrium analysis.
 pub mod prelude {
     pub use crate::{
-        Analysis, ConstrainedRegulator, Contact, ControlError, Ellipsoid, EquilibriumOptions, Kind,
-        Plane, Posture, SimOptions, Simulation, Sphere, Stabilization, Surface, Tool,
-        ToolConstraint, ToolRegulator, analyze_regulator, analyze_regulator_constrained, contact,
-        simulate,
+        Analysis, ConstrainedRegulator, Contact, ControlError, Ellipsoid, EquilibriumOptions,
+        IntrinsicRegulator, Kind, Orientation, Plane, PoseRegulator, Posture, SimOptions,
+        Simulation, Sphere, Stabilization, Surface, Tool, ToolConstraint, ToolRegulator,
+        analyze_regulator, analyze_regulator_constrained, contact, simulate,
     };
 }

@@ -29,7 +29,8 @@
 use crate::constrained::ConstrainedRegulatorOf;
 use crate::error::ControlError;
 use crate::hamiltonian::{HamiltonianForm, Plant, StateConstraint, rattle_constraint};
-use crate::regulator::ToolRegulatorOf;
+use crate::pose::PoseRegulatorOf;
+use crate::regulator::{IntrinsicRegulator, TaskPotential, ToolRegulatorOf};
 use crate::surface::{Surfaces, constraint_jets};
 use crate::tool::ToolOf;
 use covariant_geom::GeomError;
@@ -81,6 +82,16 @@ where
 
     /// The tool regulator (tool map, target, potential `V`, gains).
     fn regulator(&self) -> &ToolRegulatorOf<M::Dim, D>;
+
+    /// The artificial potential `V(q)` of the closed loop, whose energy `½ |v|²_g + V` the
+    /// samples report: the regulator's by default; a law with more terms (the tool frame's
+    /// orientation, [`PoseRegulatorOf`]) overrides it.
+    ///
+    /// # Errors
+    /// If `q` does not fit `system`.
+    fn potential(&self, system: &M, q: &OVector<f64, M::Dim>) -> Result<f64, ControlError> {
+        self.regulator().potential(system, q)
+    }
 
     /// The constraint value `Ψ(q)` and its rate `dΨ_q(v)`, if the tool is constrained to a
     /// surface (`None` by default); for several constraints, the `Ψₐ` and the `dΨₐ(v)` largest
@@ -158,6 +169,39 @@ where
     }
     fn hamiltonian_form(&self) -> HamiltonianForm {
         HamiltonianForm::Mechanical
+    }
+}
+
+/// The tool-frame regulator: position and orientation by the same intrinsic law. Its closed loop
+/// has no [`HamiltonianForm::Mechanical`] form here (that form carries the point regulator's
+/// potential only), so the structure-preserving methods run it in the exact
+/// [`HamiltonianForm::Forced`] form.
+impl<M: Model, const D: usize> Controller<M, D> for PoseRegulatorOf<M::Dim, D>
+where
+    DefaultAllocator: JointAllocator<M::Dim, D>,
+{
+    fn torque(
+        &self,
+        system: &M,
+        q: &OVector<f64, M::Dim>,
+        v: &OVector<f64, M::Dim>,
+    ) -> Result<OVector<f64, M::Dim>, ControlError> {
+        IntrinsicRegulator::torque(self, system, q, v)
+    }
+    #[inline]
+    fn acceleration(
+        &self,
+        system: &M,
+        q: &OVector<f64, M::Dim>,
+        v: &OVector<f64, M::Dim>,
+    ) -> Result<OVector<f64, M::Dim>, ControlError> {
+        self.closed_loop_acceleration(system, q, v)
+    }
+    fn regulator(&self) -> &ToolRegulatorOf<M::Dim, D> {
+        &self.point
+    }
+    fn potential(&self, system: &M, q: &OVector<f64, M::Dim>) -> Result<f64, ControlError> {
+        self.task_potential(system, q)
     }
 }
 
@@ -546,7 +590,8 @@ where
         let sample = match options.record {
             Record::Full => {
                 let tau = torque(i, q, v)?;
-                sample_at(plant, reg, tool, t, q, v, &tau, psi)?
+                let potential = controller.potential(model, q)?;
+                sample_at(plant, potential, tool, t, q, v, &tau, psi)?
             }
             Record::Tool => SampleOf {
                 t,
@@ -615,12 +660,12 @@ where
 }
 
 /// One output sample at `(t, q, v)` of `system` under the torque `tau`: the tool position of
-/// `tool`, the potential `V` of `reg`, `E = ½ vᵀ M v + V`, the constraint value `psi`, and
+/// `tool`, the controller's potential `V` (`potential`), `E = ½ vᵀ M v + V`, the constraint value `psi`, and
 /// `|u|_g` with `u = G⁻¹ (τ − dU)`.
 #[allow(clippy::too_many_arguments)]
 fn sample_at<M, const D: usize>(
     system: &M,
-    reg: &ToolRegulatorOf<M::Dim, D>,
+    potential: f64,
     tool: &ToolOf<M::Dim, D>,
     t: f64,
     q: &OVector<f64, M::Dim>,
@@ -634,7 +679,6 @@ where
 {
     let w = tau - system.gravity_torque(q)?;
     let u = system.sharp(q, &w)?;
-    let potential = reg.potential(system, q)?;
     Ok(SampleOf {
         t,
         q: q.clone(),

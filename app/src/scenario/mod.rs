@@ -74,8 +74,8 @@ pub use build::{AnySurface, ContactEvents};
 pub use error::{NameProblem, ScenarioError};
 pub use format::{
     AnalysisSpec, AngleKind, ControllerKind, ControllerSpec, Elbow, InitialSpec, Integrator,
-    PAPER_SCENARIOS, RealSpec, RobotSpec, Scenario, SimulationSpec, SurfaceSpec, TargetSpec,
-    check_name,
+    PAPER_SCENARIOS, RealSpec, RobotSpec, RotationSpec, Scenario, SimulationSpec, SurfaceSpec,
+    TargetSpec, check_name,
 };
 pub use run::{REST_SPEED, RunOptions, RunOutcome, run, run_with};
 pub use summary::{

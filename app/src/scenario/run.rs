@@ -225,6 +225,7 @@ impl WithSetup for RunJob {
             final_v: Vec::new(),
             final_tool: Vec::new(),
             final_error: None,
+            final_orientation_error: None,
             target_distance: None,
             settling_time: None,
             max_constraint_drift: None,
@@ -297,6 +298,9 @@ impl WithSetup for RunJob {
         report.final_v = reported(s, &last.v);
         report.final_tool = last.tool.iter().copied().collect();
         report.final_error = Some(sim.final_error());
+        if let Some(pose) = &setup.pose {
+            report.final_orientation_error = pose.orientation_error(&setup.system, &last.q).ok();
+        }
         if let Some(d) = report.target_distance {
             report.notes.push(format!(
                 "the tool ended {:.3e} m from the unreachable target, {:.3e} m beyond the \
@@ -405,6 +409,10 @@ where
     tr
 }
 
+/// The orientation error (rad) beyond which an equilibrium of a pose scenario is spurious
+/// (the tool point's own tolerance is the analysis's).
+const ORIENTATION_TOL: f64 = 1e-6;
+
 /// Finds and classifies the closed loop's equilibria (critical points of `V`, or of `V|N`) for
 /// a plant of either size, within the scenario's budget, and records the hypotheses that fail;
 /// a failed analysis is a note, and so is a search that ran out of budget.
@@ -449,10 +457,18 @@ pub(crate) fn analyze_equilibria<M: ScenarioPlant, const D: usize>(
         },
         ..Default::default()
     };
-    let analysis = match (s.controller.kind, &setup.surface) {
-        (ControllerKind::Constrained, Some(surface)) => {
+    let analysis = match (s.controller.kind, &setup.surface, &setup.pose) {
+        (ControllerKind::Constrained, Some(surface), _) => {
             analyze_regulator_constrained(&setup.reg, &setup.system, surface, &options)
         }
+        // the critical points of the whole potential V = V_x + V_p + V_R
+        (_, _, Some(pose)) => covariant_control::equilibria::analyze_field(
+            &pose.field(&setup.system),
+            &pose.point.tool,
+            &setup.system,
+            &pose.point.target,
+            &options,
+        ),
         _ => analyze_regulator(&setup.reg, &setup.system, &options),
     };
     let analysis = match analysis {
@@ -482,7 +498,12 @@ pub(crate) fn analyze_equilibria<M: ScenarioPlant, const D: usize>(
             tool: e.tool.iter().copied().collect(),
             morse_index: e.morse_index,
             kind: e.kind,
-            spurious: e.spurious,
+            // the analysis measures the tool point; a pose is reached only with its orientation
+            spurious: e.spurious
+                || setup.pose.as_ref().is_some_and(|p| {
+                    p.orientation_error(&setup.system, &e.q)
+                        .map_or(true, |r| r > ORIENTATION_TOL)
+                }),
         })
         .collect();
     report.hypotheses = analysis
@@ -494,6 +515,7 @@ pub(crate) fn analyze_equilibria<M: ScenarioPlant, const D: usize>(
             points: f.points().iter().map(|q| q.as_slice().to_vec()).collect(),
         })
         .collect();
+    let rows = &report.equilibria;
     report.components = analysis
         .components
         .iter()
@@ -501,8 +523,30 @@ pub(crate) fn analyze_equilibria<M: ScenarioPlant, const D: usize>(
             dimension: c.dimension,
             morse_index: c.morse_index,
             value: c.value,
-            spurious: c.spurious,
+            spurious: c.spurious
+                || c.members
+                    .iter()
+                    .any(|&m| rows.get(m).is_some_and(|e| e.spurious)),
             members: c.members.clone(),
         })
         .collect();
+    if setup.pose.is_some() {
+        let (by_orientation, total) =
+            analysis
+                .equilibria
+                .iter()
+                .zip(rows)
+                .fold((0, 0), |(o, t), (e, row)| {
+                    (
+                        o + usize::from(row.spurious && !e.spurious),
+                        t + usize::from(row.spurious),
+                    )
+                });
+        report.notes.push(format!(
+            "{total} of the {} equilibria are spurious (the tool point or its orientation off \
+             target); {by_orientation} of them have the tool point at x_d with the orientation \
+             off target (for the trace form, rotations by pi)",
+            rows.len()
+        ));
+    }
 }

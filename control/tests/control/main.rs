@@ -5,6 +5,7 @@ mod contact;
 mod equilibria;
 mod fast_paths;
 mod hybrid;
+mod pose;
 mod real_loop;
 mod regulator;
 mod runtime;

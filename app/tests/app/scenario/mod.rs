@@ -3,6 +3,7 @@
 mod contact;
 mod format;
 mod integrators;
+mod pose;
 mod real;
 mod summary;
 
