@@ -78,8 +78,8 @@ pub use pose::{
     DynPoseRegulator, Orientation, PoseField, PosePotential, PoseRegulator, PoseRegulatorOf,
 };
 pub use real::{
-    EnergyBalance, LimitCrossing, ModelError, RealLoop, RealPlant, RealSimulation, Saturation,
-    SensorNoise, simulate_real,
+    Bounds, Divergence, DivergenceReason, EnergyBalance, LimitCrossing, ModelError, RealLoop,
+    RealPlant, RealSimulation, Saturation, SensorNoise, simulate_real,
 };
 pub use regulator::{
     DynPosture, DynToolRegulator, IntrinsicRegulator, Posture, PostureOf, RegulatorPotential,

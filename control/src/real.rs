@@ -9,10 +9,17 @@
 //!   saturated is reported;
 //! - runs **sampled** at a rate `f` with a zero-order hold: at `t_k = k / f` it measures the
 //!   state, computes `τ_k`, and holds it until `t_{k+1}`; the integrator restarts at every `t_k`,
-//!   so no step straddles a sample instant and the held torque is a constant over each step;
+//!   so no step straddles a sample instant and the held torque is a constant over each step (an
+//!   adaptive method's first trial step after a restart is the step size the last period had
+//!   reached, not a fresh start from Hairer's initial-step heuristic);
 //! - measures through **noisy, delayed sensors** ([`SensorNoise`]: Gaussian noise on `q` and
 //!   `v` from the specified stream of [`crate::noise`], and a delay of whole samples: `τ_k` is
 //!   computed from the measurement taken at `t_{k−d}`, the one at `t₀` until then).
+//!
+//! A run that leaves its [`Bounds`] (a joint speed, default `10³` rad/s, or a budget of
+//! integrator steps, default `10⁷`) is stopped there and reported as diverged
+//! ([`RealSimulation::diverged`]), so that an unstable loop costs a few of its growth periods,
+//! not the integrator's whole budget.
 //!
 //! Crossings of the plant's position limits are reported with their time and joint, and the
 //! plant's energy balance is kept: with `E = ½ vᵀ M v + U` of the plant,
@@ -33,13 +40,16 @@
 
 use crate::error::ControlError;
 use crate::noise::Gaussian;
-use crate::simulation::{Controller, SimOptions, Simulation, check_start, simulation_of};
+use crate::simulation::{Controller, Record, SimOptions, Simulation, check_start, simulation_of};
 use crate::tool::Tool;
 use covariant_geom::ScalarField;
-use covariant_geom::integrate::{self, IntegrateOptions, Sampler, SecondOrderSystem, Step};
+use covariant_geom::integrate::{
+    self, Adaptive, IntegrateError, IntegrateOptions, Method, Sampler, SecondOrderSystem, Step,
+};
 use covariant_mechanics::{Bound, ChainScale, Lagrangian};
 use nalgebra::SVector;
 use std::collections::VecDeque;
+use std::fmt;
 
 /// The actuators' torque limits.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -81,6 +91,88 @@ pub struct RealLoop {
     pub noise: SensorNoise,
     /// The actuator limits.
     pub saturation: Saturation,
+    /// When the run is declared diverged and stopped ([`Bounds`]).
+    pub bounds: Bounds,
+}
+
+/// The bounds past which a real loop is declared diverged and stopped, so that an unstable
+/// sample of a sweep costs little: the loop ends at the first of
+/// - a plant joint speed `max_i |v_i|` reaching [`Bounds::speed`] (located on the integrator's
+///   dense output), or
+/// - the integrator's steps (accepted and rejected, over all restarts) reaching
+///   [`Bounds::steps`],
+///
+/// and the run reports it in [`RealSimulation::diverged`] with the trajectory up to there.
+///
+/// The defaults (`10³` rad/s or m/s, `10⁷` steps) are far beyond what a stable loop of a robot
+/// arm reaches (Simulation 1 peaks below 10 rad/s and takes about 10³ steps at `rtol = 1e-10`;
+/// a 1 kHz loop restarts 10⁴ times in 10 s), while an unstable sampled loop's speed grows
+/// geometrically and crosses the speed bound within a few periods of its growth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds {
+    /// The largest joint speed, rad/s for a revolute joint or m/s for a prismatic one (`> 0`;
+    /// `f64::INFINITY` for none).
+    pub speed: f64,
+    /// The most integrator steps over the run (`>= 1`).
+    pub steps: usize,
+}
+
+impl Bounds {
+    /// `10³` rad/s (or m/s) and `10⁷` steps.
+    pub const DEFAULT: Bounds = Bounds {
+        speed: 1e3,
+        steps: 10_000_000,
+    };
+}
+
+impl Default for Bounds {
+    fn default() -> Self {
+        Bounds::DEFAULT
+    }
+}
+
+/// Why a real loop was declared diverged ([`Bounds`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum DivergenceReason {
+    /// A joint's speed reached the bound.
+    Speed {
+        /// The joint index from the base.
+        joint: usize,
+        /// The bound, rad/s or m/s.
+        bound: f64,
+    },
+    /// The integrator's step budget ran out.
+    Steps {
+        /// The budget.
+        bound: usize,
+    },
+}
+
+/// The point at which a real loop was declared diverged.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Divergence {
+    /// When, s: for a speed, the first time the speed reached the bound (located on the
+    /// integrator's interpolant to `1e-12 (1 + t)`); for the step budget, the time reached.
+    pub t: f64,
+    /// Why.
+    pub reason: DivergenceReason,
+}
+
+impl fmt::Display for Divergence {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.reason {
+            DivergenceReason::Speed { joint, bound } => write!(
+                f,
+                "diverged: the speed of joint {joint} reached the bound {bound:e} at t = {:.6} s",
+                self.t
+            ),
+            DivergenceReason::Steps { bound } => write!(
+                f,
+                "diverged: the integrator's budget of {bound} steps ran out at t = {:.6} s",
+                self.t
+            ),
+        }
+    }
 }
 
 /// The true plant: its dynamics and the true tool point (for the reported tool position and
@@ -181,14 +273,18 @@ pub struct EnergyBalance {
     pub initial: f64,
     /// At the end.
     pub last: f64,
-    /// The actuator work `∫ τ · v dt`.
+    /// The actuator work `∫ τ · v dt`. NaN (not computed) for a continuous-time law without
+    /// actuator limits recorded with [`Record::Tool`]: its quadrature would cost three torque
+    /// evaluations per step that nothing of a tool-only run needs (with limits, the same
+    /// evaluations measure the saturated time, and the work comes with them).
     pub actuator_work: f64,
     /// The work dissipated by damping and friction, `∫ −τ_loss · v dt ≥ 0`.
     pub dissipated: f64,
 }
 
 impl EnergyBalance {
-    /// `E(T) − E(0) − W_act + W_loss`: zero up to integration and quadrature error.
+    /// `E(T) − E(0) − W_act + W_loss`: zero up to integration and quadrature error (NaN where
+    /// the actuator work was not computed).
     pub fn residual(&self) -> f64 {
         self.last - self.initial - self.actuator_work + self.dissipated
     }
@@ -203,7 +299,8 @@ pub struct RealSimulation<const N: usize, const D: usize> {
     pub simulation: Simulation<N, D>,
     /// Whether any actuator has a torque limit ([`Saturation`]).
     pub limited: bool,
-    /// The fraction of the horizon during which at least one actuator saturated.
+    /// The fraction of the time run (the horizon, or up to where a diverged run stopped)
+    /// during which at least one actuator saturated.
     pub saturated_fraction: f64,
     /// The same, per joint.
     pub joint_saturated_fraction: SVector<f64, N>,
@@ -213,6 +310,9 @@ pub struct RealSimulation<const N: usize, const D: usize> {
     pub energy: EnergyBalance,
     /// The number of control samples taken (0 for continuous control).
     pub control_samples: usize,
+    /// Where the run was stopped for leaving its [`Bounds`]; `None` if it ran to the horizon.
+    /// The trajectory, the books and the final state end with the step that crossed the bound.
+    pub diverged: Option<Divergence>,
 }
 
 /// A validated [`RealLoop`] for `N` joints, as the integration loop uses it.
@@ -223,6 +323,7 @@ pub(crate) struct RealParts<const N: usize> {
     pub(crate) noise: SensorNoise,
     /// Per-joint effort bound (`∞`: unlimited); `None` if no joint is limited.
     pub(crate) effort: Option<SVector<f64, N>>,
+    pub(crate) bounds: Bounds,
 }
 
 impl<const N: usize> RealParts<N> {
@@ -293,6 +394,21 @@ impl RealLoop {
                 "projection onto the constraint is for the ideal loop only".into(),
             ));
         }
+        if !(self.bounds.speed > 0.0) {
+            return Err(bad(
+                "bounds speed",
+                format!(
+                    "the divergence bound on the joint speed must be positive, got {}",
+                    self.bounds.speed
+                ),
+            ));
+        }
+        if self.bounds.steps == 0 {
+            return Err(bad(
+                "bounds steps",
+                "the step budget must be at least 1".into(),
+            ));
+        }
         let effort = match &self.saturation {
             Saturation::None => None,
             Saturation::FromChain => {
@@ -327,6 +443,7 @@ impl RealLoop {
             delay: self.delay,
             noise: self.noise,
             effort,
+            bounds: self.bounds,
         })
     }
 }
@@ -376,6 +493,7 @@ where
         tool: &plant.tool,
         model,
         controller,
+        books_torque: real.options.record == Record::Full || parts.effort.is_some(),
         real: &parts,
     }
     .run(q0, v0, horizon, &real.options)
@@ -389,6 +507,10 @@ struct Loop<'a, const N: usize, const D: usize, P, Q, C> {
     model: &'a Lagrangian<N, Q>,
     controller: &'a C,
     real: &'a RealParts<N>,
+    /// Whether [`Loop::account`] evaluates a continuous law's torque at its quadrature nodes
+    /// (for the actuator work and the saturated time): unless the run records the tool only
+    /// and no actuator is limited.
+    books_torque: bool,
 }
 
 /// The right-hand side of one integration segment: a held torque (sampled control), or the
@@ -417,6 +539,32 @@ where
             None => self.lp.torque(q, v)?.0,
         };
         Ok(self.lp.plant.forward_dynamics(q, v, &tau)?)
+    }
+}
+
+/// The method of one segment of the loop: for an adaptive one, its step budget cut to the
+/// `left` steps of the run's (and whether that cut binds) and, from the second segment on, the
+/// first trial step `warm` (unless the options give one).
+fn segment_method(method: Method, left: usize, warm: Option<f64>) -> (Method, bool) {
+    let cut = |a: Adaptive| {
+        let binds = left <= a.max_steps;
+        let a = Adaptive {
+            max_steps: a.max_steps.min(left),
+            h0: a.h0.or(warm),
+            ..a
+        };
+        (a, binds)
+    };
+    match method {
+        Method::Dopri5(a) => {
+            let (a, binds) = cut(a);
+            (Method::Dopri5(a), binds)
+        }
+        Method::Dop853(a) => {
+            let (a, binds) = cut(a);
+            (Method::Dop853(a), binds)
+        }
+        other => (other, false),
     }
 }
 
@@ -483,13 +631,14 @@ where
         if let Some(tau) = held {
             books.actuator_work += tau.dot(&(step.q1 - step.q0));
         }
-        if lossy || held.is_none() {
+        let continuous = held.is_none() && self.books_torque;
+        if lossy || continuous {
             for (s, w) in GAUSS3 {
                 let (q, v) = step.interpolate(step.t0 + s * h);
                 if lossy {
                     books.dissipated += w * h * self.plant.loss_torque(&v).1;
                 }
-                if held.is_none() {
+                if continuous {
                     match self.torque(&q, &v) {
                         Ok((tau, hit)) => {
                             books.actuator_work += w * h * tau.dot(&v);
@@ -583,7 +732,12 @@ where
         // the torque held over each output sample (sampled control)
         let mut held_at: Vec<Option<SVector<f64, N>>> = Vec::new();
         let mut books = Books {
-            actuator_work: 0.0,
+            // a continuous law's work is a quadrature at the nodes of each step (see `account`)
+            actuator_work: if self.real.period.is_none() && !self.books_torque {
+                f64::NAN
+            } else {
+                0.0
+            },
             dissipated: 0.0,
             saturated: 0.0,
             joint_saturated: SVector::zeros(),
@@ -610,6 +764,26 @@ where
         let (mut q, mut v) = (*q0, *v0);
         let mut k = 0usize;
         let mut control_samples = 0;
+        let bounds = self.real.bounds;
+        let speed = |v: &SVector<f64, N>| v.amax();
+        if speed(v0) >= bounds.speed {
+            return Err(ControlError::InvalidParameter {
+                name: "v0",
+                reason: format!(
+                    "the initial joint speed {:e} is already at the divergence bound {:e}",
+                    speed(v0),
+                    bounds.speed
+                ),
+            });
+        }
+        let mut diverged = None;
+        // where the run ends: the horizon, or the end of the step that crossed a bound
+        let mut t_end = horizon;
+        // the actuators the held torque saturates (none for continuous control)
+        let mut seg_hit = [false; N];
+        // the first trial step of each restart: the step size the last segment had reached
+        // (the trial step is only a guess; the error control accepts or shrinks it)
+        let mut warm: Option<f64> = None;
         loop {
             let (a, b) = match period {
                 None => (0.0, horizon),
@@ -630,35 +804,88 @@ where
                     }
                     let (mq, mv) = measurements.front().copied().unwrap_or((q, v));
                     let mut tau = controller.torque(self.model, &mq, &mv)?;
-                    let hit = self.real.saturate(&mut tau);
-                    books.saturation_time(&hit, b - a);
+                    seg_hit = self.real.saturate(&mut tau);
+                    books.saturation_time(&seg_hit, b - a);
                     control_samples += 1;
                     Some(tau)
                 }
                 None => None,
             };
             let segment = Segment { lp: self, held };
-            let opts = IntegrateOptions::new(options.method, b).starting_at(a);
+            let used = stats.accepted + stats.rejected;
+            let left = bounds.steps.saturating_sub(used);
+            let (method, budget_binds) = segment_method(options.method, left, warm);
+            let opts = IntegrateOptions::new(method, b).starting_at(a);
             let mut end = (q, v);
-            let s = integrate::integrate_with(&segment, &q, &v, &opts, &mut |step| {
-                sampler.record(&step, 0);
-                held_at.resize(sampler.len(), held);
-                self.account(&mut books, &step, held.as_ref());
-                end = (*step.q1, *step.v1);
-            })
-            .map_err(ControlError::from)?;
+            let mut end_t = a;
+            let mut last_steps = (0.0, 0.0);
+            let result = integrate::integrate_until(
+                &segment,
+                &q,
+                &v,
+                &opts,
+                &mut |_t, _q, v| Ok(bounds.speed - speed(v)),
+                &mut |step| {
+                    sampler.record(&step, 0);
+                    held_at.resize(sampler.len(), held);
+                    self.account(&mut books, &step, held.as_ref());
+                    end = (*step.q1, *step.v1);
+                    end_t = step.t1;
+                    last_steps = (last_steps.1, step.t1 - step.t0);
+                },
+            );
             if let Some(e) = books.error.take() {
                 return Err(ControlError::Integration(format!(
                     "the controller failed in [{a}, {b}]: {e}"
                 )));
             }
-            stats.accepted += s.accepted;
-            stats.rejected += s.rejected;
-            stats.evaluations += s.evaluations;
             (q, v) = end;
+            let stop = match result {
+                Ok((s, crossing)) => {
+                    stats.accepted += s.accepted;
+                    stats.rejected += s.rejected;
+                    stats.evaluations += s.evaluations;
+                    match crossing {
+                        Some(c) => Some(Divergence {
+                            t: c.t,
+                            reason: DivergenceReason::Speed {
+                                joint: c.v.iamax(),
+                                bound: bounds.speed,
+                            },
+                        }),
+                        // a fixed-step method's segment cannot stop mid-way for the budget:
+                        // it is checked between segments
+                        None if b < horizon && stats.accepted + stats.rejected >= bounds.steps => {
+                            Some(Divergence {
+                                t: b,
+                                reason: DivergenceReason::Steps {
+                                    bound: bounds.steps,
+                                },
+                            })
+                        }
+                        None => None,
+                    }
+                }
+                // (the stats count the segments completed before this one)
+                Err(IntegrateError::TooManySteps { t, .. }) if budget_binds => Some(Divergence {
+                    t,
+                    reason: DivergenceReason::Steps {
+                        bound: bounds.steps,
+                    },
+                }),
+                Err(e) => return Err(ControlError::from(e)),
+            };
+            if let Some(d) = stop {
+                // the held torque's saturated time was booked for the whole period
+                books.saturation_time(&seg_hit, end_t - b);
+                t_end = end_t;
+                diverged = Some(d);
+                break;
+            }
             if b >= horizon {
                 break;
             }
+            warm = Some(last_steps.0.max(last_steps.1));
             k += 1;
         }
         let traj = sampler.finish::<ControlError>(stats)?;
@@ -687,11 +914,12 @@ where
                 .real
                 .effort
                 .is_some_and(|e| e.iter().any(|x| x.is_finite())),
-            saturated_fraction: books.saturated / horizon,
-            joint_saturated_fraction: books.joint_saturated / horizon,
+            saturated_fraction: books.saturated / t_end,
+            joint_saturated_fraction: books.joint_saturated / t_end,
             crossings: books.crossings,
             energy,
             control_samples,
+            diverged,
         })
     }
 }

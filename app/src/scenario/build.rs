@@ -12,7 +12,7 @@ use crate::tool_frame::tool_point;
 use covariant_control::hybrid::{HybridOptions, simulate_unilateral};
 use covariant_control::{
     ConstrainedRegulator, ConstrainedRegulatorOf, ControlError, Ellipsoid, ModelError, Orientation,
-    Plane, PoseRegulatorOf, PostureOf, RealLoop, RealPlant, Record, Saturation, SensorNoise,
+    Bounds, Plane, PoseRegulatorOf, PostureOf, RealLoop, RealPlant, Record, Saturation, SensorNoise,
     SimOptions, SimulationOf, Sphere, Surface, Tool, ToolOf, ToolRegulator, ToolRegulatorOf,
     simulate, simulate_real,
 };
@@ -677,6 +677,15 @@ impl<const N: usize, const D: usize> RealSetup<N, D> {
         surface: Option<AnySurface<D>>,
         options: SimOptions,
     ) -> Result<Self, ScenarioError> {
+        if !(r.max_speed > 0.0) {
+            return Err(invalid(
+                "real.max_speed",
+                format!("must be positive, got {}", r.max_speed),
+            ));
+        }
+        if r.max_steps == 0 {
+            return Err(invalid("real.max_steps", "must be at least 1"));
+        }
         let plant = Lagrangian::<N>::new(plant_chain(&robot.chain, r)?, gravity(s))
             .map_err(|e| rejected("robot.gravity", e))?
             .with_losses(r.losses);
@@ -724,6 +733,10 @@ impl<const N: usize, const D: usize> RealSetup<N, D> {
                 seed: r.seed,
             },
             saturation,
+            bounds: Bounds {
+                speed: r.max_speed,
+                steps: r.max_steps,
+            },
         };
         Ok(RealSetup {
             plant,

@@ -74,6 +74,12 @@ pub struct RealSpec {
     pub model_length: f64,
     /// Its factor on the tool offset.
     pub model_tool: f64,
+    /// The joint speed (rad/s or m/s) at which the run is declared diverged and stopped
+    /// (`covariant_control::Bounds`, default `1e3`).
+    pub max_speed: f64,
+    /// The integrator steps, over the whole run, after which it is declared diverged and
+    /// stopped (default `1e7`).
+    pub max_steps: usize,
 }
 
 impl Default for RealSpec {
@@ -92,6 +98,8 @@ impl Default for RealSpec {
             model_inertia: 1.0,
             model_length: 1.0,
             model_tool: 1.0,
+            max_speed: covariant_control::Bounds::DEFAULT.speed,
+            max_steps: covariant_control::Bounds::DEFAULT.steps,
         }
     }
 }

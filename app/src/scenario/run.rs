@@ -90,7 +90,8 @@ pub enum RunOutcome {
     Spurious,
     /// Finite but still moving at the horizon (an oscillation, a slow approach, a drift).
     Unsettled,
-    /// The state or the tool error is not finite at the horizon: the loop blew up.
+    /// The state or the tool error is not finite at the horizon, or a real loop left its
+    /// bounds (`[real]`'s `max_speed`, `max_steps`) and was stopped: the loop blew up.
     Diverged,
     /// The run could not be built or integrated (the error says why).
     Failed,
@@ -150,8 +151,9 @@ impl RunOutcome {
 }
 
 impl RunReport {
-    /// How the run ended ([`RunOutcome::classify`] of its final speed and error; `Failed`
-    /// when it has an error).
+    /// How the run ended: `Diverged` when a real loop was stopped at its bounds
+    /// ([`RealReport::diverged`](super::RealReport)), `Failed` when the run has an error, else
+    /// [`RunOutcome::classify`] of its final speed and error.
     ///
     /// # Example
     /// ```
@@ -162,6 +164,9 @@ impl RunReport {
     /// assert_eq!(report.outcome(s.simulation.settle_tol), RunOutcome::Unsettled);
     /// ```
     pub fn outcome(&self, settle_tol: f64) -> RunOutcome {
+        if self.diverged().is_some() {
+            return RunOutcome::Diverged;
+        }
         match (&self.error, self.final_error) {
             (None, Some(error)) => {
                 let speed = self.final_v.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -169,6 +174,12 @@ impl RunReport {
             }
             _ => RunOutcome::Failed,
         }
+    }
+
+    /// Why and when a real loop was stopped as diverged (its speed or step bound, `[real]`'s
+    /// `max_speed` and `max_steps`), if it was.
+    pub fn diverged(&self) -> Option<&str> {
+        self.real.as_ref().and_then(|r| r.diverged.as_deref())
     }
 
     /// The fraction of the horizon during which at least one actuator was at its limit, for a

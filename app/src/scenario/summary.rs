@@ -109,6 +109,9 @@ pub struct RealReport {
     pub energy_residual: f64,
     /// Control samples taken (0 for continuous control).
     pub control_samples: usize,
+    /// Why and when the run was stopped as diverged (`real.max_speed`, `real.max_steps`:
+    /// `covariant_control::Bounds`), if it was.
+    pub diverged: Option<String>,
 }
 
 impl RealReport {
@@ -137,6 +140,7 @@ impl RealReport {
             actuator_work: run.energy.actuator_work,
             energy_residual: run.energy.residual(),
             control_samples: run.control_samples,
+            diverged: run.diverged.as_ref().map(ToString::to_string),
         }
     }
 
@@ -155,6 +159,7 @@ impl RealReport {
             "actuator_work": opt_num(Some(self.actuator_work)),
             "energy_residual": opt_num(Some(self.energy_residual)),
             "control_samples": self.control_samples,
+            "diverged": self.diverged,
         })
     }
 

@@ -24,7 +24,7 @@ pub struct SweepRow {
     pub settling_time: Option<f64>,
     /// The fraction of the horizon spent at an actuator limit, when the scenario has limits.
     pub saturated_fraction: Option<f64>,
-    /// The error of a failed run.
+    /// The error of a failed run, or why and when a diverged real loop was stopped.
     pub error: Option<String>,
 }
 
@@ -62,7 +62,7 @@ impl Sweep {
                 final_error: finite(r.final_error),
                 settling_time: finite(r.settling_time),
                 saturated_fraction: finite(r.saturated_fraction()),
-                error: r.error,
+                error: r.error.clone().or_else(|| r.diverged().map(str::to_string)),
             },
             Err(e) => SweepRow {
                 index,

@@ -1,14 +1,15 @@
 //! The real loop against independent truths: the energy dissipated by damping and friction
 //! against the energy drop of a free swing, a saturated regulator against the motion under the
 //! hand-computed torque, the zero-order hold against the exact discretization of a linear
-//! system, the model-error controller's offset against the static equilibrium, and the sensor
-//! noise's specified stream.
+//! system, the model-error controller's offset against the static equilibrium, the divergence
+//! bound against the closed-form time a pushed cart reaches it, and the sensor noise's
+//! specified stream.
 
 use approx::{assert_abs_diff_eq, assert_relative_eq};
 use covariant_control::noise::{Gaussian, SplitMix64, portable_ln};
 use covariant_control::{
-    ControlError, ModelError, RealLoop, RealPlant, Record, Saturation, SensorNoise, SimOptions,
-    Tool, ToolRegulator, simulate, simulate_real,
+    Bounds, ControlError, DivergenceReason, ModelError, RealLoop, RealPlant, Record, Saturation,
+    SensorNoise, SimOptions, Tool, ToolRegulator, simulate, simulate_real,
 };
 use covariant_geom::integrate::Method;
 use covariant_mechanics::sample_models::{self, paper_arm, planar_rods};
@@ -336,7 +337,8 @@ fn the_ideal_loop_is_the_special_case() {
 
 /// Recording the tool only ([`Record::Tool`], what a sweep's row needs) changes nothing of the
 /// trajectory, the tool positions, `Ψ` or the real loop's books: the full recording, less the
-/// energy and control size, which are not computed (NaN).
+/// energy and control size, which are not computed (NaN), and less the actuator work of a
+/// continuous law without limits (NaN: its quadrature is skipped).
 #[test]
 fn recording_the_tool_only_keeps_the_trajectory_and_the_books() {
     let arm = Lagrangian::<2>::new(paper_arm(), GRAVITY).unwrap();
@@ -374,6 +376,25 @@ fn recording_the_tool_only_keeps_the_trajectory_and_the_books() {
         assert_eq!(a.energy, b.energy);
         runs.push((a.simulation, b.simulation));
     }
+    // continuous control without limits: a tool-only run skips the actuator work's quadrature
+    // (three torque evaluations per step), and nothing else changes
+    let real = |options| RealLoop {
+        options,
+        ..RealLoop::default()
+    };
+    let a = simulate_real(&plant, &model, &reg, &q0, &v0, 3.0, &real(options(0.05))).unwrap();
+    let b = simulate_real(&plant, &model, &reg, &q0, &v0, 3.0, &real(tool_only)).unwrap();
+    assert!(a.energy.actuator_work.is_finite() && a.energy.residual().abs() < 1e-7);
+    assert!(b.energy.actuator_work.is_nan() && b.energy.residual().is_nan());
+    assert_eq!(
+        (a.energy.initial, a.energy.last, a.energy.dissipated),
+        (b.energy.initial, b.energy.last, b.energy.dissipated)
+    );
+    assert_eq!(
+        (a.saturated_fraction, b.saturated_fraction, b.limited),
+        (0.0, 0.0, false)
+    );
+    runs.push((a.simulation, b.simulation));
     for (a, b) in runs {
         assert!(a.energy_recorded() && !b.energy_recorded());
         assert_eq!(a.samples.len(), b.samples.len());
@@ -496,6 +517,39 @@ fn bad_real_loops_are_typed_errors() {
         })),
         "saturation"
     );
+    for speed in [0.0, -1.0, f64::NAN] {
+        assert_eq!(
+            name(run(RealLoop {
+                bounds: Bounds {
+                    speed,
+                    ..Bounds::DEFAULT
+                },
+                ..RealLoop::default()
+            })),
+            "bounds speed"
+        );
+    }
+    assert_eq!(
+        name(run(RealLoop {
+            bounds: Bounds {
+                steps: 0,
+                ..Bounds::DEFAULT
+            },
+            ..RealLoop::default()
+        })),
+        "bounds steps"
+    );
+    // a start already at the speed bound
+    let fast = simulate_real(
+        &plant,
+        &sys,
+        &reg,
+        &Vector1::zeros(),
+        &Vector1::new(2e3),
+        1.0,
+        &RealLoop::default(),
+    );
+    assert_eq!(name(fast), "v0");
     assert_eq!(
         name(run(RealLoop {
             options: SimOptions {
@@ -634,4 +688,87 @@ fn sensor_noise_is_reproducible_with_the_seed() {
     assert!(differs(&a.simulation.last().q, &c.simulation.last().q));
     // small noise: still near the target
     assert!(a.simulation.final_error() < 5e-3);
+}
+
+/// A cart of mass `m` pushed towards a target 10⁶ m away through an actuator of effort `e`:
+/// saturated all the way, `v(t) = e t / m`, so it reaches the speed bound `S` at exactly
+/// `t = m S / e`, where the loop stops as diverged; the energy balance closes on the way
+/// (`½ m v² = e q`). A step budget stops it too, after that many steps.
+#[test]
+fn a_loop_past_its_speed_bound_stops_as_diverged_at_the_closed_form_time() {
+    let (m, e, bound) = (2.0, 2.0, 5.0);
+    let (sys, tool) = cart(m, 0.0);
+    let reg = ToolRegulator::new(tool, Vector2::new(1e6, 0.0), 10.0, 1.0).unwrap();
+    let plant = RealPlant { system: &sys, tool };
+    let t_cross = m * bound / e;
+    for rate in [None, Some(100.0)] {
+        let real = RealLoop {
+            options: options(0.01),
+            rate,
+            saturation: Saturation::Given(vec![e]),
+            bounds: Bounds {
+                speed: bound,
+                ..Bounds::DEFAULT
+            },
+            ..RealLoop::default()
+        };
+        let run = simulate_real(
+            &plant,
+            &sys,
+            &reg,
+            &Vector1::zeros(),
+            &Vector1::zeros(),
+            100.0,
+            &real,
+        )
+        .unwrap();
+        let d = run.diverged.clone().expect("the cart passes the speed bound");
+        assert_eq!(
+            d.reason,
+            DivergenceReason::Speed {
+                joint: 0,
+                bound
+            }
+        );
+        assert_abs_diff_eq!(d.t, t_cross, epsilon = 1e-9);
+        assert!(d.to_string().contains("speed of joint 0"), "{d}");
+        // stopped with the step that crossed (a long one for this polynomial motion, exact
+        // for the integrator): the trajectory ends there, not at the horizon
+        let last = run.simulation.last();
+        assert!(last.t < 20.0 && last.t > t_cross - 0.02, "{}", last.t);
+        let steps = run.simulation.stats.accepted + run.simulation.stats.rejected;
+        assert!(steps < 2_000, "{steps} steps");
+        if rate.is_some() {
+            assert_eq!(run.control_samples, (t_cross * 100.0).ceil() as usize);
+        }
+        assert_abs_diff_eq!(run.energy.residual(), 0.0, epsilon = 1e-8);
+        // saturated the whole time run
+        assert_relative_eq!(run.saturated_fraction, 1.0, max_relative = 1e-12);
+    }
+    // the step budget: at 100 Hz every period takes at least one step
+    let real = RealLoop {
+        options: options(0.01),
+        rate: Some(100.0),
+        saturation: Saturation::Given(vec![e]),
+        bounds: Bounds {
+            steps: 50,
+            ..Bounds::DEFAULT
+        },
+        ..RealLoop::default()
+    };
+    let run = simulate_real(
+        &plant,
+        &sys,
+        &reg,
+        &Vector1::zeros(),
+        &Vector1::zeros(),
+        100.0,
+        &real,
+    )
+    .unwrap();
+    let d = run.diverged.expect("the budget runs out");
+    assert_eq!(d.reason, DivergenceReason::Steps { bound: 50 });
+    assert!(d.t > 0.0 && d.t <= 0.5, "{}", d.t);
+    assert!(run.control_samples <= 50);
+    assert!(d.to_string().contains("budget of 50 steps"), "{d}");
 }
