@@ -14,8 +14,8 @@ use std::hint::black_box;
 use std::path::Path;
 
 fn sweep(c: &mut Criterion) {
-    let file =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sweeps/simulation-1-masses.toml");
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../examples/scenarios/sweeps/simulation-1-masses.toml");
     let sweep = Sweep::from_file(&file).expect("the shipped sweep reads");
     let scenario = sweep.scenario(0).expect("sample 0 builds");
     let mut coarse = scenario.clone();
@@ -39,7 +39,7 @@ fn sweep(c: &mut Criterion) {
     // the speed target of issue 13: Simulation 1 with the controller's model wrong (masses and
     // inertias within ±20 %), through the real loop
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios/sweeps/simulation-1-model-error.toml");
+        .join("../examples/scenarios/sweeps/simulation-1-model-error.toml");
     let model_error = Sweep::from_file(&file).expect("the shipped sweep reads");
     let scenario = model_error.scenario(0).expect("sample 0 builds");
     let mut group = c.benchmark_group("sweep_sample_model_error");

@@ -33,7 +33,7 @@ pub enum Command {
     Dynamics(dynamics::DynamicsArgs),
     /// Reproduce the paper's simulations: a table, `summary.json`, CSV files and figures.
     Reproduce(simulate::ReproduceArgs),
-    /// Run one scenario file (TOML; see `app/scenarios/`).
+    /// Run one scenario file (TOML; the paper's in `app/scenarios/`, examples in `examples/scenarios/`).
     Simulate(simulate::SimulateArgs),
     /// Basin-of-attraction map of a two-link scenario over the torus, in parallel.
     Basins(simulate::BasinsArgs),

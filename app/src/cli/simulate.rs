@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 /// Arguments of `covariant simulate`.
 #[derive(Debug, clap::Args)]
 pub struct SimulateArgs {
-    /// The scenario file (see `app/scenarios/`).
+    /// The scenario file (the paper's in `app/scenarios/`, examples in `examples/scenarios/`).
     pub file: PathBuf,
     /// Output folder.
     #[arg(long, default_value = "target/simulate")]

@@ -15,7 +15,7 @@ pub struct SweepArgs {
     /// `merge`: join the shards of a sweep.
     #[command(subcommand)]
     pub command: Option<SweepCommand>,
-    /// The sweep file: a scenario with a `[sweep]` table (see `app/scenarios/sweeps/`).
+    /// The sweep file: a scenario with a `[sweep]` table (see `examples/scenarios/sweeps/`).
     #[arg(required = true)]
     pub file: Option<PathBuf>,
     /// Output folder (with --shard, the part goes to DIR/shard-K).

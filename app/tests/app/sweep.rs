@@ -467,11 +467,11 @@ fn cli_errors_name_the_place() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Every sweep in `app/scenarios/sweeps/` reads, is named after its file, and its first sample
+/// Every sweep in `examples/scenarios/sweeps/` reads, is named after its file, and its first sample
 /// builds.
 #[test]
 fn every_shipped_sweep_reads() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sweeps");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/scenarios/sweeps");
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();

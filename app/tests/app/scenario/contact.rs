@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 fn shipped(name: &str) -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
+        .join("../examples/scenarios")
         .join(format!("{name}.toml"));
     Scenario::from_file(&path).unwrap_or_else(|e| panic!("{name}: {e}"))
 }

@@ -10,24 +10,27 @@ fn simulation_1() -> &'static str {
     PAPER_SCENARIOS[0].1
 }
 
-/// Every file in `app/scenarios/` parses (not only the embedded six).
+/// Every shipped scenario file parses (the paper's six in `app/scenarios/` and the examples in
+/// `examples/scenarios/`), and is named after its file.
 #[test]
 fn every_shipped_file_parses() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut n = 0;
-    for entry in std::fs::read_dir(&dir).unwrap() {
-        let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "toml") {
-            let s = Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
-            assert_eq!(
-                path.file_stem().unwrap().to_str().unwrap(),
-                s.name,
-                "{path:?}"
-            );
-            n += 1;
+    for dir in [root.join("scenarios"), root.join("../examples/scenarios")] {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                let s = Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
+                assert_eq!(
+                    path.file_stem().unwrap().to_str().unwrap(),
+                    s.name,
+                    "{path:?}"
+                );
+                n += 1;
+            }
         }
     }
-    assert!(n >= PAPER_SCENARIOS.len());
+    assert!(n >= PAPER_SCENARIOS.len() + 4);
 }
 
 fn constrained(surface: &str) -> String {

@@ -275,7 +275,7 @@ fn urdf_scenario_tool_at_a_merged_frame_matches_pinocchio() {
 fn findings_of_the_redundant_arm_are_a_summary() {
     use covariant_app::scenario::summary::EXAMPLES;
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
+        .join("../examples/scenarios")
         .join("three-link-circle.toml");
     let mut s = Scenario::from_file(&path).unwrap();
     s.simulation.horizon = 1.0;

@@ -13,7 +13,7 @@ use std::process::Command;
 
 fn pose_file() -> PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
+        .join("../examples/scenarios")
         .join("pose-spatial6.toml")
 }
 
