@@ -9,9 +9,9 @@
 //!   saturated is reported;
 //! - runs **sampled** at a rate `f` with a zero-order hold: at `t_k = k / f` it measures the
 //!   state, computes `τ_k`, and holds it until `t_{k+1}`; the integrator restarts at every `t_k`,
-//!   so no step straddles a sample instant and the held torque is a constant over each step (an
-//!   adaptive method's first trial step after a restart is the step size the last period had
-//!   reached, not a fresh start from Hairer's initial-step heuristic);
+//!   so no step straddles a sample instant and the held torque is a constant over each step
+//!   (each restart picks its first step by Hairer's initial-step heuristic; the steps the
+//!   last period took are no better a guess, being cut short to land on the sample instant);
 //! - measures through **noisy, delayed sensors** ([`SensorNoise`]: Gaussian noise on `q` and
 //!   `v` from the specified stream of [`crate::noise`], and a delay of whole samples: `τ_k` is
 //!   computed from the measurement taken at `t_{k−d}`, the one at `t₀` until then).
@@ -394,7 +394,7 @@ impl RealLoop {
                 "projection onto the constraint is for the ideal loop only".into(),
             ));
         }
-        if !(self.bounds.speed > 0.0) {
+        if self.bounds.speed.is_nan() || self.bounds.speed <= 0.0 {
             return Err(bad(
                 "bounds speed",
                 format!(
@@ -543,14 +543,12 @@ where
 }
 
 /// The method of one segment of the loop: for an adaptive one, its step budget cut to the
-/// `left` steps of the run's (and whether that cut binds) and, from the second segment on, the
-/// first trial step `warm` (unless the options give one).
-fn segment_method(method: Method, left: usize, warm: Option<f64>) -> (Method, bool) {
+/// `left` steps of the run's, and whether that cut binds.
+fn segment_method(method: Method, left: usize) -> (Method, bool) {
     let cut = |a: Adaptive| {
         let binds = left <= a.max_steps;
         let a = Adaptive {
             max_steps: a.max_steps.min(left),
-            h0: a.h0.or(warm),
             ..a
         };
         (a, binds)
@@ -781,9 +779,6 @@ where
         let mut t_end = horizon;
         // the actuators the held torque saturates (none for continuous control)
         let mut seg_hit = [false; N];
-        // the first trial step of each restart: the step size the last segment had reached
-        // (the trial step is only a guess; the error control accepts or shrinks it)
-        let mut warm: Option<f64> = None;
         loop {
             let (a, b) = match period {
                 None => (0.0, horizon),
@@ -814,11 +809,10 @@ where
             let segment = Segment { lp: self, held };
             let used = stats.accepted + stats.rejected;
             let left = bounds.steps.saturating_sub(used);
-            let (method, budget_binds) = segment_method(options.method, left, warm);
+            let (method, budget_binds) = segment_method(options.method, left);
             let opts = IntegrateOptions::new(method, b).starting_at(a);
             let mut end = (q, v);
             let mut end_t = a;
-            let mut last_steps = (0.0, 0.0);
             let result = integrate::integrate_until(
                 &segment,
                 &q,
@@ -831,7 +825,6 @@ where
                     self.account(&mut books, &step, held.as_ref());
                     end = (*step.q1, *step.v1);
                     end_t = step.t1;
-                    last_steps = (last_steps.1, step.t1 - step.t0);
                 },
             );
             if let Some(e) = books.error.take() {
@@ -885,7 +878,6 @@ where
             if b >= horizon {
                 break;
             }
-            warm = Some(last_steps.0.max(last_steps.1));
             k += 1;
         }
         let traj = sampler.finish::<ControlError>(stats)?;

@@ -11,10 +11,10 @@ use super::summary::RealReport;
 use crate::tool_frame::tool_point;
 use covariant_control::hybrid::{HybridOptions, simulate_unilateral};
 use covariant_control::{
-    ConstrainedRegulator, ConstrainedRegulatorOf, ControlError, Ellipsoid, ModelError, Orientation,
-    Bounds, Plane, PoseRegulatorOf, PostureOf, RealLoop, RealPlant, Record, Saturation, SensorNoise,
-    SimOptions, SimulationOf, Sphere, Surface, Tool, ToolOf, ToolRegulator, ToolRegulatorOf,
-    simulate, simulate_real,
+    Bounds, ConstrainedRegulator, ConstrainedRegulatorOf, ControlError, Ellipsoid, ModelError,
+    Orientation, Plane, PoseRegulatorOf, PostureOf, RealLoop, RealPlant, Record, Saturation,
+    SensorNoise, SimOptions, SimulationOf, Sphere, Surface, Tool, ToolOf, ToolRegulator,
+    ToolRegulatorOf, simulate, simulate_real,
 };
 use covariant_geom::Real;
 use covariant_geom::integrate::{Adaptive, Method};
@@ -677,7 +677,7 @@ impl<const N: usize, const D: usize> RealSetup<N, D> {
         surface: Option<AnySurface<D>>,
         options: SimOptions,
     ) -> Result<Self, ScenarioError> {
-        if !(r.max_speed > 0.0) {
+        if r.max_speed.is_nan() || r.max_speed <= 0.0 {
             return Err(invalid(
                 "real.max_speed",
                 format!("must be positive, got {}", r.max_speed),

@@ -179,6 +179,9 @@ impl RealReport {
                 c.name, c.bound, c.t
             );
         }
+        if let Some(d) = &self.diverged {
+            let _ = write!(line, "; stopped: {d}");
+        }
         line
     }
 }

@@ -722,14 +722,11 @@ fn a_loop_past_its_speed_bound_stops_as_diverged_at_the_closed_form_time() {
             &real,
         )
         .unwrap();
-        let d = run.diverged.clone().expect("the cart passes the speed bound");
-        assert_eq!(
-            d.reason,
-            DivergenceReason::Speed {
-                joint: 0,
-                bound
-            }
-        );
+        let d = run
+            .diverged
+            .clone()
+            .expect("the cart passes the speed bound");
+        assert_eq!(d.reason, DivergenceReason::Speed { joint: 0, bound });
         assert_abs_diff_eq!(d.t, t_cross, epsilon = 1e-9);
         assert!(d.to_string().contains("speed of joint 0"), "{d}");
         // stopped with the step that crossed (a long one for this polynomial motion, exact

@@ -165,6 +165,34 @@ fn bad_real_values_are_named() {
     assert!(
         matches!(run(&s), Err(ScenarioError::Rejected { field, .. }) if field == "real.model_mass")
     );
+    for (spec, field) in [
+        (
+            RealSpec {
+                max_speed: 0.0,
+                ..RealSpec::default()
+            },
+            "real.max_speed",
+        ),
+        (
+            RealSpec {
+                max_speed: f64::NAN,
+                ..RealSpec::default()
+            },
+            "real.max_speed",
+        ),
+        (
+            RealSpec {
+                max_steps: 0,
+                ..RealSpec::default()
+            },
+            "real.max_steps",
+        ),
+    ] {
+        match run(&short(paper("simulation-1"), Some(spec))) {
+            Err(ScenarioError::Invalid { field: f, .. }) => assert_eq!(f, field),
+            other => panic!("expected {field} invalid, got {other:?}"),
+        }
+    }
     // a bad rate is the run's error, naming it
     let s = short(
         paper("simulation-1"),
@@ -253,4 +281,63 @@ fn a_real_loop_on_a_chain_sized_at_run_time_is_a_typed_error() {
         }
         other => panic!("expected an invalid real table, got {other:?}"),
     }
+}
+
+/// Simulation 1 sampled at 5 Hz is unstable: the held damping torque `−k M v_k` alone maps the
+/// velocity to `(1 − k T) v_k` over a period `T`, and `k T = 6 > 2`. The run stops as diverged
+/// when a joint's speed reaches `real.max_speed` (default 10³ rad/s), within a second of
+/// simulated time, and says so in the report, `summary.json` and the sweep row; a step budget
+/// (`real.max_steps`) stops a run too.
+#[test]
+fn an_unstable_sampled_loop_stops_as_diverged_within_a_small_budget() {
+    let mut s = short(
+        paper("simulation-1"),
+        Some(RealSpec {
+            rate: Some(5.0),
+            ..RealSpec::default()
+        }),
+    );
+    s.simulation.horizon = 10.0;
+    let r = run(&s).unwrap();
+    assert_eq!(r.outcome(s.simulation.settle_tol), RunOutcome::Diverged);
+    let why = r.diverged().expect("diverged").to_string();
+    assert!(why.contains("reached the bound 1e3"), "{why}");
+    let stopped = *r.trajectory.t.last().unwrap();
+    assert!(stopped < 1.5, "stopped at {stopped}");
+    assert_eq!(r.summary_json()["real"]["diverged"], serde_json::json!(why));
+    // through a sweep: the row is diverged, with the reason in its error column; the 50 Hz
+    // sample converges
+    let (_, paper_text) = covariant_app::scenario::PAPER_SCENARIOS[0];
+    let text = format!(
+        "{}\n[real]\nrate = 5.0\n[sweep]\n\"real.rate\" = [5.0, 50.0]\n",
+        paper_text.replace("rtol = 1e-10", "rtol = 1e-8")
+    );
+    let sweep = Sweep::from_toml(&text, None).unwrap();
+    let rows = sweep.run_shard(Shard::ALL, false);
+    assert_eq!(rows[0].outcome, RunOutcome::Diverged);
+    assert!(
+        rows[0]
+            .error
+            .as_deref()
+            .unwrap_or("")
+            .contains("speed of joint"),
+        "{:?}",
+        rows[0].error
+    );
+    assert_eq!(rows[1].outcome, RunOutcome::Converged);
+    assert_eq!(rows[1].error, None);
+    // the step budget: a 1 kHz loop takes at least one step per period
+    let mut s = short(
+        paper("simulation-1"),
+        Some(RealSpec {
+            rate: Some(1000.0),
+            max_steps: 200,
+            ..RealSpec::default()
+        }),
+    );
+    s.simulation.horizon = 10.0;
+    let r = run_with(&s, RunOptions::SUMMARY).unwrap();
+    assert_eq!(r.outcome(s.simulation.settle_tol), RunOutcome::Diverged);
+    let why = r.diverged().unwrap();
+    assert!(why.contains("budget of 200 steps"), "{why}");
 }
