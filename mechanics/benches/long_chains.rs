@@ -10,9 +10,9 @@
 
 use covariant_mechanics::aba::AbaLink;
 use covariant_mechanics::sample_models::random_spatial;
-use covariant_mechanics::spatial::{Force, SpatialInertia};
 use covariant_mechanics::urdf::UrdfModel;
-use covariant_mechanics::{Chain, Lagrangian, LinkState};
+use covariant_mechanics::workspace::Heap;
+use covariant_mechanics::{Chain, Lagrangian};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use faer::linalg::solvers::Solve;
 use nalgebra::{DMatrix, DVector, SVector, Vector3};
@@ -88,11 +88,8 @@ fn forward_dynamics(c: &mut Criterion) {
                     .aba(q, v, tau, &r.gravity, &mut work, black_box(&mut qdd));
             })
         });
-        // the composite-rigid-body solve on preallocated buffers: kinematics, CRBA, RNEA
-        // bias, then nalgebra's dynamic Cholesky factorization and solve
-        let mut links = vec![LinkState::zero(); n];
-        let mut comp = vec![SpatialInertia::zero(); n];
-        let mut forces = vec![Force::zero(); n];
+        // the composite-rigid-body solve: the fused CRBA and Newton-Euler bias kernel on a
+        // vector workspace, then nalgebra's dynamic Cholesky factorization and solve
         let mut m = DMatrix::zeros(n, n);
         let mut bias = DVector::zeros(n);
         let mut i = 0;
@@ -100,14 +97,12 @@ fn forward_dynamics(c: &mut Criterion) {
             b.iter(|| {
                 let [q, v, tau] = &r.states[i % ns];
                 i += 1;
-                r.chain.forward_kinematics(q, &mut links);
-                r.chain.crba(&links, &mut comp, m.as_mut_slice());
-                r.chain.rnea(
-                    &links,
+                r.chain.dynamics_in::<Heap, f64>(
+                    q,
                     v,
                     None,
                     &r.gravity,
-                    &mut forces,
+                    Some(m.as_mut_slice()),
                     bias.as_mut_slice(),
                 );
                 let mut rhs = DVector::from_column_slice(tau) - &bias;
@@ -172,16 +167,13 @@ fn mass_matrix(c: &mut Criterion) {
     let mut group = c.benchmark_group("mass_matrix");
     let r = robot("spatial200");
     let (n, ns) = (r.chain.dof(), r.states.len());
-    let mut links = vec![LinkState::zero(); n];
-    let mut comp = vec![SpatialInertia::zero(); n];
     let mut m = vec![0.0; n * n];
     let mut i = 0;
     group.bench_function(BenchmarkId::new("crba", n), |b| {
         b.iter(|| {
             let q = &r.states[i % ns][0];
             i += 1;
-            r.chain.forward_kinematics(q, &mut links);
-            r.chain.crba(&links, &mut comp, black_box(&mut m));
+            r.chain.mass_matrix_in::<Heap, f64>(q, black_box(&mut m));
         })
     });
     group.finish();

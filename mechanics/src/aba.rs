@@ -15,7 +15,7 @@
 //! ```
 //!
 //! with the base acceleration `a₋₁ = (0, −gravity)` (gravity as a fictitious upward acceleration
-//! of the base, as in [`Chain::rnea`]). The result is `q̈ = M(q)⁻¹ (τ − C(q, v) v − g(q))`, the
+//! of the base, as in [`Chain::dynamics_in`]). The result is `q̈ = M(q)⁻¹ (τ − C(q, v) v − g(q))`, the
 //! forward dynamics of the equations of motion `M q̈ + C(q, v) v + g = τ` (the torque form of
 //! the paper's eq. (5)). The articulated inertias `Dₖ` are the pivots of a factorization of
 //! `M(q)` in reverse joint order, so a non-positive or non-finite `Dₖ` says that `M(q)` is not

@@ -10,6 +10,7 @@ use crate::error::MechanicsError;
 use crate::joint::{Joint, JointKind, JointLimits, JointLosses};
 use crate::planar::Planar;
 use crate::spatial::{Force, Motion, SpatialInertia, aligning_rotation};
+use crate::workspace::{Heap, Workspace};
 use covariant_geom::Real;
 use nalgebra::{Matrix3, Vector3};
 
@@ -333,31 +334,30 @@ impl<T: Real> Inertia<T> {
 }
 
 /// Column (and row) `j` of the mass matrix from the composite inertia `composite` of links
-/// `j..N` (mass `mass`): `Mᵢⱼ = Mⱼᵢ = Sᵢ · (Iᶜⱼ Sⱼ)` for `i ≤ j`.
+/// `j..n` (mass `mass`): `Mᵢⱼ = Mⱼᵢ = Sᵢ · (Iᶜⱼ Sⱼ)` for `i ≤ j`, with `n = sub.len()`.
 #[inline(always)]
-fn crba_column_fixed<T: Real, const N: usize>(
+fn crba_column<T: Real>(
     composite: &Inertia<T>,
     mass: f64,
     j: usize,
-    sub: &[Motion<T>; N],
+    sub: &[Motion<T>],
     m: &mut [T],
 ) {
+    let n = sub.len();
     let f = composite.apply(mass, &sub[j]);
     for (i, s) in sub.iter().enumerate().take(j + 1) {
         let mij = s.dot(&f);
-        m[i * N + j] = mij;
-        m[j * N + i] = mij;
+        m[i * n + j] = mij;
+        m[j * n + i] = mij;
     }
 }
 
-/// `consts[k].sin_cos(q[k])` for every link.
+/// `sc[k] = consts[k].sin_cos(q[k])` for every link.
 #[inline(always)]
-fn sines_cosines<T: Real, const N: usize>(consts: &[LinkConst], q: &[T]) -> [(T, T); N] {
-    let mut sc = [(T::zero(), T::one()); N];
-    for (k, x) in sc.iter_mut().enumerate() {
-        *x = consts[k].sin_cos(q[k]);
+fn sines_cosines<T: Real>(consts: &[LinkConst], q: &[T], sc: &mut [(T, T)]) {
+    for ((x, c), &qk) in sc.iter_mut().zip(consts).zip(q) {
+        *x = c.sin_cos(qk);
     }
-    sc
 }
 
 /// `a b` for a scalar matrix `a` and a constant `b`.
@@ -412,50 +412,21 @@ fn gravity_acceleration<T: Real>(gravity: &Vector3<f64>) -> Motion<T> {
     }
 }
 
-/// One forward step of the Newton-Euler recursion for a link with subspace `s` and inertia
-/// `inertia`, joint velocity `qd` and acceleration `qdd`: updates the link velocity `vel` and
-/// acceleration `acc` from the parent's and returns the link's net force `I a + v ×* I v`.
-#[inline(always)]
-fn rnea_step<T: Real>(
-    s: &Motion<T>,
-    inertia: &SpatialInertia<T>,
-    qd: T,
-    qdd: Option<T>,
-    vel: &mut Motion<T>,
-    acc: &mut Motion<T>,
-) -> Force<T> {
-    let sv = Motion {
-        w: s.w * qd,
-        v: s.v * qd,
-    };
-    *vel = Motion {
-        w: vel.w + sv.w,
-        v: vel.v + sv.v,
-    };
-    let mut a_k = *acc;
-    if let Some(qdd) = qdd {
-        a_k = a_k.add_scaled(s, qdd);
-    }
-    let c = vel.cross(&sv);
-    *acc = Motion {
-        w: a_k.w + c.w,
-        v: a_k.v + c.v,
-    };
-    let h = inertia.apply(vel);
-    inertia.apply(acc).add(&vel.cross_force(&h))
-}
-
-/// [`rnea_step`] about the centre of mass: the same force (to rounding) from the link's mass,
-/// centre of mass `c` and central rotational inertia `I_c` (world axes), which is cheaper than
-/// applying the spatial inertia at the origin twice:
+/// One forward step of the Newton-Euler recursion for a link with kinematics `kin` (subspace
+/// `S`, centre of mass `c`, central rotational inertia `I_c` in world axes) and mass `mass`, at
+/// joint velocity `qd` and acceleration `qdd` (`None` for zero): updates the link velocity
+/// `vel = v_λ + S q̇` and acceleration `acc = a_λ + v × S q̇ + S q̈` from the parent's and
+/// returns the link's net force `I a + v ×* I v`, computed about the centre of mass (cheaper
+/// than applying the spatial inertia at the origin twice):
 /// `f = m a_c`, `n_O = I_c α + ω × I_c ω + c × f`, with `a_c = a_O + α × c + ω × (v_O + ω × c)`
 /// the classical acceleration of the centre of mass. `base` (the parent is the fixed world, at
 /// rest) skips the velocity product `v × S q̇`, which is then exactly zero.
 #[inline(always)]
-fn rnea_step_central<T: Real>(
+fn rnea_step<T: Real>(
     kin: &Kinematics<T>,
     mass: f64,
     qd: T,
+    qdd: Option<T>,
     base: bool,
     vel: &mut Motion<T>,
     acc: &mut Motion<T>,
@@ -478,6 +449,9 @@ fn rnea_step_central<T: Real>(
             v: acc.v + c.v,
         };
     }
+    if let Some(qdd) = qdd {
+        *acc = acc.add_scaled(s, qdd);
+    }
     let (w, alpha, c) = (&vel.w, &acc.w, &kin.com);
     let v_c = vel.v + w.cross(c);
     let a_c = acc.v + alpha.cross(c) + w.cross(&v_c);
@@ -492,25 +466,6 @@ fn rnea_step_central<T: Real>(
     };
     let n = ic(alpha) + w.cross(&ic(w)) + c.cross(&f);
     Force { n, f }
-}
-
-/// Column (and row) `j` of the composite-rigid-body mass matrix: `Mᵢⱼ = Mⱼᵢ = Sᵢ · (Iᶜⱼ Sⱼ)` for
-/// `i ≤ j`, with `composite` the composite inertia of links `j..n` and `sub(i)` the subspace of
-/// joint `i`.
-#[inline(always)]
-fn crba_column<'a, T: Real + 'a>(
-    composite: &SpatialInertia<T>,
-    j: usize,
-    sub: impl Fn(usize) -> &'a Motion<T>,
-    m: &mut [T],
-    n: usize,
-) {
-    let f = composite.apply(sub(j));
-    for i in 0..=j {
-        let mij = sub(i).dot(&f);
-        m[i * n + j] = mij;
-        m[j * n + i] = mij;
-    }
 }
 
 /// Factors by which [`Chain::scaled`] multiplies a chain's inertial and geometric parameters:
@@ -742,95 +697,48 @@ impl Chain {
         }
     }
 
-    /// The mass matrix (kinetic-energy metric) by the composite-rigid-body algorithm, from link
-    /// states computed by [`Chain::forward_kinematics`]. Writes the symmetric `n × n` matrix into
-    /// `m` (either storage order). `composite` is scratch of `dof` entries.
-    pub fn crba<T: Real>(
-        &self,
-        links: &[LinkState<T>],
-        composite: &mut [SpatialInertia<T>],
-        m: &mut [T],
-    ) {
-        let n = self.dof();
-        debug_assert!(links.len() == n && composite.len() == n && m.len() == n * n);
-        let (links, composite, m) = (&links[..n], &mut composite[..n], &mut m[..n * n]);
-        let mut acc = SpatialInertia::zero();
-        for j in (0..n).rev() {
-            acc = acc.add(&links[j].inertia);
-            composite[j] = acc;
-            crba_column(&acc, j, |i| &links[i].subspace, m, n);
-        }
-    }
-
-    /// Inverse dynamics by the recursive Newton-Euler algorithm: the joint forces
-    /// `τ = M(q) a + C(q, v) v + dU(q)` for uniform gravity `gravity` (world), written into `tau`.
-    /// `links` from [`Chain::forward_kinematics`] at `q`; `forces` is scratch of `dof` entries.
-    pub fn rnea<T: Real>(
-        &self,
-        links: &[LinkState<T>],
-        v: &[T],
-        a: Option<&[T]>,
-        gravity: &Vector3<f64>,
-        forces: &mut [Force<T>],
-        tau: &mut [T],
-    ) {
-        let n = self.dof();
-        debug_assert!(links.len() == n && v.len() == n && forces.len() == n && tau.len() == n);
-        let (links, v, forces, tau) = (&links[..n], &v[..n], &mut forces[..n], &mut tau[..n]);
-        let mut vel = Motion::<T>::zero();
-        let mut acc = gravity_acceleration(gravity);
-        match a {
-            Some(a) => {
-                let a = &a[..n];
-                for k in 0..n {
-                    let l = &links[k];
-                    forces[k] = rnea_step(
-                        &l.subspace,
-                        &l.inertia,
-                        v[k],
-                        Some(a[k]),
-                        &mut vel,
-                        &mut acc,
-                    );
-                }
-            }
-            None => {
-                for k in 0..n {
-                    let l = &links[k];
-                    forces[k] = rnea_step(&l.subspace, &l.inertia, v[k], None, &mut vel, &mut acc);
-                }
-            }
-        }
-        let mut fc = Force::<T>::zero();
-        for k in (0..n).rev() {
-            fc = fc.add(&forces[k]);
-            tau[k] = links[k].subspace.dot(&fc);
-        }
-    }
-
-    /// The mass matrix of an `N`-link chain at `q` (forward kinematics and the
-    /// composite-rigid-body algorithm), with stack scratch holding only what the recursion needs.
-    /// Writes `m` (`N × N`, either storage order). The chain must have `N` links.
+    /// The mass matrix (kinetic-energy metric) `M(q)` by the composite-rigid-body algorithm,
+    /// written into `m` (`n × n`, symmetric, so either storage order), with the per-link
+    /// scratch of the workspace `W` ([`Stack<N>`](crate::workspace::Stack) for a size fixed at
+    /// compile time, [`Heap`](crate::workspace::Heap) at run time). The one mass-matrix kernel of
+    /// both sizes: the planar recursions for a planar chain ([`Chain::is_planar`]), the 3-D ones
+    /// otherwise. Generic over the scalar, so dual numbers give derivatives of `M`.
+    /// Unchecked: `q` must have `dof` entries and `m` `dof²` (see [`Chain::mass_matrix_dyn`] for
+    /// a validated call).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_mechanics::{sample_models::paper_arm, workspace::Stack};
+    /// let mut m = [0.0; 4];
+    /// paper_arm().mass_matrix_in::<Stack<2>, f64>(&[0.0, 0.0], &mut m);
+    /// // stretched rod arm: M₂₂ = J₂ + m₂ (l₂/2)²
+    /// assert!((m[3] - (0.25 / 12.0 + 0.0625)).abs() < 1e-14);
+    /// ```
     #[inline]
-    pub(crate) fn mass_matrix_fixed<T: Real, const N: usize>(&self, q: &[T], m: &mut [T]) {
+    pub fn mass_matrix_in<W: Workspace, T: Real>(&self, q: &[T], m: &mut [T]) {
         match &self.planar {
-            Some(p) => p.mass_matrix::<T, N>(q, m),
-            None => self.mass_matrix_spatial::<T, N>(q, m),
+            Some(p) => p.mass_matrix::<W, T>(q, m),
+            None => self.mass_matrix_spatial::<W, T>(q, m),
         }
     }
 
-    /// [`Chain::mass_matrix_fixed`] by the 3-D recursions, whether or not the chain is planar.
+    /// [`Chain::mass_matrix_in`] by the 3-D recursions, whether or not the chain is planar.
     #[inline]
-    pub(crate) fn mass_matrix_spatial<T: Real, const N: usize>(&self, q: &[T], m: &mut [T]) {
-        debug_assert!(self.consts.len() == N && q.len() == N && m.len() == N * N);
-        let (consts, q, m) = (&self.consts[..N], &q[..N], &mut m[..N * N]);
+    pub(crate) fn mass_matrix_spatial<W: Workspace, T: Real>(&self, q: &[T], m: &mut [T]) {
+        let n = W::len(self.dof());
+        debug_assert!(self.consts.len() == n && q.len() == n && m.len() == n * n);
+        let (consts, q, m) = (&self.consts[..n], &q[..n], &mut m[..n * n]);
         // The (opaque) sine and cosine calls first, so that the recursion keeps its registers.
-        let sc = sines_cosines::<T, N>(consts, q);
-        let mut sub = [Motion::<T>::zero(); N];
-        let mut inertia = [Inertia::<T>::zero(); N];
+        let mut sc = W::buf(n, (T::zero(), T::one()));
+        let sc = &mut sc.as_mut()[..n];
+        sines_cosines(consts, q, sc);
+        let mut sub = W::buf(n, Motion::<T>::zero());
+        let sub = &mut sub.as_mut()[..n];
+        let mut inertia = W::buf(n, Inertia::<T>::zero());
+        let inertia = &mut inertia.as_mut()[..n];
         let mut g = Matrix3::<T>::identity();
         let mut pos = Vector3::<T>::zeros();
-        for k in 0..N {
+        for k in 0..n {
             let state = consts[k].kinematics(k == 0, &g, &pos, q[k], sc[k]);
             g = state.aligned;
             pos = state.position;
@@ -838,69 +746,115 @@ impl Chain {
             inertia[k] = state.inertia;
         }
         let mut acc = Inertia::zero();
-        for j in (0..N).rev() {
+        for j in (0..n).rev() {
             acc = acc.add(&inertia[j]);
-            crba_column_fixed(&acc, consts[j].suffix_mass, j, &sub, m);
+            crba_column(&acc, consts[j].suffix_mass, j, sub, m);
         }
     }
 
-    /// The mass matrix `M(q)` (into `m`) and the bias torque `C(q, v) v + dU(q)` of gravity
-    /// `gravity` (into `bias`) of an `N`-link chain, from one kinematics pass shared by the
-    /// composite-rigid-body and Newton-Euler recursions. The same arithmetic as
-    /// [`Chain::forward_kinematics`], [`Chain::crba`] and [`Chain::rnea`] with `a = None`
-    /// (to rounding, for the planar recursions of a planar chain).
-    #[inline]
-    pub(crate) fn dynamics_fixed<T: Real, const N: usize>(
+    /// Inverse dynamics by the recursive Newton-Euler algorithm, optionally fused with the
+    /// composite-rigid-body mass matrix: writes `τ = M(q) a + C(q, v) v + dU(q)` for uniform
+    /// gravity `gravity` (world) into `tau` (`a = None` for zero acceleration: the bias torque
+    /// `C(q, v) v + dU(q)`; zero `v` and `a` give the gravity torque, zero `gravity` and `a` the
+    /// Coriolis and centrifugal torque) and, if `m` is given, `M(q)` into it, from one
+    /// kinematics pass. The one Newton-Euler and bias kernel of both sizes, over the scratch of
+    /// the workspace `W` as [`Chain::mass_matrix_in`]; the planar recursions for a planar chain
+    /// (to rounding the same numbers: the forces out of the plane do no work on any joint).
+    /// Unchecked: `q`, `v`, `a` and `tau` must have `dof` entries and `m` `dof²`.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_mechanics::{sample_models::random_spatial, workspace::Heap};
+    /// use nalgebra::{DMatrix, DVector, Vector3};
+    /// let chain = random_spatial(4, 3);
+    /// let (q, v, a) = ([0.1, -0.5, 0.8, 0.3], [0.4, 0.2, -0.3, 1.0], [1.0, -2.0, 0.5, 0.0]);
+    /// let g = Vector3::new(0.0, 0.0, -9.81);
+    /// let (mut m, mut bias, mut tau) = (DMatrix::zeros(4, 4), DVector::zeros(4), DVector::zeros(4));
+    /// chain.dynamics_in::<Heap, f64>(&q, &v, None, &g, Some(m.as_mut_slice()), bias.as_mut_slice());
+    /// chain.dynamics_in::<Heap, f64>(&q, &v, Some(&a), &g, None, tau.as_mut_slice());
+    /// // τ = M a + (C v + g)
+    /// assert!((tau - (&m * DVector::from_row_slice(&a) + bias)).amax() < 1e-12);
+    /// ```
+    #[inline(always)]
+    pub fn dynamics_in<W: Workspace, T: Real>(
         &self,
         q: &[T],
         v: &[T],
+        a: Option<&[T]>,
         gravity: &Vector3<f64>,
-        m: &mut [T],
-        bias: &mut [T],
+        m: Option<&mut [T]>,
+        tau: &mut [T],
     ) {
         match &self.planar {
-            Some(p) => p.dynamics::<T, N>(q, v, gravity, m, bias),
-            None => self.dynamics_spatial::<T, N>(q, v, gravity, m, bias),
+            Some(p) => p.dynamics::<W, T>(q, v, a, gravity, m, tau),
+            None => self.dynamics_spatial::<W, T>(q, v, a, gravity, m, tau),
         }
     }
 
-    /// [`Chain::dynamics_fixed`] by the 3-D recursions, whether or not the chain is planar.
+    /// [`Chain::dynamics_in`] by the 3-D recursions, whether or not the chain is planar.
     #[inline]
-    pub(crate) fn dynamics_spatial<T: Real, const N: usize>(
+    pub(crate) fn dynamics_spatial<W: Workspace, T: Real>(
         &self,
         q: &[T],
         v: &[T],
+        a: Option<&[T]>,
         gravity: &Vector3<f64>,
-        m: &mut [T],
-        bias: &mut [T],
+        m: Option<&mut [T]>,
+        tau: &mut [T],
     ) {
-        debug_assert!(self.consts.len() == N && q.len() == N && v.len() == N);
-        debug_assert!(m.len() == N * N && bias.len() == N);
-        let (consts, q, v) = (&self.consts[..N], &q[..N], &v[..N]);
-        let (m, bias) = (&mut m[..N * N], &mut bias[..N]);
-        let sc = sines_cosines::<T, N>(consts, q);
-        let mut sub = [Motion::<T>::zero(); N];
-        let mut inertia = [Inertia::<T>::zero(); N];
-        let mut forces = [Force::<T>::zero(); N];
+        let n = W::len(self.dof());
+        debug_assert!(self.consts.len() == n && q.len() == n && v.len() == n);
+        debug_assert!(tau.len() == n && a.is_none_or(|a| a.len() == n));
+        debug_assert!(m.as_ref().is_none_or(|m| m.len() == n * n));
+        let (consts, q, v, tau) = (&self.consts[..n], &q[..n], &v[..n], &mut tau[..n]);
+        let a = a.map(|a| &a[..n]);
+        let m = m.map(|m| &mut m[..n * n]);
+        let mut sc = W::buf(n, (T::zero(), T::one()));
+        let sc = &mut sc.as_mut()[..n];
+        sines_cosines(consts, q, sc);
+        let mut sub = W::buf(n, Motion::<T>::zero());
+        let sub = &mut sub.as_mut()[..n];
+        let mut inertia = W::buf(n, Inertia::<T>::zero());
+        let inertia = &mut inertia.as_mut()[..n];
+        let mut forces = W::buf(n, Force::<T>::zero());
+        let forces = &mut forces.as_mut()[..n];
         let mut g = Matrix3::<T>::identity();
         let mut pos = Vector3::<T>::zeros();
         let mut vel = Motion::<T>::zero();
         let mut acc = gravity_acceleration(gravity);
-        for k in 0..N {
+        for k in 0..n {
             let state = consts[k].kinematics(k == 0, &g, &pos, q[k], sc[k]);
             g = state.aligned;
             pos = state.position;
-            forces[k] = rnea_step_central(&state, consts[k].mass, v[k], k == 0, &mut vel, &mut acc);
+            let qdd = a.map(|a| a[k]);
+            forces[k] = rnea_step(
+                &state,
+                consts[k].mass,
+                v[k],
+                qdd,
+                k == 0,
+                &mut vel,
+                &mut acc,
+            );
             sub[k] = state.subspace;
             inertia[k] = state.inertia;
         }
         let mut composite = Inertia::zero();
         let mut fc = Force::<T>::zero();
-        for j in (0..N).rev() {
+        let mut back = |j: usize| {
             fc = fc.add(&forces[j]);
-            bias[j] = sub[j].dot(&fc);
-            composite = composite.add(&inertia[j]);
-            crba_column_fixed(&composite, consts[j].suffix_mass, j, &sub, m);
+            tau[j] = sub[j].dot(&fc);
+        };
+        // the branch on `m` outside the loops
+        match m {
+            Some(m) => {
+                for j in (0..n).rev() {
+                    back(j);
+                    composite = composite.add(&inertia[j]);
+                    crba_column(&composite, consts[j].suffix_mass, j, sub, m);
+                }
+            }
+            None => (0..n).rev().for_each(back),
         }
     }
 
@@ -997,18 +951,16 @@ impl Chain {
         }
     }
 
-    /// Mass matrix at `q` on the run-time-sized path.
+    /// Mass matrix at `q` on the run-time-sized path: [`Chain::mass_matrix_in`] on a
+    /// [`Heap`](crate::workspace::Heap) workspace, validated.
     ///
     /// # Errors
     /// If `q` does not have `dof` finite entries.
     pub fn mass_matrix_dyn(&self, q: &[f64]) -> Result<nalgebra::DMatrix<f64>, MechanicsError> {
         self.check_state("q", q)?;
         let n = self.dof();
-        let mut links = vec![LinkState::zero(); n];
-        let mut comp = vec![SpatialInertia::zero(); n];
         let mut m = nalgebra::DMatrix::zeros(n, n);
-        self.forward_kinematics(q, &mut links);
-        self.crba(&links, &mut comp, m.as_mut_slice());
+        self.mass_matrix_in::<Heap, f64>(q, m.as_mut_slice());
         Ok(m)
     }
 }

@@ -1,9 +1,11 @@
 //! Run-time-sized dynamics of a chain, for callers that learn the number of degrees of freedom
 //! only at run time (the command line, a URDF chosen by the user).
 //!
-//! [`DynamicLagrangian`] mirrors [`crate::Lagrangian`] on slices and `nalgebra` dynamic matrices:
-//! the same generic recursions of [`Chain`] (forward kinematics, composite-rigid-body mass matrix,
-//! recursive Newton-Euler) run on `Vec` scratch, the forward dynamics is the articulated-body
+//! [`DynamicLagrangian`] is a thin wrapper that runs the kernels of [`crate::Lagrangian`] on a
+//! vector workspace ([`crate::workspace::Heap`], Pinocchio's Model/Data split) and takes slices
+//! and `nalgebra` dynamic matrices: the one composite-rigid-body mass matrix and Newton-Euler
+//! bias kernel of [`Chain::mass_matrix_in`] and [`Chain::dynamics_in`] (planar for a planar
+//! chain, exactly as at a fixed size), the forward dynamics is the articulated-body
 //! algorithm ([`crate::aba`]), and the partial derivatives of the mass matrix (hence the
 //! Christoffel symbols) come from the analytic kernel of the fixed-size path
 //! ([`crate::derivatives::mass_matrix_partials_into`]) on a vector workspace, the first-kind
@@ -30,6 +32,7 @@ use crate::chain::{Chain, LinkState};
 use crate::dense::{DenseError, spd_solve};
 use crate::error::MechanicsError;
 use crate::spatial::{Force, SpatialInertia};
+use crate::workspace::Heap;
 use covariant_geom::{GeomError, Real};
 use nalgebra::{DMatrix, DVector, Vector3};
 
@@ -81,36 +84,54 @@ impl DynamicLagrangian {
         links
     }
 
-    fn mass_matrix_from<T: Real>(&self, links: &[LinkState<T>]) -> DMatrix<T> {
-        let n = self.dof();
-        let mut comp = vec![SpatialInertia::zero(); n];
-        let mut m = DMatrix::from_element(n, n, T::zero());
-        self.chain.crba(links, &mut comp, m.as_mut_slice());
-        m
-    }
-
-    fn rnea(
+    /// `M(q) a + C(q, v) v + dU(q)` for `gravity` by the one Newton-Euler kernel
+    /// ([`Chain::dynamics_in`]) on a vector workspace, and `M(q)` into `m` if given.
+    /// Unchecked (the callers check).
+    pub(crate) fn rnea(
         &self,
-        links: &[LinkState<f64>],
+        q: &[f64],
         v: &[f64],
         a: Option<&[f64]>,
         gravity: &Vector3<f64>,
+        m: Option<&mut DMatrix<f64>>,
     ) -> DVector<f64> {
-        let n = self.dof();
-        let mut forces = vec![Force::zero(); n];
-        let mut tau = DVector::zeros(n);
-        self.chain
-            .rnea(links, v, a, gravity, &mut forces, tau.as_mut_slice());
+        let mut tau = DVector::zeros(self.dof());
+        self.chain.dynamics_in::<Heap, f64>(
+            q,
+            v,
+            a,
+            gravity,
+            m.map(|m| m.as_mut_slice()),
+            tau.as_mut_slice(),
+        );
         tau
     }
 
-    /// The mass matrix `M(q)` (the kinetic-energy metric).
+    /// The mass matrix `M(q)` (the kinetic-energy metric), by the one kernel of both sizes
+    /// ([`Chain::mass_matrix_in`]).
     ///
     /// # Errors
     /// If `q` does not have `dof` finite entries.
     pub fn mass_matrix(&self, q: &[f64]) -> Result<DMatrix<f64>, MechanicsError> {
+        self.chain.mass_matrix_dyn(q)
+    }
+
+    /// The mass matrix `M(q)` and the Coriolis and centrifugal torque `C(q, v) v`, from one
+    /// kinematics pass of the fused kernel ([`Chain::dynamics_in`]).
+    ///
+    /// # Errors
+    /// If `q` or `v` does not have `dof` finite entries.
+    pub fn mass_matrix_and_coriolis(
+        &self,
+        q: &[f64],
+        v: &[f64],
+    ) -> Result<(DMatrix<f64>, DVector<f64>), MechanicsError> {
         self.chain.check_state("q", q)?;
-        Ok(self.mass_matrix_from(&self.links(q)))
+        self.chain.check_state("v", v)?;
+        let n = self.dof();
+        let mut m = DMatrix::zeros(n, n);
+        let cv = self.rnea(q, v, None, &Vector3::zeros(), Some(&mut m));
+        Ok((m, cv))
     }
 
     /// The mass matrix and its partial derivatives, `partials[k] = ∂M/∂qₖ`, analytically from
@@ -180,7 +201,7 @@ impl DynamicLagrangian {
     pub fn gravity_torque(&self, q: &[f64]) -> Result<DVector<f64>, MechanicsError> {
         self.chain.check_state("q", q)?;
         let zero = vec![0.0; self.dof()];
-        Ok(self.rnea(&self.links(q), &zero, None, &self.gravity))
+        Ok(self.rnea(q, &zero, None, &self.gravity, None))
     }
 
     /// The Coriolis and centrifugal torque `C(q, v) v`.
@@ -190,7 +211,7 @@ impl DynamicLagrangian {
     pub fn coriolis_torque(&self, q: &[f64], v: &[f64]) -> Result<DVector<f64>, MechanicsError> {
         self.chain.check_state("q", q)?;
         self.chain.check_state("v", v)?;
-        Ok(self.rnea(&self.links(q), v, None, &Vector3::zeros()))
+        Ok(self.rnea(q, v, None, &Vector3::zeros(), None))
     }
 
     /// Inverse dynamics `τ = M(q) a + C(q, v) v + g(q)` by recursive Newton-Euler.
@@ -206,7 +227,7 @@ impl DynamicLagrangian {
         self.chain.check_state("q", q)?;
         self.chain.check_state("v", v)?;
         self.chain.check_state("a", a)?;
-        Ok(self.rnea(&self.links(q), v, Some(a), &self.gravity))
+        Ok(self.rnea(q, v, Some(a), &self.gravity, None))
     }
 
     /// Forward dynamics `q'' = M(q)⁻¹ (τ − C(q, v) v − g(q))` by the articulated-body algorithm

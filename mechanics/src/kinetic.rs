@@ -12,7 +12,7 @@
 
 use crate::chain::{Chain, LinkState};
 use crate::error::MechanicsError;
-use crate::spatial::SpatialInertia;
+use crate::workspace::Stack;
 use covariant_geom::metric::{check_spd_factor, check_velocity};
 use covariant_geom::scalar::SpdFactor;
 use covariant_geom::{GeomError, Metric, Real};
@@ -81,33 +81,25 @@ impl<const N: usize> KineticMetric<N> {
     ) -> Result<(SpdFactor<N>, SVector<f64, N>), GeomError> {
         let mut m = SMatrix::<f64, N, N>::zeros();
         let mut cv = SVector::<f64, N>::zeros();
-        self.chain.dynamics_fixed::<f64, N>(
+        self.chain.dynamics_in::<Stack<N>, f64>(
             q.as_slice(),
             v.as_slice(),
+            None,
             &Vector3::zeros(),
-            m.as_mut_slice(),
+            Some(m.as_mut_slice()),
             cv.as_mut_slice(),
         );
         Ok((check_spd_factor(&m, q)?, cv))
-    }
-
-    /// The mass matrix from precomputed link states.
-    #[inline]
-    pub fn mass_matrix_from<T: Real>(&self, links: &[LinkState<T>; N]) -> SMatrix<T, N, N> {
-        let mut comp = [SpatialInertia::zero(); N];
-        let mut m = SMatrix::<T, N, N>::zeros();
-        self.chain.crba(links, &mut comp, m.as_mut_slice());
-        m
     }
 }
 
 impl<const N: usize> Metric<N> for KineticMetric<N> {
     #[inline]
     fn matrix<T: Real>(&self, q: &SVector<T, N>) -> SMatrix<T, N, N> {
-        // The same arithmetic as `mass_matrix_from(&self.links(q))`, without the full link states.
+        // The one mass-matrix kernel (`Chain::mass_matrix_in`) on a stack workspace.
         let mut m = SMatrix::<T, N, N>::zeros();
         self.chain
-            .mass_matrix_fixed::<T, N>(q.as_slice(), m.as_mut_slice());
+            .mass_matrix_in::<Stack<N>, T>(q.as_slice(), m.as_mut_slice());
         m
     }
 

@@ -11,11 +11,10 @@
 //! Theorem 3.1).
 
 use crate::aba::{AbaLink, check_pivots};
-use crate::chain::LinkState;
 use crate::error::MechanicsError;
 use crate::kinetic::KineticMetric;
 use crate::potential::NoPotential;
-use crate::spatial::Force;
+use crate::workspace::Stack;
 use covariant_geom::integrate::SecondOrderSystem;
 use covariant_geom::scalar::SpdFactor;
 use covariant_geom::{GeomError, LeviCivita, ScalarField};
@@ -138,26 +137,26 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
 
     /// The mass matrix `M(q)`.
     pub fn mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, N> {
-        // The fixed-size kernel of `Metric::matrix`: the same arithmetic as
-        // `mass_matrix_from(&links(q))` without forming the full link states.
+        // The one mass-matrix kernel (`Chain::mass_matrix_in`) on a stack workspace.
         covariant_geom::Metric::matrix(&self.metric, q)
     }
 
+    /// `M(q) a + C(q, v) v + dU_gravity(q)` by the one Newton-Euler kernel
+    /// ([`crate::Chain::dynamics_in`]) on a stack workspace.
     fn rnea(
         &self,
-        links: &[LinkState<f64>; N],
+        q: &SVector<f64, N>,
         v: &SVector<f64, N>,
         a: Option<&SVector<f64, N>>,
         gravity: &Vector3<f64>,
     ) -> SVector<f64, N> {
-        let mut forces = [Force::zero(); N];
         let mut tau = SVector::<f64, N>::zeros();
-        self.chain().rnea(
-            links,
+        self.chain().dynamics_in::<Stack<N>, f64>(
+            q.as_slice(),
             v.as_slice(),
             a.map(|a| a.as_slice()),
             gravity,
-            &mut forces,
+            None,
             tau.as_mut_slice(),
         );
         tau
@@ -171,14 +170,12 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
 
     /// The differential `dU(q)`: the joint torque that holds the chain still (Pinocchio's `g`).
     pub fn gravity_torque(&self, q: &SVector<f64, N>) -> SVector<f64, N> {
-        let links = self.metric.links(q);
-        self.rnea(&links, &SVector::zeros(), None, &self.gravity) + self.extra.differential(q).1
+        self.rnea(q, &SVector::zeros(), None, &self.gravity) + self.extra.differential(q).1
     }
 
     /// The Coriolis and centrifugal torque `C(q, v) v = G Γ(v, v)`.
     pub fn coriolis_torque(&self, q: &SVector<f64, N>, v: &SVector<f64, N>) -> SVector<f64, N> {
-        let links = self.metric.links(q);
-        self.rnea(&links, v, None, &Vector3::zeros())
+        self.rnea(q, v, None, &Vector3::zeros())
     }
 
     /// The Coriolis matrix `C(q, v)ᵢⱼ = Σₖ Γᵢⱼₖ vᵏ` (first-kind Christoffel symbols), for which
@@ -205,8 +202,7 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
         v: &SVector<f64, N>,
         a: &SVector<f64, N>,
     ) -> SVector<f64, N> {
-        let links = self.metric.links(q);
-        self.rnea(&links, v, Some(a), &self.gravity) + self.extra.differential(q).1
+        self.rnea(q, v, Some(a), &self.gravity) + self.extra.differential(q).1
             - self.active_losses(v)
     }
 
@@ -319,11 +315,12 @@ impl<const N: usize, P: ScalarField<N>> Lagrangian<N, P> {
     ) -> Result<(SpdFactor<N>, SVector<f64, N>), MechanicsError> {
         let mut m = SMatrix::<f64, N, N>::zeros();
         let mut bias = SVector::<f64, N>::zeros();
-        self.chain().dynamics_fixed::<f64, N>(
+        self.chain().dynamics_in::<Stack<N>, f64>(
             q.as_slice(),
             v.as_slice(),
+            None,
             &self.gravity,
-            m.as_mut_slice(),
+            Some(m.as_mut_slice()),
             bias.as_mut_slice(),
         );
         let bias = bias + self.extra.differential(q).1;

@@ -41,6 +41,7 @@ pub mod sample_models;
 pub mod spatial;
 #[cfg(feature = "urdf")]
 pub mod urdf;
+pub mod workspace;
 
 pub use aba::AbaLink;
 pub use body::RigidBody;

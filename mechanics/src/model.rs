@@ -419,8 +419,7 @@ impl Model for DynamicLagrangian {
             self.check_vector("covector", wk)?;
         }
         let n = self.dof();
-        let m = DynamicLagrangian::mass_matrix(self, q.as_slice())?;
-        let cv = self.coriolis_torque(q.as_slice(), v.as_slice())?;
+        let (m, cv) = self.mass_matrix_and_coriolis(q.as_slice(), v.as_slice())?;
         let mut rhs = DMatrix::from_fn(n, K + L + 1, |i, j| match j {
             0 => cv[i],
             j if j <= K => a[j - 1][i],

@@ -19,6 +19,7 @@ use crate::body::RigidBody;
 use crate::joint::Joint;
 use crate::joint::JointKind;
 use crate::spatial::aligning_rotation;
+use crate::workspace::Workspace;
 use covariant_geom::Real;
 use nalgebra::{Matrix3, Vector3};
 
@@ -156,16 +157,16 @@ impl Planar {
         Some(Planar { axes, links: out })
     }
 
-    /// The links' planar kinematics at `q`.
+    /// The links' planar kinematics at `q`, into `out` (one entry per link).
     #[inline(always)]
-    fn kinematics<T: Real, const N: usize>(&self, q: &[T]) -> [PlanarKin<T>; N] {
-        debug_assert!(self.links.len() == N && q.len() == N);
-        let (links, q) = (&self.links[..N], &q[..N]);
-        let mut out = [PlanarKin::zero(); N];
+    fn kinematics<T: Real>(&self, q: &[T], out: &mut [PlanarKin<T>]) {
+        let n = out.len();
+        debug_assert!(self.links.len() == n && q.len() == n);
+        let (links, q) = (&self.links[..n], &q[..n]);
         let (mut c, mut s) = (T::one(), T::zero());
         let mut theta = T::zero();
         let mut p = [T::zero(); 2];
-        for k in 0..N {
+        for k in 0..n {
             let l = &links[k];
             // The joint frame's origin; the parent is the world frame for k = 0.
             let pj = if k == 0 {
@@ -198,41 +199,45 @@ impl Planar {
                 com: [p[0] + cl[0], p[1] + cl[1]],
             };
         }
-        out
     }
 
-    /// The mass matrix (into `m`, `N × N`, either storage order) by the planar
-    /// composite-rigid-body algorithm.
+    /// The mass matrix (into `m`, `n × n`, either storage order) by the planar
+    /// composite-rigid-body algorithm, on the scratch of the workspace `W`.
     #[inline]
-    pub(crate) fn mass_matrix<T: Real, const N: usize>(&self, q: &[T], m: &mut [T]) {
-        let kin = self.kinematics::<T, N>(q);
-        let (links, m) = (&self.links[..N], &mut m[..N * N]);
+    pub(crate) fn mass_matrix<W: Workspace, T: Real>(&self, q: &[T], m: &mut [T]) {
+        let n = W::len(self.links.len());
+        let mut kin = W::buf(n, PlanarKin::zero());
+        let kin = &mut kin.as_mut()[..n];
+        self.kinematics(q, kin);
+        let (links, m) = (&self.links[..n], &mut m[..n * n]);
         let mut comp = Composite::zero();
-        for j in (0..N).rev() {
+        for j in (0..n).rev() {
             comp.add(&links[j], &kin[j].com);
-            let f = comp.apply(&links[j], &kin[j].subspace);
-            for i in 0..=j {
-                let mij = dot(&kin[i].subspace, &f);
-                m[i * N + j] = mij;
-                m[j * N + i] = mij;
-            }
+            column(&comp, &links[j], j, kin, m);
         }
     }
 
-    /// The mass matrix (into `m`) and the bias torque `C(q, v) v + dU(q)` of gravity `gravity`
-    /// (world, into `bias`) by the planar composite-rigid-body and Newton-Euler recursions.
-    #[inline]
-    pub(crate) fn dynamics<T: Real, const N: usize>(
+    /// The torque `M(q) a + C(q, v) v + dU(q)` of gravity `gravity` (world, into `tau`; `a =
+    /// None` for zero acceleration) by the planar Newton-Euler recursion and, if `m` is given,
+    /// the mass matrix into it by the planar composite-rigid-body algorithm, on the scratch of
+    /// the workspace `W` ([`crate::Chain::dynamics_in`]).
+    #[inline(always)]
+    pub(crate) fn dynamics<W: Workspace, T: Real>(
         &self,
         q: &[T],
         v: &[T],
+        a: Option<&[T]>,
         gravity: &Vector3<f64>,
-        m: &mut [T],
-        bias: &mut [T],
+        m: Option<&mut [T]>,
+        tau: &mut [T],
     ) {
-        let kin = self.kinematics::<T, N>(q);
-        let (links, v) = (&self.links[..N], &v[..N]);
-        let (m, bias) = (&mut m[..N * N], &mut bias[..N]);
+        let n = W::len(self.links.len());
+        let mut kin = W::buf(n, PlanarKin::zero());
+        let kin = &mut kin.as_mut()[..n];
+        self.kinematics(q, kin);
+        let (links, v, tau) = (&self.links[..n], &v[..n], &mut tau[..n]);
+        let a = a.map(|a| &a[..n]);
+        let m = m.map(|m| &mut m[..n * n]);
         let g = [
             self.axes.column(0).dot(gravity),
             self.axes.column(1).dot(gravity),
@@ -241,8 +246,9 @@ impl Planar {
         let z = T::zero();
         let mut vel = [z; 3];
         let mut acc = [z, T::from(-g[0]), T::from(-g[1])];
-        let mut forces = [[z; 3]; N];
-        for k in 0..N {
+        let mut forces = W::buf(n, [z; 3]);
+        let forces = &mut forces.as_mut()[..n];
+        for k in 0..n {
             let (l, s) = (&links[k], &kin[k].subspace);
             let sv = [s[0] * v[k], s[1] * v[k], s[2] * v[k]];
             if k == 0 {
@@ -252,6 +258,13 @@ impl Planar {
                 // acc += vel × sv (planar motion cross product: no angular part).
                 acc[1] += sv[0] * vel[2] - vel[0] * sv[2];
                 acc[2] += vel[0] * sv[1] - sv[0] * vel[1];
+            }
+            if let Some(a) = a {
+                acc = [
+                    acc[0] + s[0] * a[k],
+                    acc[1] + s[1] * a[k],
+                    acc[2] + s[2] * a[k],
+                ];
             }
             let [w, vx, vy] = vel;
             let [alpha, ax, ay] = acc;
@@ -265,21 +278,44 @@ impl Planar {
         }
         let mut comp = Composite::zero();
         let mut fc = [z; 3];
-        for j in (0..N).rev() {
+        let mut back = |j: usize| {
             fc = [
                 fc[0] + forces[j][0],
                 fc[1] + forces[j][1],
                 fc[2] + forces[j][2],
             ];
-            bias[j] = dot(&kin[j].subspace, &fc);
-            comp.add(&links[j], &kin[j].com);
-            let f = comp.apply(&links[j], &kin[j].subspace);
-            for i in 0..=j {
-                let mij = dot(&kin[i].subspace, &f);
-                m[i * N + j] = mij;
-                m[j * N + i] = mij;
+            tau[j] = dot(&kin[j].subspace, &fc);
+        };
+        // the branch on `m` outside the loops
+        match m {
+            Some(m) => {
+                for j in (0..n).rev() {
+                    back(j);
+                    comp.add(&links[j], &kin[j].com);
+                    column(&comp, &links[j], j, kin, m);
+                }
             }
+            None => (0..n).rev().for_each(back),
         }
+    }
+}
+
+/// Column (and row) `j` of the planar mass matrix from the composite `comp` of links `j..n`
+/// (`l` link `j`): `Mᵢⱼ = Mⱼᵢ = Sᵢ · (Iᶜⱼ Sⱼ)` for `i ≤ j`, `n = kin.len()`.
+#[inline(always)]
+fn column<T: Real>(
+    comp: &Composite<T>,
+    l: &PlanarLink,
+    j: usize,
+    kin: &[PlanarKin<T>],
+    m: &mut [T],
+) {
+    let n = kin.len();
+    let f = comp.apply(l, &kin[j].subspace);
+    for i in 0..=j {
+        let mij = dot(&kin[i].subspace, &f);
+        m[i * n + j] = mij;
+        m[j * n + i] = mij;
     }
 }
 
@@ -328,6 +364,7 @@ mod tests {
     use crate::joint::{Joint, JointKind};
     use crate::sample_models::paper_arm;
     use crate::spatial::rpy;
+    use crate::workspace::{Heap, Stack};
     use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
     use num_dual::Dual64;
 
@@ -394,19 +431,44 @@ mod tests {
             let (q, v) = (q.as_slice(), v.as_slice());
             let mut m = [SMatrix::<f64, N, N>::zeros(); 2];
             let mut bias = [SVector::<f64, N>::zeros(); 2];
-            chain.dynamics_fixed::<f64, N>(q, v, &g, m[0].as_mut_slice(), bias[0].as_mut_slice());
-            chain.dynamics_spatial::<f64, N>(q, v, &g, m[1].as_mut_slice(), bias[1].as_mut_slice());
+            let (m0, m1) = m.split_at_mut(1);
+            let (b0, b1) = bias.split_at_mut(1);
+            let m0 = Some(m0[0].as_mut_slice());
+            let m1 = Some(m1[0].as_mut_slice());
+            chain.dynamics_in::<Stack<N>, f64>(q, v, None, &g, m0, b0[0].as_mut_slice());
+            chain.dynamics_spatial::<Heap, f64>(q, v, None, &g, m1, b1[0].as_mut_slice());
             close(&m[0], &m[1]);
             close(&bias[0], &bias[1]);
+            // inverse dynamics: planar and 3-D agree, and τ = M a + bias
+            let a = SVector::<f64, N>::from_fn(|_, _| u(-2.0, 2.0));
+            let mut tau = [SVector::<f64, N>::zeros(); 2];
+            chain.dynamics_in::<Stack<N>, f64>(
+                q,
+                v,
+                Some(a.as_slice()),
+                &g,
+                None,
+                tau[0].as_mut_slice(),
+            );
+            chain.dynamics_spatial::<Heap, f64>(
+                q,
+                v,
+                Some(a.as_slice()),
+                &g,
+                None,
+                tau[1].as_mut_slice(),
+            );
+            close(&tau[0], &tau[1]);
+            close(&tau[0], &(m[1] * a + bias[1]));
             let mut mm = [SMatrix::<f64, N, N>::zeros(); 2];
-            chain.mass_matrix_fixed::<f64, N>(q, mm[0].as_mut_slice());
-            chain.mass_matrix_spatial::<f64, N>(q, mm[1].as_mut_slice());
+            chain.mass_matrix_in::<Stack<N>, f64>(q, mm[0].as_mut_slice());
+            chain.mass_matrix_spatial::<Stack<N>, f64>(q, mm[1].as_mut_slice());
             assert_eq!(mm[0], m[0]);
             close(&mm[0], &mm[1]);
             let qd: Vec<Dual64> = (0..N).map(|i| Dual64::new(q[i], dq[i])).collect();
             let mut md = [SMatrix::<Dual64, N, N>::zeros(); 2];
-            chain.mass_matrix_fixed::<Dual64, N>(&qd, md[0].as_mut_slice());
-            chain.mass_matrix_spatial::<Dual64, N>(&qd, md[1].as_mut_slice());
+            chain.mass_matrix_in::<Heap, Dual64>(&qd, md[0].as_mut_slice());
+            chain.mass_matrix_spatial::<Stack<N>, Dual64>(&qd, md[1].as_mut_slice());
             close(&md[0].map(|x| x.re), &md[1].map(|x| x.re));
             close(&md[0].map(|x| x.eps), &md[1].map(|x| x.eps));
             assert!(md[1].map(|x| x.eps).amax() > 1e-6 || N == 1);

@@ -66,3 +66,41 @@ fn fixed_size_forward_dynamics_does_not_allocate_on_either_path() {
     );
     assert!(a6.iter().chain(a8.iter()).all(|x| x.is_finite()));
 }
+
+/// The one mass-matrix and Newton-Euler kernel family on a stack workspace does not allocate:
+/// `Lagrangian::<N>`'s mass matrix, gravity, Coriolis and inverse-dynamics torques and the
+/// metric's analytic partials, on a 3-D chain and on a planar one (the planar recursions), and
+/// the mass matrix through dual numbers.
+#[test]
+fn fixed_size_kernels_do_not_allocate() {
+    use covariant_geom::Metric;
+    use covariant_mechanics::Lagrangian;
+    use nalgebra::SVector;
+    use num_dual::DualSVec64;
+    let gravity = Vector3::new(0.0, 0.0, -9.81);
+    fn check<const N: usize>(sys: &Lagrangian<N>) {
+        let q = SVector::<f64, N>::from_fn(|i, _| 0.3 - 0.2 * i as f64);
+        let v = SVector::<f64, N>::from_fn(|i, _| 0.1 * i as f64 - 0.4);
+        let mut out = [SVector::<f64, N>::zeros(); 4];
+        let mut m = nalgebra::SMatrix::<f64, N, N>::zeros();
+        let mut dm = (m, [m; N]);
+        let counts = [
+            allocations(|| m = sys.mass_matrix(&q)),
+            allocations(|| out[0] = sys.gravity_torque(&q)),
+            allocations(|| out[1] = sys.coriolis_torque(&q, &v)),
+            allocations(|| out[2] = sys.inverse_dynamics(&q, &v, &v)),
+            allocations(|| out[3] = sys.acceleration(&q, &v, &v).unwrap()),
+            allocations(|| dm = sys.metric().partials(&q)),
+        ];
+        assert_eq!(counts, [0; 6], "M, g, C v, τ, acceleration, ∂M");
+        assert!(out.iter().flatten().chain(m.iter()).all(|x| x.is_finite()));
+        assert!((dm.0 - m).amax() < 1e-12);
+        let qd =
+            SVector::<DualSVec64<N>, N>::from_fn(|i, _| DualSVec64::from_re(q[i]).derivative(i));
+        let mut md = nalgebra::SMatrix::<DualSVec64<N>, N, N>::zeros();
+        assert_eq!(allocations(|| md = sys.metric().matrix(&qd)), 0);
+        assert!((md.map(|x| x.re) - m).amax() < 1e-12);
+    }
+    check(&Lagrangian::<6>::new(random_spatial(6, 1), gravity).unwrap());
+    check(&Lagrangian::<2>::new(paper_arm(), gravity).unwrap());
+}
