@@ -291,15 +291,43 @@ where
     M: std::ops::Index<(usize, usize), Output = f64>,
     O: std::ops::IndexMut<(usize, usize), Output = f64>,
 {
-    let n = dg.len();
-    debug_assert_eq!(first.len(), n);
-    for (k, fk) in first.iter_mut().enumerate() {
-        // symmetric in (i, j): fill j ≥ i, mirror
+    debug_assert_eq!(first.len(), dg.len());
+    christoffel_first_kind_by(
+        dg.len(),
+        |k, i, j| dg[k][(i, j)],
+        |k, i, j, x| {
+            first[k][(i, j)] = x;
+            first[k][(j, i)] = x;
+        },
+    );
+}
+
+/// The assembly of [`christoffel_first_kind`] for any storage of its input and output: calls
+/// `put(k, i, j, Γₖᵢⱼ)` once for every `k` and every symmetric pair `i ≤ j` (`Γₖᵢⱼ = Γₖⱼᵢ`),
+/// with `Γₖᵢⱼ = ½ (∂ᵢ gⱼₖ + ∂ⱼ gᵢₖ − ∂ₖ gᵢⱼ)` read through `dg(k, i, j) = ∂ₖ gᵢⱼ` (symmetric
+/// in `i, j`). The loops run `k`, then `j`, then `i ≤ j`. A run-time caller writes the pairs
+/// straight into the block of right-hand sides that raises the index (one column per pair).
+///
+/// # Example
+/// ```
+/// use covariant_geom::connection::christoffel_first_kind_by;
+/// // G(q) = diag(1, q₀²) at q₀ = 2: only ∂₀G₁₁ = 4 is non-zero
+/// let dg = |k: usize, i: usize, j: usize| if (k, i, j) == (0, 1, 1) { 4.0 } else { 0.0 };
+/// let mut got = Vec::new();
+/// christoffel_first_kind_by(2, dg, |k, i, j, x| if x != 0.0 { got.push((k, i, j, x)) });
+/// // Γ₁₀₁ = 2 and Γ₀₁₁ = −2
+/// assert_eq!(got, [(0, 1, 1, -2.0), (1, 0, 1, 2.0)]);
+/// ```
+#[inline(always)]
+pub fn christoffel_first_kind_by(
+    n: usize,
+    dg: impl Fn(usize, usize, usize) -> f64,
+    mut put: impl FnMut(usize, usize, usize, f64),
+) {
+    for k in 0..n {
         for j in 0..n {
             for i in 0..=j {
-                let x = 0.5 * (dg[i][(j, k)] + dg[j][(i, k)] - dg[k][(i, j)]);
-                fk[(i, j)] = x;
-                fk[(j, i)] = x;
+                put(k, i, j, 0.5 * (dg(i, j, k) + dg(j, i, k) - dg(k, i, j)));
             }
         }
     }

@@ -700,7 +700,7 @@ impl Chain {
     /// The mass matrix (kinetic-energy metric) `M(q)` by the composite-rigid-body algorithm,
     /// written into `m` (`n × n`, symmetric, so either storage order), with the per-link
     /// scratch of the workspace `W` ([`Stack<N>`](crate::workspace::Stack) for a size fixed at
-    /// compile time, [`Heap`](crate::workspace::Heap) at run time). The one mass-matrix kernel of
+    /// compile time, [`Heap`] at run time). The one mass-matrix kernel of
     /// both sizes: the planar recursions for a planar chain ([`Chain::is_planar`]), the 3-D ones
     /// otherwise. Generic over the scalar, so dual numbers give derivatives of `M`.
     /// Unchecked: `q` must have `dof` entries and `m` `dof²` (see [`Chain::mass_matrix_dyn`] for
@@ -952,7 +952,7 @@ impl Chain {
     }
 
     /// Mass matrix at `q` on the run-time-sized path: [`Chain::mass_matrix_in`] on a
-    /// [`Heap`](crate::workspace::Heap) workspace, validated.
+    /// [`Heap`] workspace, validated.
     ///
     /// # Errors
     /// If `q` does not have `dof` finite entries.

@@ -150,7 +150,7 @@ impl DynamicLagrangian {
         let mut composite = vec![SpatialInertia::zero(); n];
         let mut forces = vec![Force::zero(); n];
         let mut m = DMatrix::zeros(n, n);
-        let mut partials = vec![DMatrix::zeros(n, n); n];
+        let mut partials: Vec<DMatrix<f64>> = (0..n).map(|_| DMatrix::zeros(n, n)).collect();
         crate::derivatives::mass_matrix_partials_into(
             &links,
             &mut composite,
@@ -161,22 +161,31 @@ impl DynamicLagrangian {
         Ok((m, partials))
     }
 
-    /// The Christoffel symbols of both kinds at `q`: the first kind by the one assembly of
-    /// [`covariant_geom::connection::christoffel_first_kind`] from the analytic `∂ₖM`, the
-    /// second by one solve `M X = [Γₗᵢⱼ]` against the `n(n+1)/2` symmetric pairs `i ≤ j`
-    /// ([`crate::dense::spd_solve`]: faer from `n = 6`, measured).
+    /// The Christoffel symbols of both kinds at `q`, from the analytic `∂ₖM`
+    /// ([`DynamicLagrangian::mass_matrix_partials`]): the first kind
+    /// `Γₗᵢⱼ = ½ (∂ᵢ Mₗⱼ + ∂ⱼ Mₗᵢ − ∂ₗ Mᵢⱼ)` (the one assembly,
+    /// [`covariant_geom::connection::christoffel_first_kind_by`]) assembled straight into the
+    /// right-hand-side block that the raise reads, one column per symmetric pair `i ≤ j`
+    /// (`Γᵏᵢⱼ = Γᵏⱼᵢ`, so `n(n+1)/2` columns instead of `n²`), then the second kind by one
+    /// solve `M X = [Γₗᵢⱼ]` with all right-hand sides at once ([`crate::dense::spd_solve`]:
+    /// one factorization and a level-3 triangular solve, faer from `n = 6`, measured).
     ///
     /// # Errors
     /// If `q` does not have `dof` finite entries or `M(q)` is not positive definite.
     pub fn christoffel(&self, q: &[f64]) -> Result<DynamicChristoffel, MechanicsError> {
         let (m, dm) = self.mass_matrix_partials(q)?;
         let n = self.dof();
-        let mut first = vec![DMatrix::zeros(n, n); n];
-        covariant_geom::connection::christoffel_first_kind(&dm, &mut first);
-        // right-hand sides: column p = (i, j), i ≤ j, holds Γₗᵢⱼ over l
-        let pairs: Vec<(usize, usize)> =
-            (0..n).flat_map(|j| (0..=j).map(move |i| (i, j))).collect();
-        let mut rhs = DMatrix::from_fn(n, pairs.len(), |l, p| first[l][pairs[p]]);
+        let cols = n * (n + 1) / 2;
+        let d: Vec<&[f64]> = dm.iter().map(|x| x.as_slice()).collect();
+        // column p(i, j) = j (j + 1) / 2 + i (i ≤ j) holds Γₗᵢⱼ over l
+        let mut rhs = DMatrix::<f64>::zeros(n, cols);
+        let b = rhs.as_mut_slice();
+        covariant_geom::connection::christoffel_first_kind_by(
+            n,
+            |k, i, j| d[k][i + n * j],
+            |l, i, j, x| b[(j * (j + 1) / 2 + i) * n + l] = x,
+        );
+        let first = expand_pairs(b, n);
         spd_solve(&m, &mut rhs).map_err(|e| match e {
             DenseError::NotPositiveDefinite { pivot } => GeomError::NotPositiveDefinite {
                 q: q.to_vec(),
@@ -184,13 +193,7 @@ impl DynamicLagrangian {
             },
             DenseError::Shape { .. } => unreachable!("M is n × n and the block has n rows"),
         })?;
-        let mut second = vec![DMatrix::zeros(n, n); n];
-        for (p, &(i, j)) in pairs.iter().enumerate() {
-            for (k, sk) in second.iter_mut().enumerate() {
-                sk[(i, j)] = rhs[(k, p)];
-                sk[(j, i)] = rhs[(k, p)];
-            }
-        }
+        let second = expand_pairs(rhs.as_slice(), n);
         Ok(DynamicChristoffel { first, second })
     }
 
@@ -316,6 +319,27 @@ impl DynamicLagrangian {
         }
         Ok(())
     }
+}
+
+/// The `n` symmetric matrices `out[k][(i, j)] = out[k][(j, i)] = x[(k, p(i, j))]` of a block
+/// `x` (`n × n(n+1)/2`, column-major) with one column per pair `i ≤ j`,
+/// `p(i, j) = j (j + 1) / 2 + i`.
+fn expand_pairs(x: &[f64], n: usize) -> Vec<DMatrix<f64>> {
+    (0..n)
+        .map(|k| {
+            let mut out = DMatrix::<f64>::zeros(n, n);
+            let o = out.as_mut_slice();
+            for j in 0..n {
+                let base = j * (j + 1) / 2;
+                for i in 0..=j {
+                    let v = x[(base + i) * n + k];
+                    o[i + n * j] = v;
+                    o[j + n * i] = v;
+                }
+            }
+            out
+        })
+        .collect()
 }
 
 #[cfg(test)]
