@@ -259,6 +259,52 @@ fn dense(c: &mut Criterion) {
     }
 }
 
+/// The raise `X = M⁻¹ B` of the Christoffel tensor (`n(n+1)/2` columns) as the explicit
+/// inverse times the block, by nalgebra (`Cholesky::inverse`, `gemm`) and by faer
+/// (`Llt::inverse`, `matmul`): the product form of `dense::spd_inverse_times`, against the
+/// solve form of the `raise` group.
+fn raise_product(c: &mut Criterion) {
+    use faer::linalg::solvers::DenseSolveCore;
+    let mut group = c.benchmark_group("raise_product");
+    for n in [20, 50, 100, 200] {
+        if n >= 100 {
+            group.sample_size(10);
+        }
+        let (ms, rhs) = dense_inputs(n, n * (n + 1) / 2);
+        let mut out = rhs.clone();
+        let mut i = 0;
+        group.bench_function(BenchmarkId::new("nalgebra", n), |b| {
+            b.iter(|| {
+                let m = &ms[i % ms.len()];
+                i += 1;
+                let inv = nalgebra::Cholesky::new(m.clone()).expect("SPD").inverse();
+                out.gemm(1.0, &inv, &rhs, 0.0);
+                black_box(&out);
+            })
+        });
+        let cols = rhs.ncols();
+        let mut i = 0;
+        group.bench_function(BenchmarkId::new("faer", n), |b| {
+            b.iter(|| {
+                let m = &ms[i % ms.len()];
+                i += 1;
+                let a = faer::MatRef::from_column_major_slice(m.as_slice(), n, n);
+                let inv = a.llt(faer::Side::Lower).expect("SPD").inverse();
+                faer::linalg::matmul::matmul(
+                    faer::MatMut::from_column_major_slice_mut(out.as_mut_slice(), n, cols),
+                    faer::Accum::Replace,
+                    inv.as_ref(),
+                    faer::MatRef::from_column_major_slice(rhs.as_slice(), n, cols),
+                    1.0,
+                    faer::Par::Seq,
+                );
+                black_box(&out);
+            })
+        });
+    }
+    group.finish();
+}
+
 /// The full Christoffel tensor (both kinds) of `spatial50` on the run-time path:
 /// `DynamicLagrangian::christoffel` (analytic `∂ₖM`, the first-kind assembly, the raise by one
 /// `dense::spd_solve` block), cycling over the fixture's states.
@@ -286,6 +332,7 @@ criterion_group!(
     fixed_size,
     mass_matrix,
     dense,
+    raise_product,
     christoffel
 );
 criterion_main!(benches);

@@ -726,29 +726,47 @@ impl Chain {
     #[inline]
     pub(crate) fn mass_matrix_spatial<W: Workspace, T: Real>(&self, q: &[T], m: &mut [T]) {
         let n = W::len(self.dof());
-        debug_assert!(self.consts.len() == n && q.len() == n && m.len() == n * n);
-        let (consts, q, m) = (&self.consts[..n], &q[..n], &mut m[..n * n]);
+        debug_assert!(m.len() == n * n);
+        let m = &mut m[..n * n];
+        let (mut sub, mut inertia) = (W::buf(n, Motion::zero()), W::buf(n, Inertia::zero()));
+        let (sub, inertia) = (&mut sub.as_mut()[..n], &mut inertia.as_mut()[..n]);
+        self.kinematics_pass::<W, T>(q, sub, inertia, |_, _| {});
+        let mut acc = Inertia::zero();
+        for j in (0..n).rev() {
+            acc = acc.add(&inertia[j]);
+            crba_column(&acc, self.consts[j].suffix_mass, j, sub, m);
+        }
+    }
+
+    /// The forward kinematics pass of the 3-D recursions on the scratch of `W`: calls
+    /// `each(k, kinematics of link k)` from the base and writes the joints' motion subspaces
+    /// into `sub` and the links' inertias (about the world origin, without their masses) into
+    /// `inertia`.
+    #[inline(always)]
+    fn kinematics_pass<W: Workspace, T: Real>(
+        &self,
+        q: &[T],
+        sub: &mut [Motion<T>],
+        inertia: &mut [Inertia<T>],
+        mut each: impl FnMut(usize, &Kinematics<T>),
+    ) {
+        let n = W::len(self.dof());
+        debug_assert!(self.consts.len() == n && q.len() == n);
+        let (sub, inertia) = (&mut sub[..n], &mut inertia[..n]);
+        let (consts, q) = (&self.consts[..n], &q[..n]);
         // The (opaque) sine and cosine calls first, so that the recursion keeps its registers.
         let mut sc = W::buf(n, (T::zero(), T::one()));
         let sc = &mut sc.as_mut()[..n];
         sines_cosines(consts, q, sc);
-        let mut sub = W::buf(n, Motion::<T>::zero());
-        let sub = &mut sub.as_mut()[..n];
-        let mut inertia = W::buf(n, Inertia::<T>::zero());
-        let inertia = &mut inertia.as_mut()[..n];
         let mut g = Matrix3::<T>::identity();
         let mut pos = Vector3::<T>::zeros();
         for k in 0..n {
             let state = consts[k].kinematics(k == 0, &g, &pos, q[k], sc[k]);
             g = state.aligned;
             pos = state.position;
+            each(k, &state);
             sub[k] = state.subspace;
             inertia[k] = state.inertia;
-        }
-        let mut acc = Inertia::zero();
-        for j in (0..n).rev() {
-            acc = acc.add(&inertia[j]);
-            crba_column(&acc, consts[j].suffix_mass, j, sub, m);
         }
     }
 
@@ -792,7 +810,7 @@ impl Chain {
     }
 
     /// [`Chain::dynamics_in`] by the 3-D recursions, whether or not the chain is planar.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn dynamics_spatial<W: Workspace, T: Real>(
         &self,
         q: &[T],
@@ -806,39 +824,19 @@ impl Chain {
         debug_assert!(self.consts.len() == n && q.len() == n && v.len() == n);
         debug_assert!(tau.len() == n && a.is_none_or(|a| a.len() == n));
         debug_assert!(m.as_ref().is_none_or(|m| m.len() == n * n));
-        let (consts, q, v, tau) = (&self.consts[..n], &q[..n], &v[..n], &mut tau[..n]);
+        let (consts, v, tau) = (&self.consts[..n], &v[..n], &mut tau[..n]);
         let a = a.map(|a| &a[..n]);
         let m = m.map(|m| &mut m[..n * n]);
-        let mut sc = W::buf(n, (T::zero(), T::one()));
-        let sc = &mut sc.as_mut()[..n];
-        sines_cosines(consts, q, sc);
-        let mut sub = W::buf(n, Motion::<T>::zero());
-        let sub = &mut sub.as_mut()[..n];
-        let mut inertia = W::buf(n, Inertia::<T>::zero());
-        let inertia = &mut inertia.as_mut()[..n];
         let mut forces = W::buf(n, Force::<T>::zero());
         let forces = &mut forces.as_mut()[..n];
-        let mut g = Matrix3::<T>::identity();
-        let mut pos = Vector3::<T>::zeros();
         let mut vel = Motion::<T>::zero();
         let mut acc = gravity_acceleration(gravity);
-        for k in 0..n {
-            let state = consts[k].kinematics(k == 0, &g, &pos, q[k], sc[k]);
-            g = state.aligned;
-            pos = state.position;
+        let (mut sub, mut inertia) = (W::buf(n, Motion::zero()), W::buf(n, Inertia::zero()));
+        let (sub, inertia) = (&mut sub.as_mut()[..n], &mut inertia.as_mut()[..n]);
+        self.kinematics_pass::<W, T>(q, sub, inertia, |k, state| {
             let qdd = a.map(|a| a[k]);
-            forces[k] = rnea_step(
-                &state,
-                consts[k].mass,
-                v[k],
-                qdd,
-                k == 0,
-                &mut vel,
-                &mut acc,
-            );
-            sub[k] = state.subspace;
-            inertia[k] = state.inertia;
-        }
+            forces[k] = rnea_step(state, consts[k].mass, v[k], qdd, k == 0, &mut vel, &mut acc);
+        });
         let mut composite = Inertia::zero();
         let mut fc = Force::<T>::zero();
         let mut back = |j: usize| {

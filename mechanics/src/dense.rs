@@ -144,6 +144,69 @@ fn faer_solve(m: &DMatrix<f64>, rhs: &mut DMatrix<f64>) -> Result<(), DenseError
     Ok(())
 }
 
+/// `X = M⁻¹ B` into `out` (same shape as `b`) for a symmetric positive-definite `M` (its lower
+/// triangle is read): one factorization, the explicit inverse (`n³` flops) and one matrix
+/// product (`2 n² k` flops for `k` columns), by faer where [`uses_faer`] says so and by
+/// nalgebra elsewhere. For a wide block (`k ≥ n`, the Christoffel raise's `n(n+1)/2` columns)
+/// the product is faster than the two triangular solves of [`spd_solve`] with the same flops,
+/// because it runs as one matrix-multiply kernel; the fixed-size raise
+/// (`covariant_geom::connection::raise_index`) multiplies by the inverse as well.
+///
+/// # Errors
+/// As [`spd_solve`], and [`DenseError::Shape`] if `out` does not have the shape of `b`.
+///
+/// # Example
+/// ```
+/// use covariant_mechanics::dense::spd_inverse_times;
+/// use nalgebra::DMatrix;
+/// let m = DMatrix::from_row_slice(2, 2, &[4.0, 1.0, 1.0, 3.0]);
+/// let b = DMatrix::from_row_slice(2, 3, &[1.0, 0.0, 2.0, 0.0, 1.0, -1.0]);
+/// let mut x = DMatrix::zeros(2, 3);
+/// spd_inverse_times(&m, &b, &mut x).unwrap();
+/// assert!((&m * &x - &b).amax() < 1e-14);
+/// ```
+pub fn spd_inverse_times(
+    m: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    out: &mut DMatrix<f64>,
+) -> Result<(), DenseError> {
+    let n = m.nrows();
+    if m.ncols() != n || b.nrows() != n || out.shape() != b.shape() {
+        return Err(DenseError::Shape {
+            matrix: m.shape(),
+            rhs_rows: if b.nrows() != n {
+                b.nrows()
+            } else {
+                out.nrows()
+            },
+        });
+    }
+    let cols = b.ncols();
+    #[cfg(feature = "faer")]
+    if uses_faer(n, cols) {
+        use faer::linalg::solvers::DenseSolveCore;
+        let inverse = faer_factor(m)?.inverse();
+        faer::linalg::matmul::matmul(
+            faer::MatMut::from_column_major_slice_mut(out.as_mut_slice(), n, cols),
+            faer::Accum::Replace,
+            inverse.as_ref(),
+            faer::MatRef::from_column_major_slice(b.as_slice(), n, cols),
+            1.0,
+            faer::Par::Seq,
+        );
+        return Ok(());
+    }
+    match nalgebra::Cholesky::new(m.clone()) {
+        Some(chol) => {
+            out.gemm(1.0, &chol.inverse(), b, 0.0);
+            Ok(())
+        }
+        None => Err(DenseError::NotPositiveDefinite {
+            pivot: failing_pivot(m).unwrap_or(n.saturating_sub(1)),
+        }),
+    }
+}
+
 /// The first pivot (row) at which the Cholesky factorization of the symmetric `m` (lower
 /// triangle read) meets a non-positive or NaN value, or `None` if `m` is positive definite.
 pub(crate) fn failing_pivot(m: &DMatrix<f64>) -> Option<usize> {

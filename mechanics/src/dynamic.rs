@@ -23,27 +23,87 @@
 //! let a = dynamic.forward_dynamics(&q, &v, &tau).unwrap();
 //! let b = fixed.forward_dynamics(&Vector2::from(q), &Vector2::from(v), &Vector2::from(tau)).unwrap();
 //! assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
-//! // Christoffel symbols of the second kind: second[k][(i, j)] = Γᵏᵢⱼ
+//! // Christoffel symbols of the second kind: gamma.second(k, i, j) = Γᵏᵢⱼ
 //! let gamma = dynamic.christoffel(&q).unwrap();
-//! assert_eq!(gamma.second.len(), 2);
+//! assert_eq!(gamma.second_matrices().len(), 2);
 //! ```
 
 use crate::chain::{Chain, LinkState};
-use crate::dense::{DenseError, spd_solve};
+use crate::dense::{DenseError, spd_inverse_times};
 use crate::error::MechanicsError;
 use crate::spatial::{Force, SpatialInertia};
 use crate::workspace::Heap;
 use covariant_geom::{GeomError, Real};
 use nalgebra::{DMatrix, DVector, Vector3};
 
-/// The Christoffel symbols at a point, both kinds, with the same index order as
-/// [`covariant_geom::Christoffel`]: `first[k][(i, j)] = Γₖᵢⱼ`, `second[k][(i, j)] = Γᵏᵢⱼ`.
+/// The Christoffel symbols at a point, both kinds, stored once per symmetric pair: both kinds
+/// are symmetric in their last two indices (`Γₖᵢⱼ = Γₖⱼᵢ`, `Γᵏᵢⱼ = Γᵏⱼᵢ`), so each is an
+/// `n × n(n+1)/2` matrix with column `p(i, j) = j (j + 1) / 2 + i` (`i ≤ j`) holding the
+/// symbols of the pair over the first index ([`DynamicChristoffel::packed_second`]). That
+/// column block is what the raise solves for, so the tensor is never scattered into `n`
+/// matrices unless asked ([`DynamicChristoffel::second_matrices`], with the index order of
+/// [`covariant_geom::Christoffel`]: `second[k][(i, j)] = Γᵏᵢⱼ`).
+///
+/// # Example
+/// ```
+/// use covariant_mechanics::{DynamicLagrangian, sample_models::paper_arm};
+/// use nalgebra::Vector3;
+/// let gamma = DynamicLagrangian::new(paper_arm(), Vector3::zeros()).unwrap().christoffel(&[0.3, 1.2]).unwrap();
+/// assert_eq!(gamma.dim(), 2);
+/// assert_eq!(gamma.second(0, 0, 1), gamma.second(0, 1, 0));
+/// assert_eq!(gamma.second_matrices()[1][(0, 0)], gamma.second(1, 0, 0));
+/// assert_eq!(gamma.packed_first().shape(), (2, 3));
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct DynamicChristoffel {
-    /// First kind: `first[k][(i, j)] = Γₖᵢⱼ = ½ (∂ᵢ Mₖⱼ + ∂ⱼ Mₖᵢ − ∂ₖ Mᵢⱼ)`.
-    pub first: Vec<DMatrix<f64>>,
-    /// Second kind: `second[k][(i, j)] = Γᵏᵢⱼ = Σₗ (M⁻¹)ₖₗ Γₗᵢⱼ`.
-    pub second: Vec<DMatrix<f64>>,
+    /// First kind, packed: `first[(k, p(i, j))] = Γₖᵢⱼ = ½ (∂ᵢ Mₖⱼ + ∂ⱼ Mₖᵢ − ∂ₖ Mᵢⱼ)`.
+    first: DMatrix<f64>,
+    /// Second kind, packed: `second[(k, p(i, j))] = Γᵏᵢⱼ = Σₗ (M⁻¹)ₖₗ Γₗᵢⱼ`.
+    second: DMatrix<f64>,
+}
+
+/// The column of the symmetric pair `(i, j)` (either order) in the packed storage.
+#[inline]
+fn pair(i: usize, j: usize) -> usize {
+    let (i, j) = if i <= j { (i, j) } else { (j, i) };
+    j * (j + 1) / 2 + i
+}
+
+impl DynamicChristoffel {
+    /// The number of degrees of freedom `n`.
+    pub fn dim(&self) -> usize {
+        self.first.nrows()
+    }
+
+    /// `Γₖᵢⱼ`, first kind. Panics if an index is `≥ n`.
+    pub fn first(&self, k: usize, i: usize, j: usize) -> f64 {
+        self.first[(k, pair(i, j))]
+    }
+
+    /// `Γᵏᵢⱼ`, second kind. Panics if an index is `≥ n`.
+    pub fn second(&self, k: usize, i: usize, j: usize) -> f64 {
+        self.second[(k, pair(i, j))]
+    }
+
+    /// The first kind, packed: `n × n(n+1)/2`, column `p(i, j) = j (j + 1) / 2 + i` (`i ≤ j`).
+    pub fn packed_first(&self) -> &DMatrix<f64> {
+        &self.first
+    }
+
+    /// The second kind, packed as [`DynamicChristoffel::packed_first`].
+    pub fn packed_second(&self) -> &DMatrix<f64> {
+        &self.second
+    }
+
+    /// The first kind as `n` symmetric matrices, `first[k][(i, j)] = Γₖᵢⱼ`.
+    pub fn first_matrices(&self) -> Vec<DMatrix<f64>> {
+        expand_pairs(&self.first)
+    }
+
+    /// The second kind as `n` symmetric matrices, `second[k][(i, j)] = Γᵏᵢⱼ`.
+    pub fn second_matrices(&self) -> Vec<DMatrix<f64>> {
+        expand_pairs(&self.second)
+    }
 }
 
 /// A chain under uniform gravity with run-time-sized states: the equations of motion
@@ -166,9 +226,10 @@ impl DynamicLagrangian {
     /// `Γₗᵢⱼ = ½ (∂ᵢ Mₗⱼ + ∂ⱼ Mₗᵢ − ∂ₗ Mᵢⱼ)` (the one assembly,
     /// [`covariant_geom::connection::christoffel_first_kind_by`]) assembled straight into the
     /// right-hand-side block that the raise reads, one column per symmetric pair `i ≤ j`
-    /// (`Γᵏᵢⱼ = Γᵏⱼᵢ`, so `n(n+1)/2` columns instead of `n²`), then the second kind by one
-    /// solve `M X = [Γₗᵢⱼ]` with all right-hand sides at once ([`crate::dense::spd_solve`]:
-    /// one factorization and a level-3 triangular solve, faer from `n = 6`, measured).
+    /// (`Γᵏᵢⱼ = Γᵏⱼᵢ`, so `n(n+1)/2` columns instead of `n²`), then the second kind
+    /// `X = M⁻¹ [Γₗᵢⱼ]` for all columns at once ([`crate::dense::spd_inverse_times`]: one
+    /// factorization, the inverse and one matrix product; faer from `n = 6`, measured). Both
+    /// kinds are returned in that packed form ([`DynamicChristoffel`]).
     ///
     /// # Errors
     /// If `q` does not have `dof` finite entries or `M(q)` is not positive definite.
@@ -185,16 +246,15 @@ impl DynamicLagrangian {
             |k, i, j| d[k][i + n * j],
             |l, i, j, x| b[(j * (j + 1) / 2 + i) * n + l] = x,
         );
-        let first = expand_pairs(b, n);
-        spd_solve(&m, &mut rhs).map_err(|e| match e {
+        let mut second = DMatrix::<f64>::zeros(n, cols);
+        spd_inverse_times(&m, &rhs, &mut second).map_err(|e| match e {
             DenseError::NotPositiveDefinite { pivot } => GeomError::NotPositiveDefinite {
                 q: q.to_vec(),
                 pivot: Some(pivot),
             },
             DenseError::Shape { .. } => unreachable!("M is n × n and the block has n rows"),
         })?;
-        let second = expand_pairs(rhs.as_slice(), n);
-        Ok(DynamicChristoffel { first, second })
+        Ok(DynamicChristoffel { first: rhs, second })
     }
 
     /// The generalized gravity `g(q) = dU(q)`: the joint torque that holds the chain still.
@@ -324,7 +384,8 @@ impl DynamicLagrangian {
 /// The `n` symmetric matrices `out[k][(i, j)] = out[k][(j, i)] = x[(k, p(i, j))]` of a block
 /// `x` (`n × n(n+1)/2`, column-major) with one column per pair `i ≤ j`,
 /// `p(i, j) = j (j + 1) / 2 + i`.
-fn expand_pairs(x: &[f64], n: usize) -> Vec<DMatrix<f64>> {
+fn expand_pairs(x: &DMatrix<f64>) -> Vec<DMatrix<f64>> {
+    let (n, x) = (x.nrows(), x.as_slice());
     (0..n)
         .map(|k| {
             let mut out = DMatrix::<f64>::zeros(n, n);

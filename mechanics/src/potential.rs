@@ -3,7 +3,7 @@
 use crate::chain::LinkState;
 use crate::kinetic::KineticMetric;
 use covariant_geom::{Real, ScalarField};
-use nalgebra::{SVector, Vector3};
+use nalgebra::{SMatrix, SVector, Vector3};
 
 /// The zero potential.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -13,6 +13,24 @@ impl<const N: usize> ScalarField<N> for NoPotential {
     #[inline]
     fn eval<T: Real>(&self, _q: &SVector<T, N>) -> T {
         T::zero()
+    }
+
+    // Zero, without seeding the `N`-dimensional dual numbers of the default (which the
+    // optimizer does not remove: they cost the forward dynamics of `Lagrangian<N>` on the
+    // hot path).
+    #[inline]
+    fn value(&self, _q: &SVector<f64, N>) -> f64 {
+        0.0
+    }
+
+    #[inline]
+    fn differential(&self, _q: &SVector<f64, N>) -> (f64, SVector<f64, N>) {
+        (0.0, SVector::zeros())
+    }
+
+    #[inline]
+    fn hessian(&self, _q: &SVector<f64, N>) -> (f64, SVector<f64, N>, SMatrix<f64, N, N>) {
+        (0.0, SVector::zeros(), SMatrix::zeros())
     }
 }
 
@@ -30,5 +48,26 @@ impl<const N: usize> ScalarField<N> for GravityPotential<'_, N> {
     fn eval<T: Real>(&self, q: &SVector<T, N>) -> T {
         let links: [LinkState<T>; N] = self.metric.links(q);
         self.metric.chain().gravity_potential(&links, &self.gravity)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The zero field with only `eval`: the automatic-differentiation defaults.
+    struct Zero;
+    impl<const N: usize> ScalarField<N> for Zero {
+        fn eval<T: Real>(&self, _q: &SVector<T, N>) -> T {
+            T::zero()
+        }
+    }
+
+    #[test]
+    fn no_potential_fast_paths_match_the_ad_defaults() {
+        let q = SVector::<f64, 3>::new(0.3, -1.0, 2.0);
+        assert_eq!(NoPotential.value(&q), Zero.value(&q));
+        assert_eq!(NoPotential.differential(&q), Zero.differential(&q));
+        assert_eq!(NoPotential.hessian(&q), Zero.hessian(&q));
     }
 }

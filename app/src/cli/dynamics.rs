@@ -159,7 +159,7 @@ pub fn evaluate(args: &DynamicsArgs) -> Result<Value, CliError> {
             ),
             Key::Christoffel => {
                 let gamma = system.christoffel(q)?;
-                let c: Vec<Value> = gamma.second.iter().map(matrix).collect();
+                let c: Vec<Value> = gamma.second_matrices().iter().map(matrix).collect();
                 ("christoffel", json!(c))
             }
             Key::ToolPosition | Key::ToolJacobian => {

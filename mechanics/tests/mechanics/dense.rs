@@ -2,7 +2,7 @@
 //! (the identity `M X = B`), agreement with nalgebra's own Cholesky solve, and the typed errors
 //! with the failing pivot.
 
-use covariant_mechanics::dense::{DenseError, FAER_FROM, spd_solve, uses_faer};
+use covariant_mechanics::dense::{DenseError, FAER_FROM, spd_inverse_times, spd_solve, uses_faer};
 use covariant_mechanics::sample_models::random_spatial;
 use nalgebra::DMatrix;
 
@@ -73,4 +73,48 @@ fn spd_solve_names_the_failing_pivot() {
             .to_string()
             .contains("3 x 4")
     );
+}
+
+/// `spd_inverse_times` (factor, inverse, one product) against `spd_solve` on both sides of the
+/// switch, its backward error, and its typed errors (shape, not positive definite).
+#[test]
+fn spd_inverse_times_agrees_with_the_solve_on_both_sides_of_the_switch() {
+    let mut sides = [false; 2];
+    for n in [1, 3, 7, 20, 50, FAER_FROM + 1] {
+        let m = mass_matrix(n);
+        for cols in [1, n * (n + 1) / 2] {
+            sides[uses_faer(n, cols) as usize] = true;
+            let b = rhs(n, cols);
+            let mut x = DMatrix::zeros(n, cols);
+            spd_inverse_times(&m, &b, &mut x).unwrap();
+            let mut want = b.clone();
+            spd_solve(&m, &mut want).unwrap();
+            let err = (&x - &want).amax() / want.amax();
+            assert!(err < 1e-9, "n = {n}, cols = {cols}: vs the solve {err:.3e}");
+            // the explicit inverse is not backward stable like the solve: bound the residual by
+            // the condition of M (here at most about 1e6) times the rounding
+            let backward = (&m * &x - &b).amax() / (m.amax() * x.amax() * n as f64);
+            assert!(backward < 1e-10, "n = {n}, cols = {cols}: {backward:.3e}");
+        }
+    }
+    assert_eq!(sides, [true, true], "both libraries ran");
+    let m = mass_matrix(4);
+    let mut wrong = DMatrix::zeros(4, 2);
+    assert!(matches!(
+        spd_inverse_times(&m, &rhs(4, 3), &mut wrong),
+        Err(DenseError::Shape { .. })
+    ));
+    let bad = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
+    let mut x = DMatrix::zeros(2, 1);
+    assert_eq!(
+        spd_inverse_times(&bad, &rhs(2, 1), &mut x),
+        Err(DenseError::NotPositiveDefinite { pivot: 1 })
+    );
+    let mut x = DMatrix::zeros(7, 28);
+    let mut bad = mass_matrix(7);
+    bad[(6, 6)] = -1.0;
+    assert!(matches!(
+        spd_inverse_times(&bad, &rhs(7, 28), &mut x),
+        Err(DenseError::NotPositiveDefinite { pivot: 6 })
+    ));
 }

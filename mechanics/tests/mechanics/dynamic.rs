@@ -76,8 +76,8 @@ pub(super) fn check_robot(name: &str) {
         if s.get("Gamma2").is_some() {
             let gamma = sys.christoffel(&q).unwrap();
             let (_, dm) = sys.mass_matrix_partials(&q).unwrap();
-            let first: Vec<f64> = gamma.first.iter().flat_map(rows).collect();
-            let second: Vec<f64> = gamma.second.iter().flat_map(rows).collect();
+            let first: Vec<f64> = gamma.first_matrices().iter().flat_map(rows).collect();
+            let second: Vec<f64> = gamma.second_matrices().iter().flat_map(rows).collect();
             let dm: Vec<f64> = dm.iter().flat_map(rows).collect();
             check("Gamma1", &first, &vec3(&s["Gamma1"]).concat().concat());
             check("Gamma2", &second, &vec3(&s["Gamma2"]).concat().concat());
@@ -104,7 +104,7 @@ fn dynamic_christoffel_matches_fixed_size_on_spatial20() {
     let mut worst = Worst::default();
     for s in data["states"].as_array().unwrap().iter().take(3) {
         let q = vec1(&s["q"]);
-        let gamma = dynamic.christoffel(&q).unwrap();
+        let gamma = dynamic.christoffel(&q).unwrap().second_matrices();
         let reference = LeviCivita::at(fixed.metric(), &SVector::<f64, 20>::from_column_slice(&q))
             .unwrap()
             .christoffel();
@@ -116,7 +116,7 @@ fn dynamic_christoffel_matches_fixed_size_on_spatial20() {
             worst.check(
                 "Gamma2 (dynamic vs fixed)",
                 "spatial20",
-                rel_err(&rows(&gamma.second[k]), &want),
+                rel_err(&rows(&gamma[k]), &want),
                 1e-12,
             );
         }
@@ -194,17 +194,14 @@ fn both_sizes_agree<const N: usize>(name: &str) {
         let (_, dm_fixed) = mass_matrix_partials(&fixed.metric().links(&qs));
         let (_, dm) = dynamic.mass_matrix_partials(&q).unwrap();
         let gamma = dynamic.christoffel(&q).unwrap();
+        let (first, second) = (gamma.first_matrices(), gamma.second_matrices());
         let reference = LeviCivita::at(fixed.metric(), &qs).unwrap().christoffel();
         for k in 0..N {
             check("dM", dm[k].as_slice(), dm_fixed[k].as_slice());
-            check(
-                "Gamma1",
-                gamma.first[k].as_slice(),
-                reference.first[k].as_slice(),
-            );
+            check("Gamma1", first[k].as_slice(), reference.first[k].as_slice());
             check(
                 "Gamma2",
-                gamma.second[k].as_slice(),
+                second[k].as_slice(),
                 reference.second[k].as_slice(),
             );
         }
