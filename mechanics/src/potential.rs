@@ -15,9 +15,8 @@ impl<const N: usize> ScalarField<N> for NoPotential {
         T::zero()
     }
 
-    // Zero, without seeding the `N`-dimensional dual numbers of the default (which the
-    // optimizer does not remove: they cost the forward dynamics of `Lagrangian<N>` on the
-    // hot path).
+    // Zero, without seeding the `N`-dimensional dual numbers of the defaults (on the hot
+    // paths of `Lagrangian<N>`, which add the extra potential's differential).
     #[inline]
     fn value(&self, _q: &SVector<f64, N>) -> f64 {
         0.0
