@@ -291,43 +291,59 @@ where
     M: std::ops::Index<(usize, usize), Output = f64>,
     O: std::ops::IndexMut<(usize, usize), Output = f64>,
 {
-    debug_assert_eq!(first.len(), dg.len());
-    christoffel_first_kind_by(
-        dg.len(),
-        |k, i, j| dg[k][(i, j)],
-        |k, i, j, x| {
-            first[k][(i, j)] = x;
-            first[k][(j, i)] = x;
-        },
-    );
+    let n = dg.len();
+    debug_assert_eq!(first.len(), n);
+    for (k, fk) in first.iter_mut().enumerate() {
+        // symmetric in (i, j): fill j ≥ i, mirror
+        for j in 0..n {
+            for i in 0..=j {
+                let x = first_kind(dg[i][(j, k)], dg[j][(i, k)], dg[k][(i, j)]);
+                fk[(i, j)] = x;
+                fk[(j, i)] = x;
+            }
+        }
+    }
 }
 
-/// The assembly of [`christoffel_first_kind`] for any storage of its input and output: calls
-/// `put(k, i, j, Γₖᵢⱼ)` once for every `k` and every symmetric pair `i ≤ j` (`Γₖᵢⱼ = Γₖⱼᵢ`),
-/// with `Γₖᵢⱼ = ½ (∂ᵢ gⱼₖ + ∂ⱼ gᵢₖ − ∂ₖ gᵢⱼ)` read through `dg(k, i, j) = ∂ₖ gᵢⱼ` (symmetric
-/// in `i, j`). The loops run `k`, then `j`, then `i ≤ j`. A run-time caller writes the pairs
-/// straight into the block of right-hand sides that raises the index (one column per pair).
+/// `Γₖᵢⱼ = ½ (∂ᵢ gⱼₖ + ∂ⱼ gᵢₖ − ∂ₖ gᵢⱼ)` from its three partials: the one home of the
+/// formula, for [`christoffel_first_kind`] and [`christoffel_first_kind_packed`].
+#[inline(always)]
+fn first_kind(di_gjk: f64, dj_gik: f64, dk_gij: f64) -> f64 {
+    0.5 * (di_gjk + dj_gik - dk_gij)
+}
+
+/// [`christoffel_first_kind`] into the packed layout of a run-time-sized tensor: `dg[k]` is
+/// `∂ₖG` (`n × n`, column-major, symmetric) and `out` (`n × n(n+1)/2`, column-major) gets
+/// one column per symmetric pair `i ≤ j`, `p(i, j) = j (j + 1) / 2 + i`, holding `Γₖᵢⱼ` over
+/// `k` (`Γₖᵢⱼ = Γₖⱼᵢ`). That is the block of right-hand sides that raises the index
+/// (`Γᵏᵢⱼ = Σₗ gᵏˡ Γₗᵢⱼ` is `G⁻¹` times it), so it is assembled straight there, a column
+/// at a time: by the symmetry of `∂G`, `∂ᵢ gⱼₖ` and `∂ⱼ gᵢₖ` are columns `j` of `∂ᵢG` and
+/// `i` of `∂ⱼG`.
 ///
 /// # Example
 /// ```
-/// use covariant_geom::connection::christoffel_first_kind_by;
-/// // G(q) = diag(1, q₀²) at q₀ = 2: only ∂₀G₁₁ = 4 is non-zero
-/// let dg = |k: usize, i: usize, j: usize| if (k, i, j) == (0, 1, 1) { 4.0 } else { 0.0 };
-/// let mut got = Vec::new();
-/// christoffel_first_kind_by(2, dg, |k, i, j, x| if x != 0.0 { got.push((k, i, j, x)) });
-/// // Γ₁₀₁ = 2 and Γ₀₁₁ = −2
-/// assert_eq!(got, [(0, 1, 1, -2.0), (1, 0, 1, 2.0)]);
+/// use covariant_geom::connection::christoffel_first_kind_packed;
+/// // G(q) = diag(1, q₀²) at q₀ = 2: ∂₀G = diag(0, 4), ∂₁G = 0
+/// let (d0, d1) = ([0.0, 0.0, 0.0, 4.0], [0.0; 4]);
+/// let mut out = [0.0; 6]; // 2 × 3: pairs (0, 0), (0, 1), (1, 1)
+/// christoffel_first_kind_packed(&[&d0, &d1], &mut out);
+/// // Γ₁₀₁ = 2 (pair (0, 1), row 1) and Γ₀₁₁ = −2 (pair (1, 1), row 0)
+/// assert_eq!(out, [0.0, 0.0, 0.0, 2.0, -2.0, 0.0]);
 /// ```
-#[inline(always)]
-pub fn christoffel_first_kind_by(
-    n: usize,
-    dg: impl Fn(usize, usize, usize) -> f64,
-    mut put: impl FnMut(usize, usize, usize, f64),
-) {
-    for k in 0..n {
-        for j in 0..n {
-            for i in 0..=j {
-                put(k, i, j, 0.5 * (dg(i, j, k) + dg(j, i, k) - dg(k, i, j)));
+pub fn christoffel_first_kind_packed(dg: &[&[f64]], out: &mut [f64]) {
+    let n = dg.len();
+    assert!(
+        dg.iter().all(|d| d.len() == n * n) && out.len() == n * n * (n + 1) / 2,
+        "christoffel_first_kind_packed: n partials of n × n and an n × n(n+1)/2 output"
+    );
+    for j in 0..n {
+        for i in 0..=j {
+            let p = j * (j + 1) / 2 + i;
+            let col = &mut out[p * n..(p + 1) * n];
+            let (di, dj) = (&dg[i][j * n..(j + 1) * n], &dg[j][i * n..(i + 1) * n]);
+            let ij = i + n * j;
+            for (k, ((x, &a), &b)) in col.iter_mut().zip(di).zip(dj).enumerate() {
+                *x = first_kind(a, b, dg[k][ij]);
             }
         }
     }

@@ -223,8 +223,8 @@ impl DynamicLagrangian {
 
     /// The Christoffel symbols of both kinds at `q`, from the analytic `∂ₖM`
     /// ([`DynamicLagrangian::mass_matrix_partials`]): the first kind
-    /// `Γₗᵢⱼ = ½ (∂ᵢ Mₗⱼ + ∂ⱼ Mₗᵢ − ∂ₗ Mᵢⱼ)` (the one assembly,
-    /// [`covariant_geom::connection::christoffel_first_kind_by`]) assembled straight into the
+    /// `Γₗᵢⱼ = ½ (∂ᵢ Mₗⱼ + ∂ⱼ Mₗᵢ − ∂ₗ Mᵢⱼ)`
+    /// ([`covariant_geom::connection::christoffel_first_kind_packed`]) assembled straight into the
     /// right-hand-side block that the raise reads, one column per symmetric pair `i ≤ j`
     /// (`Γᵏᵢⱼ = Γᵏⱼᵢ`, so `n(n+1)/2` columns instead of `n²`), then the second kind
     /// `X = M⁻¹ [Γₗᵢⱼ]` for all columns at once ([`crate::dense::spd_inverse_times`]: one
@@ -238,14 +238,8 @@ impl DynamicLagrangian {
         let n = self.dof();
         let cols = n * (n + 1) / 2;
         let d: Vec<&[f64]> = dm.iter().map(|x| x.as_slice()).collect();
-        // column p(i, j) = j (j + 1) / 2 + i (i ≤ j) holds Γₗᵢⱼ over l
         let mut rhs = DMatrix::<f64>::zeros(n, cols);
-        let b = rhs.as_mut_slice();
-        covariant_geom::connection::christoffel_first_kind_by(
-            n,
-            |k, i, j| d[k][i + n * j],
-            |l, i, j, x| b[(j * (j + 1) / 2 + i) * n + l] = x,
-        );
+        covariant_geom::connection::christoffel_first_kind_packed(&d, rhs.as_mut_slice());
         let mut second = DMatrix::<f64>::zeros(n, cols);
         spd_inverse_times(&m, &rhs, &mut second).map_err(|e| match e {
             DenseError::NotPositiveDefinite { pivot } => GeomError::NotPositiveDefinite {
