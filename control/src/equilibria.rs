@@ -15,18 +15,28 @@
 //! points of a Morse function satisfy `Σ (−1)^index = 0` and number at least 4 for `N = 2`.
 //!
 //! **Constrained.** Under the constrained regulator of Theorem 3.4 the motion stays on
-//! `N = Ψ⁻¹(0)`, `Ψ = Φ ∘ x`, and the equilibria are the critical points of `V|N`:
-//! `dV_q = μ dΨ_q` with `Ψ(q) = 0`. They are found by Newton (Levenberg–Marquardt) on the
-//! Lagrange system of `N + 1` equations in `(q, μ)`,
+//! `N = Ψ⁻¹(0)`, `Ψ = Φ ∘ x: Q → Rᶜ` (one surface, `c = 1`, or the intersection of `c`
+//! surfaces, [`Surfaces`]: a line or a circle in space is `c = 2`), and the equilibria are the
+//! critical points of `V|N`: `dV_q = Σₐ μₐ dΨₐ_q` with `Ψ(q) = 0`. They are found by Newton
+//! (Levenberg–Marquardt) on the bordered Lagrange system of `N + c` equations in
+//! `(q, μ) ∈ Rᴺ × Rᶜ`,
 //!
 //! ```text
-//! dV(q) − μ dΨ(q) = 0,   Ψ(q) = 0,
-//! Jacobian [ ∂²V − μ ∂²Ψ   −dΨᵀ ]
-//!          [ dΨ              0  ],
+//! dV(q) − Σₐ μₐ dΨₐ(q) = 0,   Ψ(q) = 0,
+//! Jacobian [ ∂²V − Σₐ μₐ ∂²Ψₐ   −DΨᵀ ]
+//!          [ DΨ                   0  ],
 //! ```
 //!
-//! and classified by the covariant Hessian of the Lagrangian `L = V − μ Ψ` restricted to
-//! `T_q N = ker dΨ_q`, which is the covariant Hessian of `V|N` for the induced metric.
+//! and classified by the covariant Hessian of the Lagrangian `L = V − μ · Ψ` restricted to
+//! `T_q N = ker DΨ_q` (dimension `N − c`), which is the covariant Hessian of `V|N` for the
+//! induced metric. The same code serves every `c`; `c = 1` is its case.
+//!
+//! Where `c ≥ D` the constraints leave the tool isolated points of the workspace: `N` is then
+//! the union of the preimages of those points (self-motion manifolds of dimension `N − D` where
+//! `x` is regular), the tool term of `V` is constant on each of their components, and the
+//! analysis reports [`FailureOf::IsolatedTool`] with the degenerate equilibria it finds (the
+//! constrained regulator itself refuses `c ≥ D` with
+//! [`ControlError::DegenerateConstraint`]).
 //!
 //! **Hypotheses.** Each [`Analysis`] carries a [`Hypotheses`] report of what the theorems need
 //! and where it fails: (a) whether `x⁻¹(x_d)` contains singular points (Theorem 3.2's hypothesis
@@ -99,16 +109,20 @@ use crate::regulator::ToolRegulatorOf;
 use crate::singular::{
     PreimageOptions, at_least_one, check_revolute, config, fmt_vec, positive, preimage_metered,
 };
-use crate::surface::Surface;
+use crate::contact::{GRADIENT_TOL, RANK_TOL};
+use crate::surface::Surfaces;
 use crate::tool::{ToolMap, ToolOf, is_rank_deficient};
+use covariant_geom::submanifold::gram_cholesky;
 use covariant_geom::{GeomError, ScalarField};
 use covariant_mechanics::Kinematics;
 use covariant_mechanics::model::JointAllocator;
-use nalgebra::{Const, DMatrix, DVector, DefaultAllocator, Dim, Dyn, OMatrix, OVector, SVector};
+use nalgebra::{
+    Const, DMatrix, DVector, DefaultAllocator, Dim, Dyn, OMatrix, OVector, SMatrix, SVector,
+};
 use std::fmt;
 
 /// The type of a critical point, by the Morse index of its (covariant) Hessian on a manifold of
-/// dimension `n` (`n = N` unconstrained, `n = N − 1` on `N = Ψ⁻¹(0)`).
+/// dimension `n` (`n = N` unconstrained, `n = N − c` on `N = Ψ⁻¹(0)` of codimension `c`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kind {
     /// Index 0, non-degenerate: a strict local minimum (asymptotically stable under damping).
@@ -148,17 +162,21 @@ where
     /// The potential `V(q)`.
     pub value: f64,
     /// The residual of the critical-point equations: `|dV_q|` unconstrained,
-    /// `|dV_q − μ dΨ_q| + |Ψ(q)|` constrained.
+    /// `|dV_q − Σₐ μₐ dΨₐ_q| + |Ψ(q)|` constrained.
     pub residual: f64,
-    /// The Lagrange multiplier `μ` of `dV = μ dΨ` (constrained only). Not unique where `dΨ`
-    /// vanishes (then `kind` is [`Kind::Degenerate`]).
-    pub multiplier: Option<f64>,
+    /// The Lagrange multipliers `μ ∈ Rᶜ` of `dV = Σₐ μₐ dΨₐ` (constrained only; empty
+    /// unconstrained). Not unique where `DΨ` loses rank (then `kind` is [`Kind::Degenerate`]).
+    pub multipliers: Vec<f64>,
     /// The eigenvalues, ascending, of the covariant Hessian as a g-self-adjoint operator
     /// (`Hess w = λ G w`; on `T_q N` for the constrained case). Their signs are the inertia of
-    /// the Hessian. Empty where `dΨ` vanishes.
+    /// the Hessian. Empty where `DΨ` loses rank (and where `N` is `0`-dimensional).
     pub eigenvalues: Vec<f64>,
     /// The Morse index: the number of negative eigenvalues (beyond the degeneracy tolerance).
     pub morse_index: usize,
+    /// The number of zero eigenvalues (within the degeneracy tolerance of the Hessian's scale:
+    /// on `N`, of the Lagrangian's Hessian before its restriction to `T_q N`): the dimension of
+    /// the critical manifold through `q` where it is Morse–Bott.
+    pub nullity: usize,
     /// Minimum, saddle, maximum or degenerate.
     pub kind: Kind,
     /// `|x(q) − x_d| > tool_tol`: an equilibrium that is not at the target.
@@ -181,7 +199,8 @@ pub struct EquilibriumOptions {
     pub starts: Starts,
     /// Levenberg–Marquardt iterations per start (default 100).
     pub max_iterations: usize,
-    /// A start converges when `|dV| ≤ gradient_tol` (constrained: `|dV − μ dΨ| ≤ gradient_tol`)
+    /// A start converges when `|dV| ≤ gradient_tol` (constrained:
+    /// `|dV − Σₐ μₐ dΨₐ| ≤ gradient_tol`)
     /// (default `1e-8`).
     pub gradient_tol: f64,
     /// and, constrained, `|Ψ| ≤ constraint_tol` (default `1e-10`).
@@ -243,23 +262,27 @@ impl EquilibriumOptions {
     }
 }
 
-/// Hypothesis (b) and (c) of Theorem 3.4, for a surface `S = Φ⁻¹(0)` and a target `x_d`.
+/// Hypothesis (b) and (c) of Theorem 3.4, for a surface `S = Φ⁻¹(0)` (or the intersection
+/// of `c` surfaces) and a target `x_d`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SurfaceHypothesesOf<Q: Dim>
 where
     DefaultAllocator: JointAllocator<Q>,
 {
-    /// `Φ(x_d)`, which is `Ψ(q)` at every preimage point `q ∈ x⁻¹(x_d)`.
-    pub target_value: f64,
+    /// `Φ(x_d) ∈ Rᶜ` (one entry per surface), which is `Ψ(q)` at every preimage point
+    /// `q ∈ x⁻¹(x_d)`.
+    pub target_value: Vec<f64>,
     /// (c) `|Φ(x_d)| ≤ tool_tol`: the target lies on `S`, so `x⁻¹(x_d) ⊂ N`.
     pub target_on_surface: bool,
     /// (b) No configuration `q ∈ N` was found with `x(q) − x_d` normal to `S` at `x(q)` and
-    /// `x(q) ≠ x_d`: Theorem 3.4's surface condition.
+    /// `x(q) ≠ x_d`: Theorem 3.4's surface condition (for `c` surfaces, `x(q) − x_d` in the
+    /// span of the normals `∇Φₐ(x(q))`).
     pub condition_holds: bool,
     /// The configurations violating (b): `q ∈ N`, `x(q) ≠ x_d`, `x(q) − x_d ⊥ T_{x(q)} S`.
     pub violations: Vec<OVector<f64, Q>>,
-    /// Points of `N` met by the search where `dΨ_q` vanishes (`N` is not a submanifold there and
-    /// the contact force of Theorem 3.3 is 0/0).
+    /// Points of `N` met by the search where `DΨ_q` loses rank (a `dΨₐ` vanishes or depends
+    /// on the others for the kinetic metric: `N` is not a submanifold of codimension `c` there
+    /// and the contact force of Theorem 3.3 is 0/0).
     pub constraint_singular: Vec<OVector<f64, Q>>,
     /// Whether `N = Ψ⁻¹(0)` was found to be non-empty (some start reached `Ψ = 0`).
     pub surface_reachable: bool,
@@ -312,8 +335,19 @@ where
     /// (c) The target is not on the surface: `Φ(x_d) ≠ 0`, so no configuration of `N` puts the
     /// tool at the target.
     TargetOffSurface {
-        /// `Φ(x_d)`.
-        value: f64,
+        /// `Φ(x_d)` (one entry per surface).
+        value: Vec<f64>,
+    },
+    /// `c ≥ D` constraints on a tool in `R^D`: they leave the tool isolated points of the
+    /// workspace, so `N` is the union of their preimages (self-motion manifolds of dimension
+    /// `N − D` at regular points), the tool term of `V` is constant on each component, and
+    /// there is no tangential motion to regulate (the constrained regulator refuses this case
+    /// with [`ControlError::DegenerateConstraint`]). The equilibria reported are degenerate.
+    IsolatedTool {
+        /// The number of constraints `c`.
+        constraints: usize,
+        /// The workspace dimension `D`.
+        workspace: usize,
     },
     /// `N = Ψ⁻¹(0)` appears empty: no start reached `Ψ = 0`, so `S` misses the workspace.
     SurfaceUnreachable,
@@ -322,10 +356,10 @@ where
         /// The violating configurations of `N`.
         points: Vec<OVector<f64, Q>>,
     },
-    /// `dΨ` vanishes on `N`: `N` is not a submanifold there and the contact force of Theorem
-    /// 3.3 is 0/0.
+    /// `DΨ` loses rank on `N` (for one surface: `dΨ` vanishes): `N` is not a submanifold there
+    /// and the contact force of Theorem 3.3 is 0/0.
     ConstraintSingular {
-        /// The configurations of `N` where `dΨ = 0`.
+        /// The configurations of `N` where `DΨ` loses rank.
         points: Vec<OVector<f64, Q>>,
     },
     /// The budget ran out before the search ended: the equilibria and hypotheses reported are
@@ -358,6 +392,7 @@ where
             | FailureOf::ConstraintSingular { points } => points,
             FailureOf::Unreachable { .. }
             | FailureOf::TargetOffSurface { .. }
+            | FailureOf::IsolatedTool { .. }
             | FailureOf::SurfaceUnreachable
             | FailureOf::Incomplete { .. } => &[],
         }
@@ -407,8 +442,22 @@ where
             ),
             FailureOf::TargetOffSurface { value } => write!(
                 f,
-                "(c) x_d is not on S: Φ(x_d) = {value:.6} ≠ 0, so Ψ ≠ 0 on x⁻¹(x_d) and no \
-                 configuration of N puts the tool at the target"
+                "(c) x_d is not on S: Φ(x_d) = {} ≠ 0, so Ψ ≠ 0 on x⁻¹(x_d) and no \
+                 configuration of N puts the tool at the target",
+                match value.as_slice() {
+                    [one] => format!("{one:.6}"),
+                    more => fmt_vec(more),
+                }
+            ),
+            FailureOf::IsolatedTool {
+                constraints,
+                workspace,
+            } => write!(
+                f,
+                "{constraints} constraints on a tool in R^{workspace} leave it isolated points: \
+                 N is the union of their preimages (self-motion manifolds), the tool term of V \
+                 is constant on each, and there is no motion along N to regulate (the \
+                 constrained regulator refuses this case); a degenerate case"
             ),
             FailureOf::SurfaceUnreachable => write!(
                 f,
@@ -423,8 +472,9 @@ where
             ),
             FailureOf::ConstraintSingular { points } => write!(
                 f,
-                "dΨ vanishes on N at {} configuration(s), q = {}: N is not a submanifold there \
-                 and the contact force of Theorem 3.3 is 0/0",
+                "DΨ loses rank on N at {} configuration(s), q = {} (a dΨₐ vanishes or depends \
+                 on the others): N is not a submanifold there and the contact force of Theorem \
+                 3.3 is 0/0",
                 points.len(),
                 pts()
             ),
@@ -525,6 +575,9 @@ where
     pub equilibria: Vec<EquilibriumOf<Q, D>>,
     /// Whether these are the critical points of `V|N` (constrained) or of `V` on `M`.
     pub constrained: bool,
+    /// The codimension `c` of `N = Ψ⁻¹(0)` (the number of constraints; 0 unconstrained): the
+    /// equilibria are classified on a manifold of dimension `N − c`.
+    pub codimension: usize,
     /// The number of joints `N`.
     pub dof: usize,
     /// Number of starting points tried by the equilibrium search.
@@ -563,7 +616,8 @@ where
 
     /// `Σ (−1)^index` over the equilibria if all are non-degenerate (`None` otherwise). For a
     /// Morse function on a compact manifold this is its Euler characteristic (0 on the torus
-    /// `Tᴺ`, 0 on a union of circles `N ⊂ T²`), so a non-zero sum means the search missed points.
+    /// `Tᴺ`, 0 on a union of circles such as `N ⊂ T²` or a curve `N ⊂ T³` of codimension 2),
+    /// so a non-zero sum means the search missed points.
     pub fn euler_sum(&self) -> Option<i64> {
         self.equilibria
             .iter()
@@ -576,11 +630,7 @@ where
 
     /// How many equilibria have each Morse index `0..=n` (degenerate ones excluded).
     pub fn index_counts(&self) -> Vec<usize> {
-        let n = if self.constrained {
-            self.dof.saturating_sub(1)
-        } else {
-            self.dof
-        };
+        let n = self.dof.saturating_sub(self.codimension);
         let mut counts = vec![0; n + 1];
         for e in &self.equilibria {
             if e.kind != Kind::Degenerate && e.morse_index <= n {
@@ -799,7 +849,7 @@ where
         let (value, _, h) = potential.second_jet(q)?;
         let g = metric_at(model, q)?;
         let eigenvalues = generalized_eigenvalues(&to_dmatrix(&h), &g).ok_or_else(|| not_pd(q))?;
-        let (morse_index, kind) = classify(&eigenvalues, q.len(), options.degenerate_tol);
+        let classified = classify(eigenvalues, q.len(), options.degenerate_tol, 0.0);
         equilibria.push(equilibrium(
             tool,
             model,
@@ -807,10 +857,8 @@ where
             q.clone(),
             value,
             *residual,
-            None,
-            eigenvalues,
-            morse_index,
-            kind,
+            Vec::new(),
+            classified,
             options,
         ));
     }
@@ -828,6 +876,7 @@ where
         equilibria,
         components,
         constrained: false,
+        codimension: 0,
         dof: model.chain().dof(),
         starts: search.starts,
         converged_starts: search.converged,
@@ -866,7 +915,7 @@ where
 ///
 /// # Errors
 /// As [`analyze_field_constrained`].
-pub fn analyze_constrained<V, S, const N: usize, const D: usize>(
+pub fn analyze_constrained<V, S, const N: usize, const D: usize, const C: usize>(
     potential: &V,
     tool: ToolMap<'_, N, D>,
     target: &SVector<f64, D>,
@@ -875,7 +924,7 @@ pub fn analyze_constrained<V, S, const N: usize, const D: usize>(
 ) -> Result<Analysis<N, D>, ControlError>
 where
     V: ScalarField<N> + ?Sized,
-    S: Surface<D>,
+    S: Surfaces<D, C>,
 {
     analyze_field_constrained(
         &AutoDiff(potential),
@@ -888,21 +937,24 @@ where
 }
 
 /// The equilibria of the constrained closed loop of Theorem 3.4: the critical points of
-/// `V|N` on `N = Ψ⁻¹(0)`, `Ψ = Φ ∘ x`, i.e. the solutions `(q, μ)` of `dV = μ dΨ`, `Ψ = 0`,
-/// classified by the Hessian of `V − μ Ψ` restricted to `T_q N = ker dΨ_q` against the
+/// `V|N` on `N = Ψ⁻¹(0)`, `Ψ = Φ ∘ x: Q → Rᶜ` (one surface, or `c` of them: [`Surfaces`]),
+/// i.e. the solutions `(q, μ) ∈ Rᴺ × Rᶜ` of `dV = Σₐ μₐ dΨₐ`, `Ψ = 0` (the bordered
+/// `(N + c) × (N + c)` Lagrange system of the module documentation), classified by the
+/// Hessian of `V − μ · Ψ` restricted to `T_q N = ker DΨ_q` (dimension `N − c`) against the
 /// induced metric; with the hypotheses report (a), (b), (c) (see the module documentation and
-/// [`surface_condition_on`]). Any size of chain; `Ψ`'s Hessian is
-/// `dxᵀ ∇²Φ dx + Σᵢ ∂ᵢΦ ∂²xᵢ` from the tool's Jacobian rates.
+/// [`surface_condition_on`]). Any size of chain; each `Ψₐ`'s Hessian is
+/// `dxᵀ ∇²Φₐ dx + Σᵢ ∂ᵢΦₐ ∂²xᵢ` from the tool's Jacobian rates.
 ///
-/// At a solution `d(V − μΨ) = 0`, so the coordinate Hessian used is the covariant one (to
+/// At a solution `d(V − μ · Ψ) = 0`, so the coordinate Hessian used is the covariant one (to
 /// within the residual times the Christoffel symbols).
 ///
-/// If no start reaches `Ψ = 0` the surface misses the workspace: the analysis has no equilibria
-/// and the report says so.
+/// If no start reaches `Ψ = 0` the surfaces miss the workspace: the analysis has no
+/// equilibria and the report says so. With `c ≥ D` the report adds
+/// [`FailureOf::IsolatedTool`] (see the module documentation).
 ///
 /// # Errors
 /// As [`analyze_field`], except that an empty result is not an error.
-pub fn analyze_field_constrained<F, S, K, Q, const D: usize>(
+pub fn analyze_field_constrained<F, S, K, Q, const D: usize, const C: usize>(
     potential: &F,
     tool: &ToolOf<Q, D>,
     model: &K,
@@ -913,7 +965,7 @@ pub fn analyze_field_constrained<F, S, K, Q, const D: usize>(
 where
     Q: Dim,
     F: CriticalField<Q> + ?Sized,
-    S: Surface<D>,
+    S: Surfaces<D, C>,
     K: Kinematics<Dim = Q>,
     DefaultAllocator: JointAllocator<Q, D>,
 {
@@ -933,8 +985,7 @@ where
     let search = search(&problem, model.dim(), options, &meter);
     let mut equilibria = Vec::with_capacity(search.found.len());
     for (q, residual, mu) in &search.found {
-        let (eigenvalues, morse_index, kind) =
-            classify_constrained(potential, &psi, q, *mu, options)?;
+        let classified = classify_constrained(potential, &psi, q, mu, options)?;
         equilibria.push(equilibrium(
             tool,
             model,
@@ -942,19 +993,23 @@ where
             q.clone(),
             potential.value(q)?,
             *residual,
-            Some(*mu),
-            eigenvalues,
-            morse_index,
-            kind,
+            mu.iter().copied().collect(),
+            classified,
             options,
         ));
     }
     sort_by_value(&mut equilibria);
     let surf = surface_condition_metered(tool, model, target, surface, options, &meter)?;
     let failures = &mut hypotheses.failures;
+    if C >= D {
+        failures.push(FailureOf::IsolatedTool {
+            constraints: C,
+            workspace: D,
+        });
+    }
     if !surf.target_on_surface {
         failures.push(FailureOf::TargetOffSurface {
-            value: surf.target_value,
+            value: surf.target_value.clone(),
         });
     }
     if !surf.surface_reachable && !surf.search.is_exhausted() {
@@ -998,6 +1053,7 @@ where
         equilibria,
         components,
         constrained: true,
+        codimension: C,
         dof: model.chain().dof(),
         starts: search.starts,
         converged_starts: search.converged,
@@ -1011,7 +1067,7 @@ where
 ///
 /// # Errors
 /// As [`analyze_field_constrained`].
-pub fn analyze_regulator_constrained<S, Q, K, const D: usize>(
+pub fn analyze_regulator_constrained<S, Q, K, const D: usize, const C: usize>(
     regulator: &ToolRegulatorOf<Q, D>,
     model: &K,
     surface: &S,
@@ -1019,7 +1075,7 @@ pub fn analyze_regulator_constrained<S, Q, K, const D: usize>(
 ) -> Result<AnalysisOf<Q, D>, ControlError>
 where
     Q: Dim,
-    S: Surface<D>,
+    S: Surfaces<D, C>,
     K: Kinematics<Dim = Q>,
     DefaultAllocator: JointAllocator<Q, D>,
 {
@@ -1037,39 +1093,41 @@ where
 ///
 /// # Errors
 /// As [`surface_condition_on`].
-pub fn surface_condition<S, const N: usize, const D: usize>(
+pub fn surface_condition<S, const N: usize, const D: usize, const C: usize>(
     tool: ToolMap<'_, N, D>,
     target: &SVector<f64, D>,
     surface: &S,
     options: &EquilibriumOptions,
 ) -> Result<SurfaceHypotheses<N>, ControlError>
 where
-    S: Surface<D>,
+    S: Surfaces<D, C>,
 {
     surface_condition_on(tool.tool, tool.model, target, surface, options)
 }
 
 /// Theorem 3.4's hypotheses on the surface: (c) whether `x_d ∈ S` (`Φ(x_d) = 0`), and (b) the
 /// surface condition "for every `q ∈ N` with `x(q) − x_d ∈ (T_{x(q)} S)^⊥`, `x(q) = x_d`", for a
-/// chain of any size.
+/// chain of any size and `c` surfaces (`S` their intersection, whose normal space at `x` is
+/// spanned by the `∇Φₐ(x)`).
 ///
-/// Every `q ∈ N` with `x(q) − x_d = c ∇Φ(x(q))` is a critical point of
-/// `V₀ = ½ |x − x_d|²` on `N` (`dV₀ = dxᵀ (x − x_d) = c dΨ`), and conversely at a regular point
-/// of `x` (`dxᵀ` injective) a critical point of `V₀|N` has `x − x_d` normal to `S`. So the
+/// Every `q ∈ N` with `x(q) − x_d = Σₐ cₐ ∇Φₐ(x(q))` is a critical point of
+/// `V₀ = ½ |x − x_d|²` on `N` (`dV₀ = dxᵀ (x − x_d) = Σₐ cₐ dΨₐ`), and conversely at a regular
+/// point of `x` (`dxᵀ` injective) a critical point of `V₀|N` has `x − x_d` normal to `S`. So the
 /// condition fails exactly when `V₀|N` has a spurious critical point that is a regular point of
 /// `x`, or a spurious singular one where normality happens to hold. This function finds the
 /// critical points of `V₀|N` (as [`analyze_field_constrained`] does) and tests normality at
 /// each spurious one directly. The condition involves `x`, `x_d` and `S` only, not the gains or
 /// a posture term.
 ///
-/// Points of `N` where `dΨ` vanishes (`|grad_g Ψ|² = dΨ G⁻¹ dΨᵀ ≤ 10⁻²⁰`, the rank test of
-/// [`LevelSet`](covariant_geom::LevelSet) with its default tolerance) are listed separately in
-/// [`SurfaceHypothesesOf::constraint_singular`].
+/// Points of `N` where `DΨ` loses rank (the Gram matrix `A = DΨ G⁻¹ DΨᵀ` fails the pivoted
+/// test of the contact force: a diagonal `|grad_g Ψₐ|² ≤ 10⁻²⁰`, the default of
+/// [`LevelSet`](covariant_geom::LevelSet), or a Cholesky pivot below `10⁻¹²` of its diagonal)
+/// are listed separately in [`SurfaceHypothesesOf::constraint_singular`].
 ///
 /// # Errors
 /// Invalid options or target, a chain with a prismatic joint, or a metric that is not positive
 /// definite at a critical point.
-pub fn surface_condition_on<S, K, Q, const D: usize>(
+pub fn surface_condition_on<S, K, Q, const D: usize, const C: usize>(
     tool: &ToolOf<Q, D>,
     model: &K,
     target: &SVector<f64, D>,
@@ -1078,7 +1136,7 @@ pub fn surface_condition_on<S, K, Q, const D: usize>(
 ) -> Result<SurfaceHypothesesOf<Q>, ControlError>
 where
     Q: Dim,
-    S: Surface<D>,
+    S: Surfaces<D, C>,
     K: Kinematics<Dim = Q>,
     DefaultAllocator: JointAllocator<Q, D>,
 {
@@ -1098,13 +1156,13 @@ where
 
 // ---------------------------------------------------------------------------------------------
 
-/// `|grad_g Ψ|²` at or below this is a vanishing constraint gradient: [`LevelSet`]'s default
-/// `gradient_tol = 1e-10`, squared.
+/// `|grad_g Ψₐ|` at or below this is a vanishing constraint gradient: [`LevelSet`]'s default
+/// `gradient_tol` (the contact force's [`GRADIENT_TOL`]).
 ///
 /// [`LevelSet`]: covariant_geom::LevelSet
-const CONSTRAINT_GRADIENT_TOL2: f64 = 1e-20;
+const CONSTRAINT_GRADIENT_TOL: f64 = GRADIENT_TOL;
 
-fn surface_condition_metered<S, K, Q, const D: usize>(
+fn surface_condition_metered<S, K, Q, const D: usize, const C: usize>(
     tool: &ToolOf<Q, D>,
     model: &K,
     target: &SVector<f64, D>,
@@ -1114,11 +1172,11 @@ fn surface_condition_metered<S, K, Q, const D: usize>(
 ) -> Result<SurfaceHypothesesOf<Q>, ControlError>
 where
     Q: Dim,
-    S: Surface<D>,
+    S: Surfaces<D, C>,
     K: Kinematics<Dim = Q>,
     DefaultAllocator: JointAllocator<Q, D>,
 {
-    let target_value = surface.phi(target);
+    let target_value: SVector<f64, C> = surface.phis(target);
     let psi = ToolSurface {
         tool,
         model,
@@ -1142,28 +1200,24 @@ where
     for (q, _, _) in &search.found {
         let x = tool.position(model, q)?;
         let e = x - target;
-        let (_, grad_phi, _) = surface.jet(&x);
         let (_, dpsi, _) = psi.jet(q)?;
-        if gradient_vanishes(&dpsi, &metric_at(model, q)?, q)? {
+        if rank_deficient(&dpsi, &metric_at(model, q)?, q)? {
             constraint_singular.push(q.clone());
         }
         if e.norm() <= options.tool_tol {
             continue;
         }
-        let gn = grad_phi.norm();
-        if gn == 0.0 {
-            // Φ is not submersive at x(q): S has no normal line there
+        let Some(tangential) = tangential_part(&e, &surface.jets(&x)) else {
+            // Φ is not submersive at x(q): S has no normal space of dimension c there
             continue;
-        }
-        let n = grad_phi / gn;
-        let tangential = e - n * e.dot(&n);
+        };
         if tangential.norm() <= options.normal_tol * e.norm() {
             violations.push(q.clone());
         }
     }
     Ok(SurfaceHypothesesOf {
-        target_value,
-        target_on_surface: target_value.abs() <= options.tool_tol,
+        target_value: target_value.iter().copied().collect(),
+        target_on_surface: target_value.norm() <= options.tool_tol,
         condition_holds: violations.is_empty(),
         violations,
         constraint_singular,
@@ -1172,8 +1226,15 @@ where
     })
 }
 
-/// `Ψ = Φ ∘ x` with its differential and coordinate Hessian
-/// `∂²Ψ = dxᵀ ∇²Φ dx + Σᵢ ∂ᵢΦ ∂²xᵢ`, on a model of any size.
+/// `Ψ(q)`, the differentials `dΨₐ` and the coordinate Hessians `∂²Ψₐ` of `c` constraints.
+type ConstraintSecondJet<Q, const C: usize> = (
+    SVector<f64, C>,
+    [OVector<f64, Q>; C],
+    [OMatrix<f64, Q, Q>; C],
+);
+
+/// `Ψ = Φ ∘ x: Q → Rᶜ` with its differentials and coordinate Hessians
+/// `∂²Ψₐ = dxᵀ ∇²Φₐ dx + Σᵢ ∂ᵢΦₐ ∂²xᵢ`, on a model of any size.
 struct ToolSurface<'a, Q: Dim, const D: usize, K, S> {
     tool: &'a ToolOf<Q, D>,
     model: &'a K,
@@ -1184,23 +1245,30 @@ impl<Q, K, S, const D: usize> ToolSurface<'_, Q, D, K, S>
 where
     Q: Dim,
     K: Kinematics<Dim = Q>,
-    S: Surface<D>,
     DefaultAllocator: JointAllocator<Q, D>,
 {
-    #[allow(clippy::type_complexity)]
-    fn jet(
+    /// One kinematics pass, then one Jacobian-rate contraction per constraint.
+    fn jet<const C: usize>(
         &self,
         q: &OVector<f64, Q>,
-    ) -> Result<(f64, OVector<f64, Q>, OMatrix<f64, Q, Q>), ControlError> {
+    ) -> Result<ConstraintSecondJet<Q, C>, ControlError>
+    where
+        S: Surfaces<D, C>,
+    {
         self.model.check_vector("q", q)?;
         let chain = self.model.chain();
         Ok(self.model.with_links(q, |links| {
             let p = chain.point_position(links, self.tool.link(), &self.tool.offset());
             let x = SVector::<f64, D>::from_fn(|r, _| p[r]);
-            let (phi, grad, hess) = self.surface.jet(&x);
-            let (_, j, hx) = self.tool.second_jet_from(chain, links, &grad);
-            let h = j.tr_mul(&(hess * &j)) + hx;
-            (phi, j.tr_mul(&grad), h)
+            let jets = self.surface.jets(&x);
+            let value = SVector::<f64, C>::from_fn(|a, _| jets[a].0);
+            let parts = jets.map(|(_, grad, hess)| {
+                let (_, j, hx) = self.tool.second_jet_from(chain, links, &grad);
+                (j.tr_mul(&grad), j.tr_mul(&(hess * &j)) + hx)
+            });
+            let differentials = std::array::from_fn(|a| parts[a].0.clone());
+            let hessians = parts.map(|(_, h)| h);
+            (value, differentials, hessians)
         }))
     }
 }
@@ -1238,9 +1306,11 @@ where
     Ok(model.chain().mass_matrix_dyn(q.as_slice())?)
 }
 
-/// Whether `dΨ` vanishes for the metric `g`: `|grad_g Ψ|² = dΨ G⁻¹ dΨᵀ ≤ 10⁻²⁰`.
-fn gradient_vanishes<Q: Dim>(
-    dpsi: &OVector<f64, Q>,
+/// Whether `DΨ` loses rank for the metric `g`: the Gram matrix `A = DΨ G⁻¹ DΨᵀ` of the
+/// gradients `grad_g Ψₐ` fails the contact force's pivoted Cholesky test (a diagonal
+/// `|grad_g Ψₐ|² ≤ 10⁻²⁰`, or a pivot below `10⁻¹²` of its diagonal: a dependent gradient).
+fn rank_deficient<Q: Dim, const C: usize>(
+    dpsi: &[OVector<f64, Q>; C],
     g: &DMatrix<f64>,
     q: &OVector<f64, Q>,
 ) -> Result<bool, ControlError>
@@ -1248,9 +1318,28 @@ where
     DefaultAllocator: JointAllocator<Q>,
 {
     let chol = g.clone().cholesky().ok_or_else(|| not_pd(q))?;
-    let d = DVector::from_column_slice(dpsi.as_slice());
-    let gram = d.dot(&chol.solve(&d));
-    Ok(gram.is_nan() || gram <= CONSTRAINT_GRADIENT_TOL2)
+    let d = dpsi.each_ref().map(|d| DVector::from_column_slice(d.as_slice()));
+    let sharp = d.each_ref().map(|d| chol.solve(d));
+    let gram = SMatrix::<f64, C, C>::from_fn(|a, b| 0.5 * (d[a].dot(&sharp[b]) + d[b].dot(&sharp[a])));
+    Ok(gram_cholesky(&gram, CONSTRAINT_GRADIENT_TOL, RANK_TOL).is_err())
+}
+
+/// The part of `e` tangent to the intersection of the surfaces at `x`: `e` minus its
+/// least-squares projection onto the normals `∇Φₐ(x)` (`None` where they are dependent or one
+/// vanishes: no normal space of dimension `c`).
+fn tangential_part<const D: usize, const C: usize>(
+    e: &SVector<f64, D>,
+    jets: &[(f64, SVector<f64, D>, SMatrix<f64, D, D>); C],
+) -> Option<SVector<f64, D>> {
+    let gram = SMatrix::<f64, C, C>::from_fn(|a, b| jets[a].1.dot(&jets[b].1));
+    let chol = gram_cholesky(&gram, 0.0, RANK_TOL).ok()?;
+    let rhs = SVector::<f64, C>::from_fn(|a, _| jets[a].1.dot(e));
+    let alpha = covariant_geom::scalar::cholesky_solve(&chol, &rhs);
+    let mut t = *e;
+    for (a, (_, n, _)) in jets.iter().enumerate() {
+        t -= n * alpha[a];
+    }
+    Some(t)
 }
 
 /// `dV(q) = 0`: the critical points of `V`.
@@ -1287,69 +1376,86 @@ where
     }
 }
 
-/// The Lagrange system `dV − μ dΨ = 0`, `Ψ = 0` in `(q, μ) ∈ Rᴺ⁺¹`: the critical points of
-/// `V|N` with their multipliers.
-struct ConstrainedCritical<'a, F: ?Sized, Q: Dim, const D: usize, K, S> {
+/// The bordered Lagrange system `dV − Σₐ μₐ dΨₐ = 0`, `Ψ = 0` in `(q, μ) ∈ Rᴺ × Rᶜ`: the
+/// critical points of `V|N` with their multipliers.
+struct ConstrainedCritical<'a, F: ?Sized, Q: Dim, const D: usize, K, S, const C: usize> {
     v: &'a F,
     psi: &'a ToolSurface<'a, Q, D, K, S>,
     gradient_tol: f64,
     constraint_tol: f64,
 }
 
-impl<F, Q, K, S, const D: usize> Problem<Q> for ConstrainedCritical<'_, F, Q, D, K, S>
+impl<F, Q, K, S, const D: usize, const C: usize> Problem<Q>
+    for ConstrainedCritical<'_, F, Q, D, K, S, C>
 where
     Q: Dim,
     F: CriticalField<Q> + ?Sized,
     K: Kinematics<Dim = Q>,
-    S: Surface<D>,
+    S: Surfaces<D, C>,
     DefaultAllocator: JointAllocator<Q, D>,
 {
-    type Payload = f64;
-    /// `μ₀` from the least-squares fit `dV ≈ μ dΨ` at the start.
+    type Payload = SVector<f64, C>;
+    /// `μ₀` from the least-squares fit `dV ≈ Σₐ μₐ dΨₐ` at the start (zero where the
+    /// constraints' differentials are dependent there).
     fn start(&self, q: &OVector<f64, Q>) -> DVector<f64> {
         let n = q.len();
-        let mut z0 = DVector::zeros(n + 1);
+        let mut z0 = DVector::zeros(n + C);
         z0.rows_mut(0, n).copy_from_slice(q.as_slice());
         if let (Ok((_, dv, _)), Ok((_, dpsi, _))) = (self.v.second_jet(q), self.psi.jet(q)) {
-            let d2 = dpsi.norm_squared();
-            z0[n] = if d2 > 0.0 { dpsi.dot(&dv) / d2 } else { 0.0 };
+            let gram = SMatrix::<f64, C, C>::from_fn(|a, b| dpsi[a].dot(&dpsi[b]));
+            if let Ok(chol) = gram_cholesky(&gram, 0.0, RANK_TOL) {
+                let rhs = SVector::<f64, C>::from_fn(|a, _| dpsi[a].dot(&dv));
+                let mu = covariant_geom::scalar::cholesky_solve(&chol, &rhs);
+                z0.rows_mut(n, C).copy_from_slice(mu.as_slice());
+            }
         }
         z0
     }
     fn eval(&self, z: &DVector<f64>) -> Option<(DVector<f64>, DMatrix<f64>)> {
-        let n = z.len() - 1;
+        let n = z.len() - C;
         let q = config(self.psi.model.dim(), z)?;
-        let mu = z[n];
         let (_, dv, hv) = self.v.second_jet(&q).ok()?;
         let (val, dpsi, hpsi) = self.psi.jet(&q).ok()?;
-        let mut r = DVector::zeros(n + 1);
-        let mut j = DMatrix::zeros(n + 1, n + 1);
+        let mut r = DVector::zeros(n + C);
+        let mut j = DMatrix::zeros(n + C, n + C);
         for a in 0..n {
-            r[a] = dv[a] - mu * dpsi[a];
+            r[a] = dv[a];
             for b in 0..n {
-                j[(a, b)] = hv[(a, b)] - mu * hpsi[(a, b)];
+                j[(a, b)] = hv[(a, b)];
             }
-            j[(a, n)] = -dpsi[a];
-            j[(n, a)] = dpsi[a];
         }
-        r[n] = val;
+        for c in 0..C {
+            let mu = z[n + c];
+            for a in 0..n {
+                r[a] -= mu * dpsi[c][a];
+                for b in 0..n {
+                    j[(a, b)] -= mu * hpsi[c][(a, b)];
+                }
+                j[(a, n + c)] = -dpsi[c][a];
+                j[(n + c, a)] = dpsi[c][a];
+            }
+            r[n + c] = val[c];
+        }
         Some((r, j))
     }
     fn done(&self, r: &DVector<f64>) -> bool {
-        let n = r.len() - 1;
-        r.rows(0, n).norm() <= self.gradient_tol && r[n].abs() <= self.constraint_tol
+        let n = r.len() - C;
+        r.rows(0, n).norm() <= self.gradient_tol && r.rows(n, C).amax() <= self.constraint_tol
     }
-    fn measure(&self, out: &LmOutcome) -> (f64, f64) {
-        let (r, n) = (&out.residual, out.residual.len() - 1);
-        (r.rows(0, n).norm() + r[n].abs(), out.z[n])
+    fn measure(&self, out: &LmOutcome) -> (f64, SVector<f64, C>) {
+        let (r, n) = (&out.residual, out.residual.len() - C);
+        (
+            r.rows(0, n).norm() + r.rows(n, C).norm(),
+            SVector::from_fn(|c, _| out.z[n + c]),
+        )
     }
 }
 
-fn constrained_critical<'a, F: ?Sized, Q: Dim, const D: usize, K, S>(
+fn constrained_critical<'a, F: ?Sized, Q: Dim, const D: usize, K, S, const C: usize>(
     v: &'a F,
     psi: &'a ToolSurface<'a, Q, D, K, S>,
     options: &EquilibriumOptions,
-) -> ConstrainedCritical<'a, F, Q, D, K, S> {
+) -> ConstrainedCritical<'a, F, Q, D, K, S, C> {
     ConstrainedCritical {
         v,
         psi,
@@ -1395,66 +1501,105 @@ fn generalized_eigenvalues(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Option<Vec<f64
     Some(e)
 }
 
-/// Morse index and kind from eigenvalues of a Hessian on a manifold of dimension `n`.
-fn classify(eigenvalues: &[f64], n: usize, tol: f64) -> (usize, Kind) {
-    let scale = eigenvalues.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let zero = tol * scale;
-    let index = eigenvalues.iter().filter(|&&x| x < -zero).count();
-    let degenerate = eigenvalues.iter().any(|x| x.abs() <= zero);
-    let kind = if degenerate {
-        Kind::Degenerate
-    } else if index == 0 {
-        Kind::Minimum
-    } else if index == n {
-        Kind::Maximum
-    } else {
-        Kind::Saddle(index)
-    };
-    (index, kind)
+/// The Hessian eigenvalues at a critical point and what they say.
+struct Classified {
+    eigenvalues: Vec<f64>,
+    morse_index: usize,
+    kind: Kind,
+    nullity: usize,
 }
 
-/// Classifies a critical point of `V|N` by the Hessian of `V − μ Ψ` on `ker dΨ_q`, with the
-/// induced metric there; degenerate (no eigenvalues) where `dΨ_q` vanishes.
-fn classify_constrained<F, Q, K, S, const D: usize>(
+/// Morse index, kind and nullity from eigenvalues of a Hessian on a manifold of dimension `n`:
+/// an eigenvalue is zero when `|λ| ≤ tol · max(scale, max |λ|)` (`scale` is the size of the
+/// Hessian before restriction to `T N`, which keeps a Hessian that vanishes on `T N` from
+/// being measured against itself).
+fn classify(eigenvalues: Vec<f64>, n: usize, tol: f64, scale: f64) -> Classified {
+    let scale = eigenvalues.iter().fold(scale, |m, x| m.max(x.abs()));
+    let zero = tol * scale;
+    let morse_index = eigenvalues.iter().filter(|&&x| x < -zero).count();
+    let nullity = eigenvalues.iter().filter(|x| x.abs() <= zero).count();
+    let kind = if nullity > 0 {
+        Kind::Degenerate
+    } else if morse_index == 0 {
+        Kind::Minimum
+    } else if morse_index == n {
+        Kind::Maximum
+    } else {
+        Kind::Saddle(morse_index)
+    };
+    Classified {
+        eigenvalues,
+        morse_index,
+        kind,
+        nullity,
+    }
+}
+
+/// Classifies a critical point of `V|N` by the Hessian of `V − μ · Ψ` on `ker DΨ_q`, with
+/// the induced metric there; degenerate (no eigenvalues) where `DΨ_q` loses rank.
+fn classify_constrained<F, Q, K, S, const D: usize, const C: usize>(
     v: &F,
     psi: &ToolSurface<'_, Q, D, K, S>,
     q: &OVector<f64, Q>,
-    mu: f64,
+    mu: &SVector<f64, C>,
     options: &EquilibriumOptions,
-) -> Result<(Vec<f64>, usize, Kind), ControlError>
+) -> Result<Classified, ControlError>
 where
     Q: Dim,
     F: CriticalField<Q> + ?Sized,
     K: Kinematics<Dim = Q>,
-    S: Surface<D>,
+    S: Surfaces<D, C>,
     DefaultAllocator: JointAllocator<Q, D>,
 {
     let g = metric_at(psi.model, q)?;
     let (_, dpsi, hpsi) = psi.jet(q)?;
-    if gradient_vanishes(&dpsi, &g, q)? {
-        return Ok((Vec::new(), 0, Kind::Degenerate));
+    if rank_deficient(&dpsi, &g, q)? {
+        return Ok(Classified {
+            eigenvalues: Vec::new(),
+            morse_index: 0,
+            kind: Kind::Degenerate,
+            nullity: 0,
+        });
     }
     let (_, _, hv) = v.second_jet(q)?;
-    let h = to_dmatrix(&hv) - to_dmatrix(&hpsi) * mu;
-    let z = kernel_basis(dpsi.as_slice());
+    let mut h = to_dmatrix(&hv);
+    for (a, ha) in hpsi.iter().enumerate() {
+        h -= to_dmatrix(ha) * mu[a];
+    }
+    // the scale of zero: the Lagrangian's Hessian on all of T_q Q
+    let scale = generalized_eigenvalues(&h, &g)
+        .ok_or_else(|| not_pd(q))?
+        .iter()
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    let z = kernel_basis(&dpsi);
     let hz = z.transpose() * h * &z;
     let gz = z.transpose() * g * &z;
     let eigenvalues = generalized_eigenvalues(&hz, &gz).ok_or_else(|| not_pd(q))?;
-    let (index, kind) = classify(&eigenvalues, q.len() - 1, options.degenerate_tol);
-    Ok((eigenvalues, index, kind))
+    Ok(classify(
+        eigenvalues,
+        q.len().saturating_sub(C),
+        options.degenerate_tol,
+        scale,
+    ))
 }
 
-/// An orthonormal basis (columns, N × (N − 1)) of `ker dΨ` for a non-zero row `dΨ`, from the
-/// Householder reflection that maps `dΨᵀ / |dΨ|` to `∓e₁`.
-fn kernel_basis(dpsi: &[f64]) -> DMatrix<f64> {
-    let n = dpsi.len();
-    let d = DVector::from_column_slice(dpsi);
-    let u = &d / d.norm();
-    let mut w = u.clone();
-    w[0] += if u[0] >= 0.0 { 1.0 } else { -1.0 };
-    let w2 = w.norm_squared();
-    let reflector = DMatrix::identity(n, n) - &w * w.transpose() * (2.0 / w2);
-    reflector.columns(1, n - 1).into_owned()
+/// An orthonormal basis (columns, `N × (N − c)`) of `ker DΨ` for independent rows `dΨₐ`: the
+/// last `N − c` columns of the orthogonal factor of the Householder QR of `DΨᵀ` (for `c = 1`,
+/// the reflection that maps `dΨᵀ / |dΨ|` to `∓e₁`).
+fn kernel_basis<Q: Dim, const C: usize>(dpsi: &[OVector<f64, Q>; C]) -> DMatrix<f64>
+where
+    DefaultAllocator: JointAllocator<Q>,
+{
+    let n = dpsi.first().map_or(0, |d| d.len());
+    let k = n.saturating_sub(C);
+    let mut a = DMatrix::zeros(n, C);
+    for (c, d) in dpsi.iter().enumerate() {
+        a.set_column(c, &DVector::from_column_slice(d.as_slice()));
+    }
+    // Qᵀ from the Householder reflections; its last N − c rows span ker DΨ
+    let mut qt = DMatrix::identity(n, n);
+    a.qr().q_tr_mul(&mut qt);
+    qt.rows(n - k, k).transpose()
 }
 
 fn to_dmatrix<R: Dim, C: Dim>(m: &OMatrix<f64, R, C>) -> DMatrix<f64>
@@ -1472,10 +1617,8 @@ fn equilibrium<Q, K, const D: usize>(
     q: OVector<f64, Q>,
     value: f64,
     residual: f64,
-    multiplier: Option<f64>,
-    eigenvalues: Vec<f64>,
-    morse_index: usize,
-    kind: Kind,
+    multipliers: Vec<f64>,
+    classified: Classified,
     options: &EquilibriumOptions,
 ) -> EquilibriumOf<Q, D>
 where
@@ -1492,10 +1635,11 @@ where
         tool: x,
         value,
         residual,
-        multiplier,
-        eigenvalues,
-        morse_index,
-        kind,
+        multipliers,
+        eigenvalues: classified.eigenvalues,
+        morse_index: classified.morse_index,
+        kind: classified.kind,
+        nullity: classified.nullity,
         spurious: tool_error > options.tool_tol,
         tool_error,
         singular: is_rank_deficient(&j, options.rank_tol),
@@ -1618,15 +1762,6 @@ fn push_equilibrium_failures<Q: Dim, const D: usize>(
     }
 }
 
-/// The number of eigenvalues within `tol` (relative to the largest) of zero.
-fn nullity(eigenvalues: &[f64], tol: f64) -> usize {
-    let scale = eigenvalues.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    eigenvalues
-        .iter()
-        .filter(|x| x.abs() <= tol * scale)
-        .count()
-}
-
 /// Groups equilibria into connected components (see [`Component`]) by Kruskal's algorithm over
 /// candidate pairs, nearest first, each joined only by a verified path on the critical set.
 fn components<F, P, Q, const D: usize>(
@@ -1643,10 +1778,7 @@ where
     DefaultAllocator: JointAllocator<Q, D>,
 {
     let n = equilibria.len();
-    let dims: Vec<usize> = equilibria
-        .iter()
-        .map(|e| nullity(&e.eigenvalues, options.degenerate_tol))
-        .collect();
+    let dims: Vec<usize> = equilibria.iter().map(|e| e.nullity).collect();
     let same_value = |a: f64, b: f64| (a - b).abs() <= 1e-8 * (1.0 + a.abs().max(b.abs()));
     let mut pairs = Vec::new();
     for i in 0..n {

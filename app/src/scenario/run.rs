@@ -425,15 +425,11 @@ pub(crate) fn analyze_equilibria<M: ScenarioPlant, const D: usize>(
 {
     use covariant_control::equilibria::{analyze_regulator, analyze_regulator_constrained};
     use covariant_control::singular::Starts;
-    if setup.constrained2.is_some() || setup.unilateral.is_some() {
+    if setup.unilateral.is_some() {
         report.notes.push(
-            if setup.unilateral.is_some() {
-                "the equilibrium analysis does not cover a one-sided contact (equilibria \
-                 pressed on the surface): skipped"
-            } else {
-                "the equilibrium analysis on N of codimension 2 is not implemented yet: skipped"
-            }
-            .to_string(),
+            "the equilibrium analysis does not cover a one-sided contact (equilibria pressed \
+             on the surface): skipped"
+                .to_string(),
         );
         return;
     }
@@ -457,12 +453,22 @@ pub(crate) fn analyze_equilibria<M: ScenarioPlant, const D: usize>(
         },
         ..Default::default()
     };
-    let analysis = match (s.controller.kind, &setup.surface, &setup.pose) {
-        (ControllerKind::Constrained, Some(surface), _) => {
+    let analysis = match (
+        s.controller.kind,
+        &setup.surface,
+        &setup.constrained2,
+        &setup.pose,
+    ) {
+        (ControllerKind::Constrained, Some(surface), _, _) => {
             analyze_regulator_constrained(&setup.reg, &setup.system, surface, &options)
         }
+        // two surfaces (a line or a circle in space): the critical points of V on N of
+        // codimension 2
+        (ControllerKind::Constrained, None, Some(two), _) => {
+            analyze_regulator_constrained(&setup.reg, &setup.system, &two.surface, &options)
+        }
         // the critical points of the whole potential V = V_x + V_p + V_R
-        (_, _, Some(pose)) => covariant_control::equilibria::analyze_field(
+        (_, _, _, Some(pose)) => covariant_control::equilibria::analyze_field(
             &pose.field(&setup.system),
             &pose.point.tool,
             &setup.system,

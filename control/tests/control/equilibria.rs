@@ -278,7 +278,7 @@ fn constrained_equilibria_on_a_centred_circle() {
         let (x, j) = reg.tool.on(&arm).value_and_jacobian(&e.q);
         assert!((x.norm_squared() - 0.49).abs() < 1e-10, "Ψ = 0");
         let dpsi = j.transpose() * x * 2.0;
-        let mu = e.multiplier.unwrap();
+        let mu = e.multipliers[0];
         assert!((reg.potential_differential(&arm, &e.q).unwrap() - dpsi * mu).norm() < 1e-8);
         assert_abs_diff_eq!(e.q[1].abs(), alpha, epsilon = 1e-8);
         // V along N: q₁ ↦ V(q₁, q₂) with q₂ fixed
@@ -304,7 +304,7 @@ fn constrained_equilibria_on_a_centred_circle() {
         }
     }
     let s = a.hypotheses.surface.as_ref().unwrap();
-    assert!(s.target_on_surface && s.target_value.abs() < 1e-15);
+    assert!(s.target_on_surface && s.target_value[0].abs() < 1e-15);
     assert!(!s.condition_holds);
     assert_eq!(s.violations.len(), 2);
     for q in &s.violations {
@@ -372,7 +372,7 @@ fn papers_ellipse_target_is_off_the_surface() {
         .unwrap();
     let s = a.hypotheses.surface.as_ref().unwrap();
     assert!(!s.target_on_surface);
-    assert!((s.target_value + 0.75).abs() < 1e-15);
+    assert!((s.target_value[0] + 0.75).abs() < 1e-15);
     assert!(a.hypotheses.failures.iter().any(|f| matches!(f, Failure::TargetOffSurface { .. }) && f.to_string().contains("(c)")));
     // no equilibrium reaches the target; all lie on the ellipse
     assert!(a.equilibria.iter().all(|e| e.spurious));
@@ -525,10 +525,9 @@ fn assert_same_analysis<const N: usize, const D: usize>(
         for (x, y) in a.eigenvalues.iter().zip(&b.eigenvalues) {
             assert!((x - y).abs() < 1e-7 * scale, "{x} vs {y}");
         }
-        match (a.multiplier, b.multiplier) {
-            (Some(x), Some(y)) => assert_abs_diff_eq!(x, y, epsilon = 1e-7 * (1.0 + x.abs())),
-            (None, None) => {}
-            other => panic!("multipliers differ: {other:?}"),
+        assert_eq!(a.multipliers.len(), b.multipliers.len());
+        for (x, y) in a.multipliers.iter().zip(&b.multipliers) {
+            assert_abs_diff_eq!(*x, *y, epsilon = 1e-7 * (1.0 + x.abs()));
         }
     }
     assert_eq!(fixed.components, dynamic.components);

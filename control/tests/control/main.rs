@@ -3,6 +3,7 @@
 mod codimension;
 mod contact;
 mod equilibria;
+mod equilibria_codim;
 mod fast_paths;
 mod hybrid;
 mod pose;
