@@ -100,6 +100,7 @@
 //! assert!(!a.hypotheses.holds());
 //! ```
 
+use crate::contact::{GRADIENT_TOL, RANK_TOL};
 use crate::error::ControlError;
 pub use crate::multistart::{Budget, Exhausted, Limit, SearchReport};
 use crate::multistart::{
@@ -109,7 +110,6 @@ use crate::regulator::ToolRegulatorOf;
 use crate::singular::{
     PreimageOptions, at_least_one, check_revolute, config, fmt_vec, positive, preimage_metered,
 };
-use crate::contact::{GRADIENT_TOL, RANK_TOL};
 use crate::surface::Surfaces;
 use crate::tool::{ToolMap, ToolOf, is_rank_deficient};
 use covariant_geom::submanifold::gram_cholesky;
@@ -1318,9 +1318,12 @@ where
     DefaultAllocator: JointAllocator<Q>,
 {
     let chol = g.clone().cholesky().ok_or_else(|| not_pd(q))?;
-    let d = dpsi.each_ref().map(|d| DVector::from_column_slice(d.as_slice()));
+    let d = dpsi
+        .each_ref()
+        .map(|d| DVector::from_column_slice(d.as_slice()));
     let sharp = d.each_ref().map(|d| chol.solve(d));
-    let gram = SMatrix::<f64, C, C>::from_fn(|a, b| 0.5 * (d[a].dot(&sharp[b]) + d[b].dot(&sharp[a])));
+    let gram =
+        SMatrix::<f64, C, C>::from_fn(|a, b| 0.5 * (d[a].dot(&sharp[b]) + d[b].dot(&sharp[a])));
     Ok(gram_cholesky(&gram, CONSTRAINT_GRADIENT_TOL, RANK_TOL).is_err())
 }
 

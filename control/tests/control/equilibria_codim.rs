@@ -135,7 +135,8 @@ fn an_elbow_arm_on_a_line_has_the_closed_form_critical_points() {
             let dv = (reg.potential(&arm, &step(h)).unwrap()
                 - reg.potential(&arm, &step(-h)).unwrap())
                 / (2.0 * h);
-            let psi_at = |q| -> SVector<f64, 2> { line.phis(&reg.tool.position(&arm, &q).unwrap()) };
+            let psi_at =
+                |q| -> SVector<f64, 2> { line.phis(&reg.tool.position(&arm, &q).unwrap()) };
             let dpsi = (psi_at(step(h)) - psi_at(step(-h))) / (2.0 * h);
             let lagrange = dv - e.multipliers[0] * dpsi[0] - e.multipliers[1] * dpsi[1];
             assert!(lagrange.abs() < 1e-6, "dV − μ·dΨ = {lagrange} at {}", e.q);
@@ -161,12 +162,9 @@ fn an_elbow_arm_on_a_line_has_the_closed_form_critical_points() {
     let surface = a.hypotheses.surface.as_ref().unwrap();
     assert!(surface.target_on_surface && surface.condition_holds);
     assert!(surface.constraint_singular.is_empty());
-    assert!(
-        a.hypotheses
-            .failures
-            .iter()
-            .any(|f| matches!(f, Failure::Spurious { constrained: true, points, .. } if points.len() == 4))
-    );
+    assert!(a.hypotheses.failures.iter().any(
+        |f| matches!(f, Failure::Spurious { constrained: true, points, .. } if points.len() == 4)
+    ));
     // the same analysis on the model of the run-time size
     let plant = DynamicLagrangian::new(elbow_arm(), Vector3::zeros()).unwrap();
     let dyn_tool = DynTool::<3>::new(plant.chain(), 2, Vector3::new(L2, 0.0, 0.0)).unwrap();
@@ -177,7 +175,12 @@ fn an_elbow_arm_on_a_line_has_the_closed_form_critical_points() {
         assert!((x.tool - y.tool).norm() < 1e-8);
         assert_eq!((x.kind, x.morse_index), (y.kind, y.morse_index));
     }
-    assert!(b.hypotheses.failures.iter().all(|f| !matches!(f, DynFailure::IsolatedTool { .. })));
+    assert!(
+        b.hypotheses
+            .failures
+            .iter()
+            .all(|f| !matches!(f, DynFailure::IsolatedTool { .. }))
+    );
 }
 
 /// The planar three-link arm on two lines that cross at `p = (0.5, 0.3)`: `c = 2 = D`, so the
@@ -227,7 +230,11 @@ fn two_crossing_lines_pin_a_planar_three_link_tool_degenerately() {
                 workspace: 2
             }
         )));
-        assert!(failures.iter().any(|f| matches!(f, Failure::Degenerate { .. })));
+        assert!(
+            failures
+                .iter()
+                .any(|f| matches!(f, Failure::Degenerate { .. }))
+        );
         assert!(a.to_string().contains("isolated points"), "{a}");
         // the target off the point: (c) fails as well
         assert_eq!(
