@@ -38,6 +38,22 @@ fn line_spatial6_holds_the_tool_on_the_line_and_arrives() {
     // the summary has no contact entries for a bilateral run
     let json = report.summary_json();
     assert!(json["liftoff_times"].is_null());
+    // the equilibrium analysis on N of codimension 2 ran: the goal set x⁻¹(x_d) appears as
+    // components of dimension N − D = 3 (the chain is redundant by 3 for a tool point)
+    assert!(
+        report.notes.iter().all(|n| !n.contains("not implemented")),
+        "{:?}",
+        report.notes
+    );
+    assert!(!report.equilibria.is_empty(), "{:?}", report.notes);
+    assert!(
+        report
+            .components
+            .iter()
+            .any(|c| !c.spurious && c.dimension == 3 && c.morse_index == 0),
+        "{:?}",
+        report.components
+    );
 }
 
 /// The paper's arm on a one-sided disc lifts off at least once and lands at least once; each
