@@ -108,15 +108,15 @@ fn dynamic_christoffel_matches_fixed_size_on_spatial20() {
         let reference = LeviCivita::at(fixed.metric(), &SVector::<f64, 20>::from_column_slice(&q))
             .unwrap()
             .christoffel();
-        for k in 0..20 {
+        for (got, second) in gamma.iter().zip(&reference.second) {
             let want: Vec<f64> = (0..20)
                 .flat_map(|i| (0..20).map(move |j| (i, j)))
-                .map(|ij| reference.second[k][ij])
+                .map(|ij| second[ij])
                 .collect();
             worst.check(
                 "Gamma2 (dynamic vs fixed)",
                 "spatial20",
-                rel_err(&rows(&gamma[k]), &want),
+                rel_err(&rows(got), &want),
                 1e-12,
             );
         }
