@@ -79,6 +79,39 @@ fn cycle<const N: usize, R>(
         });
 }
 
+/// One `closed_loop_rhs` row: the right-hand side of the closed loop of `controller` on
+/// `system` (a tool in `R^D`) at `states` in turn.
+fn closed_loop_row<M, C, const N: usize, const D: usize>(
+    c: &mut Criterion,
+    id: &str,
+    system: &M,
+    controller: &C,
+    states: &[[SVector<f64, N>; 3]],
+) where
+    M: covariant::control::Plant<Dim = nalgebra::Const<N>>,
+    C: covariant::control::Controller<M, D>,
+{
+    let sys = covariant::control::simulation::ClosedLoop::<_, _, D> { system, controller };
+    cycle(c, "closed_loop_rhs", id, states, |q, v, _| {
+        sys.acceleration(0.0, q, v)
+    });
+}
+
+/// The spatial6 fixture chain as a plant (gravity along `−z`), its tool 5 cm along link6's
+/// `z` axis, and the fixture's states: the setup of the 6-joint `closed_loop_rhs` rows.
+fn spatial6_tool() -> (Lagrangian<6>, Tool<6, 3>, Vec<[SVector<f64, 6>; 3]>) {
+    let chain = chain_from_urdf_str(include_str!(
+        "../mechanics/tests/data/pinocchio/spatial6.urdf"
+    ))
+    .expect("fixture URDF");
+    let tool = Tool::<6, 3>::new(&chain, 5, Vector3::new(0.0, 0.0, 0.05)).expect("tool");
+    let sys = Lagrangian::<6>::new(chain, Vector3::new(0.0, 0.0, -9.81)).expect("chain");
+    let states = fixture_states::<6>(include_str!(
+        "../mechanics/tests/data/pinocchio/spatial6.json"
+    ));
+    (sys, tool, states)
+}
+
 /// The full Christoffel tensor (both kinds) at `q`, written into `out`, which is then treated as
 /// read (`black_box`), so that the whole tensor must be computed; only the status is returned.
 fn christoffel_into<G: Metric<N>, const N: usize>(
@@ -384,10 +417,6 @@ fn closed_loop(c: &mut Criterion) {
     let reg = ToolRegulator::new(tool(), Vector2::new(0.0, 0.6), 40.0, 30.0).expect("regulator");
     let ellipse = Ellipsoid::new(Vector2::zeros(), Vector2::new(0.3, 0.6)).expect("ellipse");
     let ctrl = ConstrainedRegulator::new(reg, ellipse);
-    let sys = covariant::control::simulation::ClosedLoop::<_, _, 2> {
-        system: &arm,
-        controller: &ctrl,
-    };
     let a = 0.3f64.acos();
     let states: Vec<[Vector2<f64>; 3]> = (0..16)
         .map(|k| {
@@ -399,25 +428,13 @@ fn closed_loop(c: &mut Criterion) {
             ]
         })
         .collect();
-    cycle(
-        c,
-        "closed_loop_rhs",
-        "constrained_two_link",
-        &states,
-        |q, v, _| sys.acceleration(0.0, q, v),
-    );
+    closed_loop_row::<_, _, 2, 2>(c, "constrained_two_link", &arm, &ctrl, &states);
     let reg1 = ToolRegulator::new(tool(), Vector2::new(0.0, 0.6), 200.0, 30.0).expect("regulator");
+    closed_loop_row::<_, _, 2, 2>(c, "regulator_two_link", &arm, &reg1, &states);
     let sys1 = covariant::control::simulation::ClosedLoop::<_, _, 2> {
         system: &arm,
         controller: &reg1,
     };
-    cycle(
-        c,
-        "closed_loop_rhs",
-        "regulator_two_link",
-        &states,
-        |q, v, _| sys1.acceleration(0.0, q, v),
-    );
     let mut group = c.benchmark_group("simulation_1");
     group.sample_size(20);
     group.bench_function("10s_rtol_1e-10", |b| {
@@ -721,16 +738,7 @@ fn real_loop(c: &mut Criterion) {
 /// spatial6 fixture on a line in space, two planes) against the same regulator on one plane
 /// through that line, and the chain's forward dynamics, at the fixture's states.
 fn codimension(c: &mut Criterion) {
-    let spatial_g = Vector3::new(0.0, 0.0, -9.81);
-    let chain = chain_from_urdf_str(include_str!(
-        "../mechanics/tests/data/pinocchio/spatial6.urdf"
-    ))
-    .expect("fixture URDF");
-    let sys = Lagrangian::<6>::new(chain.clone(), spatial_g).expect("chain");
-    let states = fixture_states::<6>(include_str!(
-        "../mechanics/tests/data/pinocchio/spatial6.json"
-    ));
-    let tool = Tool::<6, 3>::new(&chain, 5, Vector3::new(0.0, 0.0, 0.05)).expect("tool");
+    let (sys, tool, states) = spatial6_tool();
     let q0 = SVector::<f64, 6>::from_column_slice(&[0.1, -0.4, 0.5, 0.2, -0.3, 0.1]);
     let x0 = tool.position(&sys, &q0).expect("tool");
     let d = Vector3::new(1.0, -0.5, 0.3);
@@ -738,24 +746,8 @@ fn codimension(c: &mut Criterion) {
     let reg = ToolRegulator::new(tool, x0 + d.normalize() * 0.05, 100.0, 10.0).expect("regulator");
     let on_line = ConstrainedRegulator::new(reg.clone(), line);
     let on_plane = ConstrainedRegulator::new(reg, line[0]);
-    let line_loop = covariant::control::simulation::ClosedLoop::<_, _, 3> {
-        system: &sys,
-        controller: &on_line,
-    };
-    let plane_loop = covariant::control::simulation::ClosedLoop::<_, _, 3> {
-        system: &sys,
-        controller: &on_plane,
-    };
-    cycle(c, "closed_loop_rhs", "line_spatial6", &states, |q, v, _| {
-        line_loop.acceleration(0.0, q, v)
-    });
-    cycle(
-        c,
-        "closed_loop_rhs",
-        "plane_spatial6",
-        &states,
-        |q, v, _| plane_loop.acceleration(0.0, q, v),
-    );
+    closed_loop_row::<_, _, 6, 3>(c, "line_spatial6", &sys, &on_line, &states);
+    closed_loop_row::<_, _, 6, 3>(c, "plane_spatial6", &sys, &on_plane, &states);
 }
 
 /// The closed-loop right-hand side of the full-pose regulator on the 6-joint fixture chain
@@ -763,12 +755,7 @@ fn codimension(c: &mut Criterion) {
 /// and tool as its peer in the same sitting.
 fn pose_control(c: &mut Criterion) {
     use covariant::control::pose::{Orientation, PoseRegulator};
-    let chain = chain_from_urdf_str(include_str!(
-        "../mechanics/tests/data/pinocchio/spatial6.urdf"
-    ))
-    .expect("fixture URDF");
-    let arm = Lagrangian::<6>::new(chain.clone(), Vector3::new(0.0, 0.0, -9.81)).expect("chain");
-    let tool = Tool::<6, 3>::new(&chain, 5, Vector3::new(0.0, 0.0, 0.05)).expect("tool");
+    let (arm, tool, _) = spatial6_tool();
     let q1 = SVector::<f64, 6>::from_column_slice(&[-0.49, 0.42, -0.50, -1.18, 0.69, 0.04]);
     let frame = tool.frame(&arm, &q1).expect("frame");
     let point = ToolRegulator::new(tool, frame.position, 200.0, 8.0).expect("regulator");
@@ -777,24 +764,8 @@ fn pose_control(c: &mut Criterion) {
         Orientation::rotation(frame.rotation, 5.0).expect("rotation"),
     );
     let states = seeded_states::<6>(6, 16);
-    let closed = covariant::control::simulation::ClosedLoop::<_, _, 3> {
-        system: &arm,
-        controller: &pose,
-    };
-    let peer = covariant::control::simulation::ClosedLoop::<_, _, 3> {
-        system: &arm,
-        controller: &point,
-    };
-    cycle(c, "closed_loop_rhs", "pose_spatial6", &states, |q, v, _| {
-        closed.acceleration(0.0, q, v)
-    });
-    cycle(
-        c,
-        "closed_loop_rhs",
-        "point_spatial6",
-        &states,
-        |q, v, _| peer.acceleration(0.0, q, v),
-    );
+    closed_loop_row::<_, _, 6, 3>(c, "pose_spatial6", &arm, &pose, &states);
+    closed_loop_row::<_, _, 6, 3>(c, "point_spatial6", &arm, &point, &states);
 }
 
 criterion_group!(

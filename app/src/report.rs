@@ -75,16 +75,31 @@ pub fn write_figures(report: &RunReport, dir: &Path) -> Result<Vec<PathBuf>, Fig
                 .sqrt()
         })
         .collect();
-    let p = path("tool-error");
-    time_series(
-        &p,
-        &format!("{name}: tool error |x − x_d|"),
-        t,
-        &[("|x − x_d| [m]", &error)],
-        "error [m]",
-        true,
-    )?;
-    written.push(p);
+    // a pointing task without a position target has no tool error
+    if !report.x_d.is_empty() {
+        let p = path("tool-error");
+        time_series(
+            &p,
+            &format!("{name}: tool error |x − x_d|"),
+            t,
+            &[("|x − x_d| [m]", &error)],
+            "error [m]",
+            true,
+        )?;
+        written.push(p);
+    }
+    if tr.orientation_error.len() == t.len() {
+        let p = path("orientation-error");
+        time_series(
+            &p,
+            &format!("{name}: orientation error of the tool frame"),
+            t,
+            &[("geodesic angle [rad]", &tr.orientation_error)],
+            "error [rad]",
+            true,
+        )?;
+        written.push(p);
+    }
     let p = path("energy");
     time_series(
         &p,

@@ -106,7 +106,8 @@ pub use crate::multistart::{Budget, Exhausted, Limit, SearchReport};
 use crate::multistart::{
     LmOutcome, Meter, Problem, Starts, chord, dedup, distance, multistart, solve_from,
 };
-use crate::regulator::ToolRegulatorOf;
+use crate::pose::{Orientation, PoseRegulatorOf};
+use crate::regulator::{TaskSecondJet, ToolRegulatorOf};
 use crate::singular::{
     PreimageOptions, at_least_one, check_revolute, config, fmt_vec, positive, preimage_metered,
 };
@@ -179,10 +180,14 @@ where
     pub nullity: usize,
     /// Minimum, saddle, maximum or degenerate.
     pub kind: Kind,
-    /// `|x(q) − x_d| > tool_tol`: an equilibrium that is not at the target.
+    /// `|x(q) − x_d| > tool_tol` (or, for a pose or pointing task, the orientation error
+    /// `> orientation_tol`): an equilibrium that is not at the target.
     pub spurious: bool,
-    /// `|x(q) − x_d|`.
+    /// `|x(q) − x_d|` (0 for a task without a position target: pointing alone).
     pub tool_error: f64,
+    /// The tool frame's orientation error (rad, [`Orientation::error`]) for a pose or pointing
+    /// task ([`analyze_pose`]); `None` for a point task.
+    pub orientation_error: Option<f64>,
     /// Whether `q` is a singular point of the tool (`rank dx_q < D`).
     pub singular: bool,
 }
@@ -215,6 +220,9 @@ pub struct EquilibriumOptions {
     pub tool_tol: f64,
     /// Relative singular-value tolerance of the tool's rank test (default `1e-6`).
     pub rank_tol: f64,
+    /// A pose or pointing equilibrium ([`analyze_pose`]) is spurious when its orientation error
+    /// exceeds this (rad; default `1e-6`).
+    pub orientation_tol: f64,
     /// `x(q) − x_d` counts as normal to `S` when its tangential part is at most
     /// `normal_tol · |x(q) − x_d|` (default `1e-6`).
     pub normal_tol: f64,
@@ -236,6 +244,7 @@ impl Default for EquilibriumOptions {
             degenerate_tol: 1e-6,
             tool_tol: 1e-6,
             rank_tol: 1e-6,
+            orientation_tol: 1e-6,
             normal_tol: 1e-6,
             preimage: PreimageOptions::default(),
             budget: Budget::default(),
@@ -254,6 +263,7 @@ impl EquilibriumOptions {
             ("degenerate_tol", self.degenerate_tol),
             ("tool_tol", self.tool_tol),
             ("rank_tol", self.rank_tol),
+            ("orientation_tol", self.orientation_tol),
             ("normal_tol", self.normal_tol),
         ] {
             positive(name, x)?;
@@ -520,6 +530,19 @@ impl<Q: Dim> HypothesesOf<Q>
 where
     DefaultAllocator: JointAllocator<Q>,
 {
+    /// The report of a task without a point target (pointing alone): hypothesis (a) is about
+    /// `x⁻¹(x_d)` and holds vacuously (no preimage, nothing singular in it).
+    fn without_point_target() -> Self {
+        HypothesesOf {
+            target_reachable: true,
+            preimage: Vec::new(),
+            singular_preimage: Vec::new(),
+            regular_value: true,
+            surface: None,
+            failures: Vec::new(),
+        }
+    }
+
     /// Whether nothing failed: the search ran to its end, the target is a reachable regular
     /// value, every equilibrium is at the target and non-degenerate, and (constrained)
     /// `x_d ∈ S` and the surface condition holds. If the search found every equilibrium,
@@ -723,33 +746,36 @@ where
     }
 }
 
-/// A regulator's potential `V = k₁/2 |x − x_d|² (+ V_p)` on a model of its chain, any size:
-/// [`ToolRegulatorOf::potential_second_jet`] as a [`CriticalField`].
+/// A task's potential on a model of its chain, any size, as a [`CriticalField`]: its
+/// closed-form second jet ([`TaskSecondJet`]). The one adapter for every regulator: the point
+/// regulator's `V = k₁/2 |x − x_d|² (+ V_p)` ([`RegulatorField`]) and the tool frame's
+/// `V + V_R` ([`PoseField`](crate::pose::PoseField)).
 #[derive(Debug)]
-pub struct RegulatorField<'a, Q: Dim, const D: usize, K>
-where
-    DefaultAllocator: JointAllocator<Q, D>,
-{
-    /// The regulator.
-    pub regulator: &'a ToolRegulatorOf<Q, D>,
+pub struct TaskField<'a, R: ?Sized, K> {
+    /// The regulator (its task potential).
+    pub regulator: &'a R,
     /// The model its tool is evaluated on.
     pub model: &'a K,
 }
 
-impl<Q, K, const D: usize> CriticalField<Q> for RegulatorField<'_, Q, D, K>
+/// The point regulator's potential as a [`CriticalField`].
+pub type RegulatorField<'a, Q, const D: usize, K> = TaskField<'a, ToolRegulatorOf<Q, D>, K>;
+
+impl<Q, K, R> CriticalField<Q> for TaskField<'_, R, K>
 where
     Q: Dim,
     K: Kinematics<Dim = Q>,
-    DefaultAllocator: JointAllocator<Q, D>,
+    R: TaskSecondJet<Q> + ?Sized,
+    DefaultAllocator: JointAllocator<Q>,
 {
     fn second_jet(
         &self,
         q: &OVector<f64, Q>,
     ) -> Result<(f64, OVector<f64, Q>, OMatrix<f64, Q, Q>), ControlError> {
-        self.regulator.potential_second_jet(self.model, q)
+        self.regulator.task_second_jet(self.model, q)
     }
     fn value(&self, q: &OVector<f64, Q>) -> Result<f64, ControlError> {
-        self.regulator.potential(self.model, q)
+        self.regulator.task_potential(self.model, q)
     }
 }
 
@@ -818,12 +844,45 @@ where
     K: Kinematics<Dim = Q>,
     DefaultAllocator: JointAllocator<Q, D>,
 {
+    let goal = Goal {
+        point: Some(target),
+        orientation: None,
+    };
+    analyze_goal(potential, tool, model, &goal, options)
+}
+
+/// What an equilibrium is measured against: the tool point's target `x_d` and the tool frame's
+/// orientation target, either of which a task may lack (pointing alone has no point target).
+struct Goal<'a, const D: usize> {
+    point: Option<&'a SVector<f64, D>>,
+    orientation: Option<&'a Orientation>,
+}
+
+/// [`analyze_field`] against a [`Goal`].
+fn analyze_goal<F, K, Q, const D: usize>(
+    potential: &F,
+    tool: &ToolOf<Q, D>,
+    model: &K,
+    goal: &Goal<'_, D>,
+    options: &EquilibriumOptions,
+) -> Result<AnalysisOf<Q, D>, ControlError>
+where
+    Q: Dim,
+    F: CriticalField<Q> + ?Sized,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
     options.validate()?;
     check_revolute(model.chain())?;
     tool.check_model(model)?;
-    check_target(target)?;
     let meter = Meter::new(options.budget);
-    let mut hypotheses = goal_hypotheses(tool, model, target, options, &meter)?;
+    let mut hypotheses = match goal.point {
+        Some(target) => {
+            check_target(target)?;
+            goal_hypotheses(tool, model, target, options, &meter)?
+        }
+        None => HypothesesOf::without_point_target(),
+    };
     meter.phase("equilibria");
     let problem = Critical {
         v: potential,
@@ -853,14 +912,14 @@ where
         equilibria.push(equilibrium(
             tool,
             model,
-            target,
+            goal,
             q.clone(),
             value,
             *residual,
             Vec::new(),
             classified,
             options,
-        ));
+        )?);
     }
     sort_by_value(&mut equilibria);
     meter.phase("components");
@@ -905,6 +964,48 @@ where
         &regulator.tool,
         model,
         &regulator.target,
+        options,
+    )
+}
+
+/// The equilibria of the tool-frame regulator's closed loop ([`PoseRegulatorOf`]: Theorem
+/// 3.2's law with `V = k₁/2 |x − x_d|² + V_p + V_R`), on a model of its chain of either size:
+/// the critical points of the whole potential (its closed-form second jet,
+/// [`PoseRegulatorOf::potential_second_jet`]), classified as by [`analyze_field`], each with its
+/// orientation error and marked spurious when the tool point is off `x_d` or the orientation
+/// error exceeds [`EquilibriumOptions::orientation_tol`].
+///
+/// For pointing alone ([`PoseRegulatorOf::orientation_only`], `V = k_r (1 − d · R e) + V_p`)
+/// there is no point target: hypothesis (a) holds vacuously, `tool_error` is 0, and an
+/// equilibrium is spurious by its axis error only. Without a posture term LaSalle's set is then
+/// `{R e = d} ∪ {R e = −d}` (where `dV = J_ωᵀ k_r (d × R e)` vanishes because `d × R e = 0`)
+/// together with the configurations where `J_ωᵀ` annihilates `d × R e ≠ 0`; for a redundant
+/// chain both of the first two are manifolds of dimension `N − 2`, so their points are
+/// degenerate (Morse–Bott: index 0 aligned, 2 anti-aligned).
+///
+/// # Errors
+/// As [`analyze_field`].
+pub fn analyze_pose<Q, K, const D: usize>(
+    regulator: &PoseRegulatorOf<Q, D>,
+    model: &K,
+    options: &EquilibriumOptions,
+) -> Result<AnalysisOf<Q, D>, ControlError>
+where
+    Q: Dim,
+    K: Kinematics<Dim = Q>,
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    let goal = Goal {
+        point: regulator
+            .regulates_position()
+            .then_some(&regulator.point.target),
+        orientation: Some(&regulator.orientation),
+    };
+    analyze_goal(
+        &regulator.field(model),
+        &regulator.point.tool,
+        model,
+        &goal,
         options,
     )
 }
@@ -986,17 +1087,21 @@ where
     let mut equilibria = Vec::with_capacity(search.found.len());
     for (q, residual, mu) in &search.found {
         let classified = classify_constrained(potential, &psi, q, mu, options)?;
+        let goal = Goal {
+            point: Some(target),
+            orientation: None,
+        };
         equilibria.push(equilibrium(
             tool,
             model,
-            target,
+            &goal,
             q.clone(),
             potential.value(q)?,
             *residual,
             mu.iter().copied().collect(),
             classified,
             options,
-        ));
+        )?);
     }
     sort_by_value(&mut equilibria);
     let surf = surface_condition_metered(tool, model, target, surface, options, &meter)?;
@@ -1616,14 +1721,14 @@ where
 fn equilibrium<Q, K, const D: usize>(
     tool: &ToolOf<Q, D>,
     model: &K,
-    target: &SVector<f64, D>,
+    goal: &Goal<'_, D>,
     q: OVector<f64, Q>,
     value: f64,
     residual: f64,
     multipliers: Vec<f64>,
     classified: Classified,
     options: &EquilibriumOptions,
-) -> EquilibriumOf<Q, D>
+) -> Result<EquilibriumOf<Q, D>, ControlError>
 where
     Q: Dim,
     K: Kinematics<Dim = Q>,
@@ -1632,8 +1737,13 @@ where
     let (x, j) = model.with_links(&q, |links| {
         tool.value_and_jacobian_from(model.chain(), links)
     });
-    let tool_error = (x - target).norm();
-    EquilibriumOf {
+    let tool_error = goal.point.map_or(0.0, |target| (x - target).norm());
+    let orientation_error = match goal.orientation {
+        Some(o) => Some(o.error(&tool.rotation(model, &q)?)),
+        None => None,
+    };
+    let off = orientation_error.is_some_and(|e| e.is_nan() || e > options.orientation_tol);
+    Ok(EquilibriumOf {
         q,
         tool: x,
         value,
@@ -1643,10 +1753,11 @@ where
         morse_index: classified.morse_index,
         kind: classified.kind,
         nullity: classified.nullity,
-        spurious: tool_error > options.tool_tol,
+        spurious: tool_error > options.tool_tol || off,
         tool_error,
+        orientation_error,
         singular: is_rank_deficient(&j, options.rank_tol),
-    }
+    })
 }
 
 fn sort_by_value<Q: Dim, const D: usize>(e: &mut [EquilibriumOf<Q, D>])

@@ -67,7 +67,7 @@ pub use covariant_mechanics as mechanics;
 pub use equilibria::{
     Analysis, AnalysisOf, Budget, CriticalField, DynAnalysis, DynEquilibrium, DynFailure,
     Equilibrium, EquilibriumOf, EquilibriumOptions, Failure, FailureOf, Hypotheses, HypothesesOf,
-    Kind, SearchReport, analyze_regulator, analyze_regulator_constrained,
+    Kind, SearchReport, TaskField, analyze_pose, analyze_regulator, analyze_regulator_constrained,
 };
 pub use error::ControlError;
 pub use hamiltonian::{HamiltonianForm, Plant, StateConstraint};
@@ -83,7 +83,7 @@ pub use real::{
 };
 pub use regulator::{
     DynPosture, DynToolRegulator, IntrinsicRegulator, Posture, PostureOf, RegulatorPotential,
-    TaskPotential, ToolRegulator, ToolRegulatorOf,
+    TaskPotential, TaskSecondJet, ToolRegulator, ToolRegulatorOf,
 };
 pub use simulation::{
     Controller, DynSample, DynSimulation, Record, Sample, SampleOf, SimOptions, Simulation,

@@ -39,9 +39,11 @@
 //! stacked Jacobian `[J_v; J_ω]ᵀ`) annihilates the task's covector: the singular
 //! configurations of the chain, as for the point tool ([`crate::equilibria`]).
 
-use crate::equilibria::CriticalField;
+use crate::equilibria::TaskField;
 use crate::error::ControlError;
-use crate::regulator::{IntrinsicRegulator, TaskPotential, ToolRegulatorOf};
+use crate::regulator::{
+    IntrinsicRegulator, PostureOf, TaskPotential, TaskSecondJet, ToolRegulatorOf,
+};
 use crate::tool::ToolOf;
 use covariant_geom::{Real, ScalarField};
 use covariant_mechanics::model::JointAllocator;
@@ -339,6 +341,57 @@ where
         PoseRegulatorOf { point, orientation }
     }
 
+    /// The orientation alone, with no position target: `V = V_R` (a screwdriver's axis with its
+    /// tip free; plus `V_p` with [`PoseRegulatorOf::with_posture`]), damping `k`. The point part
+    /// has `k₁ = 0`, so its term `k₁/2 |x − x_d|²` and its target play no part (the target is
+    /// set to 0; [`PoseRegulatorOf::regulates_position`] is `false`). LaSalle's principle gives
+    /// convergence to the critical points of `V`: for a pointing target without a posture
+    /// term, the axis aligned with the target direction (the minima) or anti-aligned (the
+    /// maxima), and singular configurations of the pointing map (see
+    /// [`analyze_pose`](crate::equilibria::analyze_pose)).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_control::pose::{Orientation, PoseRegulator};
+    /// use covariant_control::{SimOptions, Tool, simulate};
+    /// use covariant_mechanics::{Lagrangian, sample_models::random_spatial};
+    /// use nalgebra::{SVector, Vector3};
+    /// let arm = Lagrangian::<6>::new(random_spatial(6, 3), Vector3::new(0.0, 0.0, -9.81)).unwrap();
+    /// let tool = Tool::<6, 3>::new(arm.chain(), 5, Vector3::zeros()).unwrap();
+    /// // the link's z axis to point along world x, wherever the tool point ends up
+    /// let aim = Orientation::pointing(Vector3::z(), Vector3::x(), 4.0).unwrap();
+    /// let reg = PoseRegulator::orientation_only(tool, aim, 4.0).unwrap();
+    /// assert!(!reg.regulates_position());
+    /// let q0 = SVector::<f64, 6>::from_element(0.3);
+    /// let sim = simulate(&arm, &reg, &q0, &SVector::zeros(), 12.0, &SimOptions::default()).unwrap();
+    /// assert!(sim.energy_monotone());
+    /// assert!(reg.orientation_error(&arm, &sim.last().q).unwrap() < 1e-4);
+    /// ```
+    ///
+    /// # Errors
+    /// [`ControlError::InvalidParameter`] naming `k` if the damping is not positive and finite.
+    pub fn orientation_only(
+        tool: ToolOf<Q, D>,
+        orientation: Orientation,
+        k: f64,
+    ) -> Result<Self, ControlError> {
+        let point = ToolRegulatorOf::damping_only(tool, k)?;
+        Ok(PoseRegulatorOf { point, orientation })
+    }
+
+    /// Adds the posture term `V_p` to the potential (it makes the equilibria of a redundant
+    /// chain isolated).
+    pub fn with_posture(mut self, posture: PostureOf<Q>) -> Self {
+        self.point.posture = Some(posture);
+        self
+    }
+
+    /// Whether the tool point is regulated (`k₁ > 0`); `false` for
+    /// [`PoseRegulatorOf::orientation_only`].
+    pub fn regulates_position(&self) -> bool {
+        self.point.k1 > 0.0
+    }
+
     /// The tool frame this regulates.
     pub fn tool(&self) -> &ToolOf<Q, D> {
         &self.point.tool
@@ -405,43 +458,31 @@ where
         Ok((value, dv, h))
     }
 
-    /// The potential on `model` as a [`CriticalField`] for
+    /// The potential on `model` as a [`CriticalField`](crate::equilibria::CriticalField) for
     /// [`analyze_field`](crate::equilibria::analyze_field), any size.
     pub fn field<'a, K: Kinematics<Dim = Q>>(&'a self, model: &'a K) -> PoseField<'a, Q, D, K> {
-        PoseField {
+        TaskField {
             regulator: self,
             model,
         }
     }
 }
 
-/// The tool-frame regulator's potential on a model, any size, as a [`CriticalField`] (closed-form
-/// second jet, [`PoseRegulatorOf::potential_second_jet`]): made by [`PoseRegulatorOf::field`].
-#[derive(Debug)]
-pub struct PoseField<'a, Q: Dim, const D: usize, K>
-where
-    DefaultAllocator: JointAllocator<Q, D>,
-{
-    /// The regulator.
-    pub regulator: &'a PoseRegulatorOf<Q, D>,
-    /// The model its tool is evaluated on.
-    pub model: &'a K,
-}
+/// The tool-frame regulator's potential on a model, any size, as a
+/// [`CriticalField`](crate::equilibria::CriticalField) (closed-form second jet,
+/// [`PoseRegulatorOf::potential_second_jet`]): made by [`PoseRegulatorOf::field`].
+pub type PoseField<'a, Q, const D: usize, K> = TaskField<'a, PoseRegulatorOf<Q, D>, K>;
 
-impl<Q, K, const D: usize> CriticalField<Q> for PoseField<'_, Q, D, K>
+impl<Q: Dim, const D: usize> TaskSecondJet<Q> for PoseRegulatorOf<Q, D>
 where
-    Q: Dim,
-    K: Kinematics<Dim = Q>,
     DefaultAllocator: JointAllocator<Q, D>,
 {
-    fn second_jet(
+    fn task_second_jet<K: Kinematics<Dim = Q>>(
         &self,
+        model: &K,
         q: &OVector<f64, Q>,
     ) -> Result<(f64, OVector<f64, Q>, OMatrix<f64, Q, Q>), ControlError> {
-        self.regulator.potential_second_jet(self.model, q)
-    }
-    fn value(&self, q: &OVector<f64, Q>) -> Result<f64, ControlError> {
-        self.regulator.task_potential(self.model, q)
+        self.potential_second_jet(model, q)
     }
 }
 

@@ -55,6 +55,25 @@ where
     ) -> Result<OVector<f64, Q>, ControlError>;
 }
 
+/// A [`TaskPotential`] whose coordinate Hessian is known in closed form: what the equilibrium
+/// analysis needs to classify the critical points of `V` ([`TaskField`](crate::equilibria::TaskField)).
+/// Implemented by [`ToolRegulatorOf`] and [`PoseRegulatorOf`](crate::pose::PoseRegulatorOf).
+pub trait TaskSecondJet<Q: Dim>: TaskPotential<Q>
+where
+    DefaultAllocator: Allocator<Q> + Allocator<Q, Q>,
+{
+    /// `V(q)`, `dV(q)` and the coordinate Hessian `∂²V(q)` on `model`.
+    ///
+    /// # Errors
+    /// If `q` does not fit `model` or the task.
+    #[allow(clippy::type_complexity)]
+    fn task_second_jet<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<(f64, OVector<f64, Q>, OMatrix<f64, Q, Q>), ControlError>;
+}
+
 /// The intrinsic PD law of Theorem 3.2 for any [`TaskPotential`] `V` and damping `k > 0`,
 /// written once:
 ///
@@ -375,6 +394,30 @@ where
         })
     }
 
+    /// The damping (and, with [`ToolRegulatorOf::with_posture`], posture) part of a task that
+    /// has no position target, such as pointing alone
+    /// ([`PoseRegulatorOf::orientation_only`](crate::pose::PoseRegulatorOf::orientation_only)):
+    /// `k₁ = 0`, so the term `k₁/2 |x − x_d|²` vanishes and the target (set to 0) plays no part.
+    /// Not a regulator of the tool point on its own (nothing pulls the tool anywhere).
+    ///
+    /// # Errors
+    /// [`ControlError::InvalidParameter`] naming `k` if the damping is not positive and finite.
+    pub fn damping_only(tool: ToolOf<Q, D>, k: f64) -> Result<Self, ControlError> {
+        if !(k.is_finite() && k > 0.0) {
+            return Err(ControlError::InvalidParameter {
+                name: "k",
+                reason: format!("must be positive, got {k}"),
+            });
+        }
+        Ok(ToolRegulatorOf {
+            tool,
+            target: SVector::zeros(),
+            k1: 0.0,
+            k,
+            posture: None,
+        })
+    }
+
     /// Adds the posture term `V_p` to the artificial potential (the Lyapunov variant).
     pub fn with_posture(mut self, posture: PostureOf<Q>) -> Self {
         self.posture = Some(posture);
@@ -578,6 +621,19 @@ where
         q: &OVector<f64, Q>,
     ) -> Result<OVector<f64, Q>, ControlError> {
         self.potential_differential(model, q)
+    }
+}
+
+impl<Q: Dim, const D: usize> TaskSecondJet<Q> for ToolRegulatorOf<Q, D>
+where
+    DefaultAllocator: JointAllocator<Q, D>,
+{
+    fn task_second_jet<K: Kinematics<Dim = Q>>(
+        &self,
+        model: &K,
+        q: &OVector<f64, Q>,
+    ) -> Result<(f64, OVector<f64, Q>, OMatrix<f64, Q, Q>), ControlError> {
+        self.potential_second_jet(model, q)
     }
 }
 

@@ -301,6 +301,12 @@ fn check_integrator(s: &Scenario) -> Result<(), ScenarioError> {
 
 /// The two-link closed-form elbow angle `q₂ = ±acos((|x|² − l₁² − l₂²) / (2 l₁ l₂))`.
 fn elbow_angle(lengths: &[f64], x: &[f64], elbow: Elbow) -> Result<f64, ScenarioError> {
+    if lengths.len() < 2 || x.len() != 2 {
+        return Err(invalid(
+            "controller.elbow",
+            "needs the two-link arm and its target target.x",
+        ));
+    }
     let (l1, l2) = (lengths[0], lengths[1]);
     let r2 = x[0] * x[0] + x[1] * x[1];
     let c = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
@@ -437,7 +443,6 @@ where
     DefaultAllocator: JointAllocator<Q, D>,
 {
     let c = &s.controller;
-    let target = vector::<D>("target.x", &s.target.x)?;
     let field = |e: ControlError| match &e {
         ControlError::InvalidParameter { name, .. } => {
             let name = format!("controller.{name}");
@@ -445,7 +450,35 @@ where
         }
         _ => rejected("controller", e),
     };
-    let reg = ToolRegulatorOf::new(tool, target, c.k1, c.k).map_err(field)?;
+    let pointing_alone = s.target.axis.is_some() && s.target.rotation.is_none();
+    let reg = match (s.target.x.is_empty(), c.k1) {
+        (false, Some(k1)) => {
+            let target = vector::<D>("target.x", &s.target.x)?;
+            ToolRegulatorOf::new(tool, target, k1, c.k).map_err(field)?
+        }
+        (false, None) => {
+            return Err(invalid(
+                "controller.k1",
+                "required by the position target target.x",
+            ));
+        }
+        // pointing alone: V = k_r (1 − d · R e) (+ V_p), the tool point free
+        (true, None) if pointing_alone => {
+            ToolRegulatorOf::damping_only(tool, c.k).map_err(field)?
+        }
+        (true, Some(_)) if pointing_alone => {
+            return Err(invalid(
+                "controller.k1",
+                "a pointing target without target.x has no position term: leave k1 out",
+            ));
+        }
+        (true, _) => {
+            return Err(invalid(
+                "target.x",
+                "required (only a pointing target, target.axis, may go without a position)",
+            ));
+        }
+    };
     if c.kind != ControllerKind::Lyapunov {
         if c.posture_stiffness.is_some() || c.posture_target.is_some() || c.elbow.is_some() {
             return Err(invalid(

@@ -141,8 +141,10 @@ fn spatial_gravity() -> [f64; 3] {
 pub struct ControllerSpec {
     /// Which law.
     pub kind: ControllerKind,
-    /// Stiffness `k₁` of `V = k₁/2 |x − x_d|²`.
-    pub k1: f64,
+    /// Stiffness `k₁` of `V = k₁/2 |x − x_d|²` (required with a position target `target.x`;
+    /// absent without one).
+    #[serde(default)]
+    pub k1: Option<f64>,
     /// Damping `k`.
     pub k: f64,
     /// Posture stiffnesses `kᵢ` (Lyapunov variant), one per joint.
@@ -190,7 +192,10 @@ pub enum Elbow {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct TargetSpec {
-    /// `x_d` (2 entries for planar arms, 3 for URDF chains).
+    /// `x_d` (2 entries for planar arms, 3 for URDF chains). Left out (empty) only with a
+    /// pointing target `axis` alone: the potential is then the pointing term (plus the posture
+    /// term), and the tool point is free.
+    #[serde(default)]
     pub x: Vec<f64>,
     /// A pointing target (URDF chains): the world direction `d` (unit) the tool axis must point
     /// along, `V_R = k_r (1 − d · R e)`. Not together with `rotation`.

@@ -257,7 +257,10 @@ impl WithSetup for RunJob {
                 ));
             }
         }
+        // a pointing task without a position target has no x_d to reach
+        let positioned = setup.pose.as_ref().is_none_or(|p| p.regulates_position());
         if options.analysis
+            && positioned
             && let Some(distance) = super::build::unreachable(&setup)
         {
             report.target_distance = Some(distance);
@@ -297,9 +300,17 @@ impl WithSetup for RunJob {
             .collect();
         report.final_v = reported(s, &last.v);
         report.final_tool = last.tool.iter().copied().collect();
-        report.final_error = Some(sim.final_error());
+        report.final_error = positioned.then(|| sim.final_error());
         if let Some(pose) = &setup.pose {
             report.final_orientation_error = pose.orientation_error(&setup.system, &last.q).ok();
+        }
+        if !positioned {
+            report.notes.push(
+                "no position target: the potential is the pointing term alone (plus the \
+                 posture term, if any) and the tool point is free; final_error and the settling \
+                 time are about x_d and so are not reported"
+                    .to_string(),
+            );
         }
         if let Some(d) = report.target_distance {
             report.notes.push(format!(
@@ -309,11 +320,11 @@ impl WithSetup for RunJob {
                 sim.final_error() - d
             ));
         }
-        report.settling_time = sim.settling();
+        report.settling_time = if positioned { sim.settling() } else { None };
         report.max_constraint_drift = sim.max_constraint_drift();
         report.energy_monotone = sim.energy_recorded().then(|| sim.energy_monotone());
         if options.trajectory {
-            report.trajectory = trajectory(s, &setup.system, &sim, surface_curve);
+            report.trajectory = trajectory(s, &setup, &sim, surface_curve);
         }
         Ok(report)
     }
@@ -358,15 +369,16 @@ fn sample_curve<const D: usize>(surface: &AnySurface<D>) -> Vec<[f64; 2]> {
     pts
 }
 
-fn trajectory<M: Model, const D: usize>(
+fn trajectory<M: ScenarioPlant, const D: usize>(
     s: &Scenario,
-    system: &M,
+    setup: &Setup<M, D>,
     sim: &SimulationOf<M::Dim, D>,
     surface_curve: Vec<[f64; 2]>,
 ) -> Trajectory
 where
     DefaultAllocator: JointAllocator<M::Dim, D>,
 {
+    let system = &setup.system;
     let mut tr = Trajectory {
         surface_curve,
         ..Trajectory::default()
@@ -401,6 +413,13 @@ where
         tr.energy.push(sample.energy);
         tr.psi.push(sample.psi);
         tr.control.push(sample.control);
+        if let Some(Ok(e)) = setup
+            .pose
+            .as_ref()
+            .map(|p| p.orientation_error(system, &sample.q))
+        {
+            tr.orientation_error.push(e);
+        }
     }
     let mut csv = Vec::new();
     if sim.write_csv(&mut csv).is_ok() {
@@ -408,10 +427,6 @@ where
     }
     tr
 }
-
-/// The orientation error (rad) beyond which an equilibrium of a pose scenario is spurious
-/// (the tool point's own tolerance is the analysis's).
-const ORIENTATION_TOL: f64 = 1e-6;
 
 /// Finds and classifies the closed loop's equilibria (critical points of `V`, or of `V|N`) for
 /// a plant of either size, within the scenario's budget, and records the hypotheses that fail;
@@ -468,13 +483,9 @@ pub(crate) fn analyze_equilibria<M: ScenarioPlant, const D: usize>(
             analyze_regulator_constrained(&setup.reg, &setup.system, &two.surface, &options)
         }
         // the critical points of the whole potential V = V_x + V_p + V_R
-        (_, _, _, Some(pose)) => covariant_control::equilibria::analyze_field(
-            &pose.field(&setup.system),
-            &pose.point.tool,
-            &setup.system,
-            &pose.point.target,
-            &options,
-        ),
+        (_, _, _, Some(pose)) => {
+            covariant_control::equilibria::analyze_pose(pose, &setup.system, &options)
+        }
         _ => analyze_regulator(&setup.reg, &setup.system, &options),
     };
     let analysis = match analysis {
@@ -504,12 +515,8 @@ pub(crate) fn analyze_equilibria<M: ScenarioPlant, const D: usize>(
             tool: e.tool.iter().copied().collect(),
             morse_index: e.morse_index,
             kind: e.kind,
-            // the analysis measures the tool point; a pose is reached only with its orientation
-            spurious: e.spurious
-                || setup.pose.as_ref().is_some_and(|p| {
-                    p.orientation_error(&setup.system, &e.q)
-                        .map_or(true, |r| r > ORIENTATION_TOL)
-                }),
+            // (a pose or pointing task's equilibrium is spurious by its orientation too)
+            spurious: e.spurious,
         })
         .collect();
     report.hypotheses = analysis
@@ -536,23 +543,37 @@ pub(crate) fn analyze_equilibria<M: ScenarioPlant, const D: usize>(
             members: c.members.clone(),
         })
         .collect();
-    if setup.pose.is_some() {
-        let (by_orientation, total) =
-            analysis
-                .equilibria
-                .iter()
-                .zip(rows)
-                .fold((0, 0), |(o, t), (e, row)| {
-                    (
-                        o + usize::from(row.spurious && !e.spurious),
-                        t + usize::from(row.spurious),
-                    )
-                });
-        report.notes.push(format!(
-            "{total} of the {} equilibria are spurious (the tool point or its orientation off \
-             target); {by_orientation} of them have the tool point at x_d with the orientation \
-             off target (for the trace form, rotations by pi)",
-            rows.len()
-        ));
+    if let Some(pose) = &setup.pose {
+        let tol = options.orientation_tol;
+        let off = |e: &&covariant_control::equilibria::EquilibriumOf<M::Dim, D>| {
+            e.orientation_error.is_some_and(|r| r > tol)
+        };
+        let total = analysis.spurious().count();
+        if pose.regulates_position() {
+            let by_orientation = analysis
+                .spurious()
+                .filter(|e| e.tool_error <= options.tool_tol && off(e))
+                .count();
+            report.notes.push(format!(
+                "{total} of the {} equilibria are spurious (the tool point or its orientation \
+                 off target); {by_orientation} of them have the tool point at x_d with the \
+                 orientation off target (for the trace form, rotations by pi)",
+                rows.len()
+            ));
+        } else {
+            let anti = analysis
+                .spurious()
+                .filter(|e| {
+                    e.orientation_error
+                        .is_some_and(|r| r > std::f64::consts::PI - 1e-6)
+                })
+                .count();
+            report.notes.push(format!(
+                "pointing alone: {total} of the {} equilibria have the axis off the target \
+                 direction, {anti} of them anti-aligned (axis error pi, the maxima of \
+                 1 - d . R e); the others are singular configurations of the pointing map",
+                rows.len()
+            ));
+        }
     }
 }

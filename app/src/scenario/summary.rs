@@ -251,6 +251,9 @@ pub struct Trajectory {
     pub psi: Vec<f64>,
     /// `|u|_g`.
     pub control: Vec<f64>,
+    /// The tool frame's orientation error at each sample, rad (runs with an orientation
+    /// target; empty otherwise).
+    pub orientation_error: Vec<f64>,
     /// The CSV text of the run (`Simulation::write_csv`).
     pub csv: String,
     /// Sampled points of the constraint curve in the plane (planar constrained runs).
@@ -277,9 +280,12 @@ pub(crate) fn parameters(s: &Scenario) -> String {
         _ => String::new(),
     };
     format!(
-        "{robot}; {:?} k1 = {}, k = {}{}{orientation}",
+        "{robot}; {:?} {}, k = {}{}{orientation}",
         c.kind,
-        c.k1,
+        match c.k1 {
+            Some(k1) => format!("k1 = {k1}"),
+            None => "no position term".to_string(),
+        },
         c.k,
         match (&c.posture_stiffness, c.elbow) {
             (Some(k), Some(e)) => format!(", posture {k:?} toward the {e:?} elbow"),

@@ -464,3 +464,82 @@ fn pose_second_jet_is_the_hessian() {
         &[2.1, 1.4, -2.5, 0.7, 3.0, -1.1, 0.4],
     );
 }
+
+/// Pointing alone, with no position target (`V = k_r (1 − d · R e)`,
+/// [`PoseRegulator::orientation_only`]), on the 6-joint fixture chain: the closed loop's energy
+/// never increases, `V` is the pointing term alone along the run (checked against the tool
+/// frame), and the axis error (the angle between `R(q) e` and `d`, from the frame) goes to 0.
+/// The equilibrium analysis finds LaSalle's set: every critical point has the axis aligned with
+/// `d` (Morse–Bott index 0, not spurious) or anti-aligned (index 2, spurious, axis error π),
+/// unless `J_ω` is rank-deficient there; with six joints and a two-dimensional task both sets
+/// are 4-dimensional manifolds (nullity 4).
+#[test]
+fn pointing_alone_converges_to_an_aligned_axis() {
+    use covariant_control::equilibria::{Budget, EquilibriumOptions, Kind, analyze_pose};
+    use covariant_control::singular::Starts;
+    let arm = Lagrangian::<6>::new(spatial6(), gravity()).unwrap();
+    let tool = Tool::<6, 3>::new(arm.chain(), 5, Vector3::new(0.0, 0.0, 0.05)).unwrap();
+    let (e, d) = (Vector3::z(), Vector3::new(0.0, 0.6, -0.8));
+    let reg = PoseRegulator::orientation_only(tool, Orientation::pointing(e, d, 5.0).unwrap(), 4.0)
+        .unwrap();
+    assert!(!reg.regulates_position());
+    let axis_error = |q: &SVector<f64, 6>| {
+        let a = tool.frame(&arm, q).unwrap().rotation * e;
+        a.cross(&d).norm().atan2(a.dot(&d))
+    };
+    let q0 = SVector::<f64, 6>::from_column_slice(&Q0_6);
+    let sim = simulate(
+        &arm,
+        &reg,
+        &q0,
+        &SVector::zeros(),
+        10.0,
+        &SimOptions::default(),
+    )
+    .unwrap();
+    assert!(sim.energy_monotone());
+    for s in &sim.samples {
+        let a = tool.frame(&arm, &s.q).unwrap().rotation * e;
+        assert!((s.potential - 5.0 * (1.0 - d.dot(&a))).abs() < 1e-12);
+    }
+    assert!(axis_error(&q0) > 0.3, "{}", axis_error(&q0));
+    let q = sim.last().q;
+    assert!(axis_error(&q) < 1e-5, "final axis error {}", axis_error(&q));
+    assert!((reg.orientation_error(&arm, &q).unwrap() - axis_error(&q)).abs() < 1e-12);
+
+    let options = EquilibriumOptions {
+        starts: Starts::Kronecker { count: 32 },
+        budget: Budget {
+            evaluations: Some(200_000),
+            time: None,
+        },
+        ..Default::default()
+    };
+    let a = analyze_pose(&reg, &arm, &options).unwrap();
+    assert!(a.hypotheses.preimage.is_empty());
+    let (mut aligned, mut anti) = (0, 0);
+    for eq in &a.equilibria {
+        let f = tool.frame(&arm, &eq.q).unwrap();
+        let ax = f.rotation * e;
+        assert_eq!(eq.tool_error, 0.0);
+        assert!((eq.orientation_error.unwrap() - axis_error(&eq.q)).abs() < 1e-9);
+        if ax.cross(&d).norm() > 1e-6 {
+            let sv = f.angular_jacobian.singular_values();
+            assert!(
+                sv.min() < 1e-6 * sv.max(),
+                "not aligned, not singular: {}",
+                eq.q
+            );
+            continue;
+        }
+        assert_eq!((eq.kind, eq.nullity), (Kind::Degenerate, 4), "{a}");
+        if ax.dot(&d) > 0.0 {
+            aligned += 1;
+            assert!(!eq.spurious && eq.morse_index == 0, "{a}");
+        } else {
+            anti += 1;
+            assert!(eq.spurious && eq.morse_index == 2, "{a}");
+        }
+    }
+    assert!(aligned > 0 && anti > 0, "{a}");
+}

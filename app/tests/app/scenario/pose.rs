@@ -229,3 +229,98 @@ fn pose_analysis_finds_the_half_turn_manifold() {
             .any(|n| n.contains("orientation off target"))
     );
 }
+
+/// The shipped pointing scenario has no position target (`target.axis` alone, no `target.x`,
+/// no `k1`): `V = k_r (1 − d · R e)`. The run ends with the tool's z axis along `d` (checked on
+/// the library's frame of the final configuration), reports no position error, and writes the
+/// orientation-error figure but no tool-error one. Its equilibria are LaSalle's set of the
+/// pointing term: each has the axis aligned with `d` (not spurious) or anti-aligned (spurious),
+/// unless `J_ω` loses rank there.
+#[test]
+fn pointing_alone_in_a_scenario_file() {
+    let path = pose_file().parent().unwrap().join("pointing-spatial6.toml");
+    let s = Scenario::from_file(&path).unwrap();
+    assert!(s.target.x.is_empty() && s.controller.k1.is_none());
+    let report = run(&s).unwrap();
+    assert!(report.error.is_none(), "{:?}", report.error);
+    assert_eq!(report.final_error, None);
+    assert_eq!(report.settling_time, None);
+    assert_eq!(report.energy_monotone, Some(true));
+    let chain = chain_from_urdf_str(include_str!(
+        "../../../../mechanics/tests/data/pinocchio/spatial6.urdf"
+    ))
+    .unwrap();
+    let arm = Lagrangian::<6>::new(chain, Vector3::new(0.0, 0.0, -9.81)).unwrap();
+    let tool = Tool::<6, 3>::new(arm.chain(), 5, Vector3::new(0.0, 0.0, 0.05)).unwrap();
+    let d = Vector3::new(0.0, 0.6, -0.8);
+    let axis_error = |q: &[f64]| {
+        let f = tool.frame(&arm, &SVector::from_column_slice(q)).unwrap();
+        let a = f.rotation * Vector3::z();
+        (a.cross(&d).norm().atan2(a.dot(&d)), f.angular_jacobian)
+    };
+    let (end, _) = axis_error(&report.final_q);
+    assert!(end < 1e-5, "final axis error {end} rad");
+    let reported = report.final_orientation_error.unwrap();
+    assert!((reported - end).abs() < 1e-9, "{reported} vs {end}");
+    assert!(axis_error(&s.initial.q).0 > 0.3);
+    assert!(!report.equilibria.is_empty(), "{:?}", report.notes);
+    for e in &report.equilibria {
+        let (err, jw) = axis_error(&e.q);
+        if err < 1e-6 {
+            assert!(!e.spurious);
+        } else if err > std::f64::consts::PI - 1e-6 {
+            assert!(e.spurious);
+        } else {
+            let sv = jw.singular_values();
+            assert!(sv.min() < 1e-6 * sv.max(), "axis error {err} at {:?}", e.q);
+        }
+    }
+    assert!(report.notes.iter().any(|n| n.contains("pointing alone")));
+    let dir = std::env::temp_dir().join(format!("covariant-pointing-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let written = covariant_app::report::write_figures(&report, &dir).unwrap();
+    let has = |suffix: &str| {
+        written
+            .iter()
+            .any(|p| p.to_string_lossy().ends_with(suffix))
+    };
+    assert!(
+        has("orientation-error") && !has("tool-error"),
+        "{written:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    // k1 without a position target is a typed error naming the key
+    let text = std::fs::read_to_string(&path).unwrap();
+    let with_k1 = text.replace("k = 4.0", "k1 = 100.0\nk = 4.0");
+    let e = Scenario::from_toml(&with_k1)
+        .and_then(|mut s| {
+            if let covariant_app::scenario::RobotSpec::Urdf { urdf, .. } = &mut s.robot {
+                *urdf = path.parent().unwrap().join(&*urdf);
+            }
+            run(&s).map(|_| ())
+        })
+        .unwrap_err();
+    assert_eq!(field_of(e), "controller.k1");
+}
+
+/// The full-pose run writes the orientation error against time (the README's figure).
+#[test]
+fn pose_spatial6_writes_the_orientation_error_figure() {
+    let s = Scenario::from_file(&pose_file()).unwrap();
+    let report = run(&s).unwrap();
+    assert_eq!(
+        report.trajectory.orientation_error.len(),
+        report.trajectory.t.len()
+    );
+    assert!(report.trajectory.orientation_error[0] > 0.3);
+    assert!(*report.trajectory.orientation_error.last().unwrap() < 1e-6);
+    let dir = std::env::temp_dir().join(format!("covariant-pose-fig-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let written = covariant_app::report::write_figures(&report, &dir).unwrap();
+    let fig = written
+        .iter()
+        .find(|p| p.to_string_lossy().ends_with("orientation-error"))
+        .expect("the orientation-error figure");
+    assert!(fig.with_extension("png").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
