@@ -62,7 +62,7 @@ fn lists_make_a_grid_and_land_at_their_paths() {
         let expected = [[100.0, 200.0][i / 3], [0.1, 0.2, 0.3][i % 3]];
         assert_eq!(s.values(i), expected);
         let scenario = s.scenario(i).unwrap();
-        assert_eq!(scenario.controller.k1, expected[0]);
+        assert_eq!(scenario.controller.k1, Some(expected[0]));
         assert_eq!(scenario.initial.q, vec![0.0, expected[1]]);
     }
     // nested keys name the same paths as quoted dotted keys
@@ -83,7 +83,7 @@ fn a_sample_is_the_edited_scenario_run() {
     let s = sweep("\"controller.k1\" = [150.0]\n\"controller.k\" = [25.0]\n").unwrap();
     let row = s.run_sample(0);
     let mut by_hand = Scenario::from_toml(&base_text()).unwrap();
-    by_hand.controller.k1 = 150.0;
+    by_hand.controller.k1 = Some(150.0);
     by_hand.controller.k = 25.0;
     let report = run_with(&by_hand, RunOptions::FULL).unwrap();
     assert_eq!(row.final_error, report.final_error);
