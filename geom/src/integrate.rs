@@ -12,8 +12,10 @@
 //! The implicit and constrained methods (Gauss-Legendre, RATTLE) are described on their
 //! variants.
 //!
-//! Output is sampled either at every step or on a uniform grid, by Hermite interpolation of
-//! position (quintic, from `q, q', q''` at both ends of a step) and velocity (its derivative). An optional
+//! Output is sampled either at every step or on a uniform grid, by the step's dense output
+//! ([`Step::interpolate`]): DOP853's own interpolant of order 7, or for the other methods the
+//! Hermite interpolant of position (quintic, from `q, q', q''` at both ends of a step) and
+//! velocity (its derivative). An optional
 //! [`Projection`] is applied after each step (for example onto a level set, to remove the drift
 //! of a constrained motion). A state that goes non-finite, a step size that collapses, or an error
 //! from the system itself ends the integration with an [`IntegrateError`] that carries the time.
@@ -48,6 +50,7 @@ use crate::error::GeomError;
 use crate::hamiltonian::HamiltonianSystem;
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OMatrix, OVector, U1};
+use std::cell::{Cell, OnceCell, RefCell};
 use std::convert::Infallible;
 use std::fmt;
 use std::ops::ControlFlow;
@@ -517,12 +520,10 @@ pub enum Method {
     /// Adaptive Dormand-Prince 8(5,3) ("DOP853", Hairer, Nørsett & Wanner, *Solving ODEs I*,
     /// §II.10): 12 stages of order 8 per step (11 new evaluations of the right-hand side and
     /// the FSAL one at the accepted end), with the combined fifth- and third-order error
-    /// estimate of Hairer's code. Dense output (a sampled grid, [`Step::interpolate`]) is the
-    /// quintic Hermite interpolant shared with the other methods, not DOP853's own
-    /// seventh-order one (three more evaluations per step): across DOP853's long steps it is
-    /// less accurate than the steps themselves (order 6 in position, 5 in velocity), so where
-    /// samples between steps must meet the tolerance, bound the step with
-    /// [`Adaptive::h_max`] or use [`Method::Dopri5`].
+    /// estimate of Hairer's code. Its dense output (a sampled grid, [`Step::interpolate`],
+    /// event location) is the method's own continuous extension of order 7 (`contd8` of
+    /// Hairer's `dop853.f`), accurate across its long steps: three more evaluations of the
+    /// right-hand side for each step that is interpolated, none for the others.
     Dop853(Adaptive),
     /// Implicit Gauss-Legendre collocation with `stages` stages (order `2 · stages`; 1 to 3
     /// stages) and a fixed step, applied to the system's Hamiltonian form `(q, p)`
@@ -935,7 +936,8 @@ impl<'a, V: StateVector> IntegrateOptions<'a, V> {
         self
     }
 
-    /// Records samples on the grid `t0, t0 + dt, …` (and `t1`) by Hermite interpolation.
+    /// Records samples on the grid `t0, t0 + dt, …` (and `t1`) by the steps' dense output
+    /// ([`Step::interpolate`]).
     pub fn sampled_every(mut self, dt: f64) -> Self {
         self.sample_dt = Some(dt);
         self
@@ -963,7 +965,8 @@ impl<'a, V: StateVector> IntegrateOptions<'a, V> {
 /// Integrates `q'' = a(t, q, v)` from `(opts.t0, q0, v0)` to `opts.t1 > opts.t0`.
 ///
 /// With `opts.sample_dt = None` every step is recorded; with `Some(dt)` the output is on the
-/// grid `t0, t0 + dt, …` (and `t1`), by Hermite interpolation. `opts.projection`, if given, is
+/// grid `t0, t0 + dt, …` (and `t1`), by the steps' dense output ([`Step::interpolate`]).
+/// `opts.projection`, if given, is
 /// applied to the initial state and after every accepted step (and to interpolated samples).
 ///
 /// # Example
@@ -995,7 +998,7 @@ where
 }
 
 /// Collects the samples of a [`Trajectory`] from accepted steps: every step, or a uniform grid
-/// by Hermite interpolation (projected if the integration projects). [`integrate`] is
+/// by the steps' dense output (projected if the integration projects). [`integrate`] is
 /// [`integrate_with`] feeding one; a caller that restarts the integration (at the sample
 /// instants of a sampled-data controller, say) feeds the steps of every restart to one sampler
 /// made with the whole span, and gets the grid `t0, t0 + dt, …, t1` across the restarts.
@@ -1138,7 +1141,6 @@ impl<V: StateVector> Trajectory<V> {
 }
 
 /// One accepted step, as passed to the observer of [`integrate_with`].
-#[derive(Debug)]
 pub struct Step<'a, V> {
     /// Start time.
     pub t0: f64,
@@ -1156,6 +1158,24 @@ pub struct Step<'a, V> {
     pub v1: &'a V,
     /// Acceleration at the end.
     pub a1: &'a V,
+    /// The method's own interpolant of the step, where it has one (DOP853).
+    dense: Option<&'a dyn DenseOutput<V>>,
+}
+
+impl<V: fmt::Debug> fmt::Debug for Step<'_, V> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Step")
+            .field("t0", &self.t0)
+            .field("q0", self.q0)
+            .field("v0", self.v0)
+            .field("a0", self.a0)
+            .field("t1", &self.t1)
+            .field("q1", self.q1)
+            .field("v1", self.v1)
+            .field("a1", self.a1)
+            .field("dense", &self.dense.is_some())
+            .finish()
+    }
 }
 
 // by hand: a derive would ask `V: Copy`; a step only holds references
@@ -1168,15 +1188,174 @@ impl<V> Clone for Step<'_, V> {
 impl<V> Copy for Step<'_, V> {}
 
 impl<V: StateVector> Step<'_, V> {
-    /// Position and velocity at `t ∈ [t0, t1]` by Hermite interpolation.
+    /// Position and velocity at `t ∈ [t0, t1]`: the step's dense output.
+    ///
+    /// For [`Method::Dop853`] it is the method's own continuous extension of order 7 (Hairer's
+    /// `contd8` of `dop853.f`; Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.6 and II.10),
+    /// for position and velocity alike: three more evaluations of the right-hand side, made the
+    /// first time the step is interpolated (a step nobody interpolates costs none). For the
+    /// other methods it is the Hermite interpolant of the step's ends, quintic in position
+    /// from `q, q′, q″` at both ends, its derivative in velocity.
+    ///
+    /// If an extra evaluation fails (an error of the system, a non-finite value), the Hermite
+    /// interpolant is returned for this call and the integration ends with that error as soon
+    /// as the observer returns.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::integrate::{FnSystem, IntegrateOptions, Method, integrate_with};
+    /// use nalgebra::Vector1;
+    /// // q'' = −q from (1, 0): DOP853 steps far past t = 0.5 at this tolerance, and its dense
+    /// // output there is as accurate as its steps.
+    /// let sys = FnSystem(|_t: f64, q: &Vector1<f64>, _v: &Vector1<f64>| -q);
+    /// let mut mid = None;
+    /// integrate_with(&sys, &Vector1::new(1.0), &Vector1::new(0.0),
+    ///     &IntegrateOptions::new(Method::dop853(1e-12), 3.0), &mut |step| {
+    ///         if step.t0 <= 0.5 && 0.5 <= step.t1 { mid = Some(step.interpolate(0.5)); }
+    ///     }).unwrap();
+    /// let (q, v) = mid.unwrap();
+    /// assert!((q[0] - 0.5f64.cos()).abs() < 1e-11 && (v[0] + 0.5f64.sin()).abs() < 1e-11);
+    /// ```
     pub fn interpolate(&self, t: f64) -> (V, V) {
         let h = self.t1 - self.t0;
+        let s = (t - self.t0) / h;
+        if let Some(out) = self.dense.and_then(|d| d.at(self, s)) {
+            return out;
+        }
         hermite(
             (self.q0, self.v0, self.a0),
             (self.q1, self.v1, self.a1),
             h,
-            (t - self.t0) / h,
+            s,
         )
+    }
+}
+
+/// A method's own interpolant of one step, built on first use.
+trait DenseOutput<V> {
+    /// `(q, v)` at the fraction `s` of `step`, or `None` if building the interpolant failed
+    /// (the integration then reports the error when the observer returns).
+    fn at(&self, step: &Step<'_, V>, s: f64) -> Option<(V, V)>;
+}
+
+/// The continuous extension ([`Extension`]) of an accepted step of [`explicit_adaptive`],
+/// evaluated lazily: its stages borrowed from the stepper, the extra stages and the
+/// coefficients `r₀ … r₇` (for `q` and for `v`) computed on the first interpolation.
+struct LazyDense<'a, S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST: usize> {
+    system: &'a S,
+    extension: &'a Extension<ST>,
+    /// Start and length of the step, as the stages were evaluated.
+    t: f64,
+    h: f64,
+    /// The stage velocities and accelerations.
+    kq: &'a [V; ST],
+    kv: &'a [V; ST],
+    /// `r₀ … r₇` for position and velocity, `None` if an extra stage failed.
+    coefficients: OnceCell<Option<[[V; 8]; 2]>>,
+    /// Evaluations made, for [`Stats::evaluations`].
+    evaluations: Cell<usize>,
+    /// The first failure of an extra stage.
+    error: RefCell<Option<IntegrateError<S::Error>>>,
+}
+
+impl<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST: usize> LazyDense<'_, S, V, ST> {
+    /// The extra stages and the coefficients of the interpolant, or `None` (the error kept).
+    fn build(&self, step: &Step<'_, V>) -> Option<[[V; 8]; 2]> {
+        let (x, h) = (self.extension, self.h);
+        let zero = step.q0.zeros_like();
+        // the extra stages' velocities (the derivative of q) and accelerations
+        let mut eq: [V; 3] = std::array::from_fn(|_| zero.clone());
+        let mut ev: [V; 3] = std::array::from_fn(|_| zero.clone());
+        for e in 0..3 {
+            let mut qe = step.q0.clone();
+            let mut ve = step.v0.clone();
+            for j in 0..ST {
+                let c = x.a[e][j];
+                if c != 0.0 {
+                    qe.add_scaled(h * c, &self.kq[j]);
+                    ve.add_scaled(h * c, &self.kv[j]);
+                }
+            }
+            qe.add_scaled(h * x.a_end[e], step.v1);
+            ve.add_scaled(h * x.a_end[e], step.a1);
+            for m in 0..e {
+                qe.add_scaled(h * x.a_extra[e][m], &eq[m]);
+                ve.add_scaled(h * x.a_extra[e][m], &ev[m]);
+            }
+            let te = self.t + x.c[e] * h;
+            self.evaluations.set(self.evaluations.get() + 1);
+            let failure = match self.system.acceleration(te, &qe, &ve) {
+                Ok(a) if a.dim() != qe.dim() => Some(IntegrateError::DimensionMismatch {
+                    t: te,
+                    what: "the system's acceleration",
+                    expected: qe.dim(),
+                    found: a.dim(),
+                }),
+                Ok(a) if !finite(&a) => Some(IntegrateError::NonFinite { t: te }),
+                Ok(a) => {
+                    ev[e] = a;
+                    None
+                }
+                Err(source) => Some(IntegrateError::System { t: te, source }),
+            };
+            if let Some(failure) = failure {
+                self.error.borrow_mut().get_or_insert(failure);
+                return None;
+            }
+            eq[e] = ve;
+        }
+        // r₀ … r₇ of one component block: `y`, its stage derivatives `k`, its end `y1` and
+        // end derivative `k_end`, the extra stages `kx`
+        let block = |y0: &V, k: &[V; ST], y1: &V, k_end: &V, kx: &[V; 3]| -> [V; 8] {
+            let mut r: [V; 8] = std::array::from_fn(|_| zero.clone());
+            r[0].clone_from(y0);
+            r[1].clone_from(y1);
+            r[1].add_scaled(-1.0, y0);
+            r[2].clone_from(&k[0]);
+            r[2].scale_by(h);
+            r[2].add_scaled(-1.0, &r[1].clone());
+            let (r1, r2) = (r[1].clone(), r[2].clone());
+            r[3].clone_from(&r1);
+            r[3].add_scaled(-h, k_end);
+            r[3].add_scaled(-1.0, &r2);
+            for row in 0..4 {
+                let out = &mut r[4 + row];
+                for j in 0..ST {
+                    let c = x.d[row][j];
+                    if c != 0.0 {
+                        out.add_scaled(h * c, &k[j]);
+                    }
+                }
+                out.add_scaled(h * x.d_end[row], k_end);
+                for (m, kxm) in kx.iter().enumerate() {
+                    out.add_scaled(h * x.d_extra[row][m], kxm);
+                }
+            }
+            r
+        };
+        Some([
+            block(step.q0, self.kq, step.q1, step.v1, &eq),
+            block(step.v0, self.kv, step.v1, step.a1, &ev),
+        ])
+    }
+}
+
+impl<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST: usize> DenseOutput<V>
+    for LazyDense<'_, S, V, ST>
+{
+    fn at(&self, step: &Step<'_, V>, s: f64) -> Option<(V, V)> {
+        let r = self.coefficients.get_or_init(|| self.build(step)).as_ref()?;
+        let s1 = 1.0 - s;
+        // r₀ + s (r₁ + s₁ (r₂ + s (r₃ + s₁ (r₄ + s (r₅ + s₁ (r₆ + s r₇)))))), inside out
+        let horner = |r: &[V; 8]| {
+            let mut y = r[7].clone();
+            for (i, ri) in r[..7].iter().enumerate().rev() {
+                y.scale_by(if i % 2 == 0 { s } else { s1 });
+                y.add_scaled(1.0, ri);
+            }
+            y
+        };
+        Some((horner(&r[0]), horner(&r[1])))
     }
 }
 
@@ -1325,8 +1504,8 @@ pub struct Crossing<V> {
 /// accepted step is handed to `observer` (the step that contains the event too, in full), then
 /// `g` is evaluated at the step's end; when it is no longer positive while it was positive at
 /// the step's start, the crossing is located by the Illinois variant of regula falsi on the
-/// step's dense output ([`Step::interpolate`], quintic Hermite), so to the integrator's own
-/// accuracy, and the integration stops there. `g ≤ 0` at the start arms nothing until `g` has
+/// step's dense output ([`Step::interpolate`]: DOP853's own, else quintic Hermite), so to the
+/// integrator's own accuracy, and the integration stops there. `g ≤ 0` at the start arms nothing until `g` has
 /// become positive (a motion that starts on the switching surface and leaves it).
 ///
 /// Only sign changes visible at step ends are found: an event function that dips below zero and
@@ -1568,6 +1747,7 @@ impl<S: SecondOrderSystem<V> + ?Sized, V: StateVector> Core<'_, S, V> {
         mut vn: V,
         an: Option<V>,
         adaptive: bool,
+        dense: Option<&dyn DenseOutput<V>>,
     ) -> Result<Accepted<V>, IntegrateError<S::Error>> {
         let mut an = an;
         if let Some(p) = self.projection {
@@ -1602,6 +1782,7 @@ impl<S: SecondOrderSystem<V> + ?Sized, V: StateVector> Core<'_, S, V> {
             q1: &qn,
             v1: &vn,
             a1: &an,
+            dense,
         });
         if flow.is_break() {
             self.stopped = true;
@@ -1641,6 +1822,7 @@ impl<S: SecondOrderSystem<V> + ?Sized, V: StateVector> Core<'_, S, V> {
             q1: qn,
             v1: vn,
             a1: &a1,
+            dense: None,
         };
         let (mut lo, mut hi) = (from.t, tn);
         for _ in 0..60 {
@@ -1715,7 +1897,7 @@ fn rk4<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
             h,
             [(w[0], k1v), (w[1], &k2v), (w[2], &k3v), (w[3], &k4v)],
         );
-        match core.accept(&s, tn, qn, vn, None, false)? {
+        match core.accept(&s, tn, qn, vn, None, false, None)? {
             Accepted::Next(next) => s = next,
             Accepted::Stopped | Accepted::Retry => return Ok(()),
         }
@@ -1748,6 +1930,38 @@ struct Pair<const S: usize> {
     /// (one more evaluation, an explicit Euler step, to estimate the second derivative);
     /// `None`: from the first derivative alone (`0.01 |y| / |y'|` in the scaled norm).
     initial_step_order: Option<i32>,
+    /// The pair's own dense output, if it has one ([`Step::interpolate`] uses it); `None`: the
+    /// quintic Hermite interpolant of the step's ends.
+    dense: Option<Extension<S>>,
+}
+
+/// The continuous extension of an `S`-stage pair as Hairer's `dop853.f` builds it (`contd8`):
+/// three more stages after the FSAL one `k_end = f(t + h, y₁)`,
+/// `k_{S+1+e} = f(t + cₑ h, y + h (Σⱼ aₑⱼ kⱼ + a_endₑ k_end + Σ_{m<e} a_extraₑₘ k_{S+1+m}))`,
+/// and the interpolant on `θ ∈ [0, 1]`, `θ₁ = 1 − θ`,
+///
+/// ```text
+/// y(t + θh) = r₀ + θ (r₁ + θ₁ (r₂ + θ (r₃ + θ₁ (r₄ + θ (r₅ + θ₁ (r₆ + θ r₇))))))
+/// r₀ = y,  r₁ = y₁ − y,  r₂ = h k₁ − r₁,  r₃ = r₁ − h k_end − r₂,
+/// r₄₊ᵣ = h (Σⱼ dᵣⱼ kⱼ + d_endᵣ k_end + Σₘ d_extraᵣₘ k_{S+1+m})   (r = 0, …, 3),
+/// ```
+///
+/// which matches `y`, `y₁` and the derivatives `k₁`, `k_end` at both ends.
+struct Extension<const S: usize> {
+    /// The nodes `cₑ` of the three extra stages.
+    c: [f64; 3],
+    /// Their coefficients on the step's `S` stages.
+    a: [[f64; S]; 3],
+    /// Their coefficients on `k_end`.
+    a_end: [f64; 3],
+    /// Their coefficients on the earlier extra stages (strictly lower triangular).
+    a_extra: [[f64; 3]; 3],
+    /// The weights of `r₄ … r₇` on the step's stages.
+    d: [[f64; S]; 4],
+    /// Their weights on `k_end`.
+    d_end: [f64; 4],
+    /// Their weights on the extra stages.
+    d_extra: [[f64; 3]; 4],
 }
 
 /// Dormand-Prince 5(4) (Dormand & Prince 1980; Hairer, Nørsett & Wanner, *Solving ODEs I*,
@@ -1799,6 +2013,7 @@ const DOPRI5: Pair<6> = {
         e_low: None,
         exponent: 1.0 / 5.0,
         initial_step_order: None,
+        dense: None,
     }
 };
 
@@ -2030,6 +2245,155 @@ const DOP853: Pair<12> = {
         ]),
         exponent: 1.0 / 8.0,
         initial_step_order: Some(8),
+        // the seventh-order dense output of `dop853.f` (its coefficients c14-c16, a14j-a16j
+        // and d4j-d7j, with stage j of the code at index j − 1 here; k_end is its stage 13)
+        dense: Some(Extension {
+            c: [0.1, 0.2, 0.777777777777777777777777777778],
+            a: [
+                [
+                    5.61675022830479523392909219681e-2,
+                    Z,
+                    Z,
+                    Z,
+                    Z,
+                    Z,
+                    2.53500210216624811088794765333e-1,
+                    -2.46239037470802489917441475441e-1,
+                    -1.24191423263816360469010140626e-1,
+                    1.5329179827876569731206322685e-1,
+                    8.20105229563468988491666602057e-3,
+                    7.56789766054569976138603589584e-3,
+                ],
+                [
+                    3.18346481635021405060768473261e-2,
+                    Z,
+                    Z,
+                    Z,
+                    Z,
+                    2.83009096723667755288322961402e-2,
+                    5.35419883074385676223797384372e-2,
+                    -5.49237485713909884646569340306e-2,
+                    Z,
+                    Z,
+                    -1.08347328697249322858509316994e-4,
+                    3.82571090835658412954920192323e-4,
+                ],
+                [
+                    -4.28896301583791923408573538692e-1,
+                    Z,
+                    Z,
+                    Z,
+                    Z,
+                    -4.69762141536116384314449447206,
+                    7.68342119606259904184240953878,
+                    4.06898981839711007970213554331,
+                    3.56727187455281109270669543021e-1,
+                    Z,
+                    Z,
+                    Z,
+                ],
+            ],
+            a_end: [
+                -8.298e-3,
+                -3.40465008687404560802977114492e-4,
+                -1.39902416515901462129418009734e-3,
+            ],
+            a_extra: [
+                [Z, Z, Z],
+                [1.41312443674632500278074618366e-1, Z, Z],
+                [
+                    2.9475147891527723389556272149,
+                    -9.15095847217987001081870187138,
+                    Z,
+                ],
+            ],
+            d: [
+                [
+                    -0.84289382761090128651353491142e1,
+                    Z,
+                    Z,
+                    Z,
+                    Z,
+                    0.56671495351937776962531783590,
+                    -0.30689499459498916912797304727e1,
+                    0.23846676565120698287728149680e1,
+                    0.21170345824450282767155149946e1,
+                    -0.87139158377797299206789907490,
+                    0.22404374302607882758541771650e1,
+                    0.63157877876946881815570249290,
+                ],
+                [
+                    0.10427508642579134603413151009e2,
+                    Z,
+                    Z,
+                    Z,
+                    Z,
+                    0.24228349177525818288430175319e3,
+                    0.16520045171727028198505394887e3,
+                    -0.37454675472269020279518312152e3,
+                    -0.22113666853125306036270938578e2,
+                    0.77334326684722638389603898808e1,
+                    -0.30674084731089398182061213626e2,
+                    -0.93321305264302278729567221706e1,
+                ],
+                [
+                    0.19985053242002433820987653617e2,
+                    Z,
+                    Z,
+                    Z,
+                    Z,
+                    -0.38703730874935176555105901742e3,
+                    -0.18917813819516756882830838328e3,
+                    0.52780815920542364900561016686e3,
+                    -0.11573902539959630126141871134e2,
+                    0.68812326946963000169666922661e1,
+                    -0.10006050966910838403183860980e1,
+                    0.77771377980534432092869265740,
+                ],
+                [
+                    -0.25693933462703749003312586129e2,
+                    Z,
+                    Z,
+                    Z,
+                    Z,
+                    -0.15418974869023643374053993627e3,
+                    -0.23152937917604549567536039109e3,
+                    0.35763911791061412378285349910e3,
+                    0.93405324183624310003907691704e2,
+                    -0.37458323136451633156875139351e2,
+                    0.10409964950896230045147246184e3,
+                    0.29840293426660503123344363579e2,
+                ],
+            ],
+            d_end: [
+                -0.88990336451333310820698117400e-1,
+                0.15697238121770843886131091075e2,
+                -0.27782057523535084065932004339e1,
+                -0.43533456590011143754432175058e2,
+            ],
+            d_extra: [
+                [
+                    0.18148505520854727256656404962e2,
+                    -0.91946323924783554000451984436e1,
+                    -0.44360363875948939664310572000e1,
+                ],
+                [
+                    -0.31139403219565177677282850411e2,
+                    -0.93529243588444783865713862664e1,
+                    0.35816841486394083752465898540e2,
+                ],
+                [
+                    -0.60196695231264120758267380846e2,
+                    0.84320405506677161018159903784e2,
+                    0.11992291136182789328035130030e2,
+                ],
+                [
+                    0.96324553959188282948394950600e2,
+                    -0.39177261675615439165231486172e2,
+                    -0.14972683625798562581422125276e3,
+                ],
+            ],
+        }),
     }
 };
 
@@ -2229,7 +2593,33 @@ fn explicit_adaptive<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST:
         if err <= 1.0 {
             let tn = if last { t1 } else { t + h };
             let from = State { t, q, v, a };
-            match core.accept(&from, tn, qn, vn, end, true)? {
+            let dense = pair.dense.as_ref().map(|extension| LazyDense {
+                system: core.system,
+                extension,
+                t,
+                h,
+                kq: &kq,
+                kv: &kv,
+                coefficients: OnceCell::new(),
+                evaluations: Cell::new(0),
+                error: RefCell::new(None),
+            });
+            let accepted = core.accept(
+                &from,
+                tn,
+                qn,
+                vn,
+                end,
+                true,
+                dense.as_ref().map(|d| d as &dyn DenseOutput<V>),
+            )?;
+            if let Some(dense) = dense {
+                core.stats.evaluations += dense.evaluations.get();
+                if let Some(e) = dense.error.into_inner() {
+                    return Err(e);
+                }
+            }
+            match accepted {
                 Accepted::Next(next) => (t, q, v, a) = (next.t, next.q, next.v, next.a),
                 Accepted::Stopped => return Ok(()),
                 Accepted::Retry => {
@@ -2535,7 +2925,7 @@ fn gauss_legendre<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
             }
         };
         let vn = velocity(ham, tn, &qn, &pn)?;
-        match core.accept(&s, tn, qn, vn, None, false)? {
+        match core.accept(&s, tn, qn, vn, None, false, None)? {
             Accepted::Next(next) => {
                 // a projection changes (q, v): the momentum follows
                 p = if core.projection.is_some() {
@@ -2722,7 +3112,7 @@ fn rattle<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
         for (a, v0) in a1.components_mut().iter_mut().zip(s.v.components()) {
             *a = (*a - v0) / h;
         }
-        match core.accept(&s, tn, q1, v1, Some(a1), false)? {
+        match core.accept(&s, tn, q1, v1, Some(a1), false, None)? {
             Accepted::Next(next) => {
                 s = next;
                 p = p1;

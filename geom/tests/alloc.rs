@@ -72,6 +72,25 @@ fn fixed_size_integrators_do_not_allocate() {
         assert_eq!(n, 0, "{name}");
         assert!(end != q0, "{name} moved");
     }
+    // DOP853's own dense output (three more stages on first use) and the sampled grid
+    for (name, opts) in [
+        ("dop853", IntegrateOptions::new(Method::dop853(1e-10), 2.0)),
+        (
+            "dop853 with a projection",
+            IntegrateOptions::new(Method::dop853(1e-10), 2.0).projected_by(&speed),
+        ),
+        ("dopri5", IntegrateOptions::new(Method::dopri5(1e-10), 2.0)),
+    ] {
+        let mut mid = q0;
+        let n = allocations(|| {
+            integrate_with(&geodesic, &q0, &v0, &opts, &mut |s| {
+                mid = s.interpolate(0.5 * (s.t0 + s.t1)).0 + s.interpolate(s.t1).0
+            })
+            .unwrap()
+        });
+        assert_eq!(n, 0, "{name} interpolated");
+        assert!(mid != q0, "{name} interpolated moved");
+    }
     let damped = Mechanical::new(&Flat, &Spring).damped(0.2);
     let (q0, v0) = (Vector3::new(0.6, 0.0, 0.8), Vector3::new(0.0, 1.0, 0.0));
     let sphere = LevelSet::new(&Flat, &Sphere);
