@@ -11,6 +11,7 @@
 //! | [`time_series`] | quantities (energies, errors) against time, optionally on a log axis | `out.svg`, `out.png` |
 //! | [`basin_map`] | a grid of basin labels over `(θ₁, θ₂)` as a coloured image | `out.svg`, `out.png` |
 //! | [`sphere_charts`] | a path on the unit sphere coloured by the chart of an atlas it is in | `out.svg`, `out.png` |
+//! | [`orbit_plane`] | orbits in a plane about a central mass, with its horizon and photon sphere | `out.svg`, `out.png` |
 //! | [`success_rate`] | a sweep's success rate against one parameter | `out.svg`, `out.png` |
 //! | [`histogram`] | the distribution of a quantity over a sweep (settling times) | `out.svg`, `out.png` |
 //!
@@ -28,6 +29,7 @@
 
 mod basin;
 mod glyphs;
+mod orbits;
 mod series;
 mod sphere;
 mod sweep;
@@ -35,6 +37,7 @@ mod torus;
 mod workspace;
 
 pub use basin::basin_map;
+pub use orbits::{OrbitCircle, orbit_plane};
 pub use series::{time_series, time_series_shaded};
 pub use sphere::{SphereCircle, sphere_charts};
 pub use sweep::{histogram, success_rate};

@@ -1,14 +1,17 @@
 //! Figures of the geometry layer that `covariant reproduce` draws beside the paper's runs: the
 //! long-time energy error of Dormand-Prince against the symplectic Gauss-Legendre method on a
-//! torus geodesic, and a geodesic of S² through both poles, switching charts in an atlas.
+//! torus geodesic, a geodesic of S² through both poles, switching charts in an atlas, and
+//! light rays and a precessing orbit around a Schwarzschild black hole.
 
-use crate::figures::{FigureError, SphereCircle, sphere_charts, time_series};
+use crate::figures::{
+    FigureError, OrbitCircle, SphereCircle, orbit_plane, sphere_charts, time_series,
+};
 use covariant_geom::atlas::{AtlasGeodesic, integrate_on_atlas};
 use covariant_geom::connection::Geodesic;
 use covariant_geom::integrate::{IntegrateOptions, Method, integrate_with};
-use covariant_geom::spaces::{EmbeddedTorus, TwoChartAtlas};
+use covariant_geom::spaces::{EmbeddedTorus, Schwarzschild, TwoChartAtlas};
 use covariant_geom::{Atlas, Metric};
-use nalgebra::Vector2;
+use nalgebra::{SVector, Vector2};
 use std::f64::consts::{FRAC_PI_2, TAU};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -190,8 +193,86 @@ pub fn pole_to_pole_geodesic(
     Ok((points, traj.chart.clone(), closure))
 }
 
-/// Writes `integrators-energy` and `sphere-chart-switch` (SVG and PNG) into `dir` and returns
-/// their paths without extension.
+/// A light ray of the relativity figure: its impact parameter and deflection, and its path in
+/// the equatorial plane.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RayPath {
+    /// The impact parameter `b = L / E`, in units of `M`.
+    pub b: f64,
+    /// The angle between its directions of motion at its ends (from `r = 100 M` and back).
+    pub deflection: f64,
+    /// `(x, y) = r (cos φ, sin φ)`, in units of `M`.
+    pub points: Vec<[f64; 2]>,
+}
+
+/// The bound orbit of the relativity figure.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrecessingOrbit {
+    /// Semi-latus rectum `p = a (1 − e²)`, in units of `M`.
+    pub p: f64,
+    /// Eccentricity.
+    pub e: f64,
+    /// The periapsis advance per orbit measured along the integrated orbit.
+    pub advance: f64,
+    /// The exact advance ([`Schwarzschild::periapsis_advance`]).
+    pub exact: f64,
+    /// `(x, y) = r (cos φ, sin φ)`, in units of `M`.
+    pub points: Vec<[f64; 2]>,
+}
+
+/// The data of the relativity figure, around the black hole of mass `M = 1`: light rays of
+/// impact parameters `b` sent in from `r = 100 M` and followed out again
+/// ([`Schwarzschild::light_ray`], sampled every `0.05 M` of affine parameter), and the bound
+/// orbit `p = 12 M`, `e = 0.5` over three radial periods ([`Schwarzschild::bound_orbit`],
+/// sampled every `0.5 M` of proper time), both by DOP853 at `rtol = 1e-12`.
+///
+/// # Errors
+/// [`GeometryFigureError::Computation`] for an impact parameter at or below the capture value
+/// `3√3 M` or a failed integration.
+///
+/// # Example
+/// ```
+/// use covariant_app::geometry::schwarzschild_orbits;
+/// let (rays, orbit) = schwarzschild_orbits(&[8.0]).unwrap();
+/// assert!(rays[0].deflection > 4.0 / 8.0); // stronger than the weak-field 4M/b this close
+/// assert!((orbit.advance - orbit.exact).abs() < 1e-8);
+/// ```
+pub fn schwarzschild_orbits(
+    impact_parameters: &[f64],
+) -> Result<(Vec<RayPath>, PrecessingOrbit), GeometryFigureError> {
+    let fail = computation("relativity-orbits");
+    let bh = Schwarzschild::new(1.0);
+    let plane = |q: &SVector<f64, 4>| {
+        let (s, c) = q[3].sin_cos();
+        [q[1] * c, q[1] * s]
+    };
+    let mut rays = Vec::new();
+    for &b in impact_parameters {
+        let ray = bh
+            .light_ray(b, 100.0, 1e-12, Some(0.05))
+            .map_err(|e| fail(e.to_string()))?;
+        rays.push(RayPath {
+            b,
+            deflection: ray.deflection,
+            points: ray.trajectory.q.iter().map(plane).collect(),
+        });
+    }
+    let (p, e) = (12.0, 0.5);
+    let orbit = bh
+        .bound_orbit(p, e, 3.0, 1e-12, Some(0.5))
+        .map_err(|e| fail(e.to_string()))?;
+    let orbit = PrecessingOrbit {
+        p,
+        e,
+        advance: orbit.advance,
+        exact: bh.periapsis_advance(p, e),
+        points: orbit.trajectory.q.iter().map(plane).collect(),
+    };
+    Ok((rays, orbit))
+}
+
+/// Writes `integrators-energy`, `sphere-chart-switch` and `relativity-orbits` (SVG and PNG)
+/// into `dir` and returns their paths without extension.
 ///
 /// # Errors
 /// A failed computation or an unwritable figure.
@@ -254,6 +335,55 @@ pub fn write_geometry_figures(dir: &Path) -> Result<Vec<PathBuf>, GeometryFigure
         "sin θ = ½: leave chart",
         &format!(
             "one turn shown; after {turns} turns the geodesic is back at its start to {closure:.1e}"
+        ),
+    )?;
+    written.push(p);
+
+    let (rays, orbit) = schwarzschild_orbits(&[5.3, 6.0, 8.0, 12.0])?;
+    let labels: Vec<String> = rays
+        .iter()
+        .map(|r| {
+            format!(
+                "light, b = {}M: bent {:.1}°",
+                r.b,
+                r.deflection.to_degrees()
+            )
+        })
+        .chain(std::iter::once(format!(
+            "p = {}M, e = {}: +{:.2}°/orbit",
+            orbit.p,
+            orbit.e,
+            orbit.advance.to_degrees()
+        )))
+        .collect();
+    let mut paths: Vec<(&str, &[[f64; 2]])> = rays
+        .iter()
+        .zip(&labels)
+        .map(|(r, l)| (l.as_str(), r.points.as_slice()))
+        .collect();
+    paths.push((labels[rays.len()].as_str(), orbit.points.as_slice()));
+    let p = dir.join("relativity-orbits");
+    orbit_plane(
+        &p,
+        "Schwarzschild black hole (M = 1): light bending and perihelion precession",
+        &paths,
+        &[
+            OrbitCircle {
+                label: "horizon r = 2M",
+                radius: 2.0,
+                filled: true,
+            },
+            OrbitCircle {
+                label: "photon sphere r = 3M",
+                radius: 3.0,
+                filled: false,
+            },
+        ],
+        26.0,
+        &format!(
+            "Geodesics by DOP853 (rtol 1e-12), kept null / g(u, u) = −1 by projection; rays from r = 100M. \
+             Periapsis advance {:.3e} rad/orbit, closed form {:.3e}.",
+            orbit.advance, orbit.exact
         ),
     )?;
     written.push(p);

@@ -1240,7 +1240,8 @@ trait DenseOutput<V> {
 
 /// The continuous extension ([`Extension`]) of an accepted step of [`explicit_adaptive`],
 /// evaluated lazily: its stages borrowed from the stepper, the extra stages and the
-/// coefficients `r₀ … r₇` (for `q` and for `v`) computed on the first interpolation.
+/// coefficients `r₀ … r₇` (for `q` and for `v`) computed on the first interpolation, into a
+/// cache the stepper keeps across steps.
 struct LazyDense<'a, S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST: usize> {
     system: &'a S,
     extension: &'a Extension<ST>,
@@ -1250,12 +1251,17 @@ struct LazyDense<'a, S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST:
     /// The stage velocities and accelerations.
     kq: &'a [V; ST],
     kv: &'a [V; ST],
+    cache: &'a DenseCache<V, S::Error>,
+}
+
+/// What [`LazyDense`] builds for one step.
+struct DenseCache<V, E> {
     /// `r₀ … r₇` for position and velocity, `None` if an extra stage failed.
     coefficients: OnceCell<Option<[[V; 8]; 2]>>,
     /// Evaluations made, for [`Stats::evaluations`].
     evaluations: Cell<usize>,
     /// The first failure of an extra stage.
-    error: RefCell<Option<IntegrateError<S::Error>>>,
+    error: RefCell<Option<IntegrateError<E>>>,
 }
 
 impl<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST: usize> LazyDense<'_, S, V, ST> {
@@ -1283,7 +1289,8 @@ impl<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST: usize> LazyDens
                 ve.add_scaled(h * x.a_extra[e][m], &ev[m]);
             }
             let te = self.t + x.c[e] * h;
-            self.evaluations.set(self.evaluations.get() + 1);
+            let evaluations = &self.cache.evaluations;
+            evaluations.set(evaluations.get() + 1);
             let failure = match self.system.acceleration(te, &qe, &ve) {
                 Ok(a) if a.dim() != qe.dim() => Some(IntegrateError::DimensionMismatch {
                     t: te,
@@ -1299,7 +1306,7 @@ impl<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST: usize> LazyDens
                 Err(source) => Some(IntegrateError::System { t: te, source }),
             };
             if let Some(failure) = failure {
-                self.error.borrow_mut().get_or_insert(failure);
+                self.cache.error.borrow_mut().get_or_insert(failure);
                 return None;
             }
             eq[e] = ve;
@@ -1344,7 +1351,11 @@ impl<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST: usize> DenseOut
     for LazyDense<'_, S, V, ST>
 {
     fn at(&self, step: &Step<'_, V>, s: f64) -> Option<(V, V)> {
-        let r = self.coefficients.get_or_init(|| self.build(step)).as_ref()?;
+        let r = self
+            .cache
+            .coefficients
+            .get_or_init(|| self.build(step))
+            .as_ref()?;
         let s1 = 1.0 - s;
         // r₀ + s (r₁ + s₁ (r₂ + s (r₃ + s₁ (r₄ + s (r₅ + s₁ (r₆ + s r₇)))))), inside out
         let horner = |r: &[V; 8]| {
@@ -2516,6 +2527,13 @@ fn explicit_adaptive<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST:
     let mut kq: [V; ST] = std::array::from_fn(|_| zero.clone());
     let mut kv: [V; ST] = std::array::from_fn(|_| zero.clone());
     let n_components = (2 * q.dim()) as f64;
+    // the dense output's extra stages and coefficients, built for a step on its first
+    // interpolation and reset after it
+    let mut cache = DenseCache {
+        coefficients: OnceCell::new(),
+        evaluations: Cell::new(0),
+        error: RefCell::new(None),
+    };
     let mut t = t0;
     let mut steps = 0usize;
     let mut last_rejected = false;
@@ -2600,9 +2618,7 @@ fn explicit_adaptive<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST:
                 h,
                 kq: &kq,
                 kv: &kv,
-                coefficients: OnceCell::new(),
-                evaluations: Cell::new(0),
-                error: RefCell::new(None),
+                cache: &cache,
             });
             let accepted = core.accept(
                 &from,
@@ -2613,9 +2629,12 @@ fn explicit_adaptive<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST:
                 true,
                 dense.as_ref().map(|d| d as &dyn DenseOutput<V>),
             )?;
-            if let Some(dense) = dense {
-                core.stats.evaluations += dense.evaluations.get();
-                if let Some(e) = dense.error.into_inner() {
+            drop(dense);
+            if cache.evaluations.get() > 0 {
+                // the step was interpolated: count the extra stages, reset the cache
+                core.stats.evaluations += cache.evaluations.replace(0);
+                cache.coefficients.take();
+                if let Some(e) = cache.error.take() {
                     return Err(e);
                 }
             }

@@ -19,12 +19,13 @@
 //! derivative along `δq` is `δa = −G⁻¹ (δb + (D_{δq} G) a)`. The covariant derivative is
 //! `DJ/dt = δq′ + Γ(c′, J)`.
 //!
-//! The geodesic is integrated by the adaptive Dormand-Prince 5(4) method; the variational
-//! equations ride along on the same steps, by classical RK4 with the geodesic's Hermite
-//! interpolant at the stage times. (Not by DOP853, even at tight tolerances where it takes fewer
-//! evaluations: its steps are several times longer, and the quintic Hermite interpolant across
-//! them is no longer accurate to the tolerance. Measured on the sphere of radius 2 at
-//! `rtol = 1e-10`: the normal Jacobi field's error grew past 1e-8 against `2 sin(t/2)`.) With `J(0) = 0` and `DJ/dt(0) = w` the field at `t = 1` is the differential of
+//! The geodesic is integrated by the adaptive method [`Method::adaptive`] picks for the
+//! tolerance (DOP853 from `rtol ≤ 1e-7`, Dormand-Prince 5(4) above); the variational
+//! equations ride along on the same steps, by classical RK4 with the coefficients taken on the
+//! geodesic's dense output at the stage times ([`crate::integrate::Step::interpolate`]).
+//! DOP853's own seventh-order dense output is accurate across its long steps (the quintic
+//! Hermite interpolant was not: on the sphere of radius 2 at `rtol = 1e-10` the normal Jacobi
+//! field's error grew past 1e-8 against `2 sin(t/2)`). With `J(0) = 0` and `DJ/dt(0) = w` the field at `t = 1` is the differential of
 //! the exponential map: `J(1) = d(exp_q)_v · w`. A point `c(t)` is conjugate to `c(0)` where
 //! such a field vanishes, i.e. where `det J(t) = 0` for the fields with `DJ/dt(0) = eᵢ`.
 
@@ -74,12 +75,10 @@ pub fn linearized_geodesic<G: Metric<N> + ?Sized, const N: usize>(
         let colv = -factor.solve(&(gamma_lowered(&dg, v, &e) * 2.0));
         av.set_column(m, &colv);
     }
-    if !(a
-        .iter()
-        .chain(aq.iter())
-        .chain(av.iter())
-        .all(|x| x.is_finite()))
-    {
+    // one pass without early exit over the few entries (a chained iterator with
+    // short-circuiting cost about a fifth of the whole linearization here)
+    let finite = |m: &[f64]| m.iter().fold(true, |ok, x| ok & x.is_finite());
+    if !(finite(a.as_slice()) & finite(aq.as_slice()) & finite(av.as_slice())) {
         return Err(GeomError::NonFinite {
             what: "linearized geodesic equation",
             q: q.iter().copied().collect(),
@@ -273,15 +272,25 @@ fn propagate<G: Metric<N> + ?Sized, const N: usize, const K: usize>(
         &Geodesic(metric),
         q,
         v,
-        &IntegrateOptions::new(Method::dopri5(rtol), t1),
+        &IntegrateOptions::new(Method::adaptive(rtol), t1),
         &mut |step| {
             if failure.is_some() {
                 return;
             }
-            let mut coeff = |t: f64| -> Option<(SMatrix<f64, N, N>, SMatrix<f64, N, N>)> {
-                let (qs, vs) = step.interpolate(t);
+            // the geodesic at t from the step's dense output, and the coefficients there
+            #[allow(clippy::type_complexity)]
+            let mut coeff = |t: f64| -> Option<(
+                (SMatrix<f64, N, N>, SMatrix<f64, N, N>),
+                (SVector<f64, N>, SVector<f64, N>),
+            )> {
+                // the step's end is known exactly
+                let (qs, vs) = if t >= step.t1 {
+                    (*step.q1, *step.v1)
+                } else {
+                    step.interpolate(t)
+                };
                 match linearized_geodesic(metric, &qs, &vs) {
-                    Ok((_, aq, av)) => Some((aq, av)),
+                    Ok((_, aq, av)) => Some(((aq, av), (qs, vs))),
                     Err(e) => {
                         failure.get_or_insert(e);
                         None
@@ -298,7 +307,9 @@ fn propagate<G: Metric<N> + ?Sized, const N: usize, const K: usize>(
             for s in 0..n {
                 let ts = step.t0 + h * s as f64;
                 let c0 = coeff_start;
-                let (Some(cm), Some(c1)) = (coeff(ts + 0.5 * h), coeff(ts + h)) else {
+                let end = if s + 1 == n { step.t1 } else { ts + h };
+                let (Some((cm, _)), Some((c1, (q1, v1)))) = (coeff(ts + 0.5 * h), coeff(end))
+                else {
                     return;
                 };
                 let k1 = rhs(&c0, &j, &dj);
@@ -311,8 +322,7 @@ fn propagate<G: Metric<N> + ?Sized, const N: usize, const K: usize>(
                 if s + 1 == n {
                     observe(step.t1, step.q1, step.v1, &j, &dj);
                 } else {
-                    let (qs, vs) = step.interpolate(ts + h);
-                    observe(ts + h, &qs, &vs, &j, &dj);
+                    observe(ts + h, &q1, &v1, &j, &dj);
                 }
             }
         },

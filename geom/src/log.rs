@@ -112,13 +112,17 @@ pub fn log_from<G: Metric<N> + ?Sized, const N: usize>(
     let scale = 1.0 + p.amax();
     // Inexact Newton: while the residual r is large, the trial geodesics are integrated with
     // their Jacobi fields at a tolerance near what a quadratically convergent step needs
-    // (1e-2 r², from 1e-6 down); once that reaches `rtol` the point is re-integrated at `rtol`
-    // and the remaining steps are chord steps (the last differential kept, exponentials only).
+    // (1e-2 r², from 1e-6 down), or at `rtol` once the quadratic rate predicts the chord
+    // regime after the step; once the tolerance reaches `rtol` (the point re-integrated at
+    // `rtol` if it was shot looser) the remaining steps are chord steps (the last differential
+    // kept, exponentials only).
     let rtol_for = |residual: f64| (1e-2 * residual * residual / scale).clamp(options.rtol, 1e-6);
     let mut v = *guess;
     let mut used = 1e-6;
     let (mut x, mut d) = exp_with_differential(metric, q, &v, used, options.jacobian_tol)?;
     let mut residual = (x - p).amax();
+    // the residual before the last full Newton step, for the convergence rate
+    let mut previous: Option<f64> = None;
     let full_exp =
         |w: &SVector<f64, N>| exp(metric, q, w, options.rtol).map_err(|e| integration_error(e, q));
     for iteration in 0..options.max_iterations {
@@ -150,11 +154,20 @@ pub fn log_from<G: Metric<N> + ?Sized, const N: usize>(
         // backtracking on |F|: full Newton steps near the root, shorter ones far from it
         let mut lambda = 1.0;
         let mut accepted = false;
-        let rtol = rtol_for(residual);
+        // Newton's residual falls as r ↦ K r², with K measured on the last step: if the one
+        // predicted for this step is already in the chord regime, shoot at the full `rtol` now
+        // (the Jacobi fields' cost barely depends on it), so that the residual found needs no
+        // re-integration to be confirmed.
+        // near the root: chord steps, one exponential each without Jacobi fields
+        let chord = rtol_for(residual) <= options.rtol;
+        let predicted = previous.map(|r0: f64| residual * residual * residual / (r0 * r0));
+        let rtol = match predicted {
+            Some(r) if rtol_for(r) <= options.rtol => options.rtol,
+            _ => rtol_for(residual),
+        };
         for _ in 0..12 {
             let trial = v - step * lambda;
-            // near the root: a chord step, one exponential without Jacobi fields
-            let shot = if rtol <= options.rtol {
+            let shot = if chord {
                 full_exp(&trial).map(|xt| (xt, d))
             } else {
                 exp_with_differential(metric, q, &trial, rtol, options.jacobian_tol)
@@ -162,6 +175,7 @@ pub fn log_from<G: Metric<N> + ?Sized, const N: usize>(
             if let Ok((xt, dt)) = shot {
                 let rt = (xt - p).amax();
                 if rt < residual || rt <= options.tol * scale {
+                    previous = (lambda == 1.0 && !chord).then_some(residual);
                     (v, x, d, residual, used) = (trial, xt, dt, rt, rtol);
                     accepted = true;
                     break;

@@ -59,7 +59,8 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         .collect();
     println!(
         "wrote the geometry figures {} (SVG + PNG): the long-time energy of Dormand-Prince \
-         against Gauss-Legendre, and a chart switch on S²",
+         against Gauss-Legendre, a chart switch on S², and light bending and perihelion \
+         precession around a Schwarzschild black hole",
         names.join(", ")
     );
     Ok(())

@@ -3,10 +3,14 @@
 //! coordinates with the chart change between them, and de Sitter space in flat slicing.
 
 use crate::chart::{Chart, Coordinate, SmoothMap, Transition};
+use crate::connection::{ConstantSpeed, Geodesic};
+use crate::error::GeomError;
+use crate::integrate::{IntegrateOptions, Method, Sampler, Step, Trajectory, integrate_with};
+use crate::jacobi::integration_error;
 use crate::metric::{Metric, Signature};
 use crate::scalar::Real;
-use nalgebra::{Matrix4, SMatrix, SVector, Vector4};
-use std::f64::consts::PI;
+use nalgebra::{Matrix4, SMatrix, SVector, Vector2, Vector4};
+use std::f64::consts::{FRAC_PI_2, PI};
 
 /// Minkowski space `R^{1,N−1}` in inertial coordinates `(t, x¹, …, x^{N−1})`:
 /// `G = diag(−1, 1, …, 1)`, flat.
@@ -78,6 +82,289 @@ impl Schwarzschild {
         let s = q[2].sin();
         (f * v[0], q[1] * q[1] * s * s * v[3])
     }
+
+    /// A light ray in the equatorial plane (`θ = π/2`) of impact parameter `b = L / E`, sent
+    /// in from radius `r0` (at `φ = 0`) and followed over the affine parameter
+    /// `2 √(r0² − b²)` (out to about `r0` again), as a null geodesic kept null by projection
+    /// (`E = 1`, `L = b`: `ṫ = 1/f`, `φ̇ = b/r²`, `ṙ = −√(1 − f b²/r²)`, `f = 1 − 2M/r`), by DOP853
+    /// at relative tolerance `rtol`, sampled every `sample_dt` of affine parameter (every step
+    /// if `None`).
+    ///
+    /// The deflection is the angle between the ray's directions of motion at its ends, in the
+    /// Cartesian components of the plane: far from the mass (`r0 ≫ b`) it tends to the bending
+    /// angle `4M/b + 15π M²/(4b²) + …` (Keeton & Petters 2005), `4M/b` in the weak field.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::spaces::Schwarzschild;
+    /// let ray = Schwarzschild::new(1.0).light_ray(1000.0, 1e6, 1e-12, None).unwrap();
+    /// assert!((ray.deflection / (4.0 / 1000.0) - 1.0).abs() < 3e-3); // 4M/b to O(M/b)
+    /// ```
+    ///
+    /// # Errors
+    /// [`GeomError::InvalidArgument`] unless `b > 3√3 M` (below it the ray is captured),
+    /// `r0 > b` and `rtol > 0`, all finite; an error of the integration otherwise.
+    pub fn light_ray(
+        &self,
+        b: f64,
+        r0: f64,
+        rtol: f64,
+        sample_dt: Option<f64>,
+    ) -> Result<LightRay, GeomError> {
+        let m = self.mass;
+        let capture = 27f64.sqrt() * m;
+        if !(m.is_finite() && m > 0.0) {
+            return Err(invalid("mass", format!("must be positive, got {m}")));
+        }
+        if !(b.is_finite() && b > capture) {
+            return Err(invalid(
+                "b",
+                format!("the impact parameter must exceed 3√3 M = {capture} (capture), got {b}"),
+            ));
+        }
+        if !(r0.is_finite() && r0 > b) {
+            return Err(invalid("r0", format!("must exceed b = {b}, got {r0}")));
+        }
+        check_rtol(rtol)?;
+        let f = 1.0 - 2.0 * m / r0;
+        let q0 = Vector4::new(0.0, r0, FRAC_PI_2, 0.0);
+        let v0 = Vector4::new(
+            1.0 / f,
+            -(1.0 - f * b * b / (r0 * r0)).sqrt(),
+            0.0,
+            b / (r0 * r0),
+        );
+        let trajectory = equatorial(
+            self,
+            &q0,
+            &v0,
+            0.0,
+            2.0 * (r0 * r0 - b * b).sqrt(),
+            rtol,
+            sample_dt,
+        )?;
+        let (_, q1, v1) = trajectory.last();
+        let (d0, d1) = (direction(&q0, &v0), direction(&q1, &v1));
+        Ok(LightRay {
+            deflection: d0.perp(&d1).atan2(d0.dot(&d1)).abs(),
+            trajectory,
+        })
+    }
+
+    /// A bound timelike orbit in the equatorial plane of semi-latus rectum `p` and eccentricity
+    /// `e` (`r = p / (1 + e cos χ)`, so `a (1 − e²) = p`), started at its apoapsis
+    /// `r = p / (1 − e)`, `φ = 0`, with `L² = p² M / (p − 3M − e² M)` and
+    /// `E² = (p − 2M − 2eM)(p − 2M + 2eM) / (p (p − 3M − e² M))` (geometric units with `p` in
+    /// units of `M`), followed for `radial_periods` Newtonian radial periods `2π a^{3/2}` of
+    /// proper time as a geodesic kept at `g(u, u) = −1` by projection, by DOP853 at `rtol`,
+    /// sampled every `sample_dt` of proper time (every step if `None`).
+    ///
+    /// The periapses are located on each step's dense output (the sign change of `ṙ`, by
+    /// bisection to round-off), and their successive angles give the periapsis advance per
+    /// orbit, which [`Schwarzschild::periapsis_advance`] gives in closed form (to first order
+    /// `6π M / p = 6π M / (a (1 − e²))`).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::spaces::Schwarzschild;
+    /// let bh = Schwarzschild::new(1.0);
+    /// let orbit = bh.bound_orbit(20.0, 0.5, 3.5, 1e-12, None).unwrap();
+    /// assert_eq!(orbit.periapses.len(), 3);
+    /// assert!((orbit.advance - bh.periapsis_advance(20.0, 0.5)).abs() < 1e-8);
+    /// ```
+    ///
+    /// # Errors
+    /// [`GeomError::InvalidArgument`] unless `0 ≤ e < 1`, `p > (6 + 2e) M` (a stable bound
+    /// orbit), `radial_periods > 0` and `rtol > 0`, all finite; an error of the integration
+    /// otherwise.
+    pub fn bound_orbit(
+        &self,
+        p: f64,
+        e: f64,
+        radial_periods: f64,
+        rtol: f64,
+        sample_dt: Option<f64>,
+    ) -> Result<BoundOrbit, GeomError> {
+        let m = self.mass;
+        if !(m.is_finite() && m > 0.0) {
+            return Err(invalid("mass", format!("must be positive, got {m}")));
+        }
+        if !(e.is_finite() && (0.0..1.0).contains(&e)) {
+            return Err(invalid("e", format!("must be in [0, 1), got {e}")));
+        }
+        if !(p.is_finite() && p > (6.0 + 2.0 * e) * m) {
+            return Err(invalid(
+                "p",
+                format!(
+                    "a stable bound orbit needs p > (6 + 2e) M = {}, got {p}",
+                    (6.0 + 2.0 * e) * m
+                ),
+            ));
+        }
+        if !(radial_periods.is_finite() && radial_periods > 0.0) {
+            return Err(invalid(
+                "radial_periods",
+                format!("must be positive, got {radial_periods}"),
+            ));
+        }
+        check_rtol(rtol)?;
+        // in units of M
+        let (pm, ra) = (p / m, p / (1.0 - e));
+        let denominator = pm - 3.0 - e * e;
+        let l = m * (pm * pm / denominator).sqrt();
+        let energy = ((pm - 2.0 - 2.0 * e) * (pm - 2.0 + 2.0 * e) / (pm * denominator)).sqrt();
+        let q0 = Vector4::new(0.0, ra, FRAC_PI_2, 0.0);
+        let v0 = Vector4::new(energy / (1.0 - 2.0 * m / ra), 0.0, 0.0, l / (ra * ra));
+        let period = 2.0 * PI * (p / (1.0 - e * e)).powf(1.5) / m.sqrt();
+        let mut periapses = Vec::new();
+        let trajectory = equatorial_observed(
+            self,
+            &q0,
+            &v0,
+            -1.0,
+            radial_periods * period,
+            rtol,
+            sample_dt,
+            &mut |s| {
+                if s.v0[1] < 0.0 && s.v1[1] >= 0.0 {
+                    // the periapsis inside this step: ṙ = 0 by bisection on the dense output
+                    let (mut lo, mut hi) = (s.t0, s.t1);
+                    for _ in 0..80 {
+                        let mid = 0.5 * (lo + hi);
+                        if mid <= lo || mid >= hi {
+                            break;
+                        }
+                        if s.interpolate(mid).1[1] < 0.0 {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    periapses.push(s.interpolate(0.5 * (lo + hi)).0[3]);
+                }
+            },
+        )?;
+        let advance = match periapses.len() {
+            0 | 1 => f64::NAN,
+            n => (periapses[n - 1] - periapses[0]) / (n - 1) as f64 - 2.0 * PI,
+        };
+        Ok(BoundOrbit {
+            periapses,
+            advance,
+            trajectory,
+        })
+    }
+
+    /// The exact periapsis advance per radial period of a bound equatorial orbit of semi-latus
+    /// rectum `p` and eccentricity `e`:
+    /// `Δφ = 2 ∫₀^π √(p / (p − 6M − 2eM cos χ)) dχ − 2π` (Cutler, Kennefick & Poisson 1994),
+    /// by the trapezoidal rule on 512 intervals of the smooth even periodic integrand (which
+    /// converges geometrically); to first order in `M/p` it is `6π M / p`. `NaN` outside
+    /// `0 ≤ e < 1`, `p > (6 + 2e) M`.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::spaces::Schwarzschild;
+    /// let d = Schwarzschild::new(1.0).periapsis_advance(1000.0, 0.2);
+    /// let first = 6.0 * std::f64::consts::PI / 1000.0;
+    /// assert!((d / first - 1.0).abs() < 1e-2);
+    /// ```
+    pub fn periapsis_advance(&self, p: f64, e: f64) -> f64 {
+        let m = self.mass;
+        if !((0.0..1.0).contains(&e) && p > (6.0 + 2.0 * e) * m && m > 0.0) {
+            return f64::NAN;
+        }
+        let n = 512;
+        let h = PI / n as f64;
+        let g = |x: f64| (p / (p - 6.0 * m - 2.0 * e * m * x.cos())).sqrt();
+        let mut s = 0.5 * (g(0.0) + g(PI));
+        for k in 1..n {
+            s += g(k as f64 * h);
+        }
+        2.0 * s * h - 2.0 * PI
+    }
+}
+
+/// A light ray of [`Schwarzschild::light_ray`].
+#[derive(Clone, Debug)]
+pub struct LightRay {
+    /// The angle between the directions of motion at the ends, in radians.
+    pub deflection: f64,
+    /// The null geodesic `(t, r, θ, φ)` against the affine parameter.
+    pub trajectory: Trajectory<SVector<f64, 4>>,
+}
+
+/// A bound orbit of [`Schwarzschild::bound_orbit`].
+#[derive(Clone, Debug)]
+pub struct BoundOrbit {
+    /// The angle `φ` of each periapsis passed, in order (unwrapped: it grows by `2π` and the
+    /// advance each orbit).
+    pub periapses: Vec<f64>,
+    /// The mean periapsis advance per radial period, `(φₙ − φ₁)/(n − 1) − 2π`; `NaN` with fewer
+    /// than two periapses.
+    pub advance: f64,
+    /// The geodesic `(t, r, θ, φ)` against proper time.
+    pub trajectory: Trajectory<SVector<f64, 4>>,
+}
+
+fn invalid(name: &'static str, reason: String) -> GeomError {
+    GeomError::InvalidArgument { name, reason }
+}
+
+fn check_rtol(rtol: f64) -> Result<(), GeomError> {
+    if rtol.is_finite() && rtol > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid("rtol", format!("must be positive, got {rtol}")))
+    }
+}
+
+/// The direction of motion in the equatorial plane, in Cartesian components.
+fn direction(q: &SVector<f64, 4>, v: &SVector<f64, 4>) -> Vector2<f64> {
+    let (s, c) = q[3].sin_cos();
+    Vector2::new(v[1] * c - q[1] * v[3] * s, v[1] * s + q[1] * v[3] * c)
+}
+
+/// A geodesic of `bh` from `(q0, v0)` over `[0, t1]` kept at `g(u, u) = speed` by projection,
+/// by DOP853 at `rtol`, sampled every `sample_dt`.
+fn equatorial(
+    bh: &Schwarzschild,
+    q0: &SVector<f64, 4>,
+    v0: &SVector<f64, 4>,
+    speed: f64,
+    t1: f64,
+    rtol: f64,
+    sample_dt: Option<f64>,
+) -> Result<Trajectory<SVector<f64, 4>>, GeomError> {
+    equatorial_observed(bh, q0, v0, speed, t1, rtol, sample_dt, &mut |_| {})
+}
+
+/// [`equatorial`], handing each step to `observe` as well.
+#[allow(clippy::too_many_arguments)]
+fn equatorial_observed(
+    bh: &Schwarzschild,
+    q0: &SVector<f64, 4>,
+    v0: &SVector<f64, 4>,
+    speed: f64,
+    t1: f64,
+    rtol: f64,
+    sample_dt: Option<f64>,
+    observe: &mut dyn FnMut(&Step<'_, SVector<f64, 4>>),
+) -> Result<Trajectory<SVector<f64, 4>>, GeomError> {
+    let projection = ConstantSpeed {
+        metric: bh,
+        value: speed,
+    };
+    let opts = IntegrateOptions::new(Method::dop853(rtol), t1)
+        .projected_by(&projection)
+        .sampling(sample_dt);
+    let mut sampler = Sampler::new(&opts).map_err(|e| integration_error(e, q0))?;
+    let stats = integrate_with(&Geodesic(bh), q0, v0, &opts, &mut |s| {
+        observe(&s);
+        sampler.record(&s, 0);
+    })
+    .map_err(|e| integration_error(e, q0))?;
+    sampler.finish(stats).map_err(|e| integration_error(e, q0))
 }
 
 impl Chart<4> for Schwarzschild {

@@ -17,7 +17,8 @@ pub use atlases::{
 pub use euclidean::{Euclidean, Polar, PolarToCartesian};
 pub use hyperbolic::PoincareHalfPlane;
 pub use lorentzian::{
-    DeSitter, EddingtonFinkelstein, Minkowski, Schwarzschild, SchwarzschildToEddingtonFinkelstein,
+    BoundOrbit, DeSitter, EddingtonFinkelstein, LightRay, Minkowski, Schwarzschild,
+    SchwarzschildToEddingtonFinkelstein,
 };
 pub use rotation::SO3;
 pub use sphere::{S2, SphereSpherical, SphereStereographic, SphericalToStereographic};

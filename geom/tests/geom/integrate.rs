@@ -489,7 +489,11 @@ fn dop853_dense_output_is_of_order_seven() {
         &mut |_| {},
     )
     .unwrap();
-    assert_eq!((stats.accepted, stats.evaluations), (3, 1 + 3 * 12), "{stats:?}");
+    assert_eq!(
+        (stats.accepted, stats.evaluations),
+        (3, 1 + 3 * 12),
+        "{stats:?}"
+    );
 }
 
 /// The quintic Hermite interpolant of a step's ends at fraction `s` (position), written out

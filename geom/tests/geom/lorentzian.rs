@@ -386,3 +386,145 @@ fn the_conformance_suite_runs_on_lorentzian_metrics() {
         assert!(report.passed(1e-10), "{report:?}");
     }
 }
+
+/// The orbit angle swept by a light ray of impact parameter `b` (mass `m`) from `u = 1/r` at
+/// `ua` in to its closest approach and out to `ub`, from the orbit equation
+/// `(du/dφ)² = P(u) = 1/b² − u² + 2m u³`: `Δφ = ∫ du / √P` on both legs. With `u0` the root of
+/// `P` at the closest approach, `P(u) = (u0 − u) R(u)` with `R` quadratic, and `u = u0 − w²`
+/// turns each leg into `∫₀^√(u0 − u) 2 dw / √R(u0 − w²)`, a smooth integrand (Simpson's rule).
+fn light_ray_sweep(m: f64, b: f64, ua: f64, ub: f64) -> f64 {
+    let p = |u: f64| 1.0 / (b * b) - u * u + 2.0 * m * u * u * u;
+    // the root between 0 (P > 0) and the photon sphere u = 1/(3m) (P < 0 for b > 3√3 m)
+    let (mut lo, mut hi) = (0.0, 1.0 / (3.0 * m));
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if p(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let u0 = 0.5 * (lo + hi);
+    // P(u) = (u − u0)(2m u² + q1 u + q0) by synthetic division
+    let (q1, q0) = (-1.0 + 2.0 * m * u0, u0 * (-1.0 + 2.0 * m * u0));
+    let r = |u: f64| -(2.0 * m * u * u + q1 * u + q0);
+    let leg = |u: f64| {
+        let top = (u0 - u).sqrt();
+        let n = 4000;
+        let h = top / n as f64;
+        let f = |w: f64| 2.0 / r(u0 - w * w).sqrt();
+        let mut s = f(0.0) + f(top);
+        for k in 1..n {
+            s += f(k as f64 * h) * if k % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        s * h / 3.0
+    };
+    leg(ua) + leg(ub)
+}
+
+/// Light bending: the ray's swept angle matches the orbit equation's quadrature, in the strong
+/// field (b = 5.5M, just outside capture at 3√3 M ≈ 5.196M, bent by more than a right angle)
+/// and in the weak field, where the deflection is `4M/b + 15πM²/(4b²) + 128M³/(3b³) + …`
+/// (Keeton & Petters 2005); the ray stays null to round-off.
+#[test]
+fn light_rays_bend_as_the_orbit_equation_says() {
+    let bh = Schwarzschild::new(1.0);
+    for (b, r0) in [(5.5, 60.0), (8.0, 60.0), (30.0, 500.0)] {
+        let ray = bh.light_ray(b, r0, 1e-12, None).unwrap();
+        let (_, q, v) = ray.trajectory.last();
+        let sweep = light_ray_sweep(1.0, b, 1.0 / r0, 1.0 / q[1]);
+        assert!(
+            (q[3] - sweep).abs() < 1e-9,
+            "b = {b}: swept {} against {sweep}",
+            q[3]
+        );
+        // the deflection from the end state's direction, by the same geometry
+        let beta = |r: f64, rdot: f64| (b / r).atan2(rdot);
+        let f0 = 1.0 - 2.0 / r0;
+        let start = beta(r0, -(1.0 - f0 * b * b / (r0 * r0)).sqrt());
+        let turn = q[3] + beta(q[1], v[1]) - start;
+        let expected = turn.sin().atan2(turn.cos()).abs();
+        assert!(
+            (ray.deflection - expected).abs() < 1e-8,
+            "b = {b}: deflection {} against {expected}",
+            ray.deflection
+        );
+        for (qi, vi) in ray.trajectory.q.iter().zip(&ray.trajectory.v) {
+            assert!(bh.inner(qi, vi, vi).abs() < 1e-12 * vi[0] * vi[0]);
+        }
+    }
+    // strong field: bent by more than 90 degrees
+    assert!(bh.light_ray(5.5, 60.0, 1e-12, None).unwrap().deflection > PI / 2.0);
+    // weak field, source and observer at r0 = 10³ b: the series to (M/b)³, whose next term
+    // (about 170 (M/b)⁴) and the finite distance (about 2Mb/r0²) are each below 1e-8 here
+    let b = 1000.0;
+    let d = bh.light_ray(b, 1e6, 1e-12, None).unwrap().deflection;
+    let series = 4.0 / b + 15.0 * PI / (4.0 * b * b) + 128.0 / (3.0 * b * b * b);
+    assert!(
+        (d - series).abs() < 1e-8,
+        "deflection {d:e} against the series {series:e}"
+    );
+}
+
+/// Perihelion precession: the advance per orbit measured on the integrated orbit matches the
+/// closed-form quadrature, which matches the post-Newtonian series
+/// `6πM/p + (3π/2)(18 + e²)(M/p)²` to `O((M/p)³)`; the orbit keeps `g(u, u) = −1`, and bad
+/// parameters are typed errors.
+#[test]
+fn bound_orbits_precess_by_the_closed_form() {
+    let bh = Schwarzschild::new(1.0);
+    for (p, e) in [(12.0, 0.5), (20.0, 0.5), (100.0, 0.3)] {
+        let orbit = bh.bound_orbit(p, e, 4.5, 1e-12, Some(1.0)).unwrap();
+        assert_eq!(orbit.periapses.len(), 4, "p = {p}");
+        let exact = bh.periapsis_advance(p, e);
+        assert!(
+            (orbit.advance - exact).abs() < 1e-8 * exact.max(1.0),
+            "p = {p}, e = {e}: {} against {exact}",
+            orbit.advance
+        );
+        let traj = &orbit.trajectory;
+        for (qi, vi) in traj.q.iter().zip(&traj.v) {
+            assert!((bh.inner(qi, vi, vi) + 1.0).abs() < 1e-12);
+        }
+        // r stays between periapsis and apoapsis
+        let (rp, ra) = (p / (1.0 + e), p / (1.0 - e));
+        assert!(
+            traj.q
+                .iter()
+                .all(|q| q[1] > rp * (1.0 - 1e-9) && q[1] < ra * (1.0 + 1e-9))
+        );
+    }
+    for (p, e) in [(1000.0, 0.2), (5000.0, 0.6)] {
+        let series = 6.0 * PI / p + 1.5 * PI * (18.0 + e * e) / (p * p);
+        let d = bh.periapsis_advance(p, e);
+        assert!(
+            (d - series).abs() < 2e3 / (p * p * p),
+            "p = {p}: {d} against {series}"
+        );
+    }
+    let invalid = |r: Result<_, GeomError>, name: &str| {
+        assert!(
+            matches!(r, Err(GeomError::InvalidArgument { name: n, .. }) if n == name),
+            "{name}"
+        );
+    };
+    invalid(bh.bound_orbit(7.0, 0.5, 1.0, 1e-12, None).map(|_| ()), "p");
+    invalid(bh.bound_orbit(20.0, 1.0, 1.0, 1e-12, None).map(|_| ()), "e");
+    invalid(
+        bh.bound_orbit(20.0, 0.5, 0.0, 1e-12, None).map(|_| ()),
+        "radial_periods",
+    );
+    invalid(
+        bh.bound_orbit(20.0, 0.5, 1.0, f64::NAN, None).map(|_| ()),
+        "rtol",
+    );
+    invalid(bh.light_ray(5.0, 60.0, 1e-12, None).map(|_| ()), "b");
+    invalid(bh.light_ray(8.0, 8.0, 1e-12, None).map(|_| ()), "r0");
+    invalid(
+        Schwarzschild::new(-1.0)
+            .light_ray(8.0, 60.0, 1e-12, None)
+            .map(|_| ()),
+        "mass",
+    );
+    assert!(bh.periapsis_advance(7.0, 0.5).is_nan());
+}

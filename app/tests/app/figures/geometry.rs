@@ -2,8 +2,10 @@
 //! their data against closed forms, and the sphere figure's error cases.
 
 use super::{TempDir, assert_nothing_written, check_png, check_svg};
-use covariant_app::figures::{FigureError, SphereCircle, sphere_charts};
-use covariant_app::geometry::{pole_to_pole_geodesic, torus_energy_errors, write_geometry_figures};
+use covariant_app::figures::{FigureError, OrbitCircle, SphereCircle, orbit_plane, sphere_charts};
+use covariant_app::geometry::{
+    pole_to_pole_geodesic, schwarzschild_orbits, torus_energy_errors, write_geometry_figures,
+};
 use covariant_geom::integrate::Method;
 
 /// The geodesic from (1, 0, 0) heading north is the great circle (cos t, 0, sin t) in the x-z
@@ -69,14 +71,112 @@ fn torus_energy_errors_are_bounded_for_gauss_legendre_and_grow_for_dormand_princ
     assert!(err.to_string().contains("horizon"), "{err}");
 }
 
-/// Both geometry figures are written as SVG and PNG.
+/// The relativity figure's data: the rays start at r = 100 M, pass outside the photon sphere
+/// and head out again (the closest approach r_min of a ray of impact parameter b solves
+/// b² = r³/(r − 2M), which the samples reach from above), bending more the closer they pass;
+/// the orbit stays between its periapsis p/(1 + e) and apoapsis p/(1 − e) and advances by the
+/// closed form per orbit. A captured ray (b ≤ 3√3 M) is a typed error.
+#[test]
+fn schwarzschild_orbits_bend_and_precess() {
+    let (rays, orbit) = schwarzschild_orbits(&[5.3, 6.0, 8.0, 12.0]).unwrap();
+    let radius = |p: &[f64; 2]| p[0].hypot(p[1]);
+    let mut previous = f64::INFINITY;
+    for ray in &rays {
+        // closest approach: b² = r³ / (r − 2) by bisection on (3, b)
+        let (mut lo, mut hi) = (3.0, ray.b);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if mid * mid * mid / (mid - 2.0) < ray.b * ray.b {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let r_min = ray.points.iter().map(radius).fold(f64::INFINITY, f64::min);
+        assert!(
+            r_min >= lo - 1e-9 && r_min < lo + 1e-3,
+            "b = {}: {r_min} vs {lo}",
+            ray.b
+        );
+        assert!((radius(&ray.points[0]) - 100.0).abs() < 1e-12);
+        // heading out again at the end
+        let n = ray.points.len();
+        assert!(radius(&ray.points[n - 1]) > radius(&ray.points[n - 10]));
+        assert!(radius(&ray.points[n - 1]) > 10.0 * r_min.min(5.0));
+        assert!(ray.deflection < previous && ray.deflection > 4.0 / ray.b);
+        previous = ray.deflection;
+    }
+    let (rp, ra) = (orbit.p / (1.0 + orbit.e), orbit.p / (1.0 - orbit.e));
+    assert!(
+        orbit
+            .points
+            .iter()
+            .all(|p| radius(p) > rp - 1e-9 && radius(p) < ra + 1e-9)
+    );
+    assert!((orbit.advance - orbit.exact).abs() < 1e-8, "{orbit:?}");
+    assert!(schwarzschild_orbits(&[5.0]).is_err());
+}
+
+/// Bad input to the orbit figure is a typed error and writes nothing.
+#[test]
+fn orbit_figure_errors() {
+    let dir = TempDir::new("orbit-errors");
+    let out = dir.path("bad");
+    let path = [[1.0, 0.0], [0.0, 1.0]];
+    let circle = OrbitCircle {
+        label: "horizon",
+        radius: 2.0,
+        filled: true,
+    };
+    assert!(matches!(
+        orbit_plane(&out, "t", &[], &[circle], 5.0, ""),
+        Err(FigureError::Empty { .. })
+    ));
+    assert!(matches!(
+        orbit_plane(&out, "t", &[("a", &path[..1])], &[circle], 5.0, ""),
+        Err(FigureError::TooFew { .. })
+    ));
+    assert!(matches!(
+        orbit_plane(
+            &out,
+            "t",
+            &[("a", &[[f64::NAN, 0.0], [0.0, 1.0]])],
+            &[],
+            5.0,
+            ""
+        ),
+        Err(FigureError::NonFinite { index: 0, .. })
+    ));
+    assert!(matches!(
+        orbit_plane(&out, "t", &[("a", &path)], &[], -1.0, ""),
+        Err(FigureError::InvalidParameter { .. })
+    ));
+    let bad = OrbitCircle {
+        radius: 0.0,
+        ..circle
+    };
+    assert!(matches!(
+        orbit_plane(&out, "t", &[("a", &path)], &[bad], 5.0, ""),
+        Err(FigureError::InvalidParameter { .. })
+    ));
+    assert_nothing_written(&out);
+    orbit_plane(&out, "t", &[("a", &path)], &[circle], 5.0, "note").unwrap();
+    check_svg(&out, &["horizon", "note"]);
+    check_png(&out);
+}
+
+/// The three geometry figures are written as SVG and PNG.
 #[test]
 fn geometry_figures_are_written() {
     let dir = TempDir::new("geometry");
     let written = write_geometry_figures(&dir.0).unwrap();
-    assert_eq!(written.len(), 2);
+    assert_eq!(written.len(), 3);
     check_svg(&written[0], &["Gauss-Legendre (GL)", "DP 1e-10: "]);
     check_svg(&written[1], &["spherical about z", "chart switch (4)"]);
+    check_svg(
+        &written[2],
+        &["photon sphere r = 3M", "light, b = 5.3M: bent", "°/orbit"],
+    );
     for p in &written {
         check_png(p);
     }
