@@ -1327,10 +1327,9 @@ impl<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST: usize> LazyDens
             r[3].add_scaled(-1.0, &r2);
             for row in 0..4 {
                 let out = &mut r[4 + row];
-                for j in 0..ST {
-                    let c = x.d[row][j];
-                    if c != 0.0 {
-                        out.add_scaled(h * c, &k[j]);
+                for (c, kj) in x.d[row].iter().zip(k) {
+                    if *c != 0.0 {
+                        out.add_scaled(h * c, kj);
                     }
                 }
                 out.add_scaled(h * x.d_end[row], k_end);
@@ -1748,8 +1747,9 @@ impl<S: SecondOrderSystem<V> + ?Sized, V: StateVector> Core<'_, S, V> {
 
     /// Accepts the step from `from` to `(tn, qn, vn)`; `an` is the acceleration at the end if the
     /// method has it (it is re-evaluated after a projection). `adaptive`: the method can retry
-    /// the step with a smaller one.
+    /// the step with a smaller one. `dense`: the method's own dense output of the step.
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     fn accept(
         &mut self,
         from: &State<V>,
@@ -2629,7 +2629,7 @@ fn explicit_adaptive<S: SecondOrderSystem<V> + ?Sized, V: StateVector, const ST:
                 true,
                 dense.as_ref().map(|d| d as &dyn DenseOutput<V>),
             )?;
-            drop(dense);
+            // (`dense`, which borrows the cache, is not used past here)
             if cache.evaluations.get() > 0 {
                 // the step was interpolated: count the extra stages, reset the cache
                 core.stats.evaluations += cache.evaluations.replace(0);

@@ -9,7 +9,7 @@ use crate::integrate::{IntegrateOptions, Method, Sampler, Step, Trajectory, inte
 use crate::jacobi::integration_error;
 use crate::metric::{Metric, Signature};
 use crate::scalar::Real;
-use nalgebra::{Matrix4, SMatrix, SVector, Vector2, Vector4};
+use nalgebra::{Matrix4, SMatrix, SVector, Vector4};
 use std::f64::consts::{FRAC_PI_2, PI};
 
 /// Minkowski space `R^{1,N−1}` in inertial coordinates `(t, x¹, …, x^{N−1})`:
@@ -90,9 +90,10 @@ impl Schwarzschild {
     /// at relative tolerance `rtol`, sampled every `sample_dt` of affine parameter (every step
     /// if `None`).
     ///
-    /// The deflection is the angle between the ray's directions of motion at its ends, in the
-    /// Cartesian components of the plane: far from the mass (`r0 ≫ b`) it tends to the bending
-    /// angle `4M/b + 15π M²/(4b²) + …` (Keeton & Petters 2005), `4M/b` in the weak field.
+    /// The deflection is the angle by which the direction of motion turns between the ray's
+    /// ends, in the Cartesian components of the plane, unwrapped (above π for a ray that winds
+    /// around the photon sphere): far from the mass (`r0 ≫ b`) it tends to the bending angle
+    /// `4M/b + 15π M²/(4b²) + …` (Keeton & Petters 2005), `4M/b` in the weak field.
     ///
     /// # Example
     /// ```
@@ -144,9 +145,8 @@ impl Schwarzschild {
             sample_dt,
         )?;
         let (_, q1, v1) = trajectory.last();
-        let (d0, d1) = (direction(&q0, &v0), direction(&q1, &v1));
         Ok(LightRay {
-            deflection: d0.perp(&d1).atan2(d0.dot(&d1)).abs(),
+            deflection: heading(&q1, &v1) - heading(&q0, &v0),
             trajectory,
         })
     }
@@ -288,7 +288,7 @@ impl Schwarzschild {
 /// A light ray of [`Schwarzschild::light_ray`].
 #[derive(Clone, Debug)]
 pub struct LightRay {
-    /// The angle between the directions of motion at the ends, in radians.
+    /// The angle the direction of motion turns by between the ends, in radians, unwrapped.
     pub deflection: f64,
     /// The null geodesic `(t, r, θ, φ)` against the affine parameter.
     pub trajectory: Trajectory<SVector<f64, 4>>,
@@ -319,10 +319,11 @@ fn check_rtol(rtol: f64) -> Result<(), GeomError> {
     }
 }
 
-/// The direction of motion in the equatorial plane, in Cartesian components.
-fn direction(q: &SVector<f64, 4>, v: &SVector<f64, 4>) -> Vector2<f64> {
-    let (s, c) = q[3].sin_cos();
-    Vector2::new(v[1] * c - q[1] * v[3] * s, v[1] * s + q[1] * v[3] * c)
+/// The angle of the direction of motion in the equatorial plane, `(ṙ, r φ̇)` turned by `φ`
+/// (the Cartesian components of the plane), continuous along a ray with `φ̇ > 0`: `φ` plus the
+/// angle of `(ṙ, r φ̇)`, which stays in `(0, π)`.
+fn heading(q: &SVector<f64, 4>, v: &SVector<f64, 4>) -> f64 {
+    q[3] + (q[1] * v[3]).atan2(v[1])
 }
 
 /// A geodesic of `bh` from `(q0, v0)` over `[0, t1]` kept at `g(u, u) = speed` by projection,

@@ -443,7 +443,7 @@ fn light_rays_bend_as_the_orbit_equation_says() {
         let f0 = 1.0 - 2.0 / r0;
         let start = beta(r0, -(1.0 - f0 * b * b / (r0 * r0)).sqrt());
         let turn = q[3] + beta(q[1], v[1]) - start;
-        let expected = turn.sin().atan2(turn.cos()).abs();
+        let expected = turn;
         assert!(
             (ray.deflection - expected).abs() < 1e-8,
             "b = {b}: deflection {} against {expected}",
@@ -453,8 +453,13 @@ fn light_rays_bend_as_the_orbit_equation_says() {
             assert!(bh.inner(qi, vi, vi).abs() < 1e-12 * vi[0] * vi[0]);
         }
     }
-    // strong field: bent by more than 90 degrees
+    // strong field: bent by more than 90 degrees at b = 5.5M, and by more than 180 degrees
+    // (unwrapped) at 5.3M, where the ray winds around the photon sphere
     assert!(bh.light_ray(5.5, 60.0, 1e-12, None).unwrap().deflection > PI / 2.0);
+    let winding = bh.light_ray(5.3, 100.0, 1e-12, None).unwrap();
+    let (_, q, _) = winding.trajectory.last();
+    let sweep = light_ray_sweep(1.0, 5.3, 1e-2, 1.0 / q[1]);
+    assert!((q[3] - sweep).abs() < 1e-9 && winding.deflection > PI);
     // weak field, source and observer at r0 = 10³ b: the series to (M/b)³, whose next term
     // (about 170 (M/b)⁴) and the finite distance (about 2Mb/r0²) are each below 1e-8 here
     let b = 1000.0;

@@ -80,6 +80,7 @@ fn torus_energy_errors_are_bounded_for_gauss_legendre_and_grow_for_dormand_princ
 fn schwarzschild_orbits_bend_and_precess() {
     let (rays, orbit) = schwarzschild_orbits(&[5.3, 6.0, 8.0, 12.0]).unwrap();
     let radius = |p: &[f64; 2]| p[0].hypot(p[1]);
+    assert!(rays[0].deflection > std::f64::consts::PI);
     let mut previous = f64::INFINITY;
     for ray in &rays {
         // closest approach: b² = r³ / (r − 2) by bisection on (3, b)
@@ -104,6 +105,17 @@ fn schwarzschild_orbits_bend_and_precess() {
         assert!(radius(&ray.points[n - 1]) > radius(&ray.points[n - 10]));
         assert!(radius(&ray.points[n - 1]) > 10.0 * r_min.min(5.0));
         assert!(ray.deflection < previous && ray.deflection > 4.0 / ray.b);
+        // the chord directions of the first and last sample pairs turn by the deflection,
+        // up to whole turns (the deflection is unwrapped; b = 5.3M winds past a half turn)
+        let chord = |a: &[f64; 2], b: &[f64; 2]| (b[1] - a[1]).atan2(b[0] - a[0]);
+        let (p, n) = (&ray.points, ray.points.len());
+        let turn = chord(&p[n - 2], &p[n - 1]) - chord(&p[0], &p[1]) - ray.deflection;
+        let tau = std::f64::consts::TAU;
+        assert!(
+            (turn - tau * (turn / tau).round()).abs() < 1e-2,
+            "b = {}",
+            ray.b
+        );
         previous = ray.deflection;
     }
     let (rp, ra) = (orbit.p / (1.0 + orbit.e), orbit.p / (1.0 - orbit.e));
