@@ -6,7 +6,8 @@
 //!   G = diag((2 + cos v)², 1) as a user metric, at b = (0.3, 0.2), v = (0.6, 0.9);
 //! - the closed-form log on S², single point;
 //! - EinsteinPy's Schwarzschild timelike orbit: r₀ = 40, p_r = 0, L = 3.83405, proper time
-//!   5000 × 0.5 = 2500 (r between about 4.5 and 40, about 7 turns).
+//!   5000 × 0.5 = 2500 (r between about 4.5 and 40, about 7 turns), by DOP853 at rtol 1e-12
+//!   with the projection onto g(u, u) = −1.
 //!
 //! Accuracy figures (log error, orbit energy drift) are printed once, outside the timing.
 
@@ -106,7 +107,7 @@ fn orbit(bh: &Schwarzschild, rtol: f64) -> (usize, f64, f64, f64, (f64, f64), f6
         &Geodesic(bh),
         &q0,
         &v0,
-        &IntegrateOptions::new(Method::dopri5(rtol), 2500.0).projected_by(&projection),
+        &IntegrateOptions::new(Method::dop853(rtol), 2500.0).projected_by(&projection),
         &mut |s| {
             let (e, ll) = bh.energy_angular_momentum(s.q1, s.v1);
             de = de.max((e / e0 - 1.0).abs());
