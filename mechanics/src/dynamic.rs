@@ -1,9 +1,11 @@
 //! Run-time-sized dynamics of a chain, for callers that learn the number of degrees of freedom
 //! only at run time (the command line, a URDF chosen by the user).
 //!
-//! [`DynamicLagrangian`] mirrors [`crate::Lagrangian`] on slices and `nalgebra` dynamic matrices:
-//! the same generic recursions of [`Chain`] (forward kinematics, composite-rigid-body mass matrix,
-//! recursive Newton-Euler) run on `Vec` scratch, the forward dynamics is the articulated-body
+//! [`DynamicLagrangian`] is a thin wrapper that runs the kernels of [`crate::Lagrangian`] on a
+//! vector workspace ([`crate::workspace::Heap`], Pinocchio's Model/Data split) and takes slices
+//! and `nalgebra` dynamic matrices: the one composite-rigid-body mass matrix and Newton-Euler
+//! bias kernel of [`Chain::mass_matrix_in`] and [`Chain::dynamics_in`] (planar for a planar
+//! chain, exactly as at a fixed size), the forward dynamics is the articulated-body
 //! algorithm ([`crate::aba`]), and the partial derivatives of the mass matrix (hence the
 //! Christoffel symbols) come from the analytic kernel of the fixed-size path
 //! ([`crate::derivatives::mass_matrix_partials_into`]) on a vector workspace, the first-kind
@@ -30,6 +32,7 @@ use crate::chain::{Chain, LinkState};
 use crate::dense::{DenseError, spd_solve};
 use crate::error::MechanicsError;
 use crate::spatial::{Force, SpatialInertia};
+use crate::workspace::Heap;
 use covariant_geom::{GeomError, Real};
 use nalgebra::{DMatrix, DVector, Vector3};
 
@@ -81,36 +84,54 @@ impl DynamicLagrangian {
         links
     }
 
-    fn mass_matrix_from<T: Real>(&self, links: &[LinkState<T>]) -> DMatrix<T> {
-        let n = self.dof();
-        let mut comp = vec![SpatialInertia::zero(); n];
-        let mut m = DMatrix::from_element(n, n, T::zero());
-        self.chain.crba(links, &mut comp, m.as_mut_slice());
-        m
-    }
-
-    fn rnea(
+    /// `M(q) a + C(q, v) v + dU(q)` for `gravity` by the one Newton-Euler kernel
+    /// ([`Chain::dynamics_in`]) on a vector workspace, and `M(q)` into `m` if given.
+    /// Unchecked (the callers check).
+    pub(crate) fn rnea(
         &self,
-        links: &[LinkState<f64>],
+        q: &[f64],
         v: &[f64],
         a: Option<&[f64]>,
         gravity: &Vector3<f64>,
+        m: Option<&mut DMatrix<f64>>,
     ) -> DVector<f64> {
-        let n = self.dof();
-        let mut forces = vec![Force::zero(); n];
-        let mut tau = DVector::zeros(n);
-        self.chain
-            .rnea(links, v, a, gravity, &mut forces, tau.as_mut_slice());
+        let mut tau = DVector::zeros(self.dof());
+        self.chain.dynamics_in::<Heap, f64>(
+            q,
+            v,
+            a,
+            gravity,
+            m.map(|m| m.as_mut_slice()),
+            tau.as_mut_slice(),
+        );
         tau
     }
 
-    /// The mass matrix `M(q)` (the kinetic-energy metric).
+    /// The mass matrix `M(q)` (the kinetic-energy metric), by the one kernel of both sizes
+    /// ([`Chain::mass_matrix_in`]).
     ///
     /// # Errors
     /// If `q` does not have `dof` finite entries.
     pub fn mass_matrix(&self, q: &[f64]) -> Result<DMatrix<f64>, MechanicsError> {
+        self.chain.mass_matrix_dyn(q)
+    }
+
+    /// The mass matrix `M(q)` and the Coriolis and centrifugal torque `C(q, v) v`, from one
+    /// kinematics pass of the fused kernel ([`Chain::dynamics_in`]).
+    ///
+    /// # Errors
+    /// If `q` or `v` does not have `dof` finite entries.
+    pub fn mass_matrix_and_coriolis(
+        &self,
+        q: &[f64],
+        v: &[f64],
+    ) -> Result<(DMatrix<f64>, DVector<f64>), MechanicsError> {
         self.chain.check_state("q", q)?;
-        Ok(self.mass_matrix_from(&self.links(q)))
+        self.chain.check_state("v", v)?;
+        let n = self.dof();
+        let mut m = DMatrix::zeros(n, n);
+        let cv = self.rnea(q, v, None, &Vector3::zeros(), Some(&mut m));
+        Ok((m, cv))
     }
 
     /// The mass matrix and its partial derivatives, `partials[k] = ∂M/∂qₖ`, analytically from
@@ -129,7 +150,7 @@ impl DynamicLagrangian {
         let mut composite = vec![SpatialInertia::zero(); n];
         let mut forces = vec![Force::zero(); n];
         let mut m = DMatrix::zeros(n, n);
-        let mut partials = vec![DMatrix::zeros(n, n); n];
+        let mut partials: Vec<DMatrix<f64>> = (0..n).map(|_| DMatrix::zeros(n, n)).collect();
         crate::derivatives::mass_matrix_partials_into(
             &links,
             &mut composite,
@@ -140,22 +161,31 @@ impl DynamicLagrangian {
         Ok((m, partials))
     }
 
-    /// The Christoffel symbols of both kinds at `q`: the first kind by the one assembly of
-    /// [`covariant_geom::connection::christoffel_first_kind`] from the analytic `∂ₖM`, the
-    /// second by one solve `M X = [Γₗᵢⱼ]` against the `n(n+1)/2` symmetric pairs `i ≤ j`
-    /// ([`crate::dense::spd_solve`]: faer from `n = 6`, measured).
+    /// The Christoffel symbols of both kinds at `q`, from the analytic `∂ₖM`
+    /// ([`DynamicLagrangian::mass_matrix_partials`]): the first kind
+    /// `Γₗᵢⱼ = ½ (∂ᵢ Mₗⱼ + ∂ⱼ Mₗᵢ − ∂ₗ Mᵢⱼ)` (the one assembly,
+    /// [`covariant_geom::connection::christoffel_first_kind_by`]) assembled straight into the
+    /// right-hand-side block that the raise reads, one column per symmetric pair `i ≤ j`
+    /// (`Γᵏᵢⱼ = Γᵏⱼᵢ`, so `n(n+1)/2` columns instead of `n²`), then the second kind by one
+    /// solve `M X = [Γₗᵢⱼ]` with all right-hand sides at once ([`crate::dense::spd_solve`]:
+    /// one factorization and a level-3 triangular solve, faer from `n = 6`, measured).
     ///
     /// # Errors
     /// If `q` does not have `dof` finite entries or `M(q)` is not positive definite.
     pub fn christoffel(&self, q: &[f64]) -> Result<DynamicChristoffel, MechanicsError> {
         let (m, dm) = self.mass_matrix_partials(q)?;
         let n = self.dof();
-        let mut first = vec![DMatrix::zeros(n, n); n];
-        covariant_geom::connection::christoffel_first_kind(&dm, &mut first);
-        // right-hand sides: column p = (i, j), i ≤ j, holds Γₗᵢⱼ over l
-        let pairs: Vec<(usize, usize)> =
-            (0..n).flat_map(|j| (0..=j).map(move |i| (i, j))).collect();
-        let mut rhs = DMatrix::from_fn(n, pairs.len(), |l, p| first[l][pairs[p]]);
+        let cols = n * (n + 1) / 2;
+        let d: Vec<&[f64]> = dm.iter().map(|x| x.as_slice()).collect();
+        // column p(i, j) = j (j + 1) / 2 + i (i ≤ j) holds Γₗᵢⱼ over l
+        let mut rhs = DMatrix::<f64>::zeros(n, cols);
+        let b = rhs.as_mut_slice();
+        covariant_geom::connection::christoffel_first_kind_by(
+            n,
+            |k, i, j| d[k][i + n * j],
+            |l, i, j, x| b[(j * (j + 1) / 2 + i) * n + l] = x,
+        );
+        let first = expand_pairs(b, n);
         spd_solve(&m, &mut rhs).map_err(|e| match e {
             DenseError::NotPositiveDefinite { pivot } => GeomError::NotPositiveDefinite {
                 q: q.to_vec(),
@@ -163,13 +193,7 @@ impl DynamicLagrangian {
             },
             DenseError::Shape { .. } => unreachable!("M is n × n and the block has n rows"),
         })?;
-        let mut second = vec![DMatrix::zeros(n, n); n];
-        for (p, &(i, j)) in pairs.iter().enumerate() {
-            for (k, sk) in second.iter_mut().enumerate() {
-                sk[(i, j)] = rhs[(k, p)];
-                sk[(j, i)] = rhs[(k, p)];
-            }
-        }
+        let second = expand_pairs(rhs.as_slice(), n);
         Ok(DynamicChristoffel { first, second })
     }
 
@@ -180,7 +204,7 @@ impl DynamicLagrangian {
     pub fn gravity_torque(&self, q: &[f64]) -> Result<DVector<f64>, MechanicsError> {
         self.chain.check_state("q", q)?;
         let zero = vec![0.0; self.dof()];
-        Ok(self.rnea(&self.links(q), &zero, None, &self.gravity))
+        Ok(self.rnea(q, &zero, None, &self.gravity, None))
     }
 
     /// The Coriolis and centrifugal torque `C(q, v) v`.
@@ -190,7 +214,7 @@ impl DynamicLagrangian {
     pub fn coriolis_torque(&self, q: &[f64], v: &[f64]) -> Result<DVector<f64>, MechanicsError> {
         self.chain.check_state("q", q)?;
         self.chain.check_state("v", v)?;
-        Ok(self.rnea(&self.links(q), v, None, &Vector3::zeros()))
+        Ok(self.rnea(q, v, None, &Vector3::zeros(), None))
     }
 
     /// Inverse dynamics `τ = M(q) a + C(q, v) v + g(q)` by recursive Newton-Euler.
@@ -206,7 +230,7 @@ impl DynamicLagrangian {
         self.chain.check_state("q", q)?;
         self.chain.check_state("v", v)?;
         self.chain.check_state("a", a)?;
-        Ok(self.rnea(&self.links(q), v, Some(a), &self.gravity))
+        Ok(self.rnea(q, v, Some(a), &self.gravity, None))
     }
 
     /// Forward dynamics `q'' = M(q)⁻¹ (τ − C(q, v) v − g(q))` by the articulated-body algorithm
@@ -295,6 +319,27 @@ impl DynamicLagrangian {
         }
         Ok(())
     }
+}
+
+/// The `n` symmetric matrices `out[k][(i, j)] = out[k][(j, i)] = x[(k, p(i, j))]` of a block
+/// `x` (`n × n(n+1)/2`, column-major) with one column per pair `i ≤ j`,
+/// `p(i, j) = j (j + 1) / 2 + i`.
+fn expand_pairs(x: &[f64], n: usize) -> Vec<DMatrix<f64>> {
+    (0..n)
+        .map(|k| {
+            let mut out = DMatrix::<f64>::zeros(n, n);
+            let o = out.as_mut_slice();
+            for j in 0..n {
+                let base = j * (j + 1) / 2;
+                for i in 0..=j {
+                    let v = x[(base + i) * n + k];
+                    o[i + n * j] = v;
+                    o[j + n * i] = v;
+                }
+            }
+            out
+        })
+        .collect()
 }
 
 #[cfg(test)]
