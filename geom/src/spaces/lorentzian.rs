@@ -143,6 +143,7 @@ impl Schwarzschild {
             2.0 * (r0 * r0 - b * b).sqrt(),
             rtol,
             sample_dt,
+            &mut |_| {},
         )?;
         let (_, q1, v1) = trajectory.last();
         Ok(LightRay {
@@ -217,7 +218,7 @@ impl Schwarzschild {
         let v0 = Vector4::new(energy / (1.0 - 2.0 * m / ra), 0.0, 0.0, l / (ra * ra));
         let period = 2.0 * PI * (p / (1.0 - e * e)).powf(1.5) / m.sqrt();
         let mut periapses = Vec::new();
-        let trajectory = equatorial_observed(
+        let trajectory = equatorial(
             self,
             &q0,
             &v0,
@@ -327,22 +328,9 @@ fn heading(q: &SVector<f64, 4>, v: &SVector<f64, 4>) -> f64 {
 }
 
 /// A geodesic of `bh` from `(q0, v0)` over `[0, t1]` kept at `g(u, u) = speed` by projection,
-/// by DOP853 at `rtol`, sampled every `sample_dt`.
-fn equatorial(
-    bh: &Schwarzschild,
-    q0: &SVector<f64, 4>,
-    v0: &SVector<f64, 4>,
-    speed: f64,
-    t1: f64,
-    rtol: f64,
-    sample_dt: Option<f64>,
-) -> Result<Trajectory<SVector<f64, 4>>, GeomError> {
-    equatorial_observed(bh, q0, v0, speed, t1, rtol, sample_dt, &mut |_| {})
-}
-
-/// [`equatorial`], handing each step to `observe` as well.
+/// by DOP853 at `rtol`, sampled every `sample_dt`, handing each step to `observe` as well.
 #[allow(clippy::too_many_arguments)]
-fn equatorial_observed(
+fn equatorial(
     bh: &Schwarzschild,
     q0: &SVector<f64, 4>,
     v0: &SVector<f64, 4>,

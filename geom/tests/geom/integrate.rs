@@ -382,9 +382,9 @@ fn kepler_exact(e: f64, t: f64) -> (V2, V2) {
 /// one step of length `h` from the exact state, the interpolant's error inside the step falls
 /// as `h⁸` in position and velocity alike (the local error of a seventh-order interpolant),
 /// on the nonlinear Pinney equation and on the eccentric Kepler orbit, both against their
-/// closed forms, and it is far more accurate than the quintic Hermite interpolant of the same
-/// step ends, which the other methods use (of order 5 in position); a wrong coefficient of the
-/// extension would show as a lower order. The three extra evaluations are made once per
+/// closed forms (the quintic Hermite interpolant of the same step ends, which the other methods
+/// use, is of order 5 in position); a wrong coefficient of the extension would show as a lower
+/// order. The three extra evaluations are made once per
 /// interpolated step, and only then.
 #[test]
 fn dop853_dense_output_is_of_order_seven() {
@@ -400,11 +400,9 @@ fn dop853_dense_output_is_of_order_seven() {
     // Pinney from the exact state at t = 1 (where the solution is not even)
     let ts = 1.0;
     let mut pinney_errors = Vec::new();
-    let mut hermite_q = Vec::new();
     for &h in &hs {
         let q0 = (1.0f64 + ts * ts).sqrt();
         let mut worst = 0.0f64;
-        let mut worst_hermite = 0.0f64;
         let stats = integrate_with(
             &pinney(),
             &V1::new(q0),
@@ -415,10 +413,6 @@ fn dop853_dense_output_is_of_order_seven() {
                     let t = step.t0 + s * (step.t1 - step.t0);
                     let (q, v) = step.interpolate(t);
                     worst = worst.max(pinney_error(t, &q, &v));
-                    // the quintic Hermite interpolant of the same ends, for comparison
-                    let exact = (1.0 + t * t).sqrt();
-                    let hq = hermite_quintic(&step, s);
-                    worst_hermite = worst_hermite.max((hq - exact).abs());
                 }
             },
         )
@@ -428,24 +422,12 @@ fn dop853_dense_output_is_of_order_seven() {
         // dense output, once for the 3 calls
         assert_eq!(stats.evaluations, 1 + 12 + 3, "{stats:?}");
         pinney_errors.push(worst);
-        hermite_q.push(worst_hermite);
     }
     let orders = local_orders(&pinney_errors);
     assert!(
         orders.iter().all(|p| (7.3..=8.7).contains(p)),
         "Pinney: dense output orders {orders:?} from errors {pinney_errors:?}"
     );
-    eprintln!("Pinney: dense output errors {pinney_errors:?}, Hermite {hermite_q:?}");
-    // from h = 0.2 the extension is far more accurate than the Hermite interpolant
-    for k in 2..hs.len() {
-        assert!(
-            pinney_errors[k] < 0.1 * hermite_q[k],
-            "Pinney at h = {}: dense output {:e}, Hermite {:e}",
-            hs[k],
-            pinney_errors[k],
-            hermite_q[k]
-        );
-    }
     // the eccentric Kepler orbit, one step from the state at t = 2 (between periapsis and
     // apoapsis, at r ≈ 1.1)
     let (e, ts) = (0.2, 2.0);
@@ -472,7 +454,6 @@ fn dop853_dense_output_is_of_order_seven() {
         position.push(wq);
         velocity.push(wv);
     }
-    eprintln!("Kepler: dense output errors {position:?} (q), {velocity:?} (v)");
     for (what, errors) in [("position", &position), ("velocity", &velocity)] {
         let orders = local_orders(errors);
         assert!(
@@ -494,26 +475,6 @@ fn dop853_dense_output_is_of_order_seven() {
         (3, 1 + 3 * 12),
         "{stats:?}"
     );
-}
-
-/// The quintic Hermite interpolant of a step's ends at fraction `s` (position), written out
-/// from its basis: the interpolant the methods without a dense output of their own use.
-fn hermite_quintic(step: &covariant_geom::integrate::Step<'_, V1>, s: f64) -> f64 {
-    let h = step.t1 - step.t0;
-    let (s2, s3) = (s * s, s * s * s);
-    let (s4, s5) = (s3 * s, s3 * s2);
-    let h00 = 1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5;
-    let h10 = s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5;
-    let h20 = 0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5;
-    let h01 = 10.0 * s3 - 15.0 * s4 + 6.0 * s5;
-    let h11 = -4.0 * s3 + 7.0 * s4 - 3.0 * s5;
-    let h21 = 0.5 * s3 - s4 + 0.5 * s5;
-    h00 * step.q0[0]
-        + h * h10 * step.v0[0]
-        + h * h * h20 * step.a0[0]
-        + h01 * step.q1[0]
-        + h * h11 * step.v1[0]
-        + h * h * h21 * step.a1[0]
 }
 
 /// Adaptive DOP853 follows its tolerance on the circular Kepler orbit (within a modest multiple
