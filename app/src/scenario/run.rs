@@ -7,7 +7,6 @@ use super::format::{ControllerKind, Scenario, check_name};
 use super::summary::{ComponentRow, EquilibriumRow, Finding, RunReport, Trajectory, parameters};
 use covariant_control::{Record, SimulationOf, Surface};
 use covariant_geom::chart::wrap_angle;
-use covariant_mechanics::Model;
 use covariant_mechanics::model::JointAllocator;
 use nalgebra::{DefaultAllocator, OVector, SVector};
 
