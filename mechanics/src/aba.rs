@@ -284,12 +284,22 @@ impl Chain {
             return Err(MechanicsError::NonFinite { what: "gravity" });
         }
         let n = self.dof();
-        let mut work = vec![AbaLink::zero(); n];
         let mut qdd = DVector::zeros(n);
-        self.aba(q, v, tau, gravity, &mut work, qdd.as_mut_slice());
-        check_pivots(&work, q)?;
+        // The workspace is scratch memory that `aba` overwrites before it reads it (pass 1 sets
+        // every link's `s`, `c`, `ia` and `pa`, pass 2 the rest), so one buffer per thread serves
+        // every call and every chain: no allocation or zeroing of `n` links per call.
+        ABA_WORK.with_borrow_mut(|work| {
+            work.resize(n, AbaLink::zero());
+            self.aba(q, v, tau, gravity, work, qdd.as_mut_slice());
+            check_pivots(work, q)
+        })?;
         Ok(qdd)
     }
+}
+
+thread_local! {
+    /// The run-time path's reusable [`AbaLink`] workspace (see [`Chain::forward_dynamics_aba`]).
+    static ABA_WORK: std::cell::RefCell<Vec<AbaLink<f64>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// `Ok` if every articulated inertia `Dₖ` of a finished [`Chain::aba`] pass is positive and
