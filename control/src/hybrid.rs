@@ -480,19 +480,19 @@ where
             (0.0, 0.0)
         };
         let potential = reg.potential(system, &q)?;
-        let w = controller.torque(system, &q, &v)? - system.gravity_torque(&q)?;
-        let u = system.sharp(&q, &w)?;
+        let tau = controller.torque(system, &q, &v)?;
+        let sample = crate::simulation::sample_at(
+            system,
+            potential,
+            &reg.tool,
+            t,
+            &q,
+            &v,
+            &tau,
+            surface.phi(&x),
+        )?;
         samples.push(HybridSampleOf {
-            sample: SampleOf {
-                t,
-                energy: system.kinetic_energy(&q, &v)? + potential,
-                potential,
-                psi: surface.phi(&x),
-                control: w.dot(&u).max(0.0).sqrt(),
-                tool: x,
-                q,
-                v,
-            },
+            sample,
             in_contact,
             lambda,
             normal_force,

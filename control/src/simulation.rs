@@ -661,9 +661,10 @@ where
 
 /// One output sample at `(t, q, v)` of `system` under the torque `tau`: the tool position of
 /// `tool`, the controller's potential `V` (`potential`), `E = ½ vᵀ M v + V`, the constraint value `psi`, and
-/// `|u|_g` with `u = G⁻¹ (τ − dU)`.
+/// `|u|_g` with `u = G⁻¹ (τ − dU)`. The one sample of [`simulation_of`] and of the hybrid runs
+/// ([`crate::hybrid::simulate_unilateral`]).
 #[allow(clippy::too_many_arguments)]
-fn sample_at<M, const D: usize>(
+pub(crate) fn sample_at<M, const D: usize>(
     system: &M,
     potential: f64,
     tool: &ToolOf<M::Dim, D>,

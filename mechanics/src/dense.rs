@@ -181,9 +181,9 @@ pub fn spd_inverse_times(
             },
         });
     }
-    let cols = b.ncols();
     #[cfg(feature = "faer")]
-    if uses_faer(n, cols) {
+    if uses_faer(n, b.ncols()) {
+        let cols = b.ncols();
         use faer::linalg::solvers::DenseSolveCore;
         let inverse = faer_factor(m)?.inverse();
         faer::linalg::matmul::matmul(
