@@ -570,7 +570,7 @@ impl Scenario {
     /// let mut doc: toml::Table = toml::from_str(PAPER_SCENARIOS[0].1).unwrap();
     /// doc["controller"]["k1"] = toml::Value::Float(50.0);
     /// let s = Scenario::from_document(doc, None).unwrap();
-    /// assert_eq!(s.controller.k1, 50.0);
+    /// assert_eq!(s.controller.k1, Some(50.0));
     /// ```
     pub fn from_document(doc: toml::Table, file: Option<&Path>) -> Result<Self, ScenarioError> {
         let s: Scenario = doc.try_into().map_err(|source| ScenarioError::Parse {
