@@ -125,7 +125,7 @@ impl<const N: usize> LeviCivita<N> {
     /// [`GeomError::NotPositiveDefinite`] (Riemannian), [`GeomError::Degenerate`] or
     /// [`GeomError::WrongSignature`] (other signatures) or [`GeomError::NonFinite`], naming `q`,
     /// if the metric is not a valid metric of its declared signature there.
-    #[inline]
+    #[inline(always)]
     pub fn at<G: Metric<N> + ?Sized>(metric: &G, q: &SVector<f64, N>) -> Result<Self, GeomError> {
         let (g, dg) = metric.partials(q);
         Self::from_partials_signed(q, g, dg, G::SIGNATURE)
@@ -153,7 +153,7 @@ impl<const N: usize> LeviCivita<N> {
     ///
     /// # Errors
     /// As [`LeviCivita::at`].
-    #[inline]
+    #[inline(always)]
     pub fn from_partials_signed(
         q: &SVector<f64, N>,
         g: SMatrix<f64, N, N>,
@@ -357,23 +357,15 @@ pub fn christoffel_first_kind_packed(dg: &[&[f64]], out: &mut [f64]) {
 /// register-blocked kernel (4 rows of `ginv` by 8 consecutive entries of the matrices at a time). On x86-64 CPUs with AVX2 and FMA
 /// (detected at run time) the kernel is compiled for them; elsewhere it uses the baseline
 /// instruction set.
+#[inline]
 pub fn raise_index<const N: usize>(
     ginv: &SMatrix<f64, N, N>,
     first: &[SMatrix<f64, N, N>; N],
     second: &mut [SMatrix<f64, N, N>; N],
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if N >= 6
-        && std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("fma")
-    {
-        // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-        unsafe { raise_index_avx2_fma(ginv, first, second) };
-        return;
-    }
     if N < 6 {
         // small: an axpy of the N × N matrices per nonzero gᵏˡ (a diagonal metric, as most
-        // built-in spaces have, costs N³ instead of N⁴)
+        // built-in spaces have, costs N³ instead of N⁴), inlined into the caller
         for (k, sk) in second.iter_mut().enumerate() {
             *sk = SMatrix::zeros();
             for (l, fl) in first.iter().enumerate() {
@@ -383,6 +375,23 @@ pub fn raise_index<const N: usize>(
                 }
             }
         }
+        return;
+    }
+    raise_index_blocked(ginv, first, second);
+}
+
+/// [`raise_index`] from `N = 6`: the register-blocked kernel, compiled for AVX2 and FMA where
+/// the CPU has them (out of line: it is large).
+#[inline(never)]
+fn raise_index_blocked<const N: usize>(
+    ginv: &SMatrix<f64, N, N>,
+    first: &[SMatrix<f64, N, N>; N],
+    second: &mut [SMatrix<f64, N, N>; N],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+        unsafe { raise_index_avx2_fma(ginv, first, second) };
         return;
     }
     raise_index_kernel::<N, false>(ginv, first, second);

@@ -13,7 +13,7 @@
 use crate::chart::{SmoothMap, jacobian_generic};
 use crate::error::GeomError;
 use crate::scalar::{
-    FactorError, MetricFactor, Real, SpdFactor, SymFactor, all_finite_fold, directional,
+    FactorError, MetricFactor, Real, SpdFactor, SymFactor, all_finite_fold, directional, seeded,
 };
 use nalgebra::{Const, SMatrix, SVector, U1};
 use num_dual::{Dual2SVec64, Dual64};
@@ -138,6 +138,7 @@ pub trait Metric<const N: usize> {
     /// ([`metric_partials`]). A metric with structure may override it with an
     /// analytic form (the kinetic energy of a chain does); it must agree with the default, which
     /// [`crate::testing::check_metric`] checks.
+    #[inline]
     fn partials(&self, q: &SVector<f64, N>) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
         metric_partials(self, q)
     }
@@ -161,8 +162,7 @@ pub trait Metric<const N: usize> {
         let (g, dg) = self.partials(q);
         if Self::SIGNATURE.is_riemannian() {
             // the positive-definite factor directly, without the enum of every signature
-            let factor = check_spd_factor(&g, q)?;
-            check_finite_derivative(q, &dg)?;
+            let factor = check_spd_jet(q, &g, &dg)?;
             return Ok(factor.solve(&gamma_vv_lowered(&dg, v)));
         }
         let factor = check_jet(q, &g, &dg, Self::SIGNATURE)?;
@@ -233,12 +233,14 @@ pub trait Metric<const N: usize> {
     }
 }
 
-/// `G(q)` and its partials `∂ₗG(q)` by `N` directional passes of first-order duals (the
-/// default of [`Metric::partials`]).
+/// `G(q)` and its partials `∂ₗG(q)` (the default of [`Metric::partials`]): the first jet of
+/// the user's metric by forward-mode AD.
 ///
-/// One pass of `N`-dimensional duals (`DualSVec`) evaluates each elementary function once, but
-/// measured on the two-link arm it is slower than `N` passes of `Dual64`: its derivative is an
-/// optional vector, and the branches and copies cost more than the repeated `sin`/`cos`.
+/// Up to [`VECTOR_JET_MAX_N`] coordinates it is one pass of `N`-vector duals (`DualSVec64<N>`):
+/// every elementary function (`sin`, `cos`, `exp`, ...) of the metric is evaluated once, its
+/// derivative carried along all `N` directions at once. Above, it is `N` directional passes of
+/// `Dual64` ([`metric_partials_directional`]), whose working set does not grow as `N²` per
+/// entry.
 ///
 /// # Example
 /// ```
@@ -250,6 +252,51 @@ pub trait Metric<const N: usize> {
 /// ```
 #[inline]
 pub fn metric_partials<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
+    if N <= VECTOR_JET_MAX_N {
+        metric_partials_vector(metric, q)
+    } else {
+        metric_partials_directional(metric, q)
+    }
+}
+
+/// The largest dimension at which [`metric_partials`] takes one pass of `N`-vector duals
+/// instead of `N` passes of `Dual64`.
+pub const VECTOR_JET_MAX_N: usize = 8;
+
+/// [`metric_partials`] by one pass of `N`-vector duals (`DualSVec64<N>`, coordinate `i` seeded
+/// with the unit derivative `eᵢ`).
+///
+/// num-dual stores the derivative as an `Option` (`None` for a constant), so an entry of `G`
+/// that does not depend on `q` has no derivative: its partials are zero.
+#[inline]
+pub fn metric_partials_vector<G: Metric<N> + ?Sized, const N: usize>(
+    metric: &G,
+    q: &SVector<f64, N>,
+) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
+    let m = metric.matrix(&seeded(q));
+    let mut g = SMatrix::<f64, N, N>::zeros();
+    let mut dg = [SMatrix::<f64, N, N>::zeros(); N];
+    for j in 0..N {
+        for i in 0..N {
+            let e = &m[(i, j)];
+            g[(i, j)] = e.re;
+            if let Some(d) = &e.eps.0 {
+                for (l, dgl) in dg.iter_mut().enumerate() {
+                    dgl[(i, j)] = d[l];
+                }
+            }
+        }
+    }
+    (g, dg)
+}
+
+/// [`metric_partials`] by `N` directional passes of first-order duals (`Dual64`), one per
+/// coordinate: `N` evaluations of every elementary function of the metric.
+#[inline]
+pub fn metric_partials_directional<G: Metric<N> + ?Sized, const N: usize>(
     metric: &G,
     q: &SVector<f64, N>,
 ) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
@@ -349,21 +396,49 @@ pub fn gamma_vv_lowered<const N: usize>(
 ///
 /// # Errors
 /// As [`check_metric_factor`], or [`GeomError::NonFinite`] for a non-finite derivative.
-#[inline]
+#[inline(always)]
 pub fn check_jet<const N: usize>(
     q: &SVector<f64, N>,
     g: &SMatrix<f64, N, N>,
     dg: &[SMatrix<f64, N, N>; N],
     signature: Signature,
 ) -> Result<MetricFactor<N>, GeomError> {
+    if signature.is_riemannian() {
+        return check_spd_jet(q, g, dg).map(MetricFactor::Spd);
+    }
     let factor = check_metric_factor(g, q, signature)?;
     check_finite_derivative(q, dg)?;
     Ok(factor)
 }
 
 /// A typed error if a metric derivative at `q` is not finite.
-#[inline]
+///
+/// The hot path is one sum: a sum of floating-point numbers is finite only if every term is
+/// (a NaN or an infinity propagates; `+∞ + −∞` is NaN), so a finite sum of all `N³` entries
+/// proves them finite. The converse fails only by overflow (finite entries whose sum exceeds
+/// `f64::MAX`), so a non-finite sum is followed by the exact entry-wise test, off the hot
+/// path: the error is raised exactly when an entry is NaN or infinite.
+#[inline(always)]
 fn check_finite_derivative<const N: usize>(
+    q: &SVector<f64, N>,
+    dg: &[SMatrix<f64, N, N>; N],
+) -> Result<(), GeomError> {
+    // the matrices added entry-wise first (vectorizable), then the N² entries of the sum
+    let mut acc = SMatrix::<f64, N, N>::zeros();
+    for m in dg {
+        acc += m;
+    }
+    if acc.sum().is_finite() {
+        return Ok(());
+    }
+    check_finite_derivative_exact(q, dg)
+}
+
+/// The exact entry-wise test behind [`check_finite_derivative`] (out of line: reached only
+/// when the sum of the entries is not finite).
+#[cold]
+#[inline(never)]
+fn check_finite_derivative_exact<const N: usize>(
     q: &SVector<f64, N>,
     dg: &[SMatrix<f64, N, N>; N],
 ) -> Result<(), GeomError> {
@@ -409,7 +484,7 @@ fn non_finite_derivative(q: &[f64]) -> GeomError {
 /// # Errors
 /// [`GeomError::NonFinite`], [`GeomError::NotPositiveDefinite`] (Riemannian, or asymmetric),
 /// [`GeomError::Degenerate`] or [`GeomError::WrongSignature`], naming `q`.
-#[inline]
+#[inline(always)]
 pub fn check_metric_factor<const N: usize>(
     g: &SMatrix<f64, N, N>,
     q: &SVector<f64, N>,
@@ -467,49 +542,105 @@ pub fn check_spd<const N: usize>(
 ///
 /// Symmetry is checked against the largest diagonal entry: a positive-definite matrix has
 /// `|gᵢⱼ| ≤ max_k g_kk`, and a matrix that is not positive definite fails the factorization.
-#[inline]
+#[inline(always)]
 pub fn check_spd_factor<const N: usize>(
     g: &SMatrix<f64, N, N>,
     q: &SVector<f64, N>,
 ) -> Result<SpdFactor<N>, GeomError> {
-    // Fast path: the factorization reads the lower triangle and fails on any non-finite entry
-    // there (it reaches a pivot as NaN or −∞); the upper triangle is then finite if it agrees
-    // with the lower one (a NaN or infinite difference fails the comparison).
-    if let Ok(f) = SpdFactor::new(g) {
-        let mut scale = f64::MIN_POSITIVE;
-        for i in 0..N {
-            scale = scale.max(g[(i, i)].abs());
-        }
-        let mut symmetric = true;
-        for i in 0..N {
-            for j in 0..i {
-                symmetric &= (g[(i, j)] - g[(j, i)]).abs() <= 1e-10 * scale;
-            }
-        }
-        if symmetric {
-            return Ok(f);
-        }
+    match spd_fast(g, 0.0) {
+        Some(f) => Ok(f),
+        None => check_spd_factor_exact(g, q),
     }
-    Err(spd_error(g, q))
 }
 
-/// The error of [`check_spd_factor`], in its order of precedence (non-finite, asymmetric, not
-/// positive definite); out of line, off the hot path.
+/// [`check_spd_factor`] of `G(q)` together with the finiteness of its derivatives `∂ₗG(q)`:
+/// the checks of the first jet of a Riemannian metric ([`check_jet`] with
+/// [`Signature::RIEMANNIAN`]).
+///
+/// The checks run inside the factorization (issue 11): the pivots are tested for sign (a NaN
+/// pivot fails `d > 0`), and one comparison tests the finiteness of every pivot and of every
+/// derivative at once (see [`spd_fast`]). Only when it fails are the exact tests run, out of
+/// line, to name what was wrong: [`GeomError::NonFinite`] for the metric matrix,
+/// [`GeomError::NotPositiveDefinite`] (asymmetric: pivot `None`; not positive definite: the
+/// failing pivot), or [`GeomError::NonFinite`] for a derivative, in that order.
+///
+/// # Errors
+/// As above, naming `q`.
+#[inline(always)]
+pub fn check_spd_jet<const N: usize>(
+    q: &SVector<f64, N>,
+    g: &SMatrix<f64, N, N>,
+    dg: &[SMatrix<f64, N, N>; N],
+) -> Result<SpdFactor<N>, GeomError> {
+    // the matrices added entry-wise first (vectorizable), then the N² entries of the sum
+    let mut acc = SMatrix::<f64, N, N>::zeros();
+    for m in dg {
+        acc += m;
+    }
+    match spd_fast(g, acc.sum()) {
+        Some(f) => Ok(f),
+        // by value: the copies are made on the cold path only
+        None => check_spd_jet_exact(q, *g, *dg),
+    }
+}
+
+/// The fast test of [`check_spd_factor`] and [`check_spd_jet`]: the factor of `g` if its pivots
+/// are positive and finite, `g` is symmetric (to `1e-10` of its largest diagonal entry) and
+/// `extra` is finite; `None` if any of these fails, or (rarely) by overflow of the sum that
+/// tests finiteness, which the exact path then clears.
+///
+/// One comparison tests finiteness: `evidence + 0 · extra < ∞`, with `evidence` the sum of the
+/// positive pivots ([`SpdFactor::new_positive`]). A sum of positive numbers is finite only if
+/// each is; `0 · extra` is `0` for a finite `extra` and NaN for an infinite or NaN one (NaN
+/// fails the comparison). A non-finite entry of the lower triangle of `g` reaches a pivot (as
+/// NaN or ±∞); one of the upper triangle fails the symmetry comparison.
+#[inline(always)]
+fn spd_fast<const N: usize>(g: &SMatrix<f64, N, N>, extra: f64) -> Option<SpdFactor<N>> {
+    let (f, evidence) = SpdFactor::new_positive(g)?;
+    let mut scale = f64::MIN_POSITIVE;
+    for i in 0..N {
+        scale = scale.max(g[(i, i)].abs());
+    }
+    let tol = 1e-10 * scale;
+    let mut symmetric = true;
+    for i in 0..N {
+        for j in 0..i {
+            symmetric &= (g[(i, j)] - g[(j, i)]).abs() <= tol;
+        }
+    }
+    (symmetric & (evidence + 0.0 * extra < f64::INFINITY)).then_some(f)
+}
+
+/// The exact path of [`check_spd_factor`], in its order of precedence (non-finite,
+/// asymmetric, not positive definite): the typed error, or the factor when the fast test failed
+/// only by overflow of its finiteness sum (out of line, off the hot path).
 #[cold]
 #[inline(never)]
-fn spd_error<const N: usize>(g: &SMatrix<f64, N, N>, q: &SVector<f64, N>) -> GeomError {
+fn check_spd_factor_exact<const N: usize>(
+    g: &SMatrix<f64, N, N>,
+    q: &SVector<f64, N>,
+) -> Result<SpdFactor<N>, GeomError> {
     if !all_finite_fold(g.as_slice()) {
-        return invalid_metric(q.as_slice(), None, true);
+        return Err(invalid_metric(q.as_slice(), None, true));
     }
     let (scale, asym) = diagonal_scale_and_asymmetry(g);
     if asym > 1e-10 * scale {
-        return invalid_metric(q.as_slice(), None, false);
+        return Err(invalid_metric(q.as_slice(), None, false));
     }
-    match SpdFactor::new(g) {
-        Err(k) => invalid_metric(q.as_slice(), Some(k), false),
-        // unreachable: the fast path accepts what passes all three
-        Ok(_) => invalid_metric(q.as_slice(), None, false),
-    }
+    SpdFactor::new(g).map_err(|k| invalid_metric(q.as_slice(), Some(k), false))
+}
+
+/// The exact path of [`check_spd_jet`] (out of line).
+#[cold]
+#[inline(never)]
+fn check_spd_jet_exact<const N: usize>(
+    q: &SVector<f64, N>,
+    g: SMatrix<f64, N, N>,
+    dg: [SMatrix<f64, N, N>; N],
+) -> Result<SpdFactor<N>, GeomError> {
+    let f = check_spd_factor_exact(&g, q)?;
+    check_finite_derivative_exact(q, &dg)?;
+    Ok(f)
 }
 
 /// `(max(max_i |gᵢᵢ|, MIN_POSITIVE), max_{i>j} |gᵢⱼ − gⱼᵢ|)`, in one pass.

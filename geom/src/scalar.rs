@@ -179,21 +179,77 @@ pub struct SpdFactor<const N: usize> {
 impl<const N: usize> SpdFactor<N> {
     /// Factors `a`, reading only its lower triangle. `Err(k)` names the first pivot that is not
     /// positive and finite.
+    ///
+    /// At `N = 2` the pivots are `d₀ = a₀₀` and `d₁ = det A / a₀₀` (the Schur complement), and
+    /// both reciprocals `1/a₀₀` and `a₀₀/det A` are formed at once instead of one after the
+    /// other (two independent divisions: half the latency of the general loop). Given a positive
+    /// finite `a₀₀`, `d₁` has the sign of `det A`, so pivot 1 is tested on `det A`.
     #[inline]
     pub fn new(a: &SMatrix<f64, N, N>) -> Result<Self, usize> {
+        match Self::new_positive(a) {
+            Some((f, evidence)) if evidence < f64::INFINITY => Ok(f),
+            _ => Self::new_exact(a),
+        }
+    }
+
+    /// The factorization with its pivots tested for sign only: `Some((f, evidence))` if every
+    /// pivot is positive (a NaN pivot fails `d > 0`), `None` at the first that is not.
+    ///
+    /// `evidence` is a sum of positive numbers (the pivots; at `N = 2`, `a₀₀ + det A`) that is
+    /// finite if and only if every pivot is finite, up to overflow of the sum: a caller that
+    /// finds it finite has a valid factor ([`SpdFactor::new`] tests exactly that); one that
+    /// does not must decide exactly, pivot by pivot (as [`SpdFactor::new`] then does). Callers
+    /// fold their own finiteness tests into the same comparison (the metric checks add the
+    /// derivatives' sum times zero: `0 · x` is NaN exactly when `x` is not finite).
+    #[inline(always)]
+    pub fn new_positive(a: &SMatrix<f64, N, N>) -> Option<(Self, f64)> {
+        Self::factor::<false>(a).ok()
+    }
+
+    /// [`SpdFactor::new`] with every pivot tested for sign and finiteness as it is formed: the
+    /// exact path, taken when the sum of the pivots is not finite (out of line).
+    #[cold]
+    #[inline(never)]
+    fn new_exact(a: &SMatrix<f64, N, N>) -> Result<Self, usize> {
+        Self::factor::<true>(a).map(|(f, _)| f)
+    }
+
+    /// The one `L D Lᵀ` recursion: `Err(j)` at the first pivot `d` that is not positive (and,
+    /// with `FINITE`, not finite), else the factor and the sum of the pivots (at `N = 2` without
+    /// `FINITE`, `a₀₀ + det A`).
+    #[inline(always)]
+    fn factor<const FINITE: bool>(a: &SMatrix<f64, N, N>) -> Result<(Self, f64), usize> {
+        // positive (NaN fails), and finite if asked
+        let bad = |d: f64| !(d > 0.0) | (FINITE & !(d < f64::INFINITY));
         let mut l = SMatrix::<f64, N, N>::zeros();
         let mut inv_d = SVector::<f64, N>::zeros();
+        // the 2 × 2 shortcut on the fast path only: `det A` can overflow or underflow where
+        // the recursion's pivots do not, so the exact path runs the recursion
+        if N == 2 && !FINITE {
+            let (a00, a10, a11) = (a[(0, 0)], a[(1, 0)], a[(1, 1)]);
+            let det = a00 * a11 - a10 * a10;
+            if bad(a00) | bad(det) {
+                return Err(if bad(a00) { 0 } else { 1 });
+            }
+            // independent divisions
+            let (r0, r1) = (1.0 / a00, a00 / det);
+            inv_d[0] = r0;
+            inv_d[1] = r1;
+            l[(1, 0)] = a10 * r0;
+            return Ok((SpdFactor { l, inv_d }, a00 + det));
+        }
         // w[(i, k)] = l_ik d_k for k < i, kept to avoid re-multiplying.
         let mut w = SMatrix::<f64, N, N>::zeros();
+        let mut evidence = 0.0;
         for j in 0..N {
             let mut d = a[(j, j)];
             for k in 0..j {
                 d -= l[(j, k)] * w[(j, k)];
             }
-            // positive and finite (NaN fails both comparisons)
-            if !(d > 0.0 && d < f64::INFINITY) {
+            if bad(d) {
                 return Err(j);
             }
+            evidence += d;
             let r = 1.0 / d;
             inv_d[j] = r;
             for i in (j + 1)..N {
@@ -205,7 +261,7 @@ impl<const N: usize> SpdFactor<N> {
                 l[(i, j)] = s * r;
             }
         }
-        Ok(SpdFactor { l, inv_d })
+        Ok((SpdFactor { l, inv_d }, evidence))
     }
 
     /// The lower Cholesky factor `L D^{1/2}` (`A = (L D^{1/2})(L D^{1/2})ᵀ`).

@@ -9,6 +9,7 @@ mod curvature;
 mod dynamic_state;
 mod indefinite;
 mod integrate;
+mod jet_checks;
 mod lorentzian;
 mod rattle;
 mod rotations;
