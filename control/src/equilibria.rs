@@ -7,7 +7,8 @@
 //! vanishes on `x⁻¹(x_d)` and also at singular points where `x − x_d ⊥ im dx_q`: the *spurious*
 //! equilibria. They are found by multi-start Newton on `dV = 0` (Levenberg–Marquardt, a damped
 //! Newton method, with the coordinate Hessian of `V` by automatic differentiation) from a
-//! deterministic start set on the torus `[−π, π)ᴺ`, deduplicated modulo 2π, and classified by
+//! deterministic start set on the chain's configuration space (the torus `[−π, π)ᴺ` for
+//! revolute joints; see *Prismatic joints* below), deduplicated modulo 2π, and classified by
 //! the Morse index of the covariant Hessian `Hess V = ∂²V − Γ dV` of the kinetic metric: the
 //! number of negative eigenvalues of `Hess V` as a g-self-adjoint operator (`Hess V w = λ G w`).
 //! At a critical point `Hess V` equals the coordinate Hessian, and by Sylvester's law of inertia
@@ -70,6 +71,56 @@
 //! composite-rigid-body algorithm. A general potential of a fixed-size chain goes through
 //! [`analyze`] by automatic differentiation.
 //!
+//! **Prismatic joints.** A chain of `r` revolute and `p` prismatic joints has the configuration
+//! space `Tʳ × Rᵖ`. The starts fill [`AnalysisOf::domain`]: `[−π, π)` per angle and, per
+//! translation, the joint's URDF limits `[lower, upper]` or, without limits,
+//! [`EquilibriumOptions::prismatic_range`] (default `±` the chain's reach,
+//! [`SearchDomain::default_prismatic_range`]). Points are identified modulo 2π in the angles
+//! only; translations are compared by distance. What is claimed, and what is not:
+//!
+//! - every equilibrium reported is a critical point of `V` on `Tʳ × Rᵖ` to the tolerance, and
+//!   its Morse index is that of the covariant Hessian, as on the torus;
+//! - the closed loop models no joint stops, so its equilibria are the critical points of `V`
+//!   wherever they lie: Newton runs are not confined to the limits, and a critical point found
+//!   beyond them is reported with [`EquilibriumOf::outside_range`] set, never dropped. A robot
+//!   with stops cannot rest there; it can rest *on* a stop where `−grad V` points outward (a
+//!   critical point of `V` restricted to the box, not an equilibrium of this closed loop), and
+//!   those points are not searched;
+//! - the completeness check changes: on the compact torus a Morse `V` has `Σ (−1)^index = 0`;
+//!   `Tʳ × Rᵖ` is not compact (`χ = 0` for `r ≥ 1`, `1` for `r = 0`:
+//!   [`SearchDomain::euler_characteristic`]) and the identity holds there only when `V` is
+//!   proper and bounded below. For the point regulator the tool is affine in the translations,
+//!   `x = b(q_r) + A(q_r) q_p` (`A`'s columns the prismatic axes in the world), so `V` is proper
+//!   when `A(q_r)` has full column rank for every `q_r`, and then every critical point has
+//!   `q_p = A⁺ (x_d − b(q_r))`. Where a translation does not move the tool, `V` is constant
+//!   along it: critical points come in lines (degenerate) and the sum is no check. A box of
+//!   limits is a manifold with boundary and the identity does not hold for it as such;
+//! - the start domain is bounded, so a critical point far outside it is found only if some run
+//!   gets there: a finite search shows what it found, within [`AnalysisOf::search`].
+//!
+//! ```
+//! use covariant_control::{EquilibriumOptions, Kind, Tool, ToolRegulator, analyze_regulator};
+//! use covariant_mechanics::{Chain, Joint, JointKind, KineticMetric, RigidBody};
+//! use nalgebra::{Matrix3, Vector2, Vector3};
+//!
+//! // a revolute–prismatic (RP) arm in the plane: x = (0.5 + q₂) (cos q₁, sin q₁)
+//! let slide = Joint::new("slide", JointKind::Prismatic, Matrix3::identity(),
+//!     Vector3::new(0.5, 0.0, 0.0), Vector3::x()).unwrap();
+//! let chain = Chain::new("base")
+//!     .with("arm", Joint::revolute_z("turn", Vector3::zeros()), RigidBody::rod("arm", 1.0, 0.5).unwrap())
+//!     .with("ram", slide, RigidBody::rod("ram", 0.5, 0.3).unwrap());
+//! let arm = KineticMetric::<2>::new(chain).unwrap();
+//! let tool = Tool::<2, 2>::new(arm.chain(), 1, Vector3::zeros()).unwrap();
+//! let reg = ToolRegulator::new(tool, Vector2::new(0.0, 0.8), 10.0, 1.0).unwrap();
+//! let options = EquilibriumOptions { prismatic_range: Some((-2.0, 2.0)), ..Default::default() };
+//! let a = analyze_regulator(&reg, &arm, &options).unwrap();
+//! // minima: the ram out along x_d (q = (π/2, 0.3)) and reversed behind the base
+//! // (q = (−π/2, −1.3)); saddles with the tool at the base (q₂ = −0.5, q₁ = 0 or π), singular
+//! // and spurious: Σ(−1)^index = 0 = χ(T¹ × R)
+//! assert_eq!((a.minima().count(), a.spurious().count()), (2, 2));
+//! assert_eq!(a.euler_sum(), Some(a.domain.euler_characteristic()));
+//! ```
+//!
 //! **Budget.** Every analysis runs within [`EquilibriumOptions::budget`] (evaluations and
 //! wall-clock time, shared by all its phases: the preimage of the target, the critical points,
 //! the surface condition, the connected components) and reports what it searched in
@@ -103,14 +154,10 @@
 use crate::contact::{GRADIENT_TOL, RANK_TOL};
 use crate::error::ControlError;
 pub use crate::multistart::{Budget, Exhausted, Limit, SearchReport};
-use crate::multistart::{
-    LmOutcome, Meter, Problem, Starts, chord, dedup, distance, multistart, solve_from,
-};
+use crate::multistart::{LmOutcome, Meter, Problem, SearchDomain, Starts, multistart, solve_from};
 use crate::pose::{Orientation, PoseRegulatorOf};
 use crate::regulator::{TaskSecondJet, ToolRegulatorOf};
-use crate::singular::{
-    PreimageOptions, at_least_one, check_revolute, config, fmt_vec, positive, preimage_metered,
-};
+use crate::singular::{PreimageOptions, at_least_one, config, fmt_vec, positive, preimage_metered};
 use crate::surface::Surfaces;
 use crate::tool::{ToolMap, ToolOf, is_rank_deficient};
 use covariant_geom::submanifold::gram_cholesky;
@@ -156,8 +203,14 @@ pub struct EquilibriumOf<Q: Dim, const D: usize>
 where
     DefaultAllocator: JointAllocator<Q, D>,
 {
-    /// The configuration, each coordinate wrapped to `(−π, π]`.
+    /// The configuration, each angle wrapped to `(−π, π]` (prismatic coordinates, metres, as
+    /// found).
     pub q: OVector<f64, Q>,
+    /// The prismatic coordinates (indices into `q`) beyond their searched interval
+    /// ([`AnalysisOf::domain`]) by more than `dedup_tol`: the joint's position limits where the
+    /// URDF gives them (a robot with stops cannot rest there; the closed loop, which models no
+    /// stops, can), else the default range. Empty for a point inside the domain.
+    pub outside_range: Vec<usize>,
     /// The tool position `x(q)`.
     pub tool: SVector<f64, D>,
     /// The potential `V(q)`.
@@ -200,7 +253,9 @@ pub type DynEquilibrium<const D: usize> = EquilibriumOf<Dyn, D>;
 /// Options of the equilibrium search.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EquilibriumOptions {
-    /// Starting points on `[−π, π)ᴺ` (default: 128 Kronecker points).
+    /// Starting points on the chain's [`SearchDomain`]: `[−π, π)` per revolute joint, the
+    /// limits (or [`EquilibriumOptions::prismatic_range`]) per prismatic joint (default: 128
+    /// Kronecker points).
     pub starts: Starts,
     /// Levenberg–Marquardt iterations per start (default 100).
     pub max_iterations: usize,
@@ -210,8 +265,8 @@ pub struct EquilibriumOptions {
     pub gradient_tol: f64,
     /// and, constrained, `|Ψ| ≤ constraint_tol` (default `1e-10`).
     pub constraint_tol: f64,
-    /// Converged points closer than this modulo 2π (max-norm, radians) are the same point
-    /// (default `1e-6`).
+    /// Converged points closer than this (max-norm; angles modulo 2π, radians; translations,
+    /// metres) are the same point (default `1e-6`).
     pub dedup_tol: f64,
     /// An eigenvalue `λ` is zero when `|λ| ≤ degenerate_tol · max |λ|` (default `1e-6`).
     pub degenerate_tol: f64,
@@ -226,11 +281,16 @@ pub struct EquilibriumOptions {
     /// `x(q) − x_d` counts as normal to `S` when its tangential part is at most
     /// `normal_tol · |x(q) − x_d|` (default `1e-6`).
     pub normal_tol: f64,
-    /// Options of the preimage search behind hypothesis (a) (its budget is not used: the
-    /// analysis's `budget` covers it).
+    /// Options of the preimage search behind hypothesis (a) (its budget and prismatic range
+    /// are not used: the analysis's `budget` and `prismatic_range` cover it).
     pub preimage: PreimageOptions,
     /// The budget of the whole analysis, every phase included (default [`Budget::default`]).
     pub budget: Budget,
+    /// The range `[lower, upper]` (metres) searched for a prismatic joint without position
+    /// limits (`None`, the default: `±` the chain's reach,
+    /// [`SearchDomain::default_prismatic_range`]); a prismatic joint with limits is searched on
+    /// its limits ([`SearchDomain::of_chain`]).
+    pub prismatic_range: Option<(f64, f64)>,
 }
 
 impl Default for EquilibriumOptions {
@@ -248,6 +308,7 @@ impl Default for EquilibriumOptions {
             normal_tol: 1e-6,
             preimage: PreimageOptions::default(),
             budget: Budget::default(),
+            prismatic_range: None,
         }
     }
 }
@@ -269,6 +330,12 @@ impl EquilibriumOptions {
             positive(name, x)?;
         }
         at_least_one("max_iterations", self.max_iterations)
+    }
+
+    /// The validated options and the search domain of `chain`.
+    fn domain(&self, chain: &covariant_mechanics::Chain) -> Result<SearchDomain, ControlError> {
+        self.validate()?;
+        SearchDomain::of_chain(chain, self.prismatic_range)
     }
 }
 
@@ -560,8 +627,9 @@ where
 ///
 /// Two equilibria are put in one component when they have the same value of `V`, the same
 /// number of zero and of negative Hessian eigenvalues, and a path between them along the
-/// critical set: the short-way chord on the torus, in steps of at most
-/// [`Component::STEP`] radians, each point pulled back onto the critical set by Newton, with
+/// critical set: the chord of the search domain (angles the short way round, translations
+/// plainly, [`SearchDomain`]), in steps of at most [`Component::STEP`] (radians, or metres for a
+/// prismatic joint), each point pulled back onto the critical set by Newton, with
 /// consecutive points within three steps of each other. Samples that no such path joins stay
 /// apart (a sparse sampling can split one manifold; it never merges two; nor does a search
 /// whose budget ran out).
@@ -583,7 +651,8 @@ pub struct Component {
 }
 
 impl Component {
-    /// The largest step, in radians, of the connecting paths.
+    /// The largest step of the connecting paths, in radians (metres for a prismatic
+    /// coordinate).
     pub const STEP: f64 = 0.05;
 }
 
@@ -603,6 +672,10 @@ where
     pub codimension: usize,
     /// The number of joints `N`.
     pub dof: usize,
+    /// Where the starts were placed, and how points were identified: `Tʳ × Π [lᵢ, uᵢ]` for
+    /// `r` revolute and the prismatic joints' ranges (see the module documentation for what the
+    /// search claims on a non-compact or bounded configuration space).
+    pub domain: SearchDomain,
     /// Number of starting points tried by the equilibrium search.
     pub starts: usize,
     /// Number of starts that converged (before deduplication).
@@ -640,7 +713,11 @@ where
     /// `Σ (−1)^index` over the equilibria if all are non-degenerate (`None` otherwise). For a
     /// Morse function on a compact manifold this is its Euler characteristic (0 on the torus
     /// `Tᴺ`, 0 on a union of circles such as `N ⊂ T²` or a curve `N ⊂ T³` of codimension 2),
-    /// so a non-zero sum means the search missed points.
+    /// so a non-zero sum means the search missed points. On `Tʳ × Rᵖ` (a chain with prismatic
+    /// joints, [`SearchDomain::euler_characteristic`]: 0 for `r ≥ 1`, 1 for `r = 0`) the same
+    /// holds only for a proper `V` bounded below; otherwise critical points can escape to
+    /// infinity and the sum is no check. Equilibria beyond the start domain
+    /// ([`EquilibriumOf::outside_range`]) count, being critical points all the same.
     pub fn euler_sum(&self) -> Option<i64> {
         self.equilibria
             .iter()
@@ -695,9 +772,17 @@ where
             } else {
                 String::new()
             };
+            let outside = if e.outside_range.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    ", outside the searched range of q{:?}",
+                    e.outside_range.as_slice()
+                )
+            };
             writeln!(
                 f,
-                "  q = {}  x = {}  V = {:.6}  {}{}{}{manifold}",
+                "  q = {}  x = {}  V = {:.6}  {}{}{}{outside}{manifold}",
                 fmt_vec(e.q.as_slice()),
                 fmt_vec(e.tool.as_slice()),
                 e.value,
@@ -706,7 +791,7 @@ where
                 if e.singular { ", singular point" } else { "" }
             )?;
         }
-        writeln!(f, "search: {}", self.search)?;
+        writeln!(f, "search: {} on {}", self.search, self.domain)?;
         if self.hypotheses.holds() {
             writeln!(f, "hypotheses: all hold")
         } else {
@@ -828,9 +913,14 @@ where
 /// [`AnalysisOf::search`]; a search cut short adds [`FailureOf::Incomplete`].
 ///
 /// # Errors
-/// Invalid options or target, a chain with a prismatic joint, a tool frame not on the model, a
-/// metric that is not positive definite at an equilibrium, or [`GeomError::NotConverged`] if
-/// every start was tried and none converged.
+/// Invalid options or target, a bad search range for a prismatic joint
+/// ([`EquilibriumOptions::prismatic_range`] not a finite interval with `lower < upper`, or a
+/// prismatic joint locked by limits with `lower = upper`: [`SearchDomain::of_chain`]), a tool
+/// frame not on the model, a metric that is not positive definite at an equilibrium, or
+/// [`GeomError::NotConverged`] if every start was tried and none converged.
+///
+/// A chain with prismatic joints is searched on `Tʳ × Π [lᵢ, uᵢ]` (the module documentation
+/// says what is claimed there).
 pub fn analyze_field<F, K, Q, const D: usize>(
     potential: &F,
     tool: &ToolOf<Q, D>,
@@ -872,14 +962,13 @@ where
     K: Kinematics<Dim = Q>,
     DefaultAllocator: JointAllocator<Q, D>,
 {
-    options.validate()?;
-    check_revolute(model.chain())?;
+    let domain = options.domain(model.chain())?;
     tool.check_model(model)?;
     let meter = Meter::new(options.budget);
     let mut hypotheses = match goal.point {
         Some(target) => {
             check_target(target)?;
-            goal_hypotheses(tool, model, target, options, &meter)?
+            goal_hypotheses(tool, model, &domain, target, options, &meter)?
         }
         None => HypothesesOf::without_point_target(),
     };
@@ -889,7 +978,7 @@ where
         dim: model.dim(),
         tol: options.gradient_tol,
     };
-    let search = search(&problem, model.dim(), options, &meter);
+    let search = search(&problem, model.dim(), &domain, options, &meter);
     if search.found.is_empty() && meter.exhausted().is_none() {
         let (residual, q) = search
             .best
@@ -912,6 +1001,7 @@ where
         equilibria.push(equilibrium(
             tool,
             model,
+            &domain,
             goal,
             q.clone(),
             value,
@@ -923,7 +1013,7 @@ where
     }
     sort_by_value(&mut equilibria);
     meter.phase("components");
-    let components = components(&equilibria, &problem, potential, options, &meter);
+    let components = components(&equilibria, &problem, potential, &domain, options, &meter);
     push_equilibrium_failures(&mut hypotheses.failures, &equilibria, &components, false);
     let report = meter.report(search.planned, search.starts, search.converged);
     if report.is_exhausted() {
@@ -937,6 +1027,7 @@ where
         constrained: false,
         codimension: 0,
         dof: model.chain().dof(),
+        domain,
         starts: search.starts,
         converged_starts: search.converged,
         search: report,
@@ -1070,12 +1161,11 @@ where
     K: Kinematics<Dim = Q>,
     DefaultAllocator: JointAllocator<Q, D>,
 {
-    options.validate()?;
-    check_revolute(model.chain())?;
+    let domain = options.domain(model.chain())?;
     tool.check_model(model)?;
     check_target(target)?;
     let meter = Meter::new(options.budget);
-    let mut hypotheses = goal_hypotheses(tool, model, target, options, &meter)?;
+    let mut hypotheses = goal_hypotheses(tool, model, &domain, target, options, &meter)?;
     meter.phase("equilibria");
     let psi = ToolSurface {
         tool,
@@ -1083,7 +1173,7 @@ where
         surface,
     };
     let problem = constrained_critical(potential, &psi, options);
-    let search = search(&problem, model.dim(), options, &meter);
+    let search = search(&problem, model.dim(), &domain, options, &meter);
     let mut equilibria = Vec::with_capacity(search.found.len());
     for (q, residual, mu) in &search.found {
         let classified = classify_constrained(potential, &psi, q, mu, options)?;
@@ -1094,6 +1184,7 @@ where
         equilibria.push(equilibrium(
             tool,
             model,
+            &domain,
             &goal,
             q.clone(),
             potential.value(q)?,
@@ -1104,7 +1195,7 @@ where
         )?);
     }
     sort_by_value(&mut equilibria);
-    let surf = surface_condition_metered(tool, model, target, surface, options, &meter)?;
+    let surf = surface_condition_metered(tool, model, &domain, target, surface, options, &meter)?;
     let failures = &mut hypotheses.failures;
     if C >= D {
         failures.push(FailureOf::IsolatedTool {
@@ -1131,20 +1222,21 @@ where
             singular_n.push(e.q.clone());
         }
     }
-    let singular_n: Vec<_> = dedup(
-        singular_n.into_iter().map(|q| (q, 0.0, ())).collect(),
-        options.dedup_tol,
-    )
-    .into_iter()
-    .map(|(q, _, ())| q)
-    .collect();
+    let singular_n: Vec<_> = domain
+        .dedup(
+            singular_n.into_iter().map(|q| (q, 0.0, ())).collect(),
+            options.dedup_tol,
+        )
+        .into_iter()
+        .map(|(q, _, ())| q)
+        .collect();
     if !singular_n.is_empty() {
         failures.push(FailureOf::ConstraintSingular {
             points: singular_n.clone(),
         });
     }
     meter.phase("components");
-    let components = components(&equilibria, &problem, potential, options, &meter);
+    let components = components(&equilibria, &problem, potential, &domain, options, &meter);
     push_equilibrium_failures(failures, &equilibria, &components, true);
     let report = meter.report(search.planned, search.starts, search.converged);
     if report.is_exhausted() {
@@ -1160,6 +1252,7 @@ where
         constrained: true,
         codimension: C,
         dof: model.chain().dof(),
+        domain,
         starts: search.starts,
         converged_starts: search.converged,
         search: report,
@@ -1230,8 +1323,8 @@ where
 /// are listed separately in [`SurfaceHypothesesOf::constraint_singular`].
 ///
 /// # Errors
-/// Invalid options or target, a chain with a prismatic joint, or a metric that is not positive
-/// definite at a critical point.
+/// Invalid options or target, a bad search range for a prismatic joint (as
+/// [`analyze_field`]), or a metric that is not positive definite at a critical point.
 pub fn surface_condition_on<S, K, Q, const D: usize, const C: usize>(
     tool: &ToolOf<Q, D>,
     model: &K,
@@ -1245,13 +1338,13 @@ where
     K: Kinematics<Dim = Q>,
     DefaultAllocator: JointAllocator<Q, D>,
 {
-    options.validate()?;
-    check_revolute(model.chain())?;
+    let domain = options.domain(model.chain())?;
     tool.check_model(model)?;
     check_target(target)?;
     surface_condition_metered(
         tool,
         model,
+        &domain,
         target,
         surface,
         options,
@@ -1270,6 +1363,7 @@ const CONSTRAINT_GRADIENT_TOL: f64 = GRADIENT_TOL;
 fn surface_condition_metered<S, K, Q, const D: usize, const C: usize>(
     tool: &ToolOf<Q, D>,
     model: &K,
+    domain: &SearchDomain,
     target: &SVector<f64, D>,
     surface: &S,
     options: &EquilibriumOptions,
@@ -1297,6 +1391,7 @@ where
     let search = search(
         &constrained_critical(&v0, &psi, options),
         model.dim(),
+        domain,
         options,
         meter,
     );
@@ -1575,6 +1670,7 @@ fn constrained_critical<'a, F: ?Sized, Q: Dim, const D: usize, K, S, const C: us
 fn search<Q: Dim, P: Problem<Q>>(
     problem: &P,
     dim: Q,
+    domain: &SearchDomain,
     options: &EquilibriumOptions,
     meter: &Meter,
 ) -> crate::multistart::Search<Q, P::Payload>
@@ -1584,6 +1680,7 @@ where
     multistart(
         problem,
         dim,
+        domain,
         &options.starts,
         options.max_iterations,
         options.dedup_tol,
@@ -1721,6 +1818,7 @@ where
 fn equilibrium<Q, K, const D: usize>(
     tool: &ToolOf<Q, D>,
     model: &K,
+    domain: &SearchDomain,
     goal: &Goal<'_, D>,
     q: OVector<f64, Q>,
     value: f64,
@@ -1744,6 +1842,7 @@ where
     };
     let off = orientation_error.is_some_and(|e| e.is_nan() || e > options.orientation_tol);
     Ok(EquilibriumOf {
+        outside_range: domain.outside(q.as_slice(), options.dedup_tol),
         q,
         tool: x,
         value,
@@ -1787,6 +1886,7 @@ where
 fn goal_hypotheses<Q, K, const D: usize>(
     tool: &ToolOf<Q, D>,
     model: &K,
+    domain: &SearchDomain,
     target: &SVector<f64, D>,
     options: &EquilibriumOptions,
     meter: &Meter,
@@ -1797,19 +1897,19 @@ where
     DefaultAllocator: JointAllocator<Q, D>,
 {
     let mut failures = Vec::new();
-    let (reachable, points) = match preimage_metered(tool, model, target, &options.preimage, meter)
-    {
-        Ok(p) => (true, p.points),
-        Err(ControlError::OutsideWorkspace {
-            distance, reason, ..
-        }) => {
-            failures.push(FailureOf::Unreachable { distance, reason });
-            (false, Vec::new())
-        }
-        // out of budget: neither reachable nor shown unreachable (the analysis reports it)
-        Err(ControlError::BudgetExhausted { .. }) => (false, Vec::new()),
-        Err(e) => return Err(e),
-    };
+    let (reachable, points) =
+        match preimage_metered(tool, model, domain, target, &options.preimage, meter) {
+            Ok(p) => (true, p.points),
+            Err(ControlError::OutsideWorkspace {
+                distance, reason, ..
+            }) => {
+                failures.push(FailureOf::Unreachable { distance, reason });
+                (false, Vec::new())
+            }
+            // out of budget: neither reachable nor shown unreachable (the analysis reports it)
+            Err(ControlError::BudgetExhausted { .. }) => (false, Vec::new()),
+            Err(e) => return Err(e),
+        };
     let singular: Vec<_> = points
         .iter()
         .filter(|q| {
@@ -1882,6 +1982,7 @@ fn components<F, P, Q, const D: usize>(
     equilibria: &[EquilibriumOf<Q, D>],
     problem: &P,
     potential: &F,
+    domain: &SearchDomain,
     options: &EquilibriumOptions,
     meter: &Meter,
 ) -> Vec<Component>
@@ -1904,7 +2005,7 @@ where
                 && a.spurious == b.spurious
                 && same_value(a.value, b.value)
             {
-                let d = distance(&b.q, &a.q);
+                let d = domain.distance(&b.q, &a.q);
                 if d <= std::f64::consts::FRAC_PI_2 {
                     pairs.push((d, i, j));
                 }
@@ -1929,6 +2030,7 @@ where
                 equilibria[i].value,
                 problem,
                 potential,
+                domain,
                 options,
                 meter,
             )
@@ -1958,12 +2060,14 @@ where
 
 /// Whether a path along the critical set joins `a` to `b` (see [`Component`]); `false` when
 /// the budget runs out on the way.
+#[allow(clippy::too_many_arguments)]
 fn joined<F, P, Q>(
     a: &OVector<f64, Q>,
     b: &OVector<f64, Q>,
     value: f64,
     problem: &P,
     potential: &F,
+    domain: &SearchDomain,
     options: &EquilibriumOptions,
     meter: &Meter,
 ) -> bool
@@ -1973,13 +2077,14 @@ where
     P: Problem<Q>,
     DefaultAllocator: JointAllocator<Q>,
 {
-    let chord = chord(b, a);
+    let chord = domain.chord(b, a);
     let steps = (chord.amax() / Component::STEP).ceil().max(1.0) as usize;
-    let near = |x: &OVector<f64, Q>, y: &OVector<f64, Q>| distance(x, y) <= 3.0 * Component::STEP;
+    let near =
+        |x: &OVector<f64, Q>, y: &OVector<f64, Q>| domain.distance(x, y) <= 3.0 * Component::STEP;
     let mut prev = a.clone();
     for k in 1..steps {
         let p = a + &chord * (k as f64 / steps as f64);
-        let Some((c, _, _)) = solve_from(problem, &p, options.max_iterations, meter) else {
+        let Some((c, _, _)) = solve_from(problem, domain, &p, options.max_iterations, meter) else {
             return false;
         };
         let Ok(v) = potential.value(&c) else {

@@ -90,8 +90,8 @@ pub use simulation::{
     SimulationOf, simulate,
 };
 pub use singular::{
-    DynPreimage, Preimage, PreimageOf, PreimageOptions, Starts, is_regular_value, preimage,
-    preimage_on,
+    Coordinate, DynPreimage, Preimage, PreimageOf, PreimageOptions, SearchDomain, Starts,
+    is_regular_value, preimage, preimage_on,
 };
 pub use surface::{
     Ellipsoid, Plane, Sphere, Surface, Surfaces, ToolConstraint, circle_in_space, constraint_jet,

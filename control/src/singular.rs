@@ -8,8 +8,10 @@
 //! This module computes the preimage:
 //!
 //! - in closed form for the planar two-link arm ([`two_link_preimage`]);
-//! - numerically for any chain of revolute joints ([`preimage`]): multi-start
-//!   Levenberg–Marquardt on the torus chart `[−π, π)ᴺ`, converged points deduplicated modulo 2π;
+//! - numerically for any chain ([`preimage`]): multi-start Levenberg–Marquardt on the chain's
+//!   configuration space `Tʳ × Rᵖ` ([`SearchDomain`]: angles on `[−π, π)`, prismatic joints on
+//!   their limits or a default range), converged points deduplicated with angles modulo 2π and
+//!   translations by distance;
 //!
 //! and tests regularity ([`is_regular_value`]).
 //!
@@ -34,11 +36,13 @@
 //! ```
 
 use crate::error::ControlError;
-pub use crate::multistart::{Budget, Exhausted, Limit, SearchReport, Starts};
-use crate::multistart::{LmOutcome, Meter, Problem, multistart, wrap as wrap_q};
+pub use crate::multistart::{
+    Budget, Coordinate, Exhausted, Limit, SearchDomain, SearchReport, Starts,
+};
+use crate::multistart::{LmOutcome, Meter, Problem, multistart};
 use crate::tool::{ToolMap, ToolOf};
+use covariant_mechanics::Kinematics;
 use covariant_mechanics::model::JointAllocator;
-use covariant_mechanics::{Chain, JointKind, Kinematics};
 use nalgebra::{Const, DMatrix, DVector, DefaultAllocator, Dim, OVector, SVector, Vector2};
 use std::f64::consts::PI;
 
@@ -49,14 +53,16 @@ const BOUNDARY_SNAP: f64 = 1e-14;
 /// Options of the numerical preimage search [`preimage`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PreimageOptions {
-    /// The starting points on `[−π, π)ᴺ`.
+    /// The starting points, on `[−π, π)` per revolute joint and the search range of each
+    /// prismatic joint ([`SearchDomain::of_chain`]).
     pub starts: Starts,
     /// A start converges when `|x(q) − x_d| ≤ tol` (metres; default `1e-10`).
     pub tol: f64,
     /// Levenberg–Marquardt iterations per start (default 100).
     pub max_iterations: usize,
-    /// Converged points closer than this (max-norm of the angle difference taken the short way
-    /// round, radians) are the same point (default `1e-6`).
+    /// Converged points closer than this (max-norm of the difference, angles taken the short
+    /// way round: radians, and metres for prismatic joints) are the same point (default
+    /// `1e-6`).
     pub dedup_tol: f64,
     /// Relative singular-value tolerance of the rank test: `q` is singular when
     /// `σ_min(dx_q) ≤ rank_tol · σ_max(dx_q)` (default `1e-6`; see [`ToolMap::rank`](crate::tool::ToolMap::rank)).
@@ -64,6 +70,11 @@ pub struct PreimageOptions {
     /// The search's budget (default [`Budget::default`]). Inside an equilibrium analysis the
     /// analysis's own budget is shared instead.
     pub budget: Budget,
+    /// The range `[lower, upper]` (metres) searched for a prismatic joint without position
+    /// limits (`None`, the default: [`SearchDomain::default_prismatic_range`], `±` the chain's
+    /// reach). A prismatic joint with limits is searched on its limits. Inside an equilibrium
+    /// analysis the analysis's own `prismatic_range` is used instead.
+    pub prismatic_range: Option<(f64, f64)>,
 }
 
 impl Default for PreimageOptions {
@@ -75,6 +86,7 @@ impl Default for PreimageOptions {
             dedup_tol: 1e-6,
             rank_tol: 1e-6,
             budget: Budget::default(),
+            prismatic_range: None,
         }
     }
 }
@@ -97,7 +109,8 @@ pub struct PreimageOf<Q: Dim>
 where
     DefaultAllocator: JointAllocator<Q>,
 {
-    /// Distinct preimage points, each coordinate wrapped to `(−π, π]`, sorted lexicographically.
+    /// Distinct preimage points, each angle wrapped to `(−π, π]` (prismatic coordinates as
+    /// found), sorted lexicographically.
     pub points: Vec<OVector<f64, Q>>,
     /// `|x(q) − x_d|` at each point.
     pub residuals: Vec<f64>,
@@ -195,13 +208,17 @@ pub fn two_link_preimage(
     Ok(vec![point(q2), point(-q2)])
 }
 
-/// The points of `x⁻¹(x_d)` for a chain of revolute joints, found numerically.
+/// The points of `x⁻¹(x_d)` for a chain of revolute and prismatic joints, found numerically.
 ///
-/// From every starting point of `options.starts` on `[−π, π)ᴺ`, Levenberg–Marquardt (a damped
-/// Gauss–Newton method) minimises `½ |x(q) − x_d|²` with the analytic Jacobian `dx_q`; a start
-/// converges when `|x(q) − x_d| ≤ options.tol`. Converged points are wrapped to `(−π, π]`
-/// and deduplicated modulo 2π (the chart difference of the torus). Convergence is fast at
-/// regular preimage points (quadratic) and linear at singular ones.
+/// From every starting point of `options.starts` on the chain's [`SearchDomain`] (`[−π, π)`
+/// per revolute joint; per prismatic joint its limits, or `options.prismatic_range`, or
+/// `±` the chain's reach), Levenberg–Marquardt (a damped Gauss–Newton method) minimises
+/// `½ |x(q) − x_d|²` with the analytic Jacobian `dx_q`; a start converges when
+/// `|x(q) − x_d| ≤ options.tol`. Converged points have their angles wrapped to `(−π, π]` and
+/// are deduplicated with angles modulo 2π (the chart difference of the torus) and translations
+/// by distance. The runs are not confined to the start domain: a preimage point with a
+/// translation beyond its limits is returned too ([`SearchDomain::outside`] tells). Convergence
+/// is fast at regular preimage points (quadratic) and linear at singular ones.
 ///
 /// For a non-redundant chain (`N = D`) the preimage of a regular value is finite and a fine
 /// enough start set finds all of it. For a redundant chain (`N > D`) it is a continuum, the
@@ -212,8 +229,9 @@ pub fn two_link_preimage(
 /// - [`ControlError::InvalidParameter`] with `name = "target"` if no start reaches the tolerance:
 ///   `x_d` is taken to be outside the workspace `x(M)`, and the reason names the best residual
 ///   and its configuration;
-/// - `InvalidParameter` for invalid options, a non-finite target, or a chain with a prismatic
-///   joint (its configuration space is not a torus).
+/// - `InvalidParameter` for invalid options, a non-finite target, or a bad search range
+///   (`options.prismatic_range` not a finite interval with `lower < upper`, or a prismatic
+///   joint locked by limits with `lower = upper`: [`SearchDomain::of_chain`]).
 pub fn preimage<const N: usize, const D: usize>(
     tool: ToolMap<'_, N, D>,
     x_d: &SVector<f64, D>,
@@ -254,13 +272,22 @@ where
     DefaultAllocator: JointAllocator<Q, D>,
 {
     options.validate()?;
-    preimage_metered(tool, model, x_d, options, &Meter::new(options.budget))
+    let domain = SearchDomain::of_chain(model.chain(), options.prismatic_range)?;
+    preimage_metered(
+        tool,
+        model,
+        &domain,
+        x_d,
+        options,
+        &Meter::new(options.budget),
+    )
 }
 
-/// [`preimage_on`] spending from `meter` (an analysis's shared budget).
+/// [`preimage_on`] on `domain`, spending from `meter` (an analysis's shared budget).
 pub(crate) fn preimage_metered<Q, K, const D: usize>(
     tool: &ToolOf<Q, D>,
     model: &K,
+    domain: &SearchDomain,
     x_d: &SVector<f64, D>,
     options: &PreimageOptions,
     meter: &Meter,
@@ -271,7 +298,7 @@ where
     DefaultAllocator: JointAllocator<Q, D>,
 {
     options.validate()?;
-    check_revolute(model.chain())?;
+    domain.check_dim(model.chain().dof())?;
     tool.check_model(model)?;
     if !x_d.iter().all(|x| x.is_finite()) {
         return Err(ControlError::InvalidParameter {
@@ -288,6 +315,7 @@ where
             tol: options.tol,
         },
         model.dim(),
+        domain,
         &options.starts,
         options.max_iterations,
         options.dedup_tol,
@@ -302,7 +330,7 @@ where
             });
         }
         let (res, q) = match search.best {
-            Some((r, q)) => (r, wrap_q(&q)),
+            Some((r, q)) => (r, domain.wrap(&q)),
             None => (
                 f64::INFINITY,
                 OVector::<f64, Q>::zeros_generic(model.dim(), Const::<1>),
@@ -452,23 +480,4 @@ fn outside_annulus(x_d: &Vector2<f64>, inner: f64, outer: f64) -> ControlError {
             x_d.norm()
         ),
     }
-}
-
-/// The configuration space must be a torus: every joint revolute.
-pub(crate) fn check_revolute(chain: &Chain) -> Result<(), ControlError> {
-    if let Some(link) = chain
-        .links()
-        .iter()
-        .find(|l| l.joint.kind != JointKind::Revolute)
-    {
-        return Err(ControlError::InvalidParameter {
-            name: "chain",
-            reason: format!(
-                "joint `{}` is not revolute: the multi-start search covers the torus [−π, π)ᴺ \
-                 only",
-                link.joint.name
-            ),
-        });
-    }
-    Ok(())
 }

@@ -609,8 +609,9 @@ impl ScenarioPlant for DynamicLagrangian {
 }
 
 /// The distance from the target to the workspace when the preimage search finds the target
-/// unreachable (`None` when it is reachable, or the chain has a prismatic joint and there is no
-/// search), for a plant of either size.
+/// unreachable (`None` when it is reachable, or the search could not decide), for a plant of
+/// either size, on the chain's configuration space `Tʳ × Rᵖ` (prismatic joints searched on their
+/// limits or the default range).
 pub(crate) fn unreachable<M: ScenarioPlant, const D: usize>(setup: &Setup<M, D>) -> Option<f64>
 where
     DefaultAllocator: JointAllocator<M::Dim, D>,

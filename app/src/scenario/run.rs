@@ -509,9 +509,38 @@ pub(crate) fn analyze_equilibria<M: ScenarioPlant, const D: usize>(
     };
     if analysis.search.is_exhausted() {
         report.notes.push(format!(
-            "the equilibrium search of this {}-joint chain stopped at its budget: {}",
+            "the equilibrium search of this {}-joint chain (starts on {}) stopped at its \
+             budget: {}",
             setup.system.chain().dof(),
+            analysis.domain,
             analysis.search
+        ));
+    } else if !analysis.domain.is_torus() {
+        // what a search on T^r × R^p covered (on the torus the counts are the whole story)
+        report.notes.push(format!(
+            "equilibrium analysis of this {}-joint chain with {} prismatic joint(s): {} \
+             equilibria found on T^{} × R^{}, starts on {}: {}",
+            setup.system.chain().dof(),
+            analysis.domain.translations(),
+            analysis.equilibria.len(),
+            analysis.domain.angles(),
+            analysis.domain.translations(),
+            analysis.domain,
+            analysis.search
+        ));
+    }
+    let outside = analysis
+        .equilibria
+        .iter()
+        .filter(|e| !e.outside_range.is_empty())
+        .count();
+    if outside > 0 {
+        report.notes.push(format!(
+            "{outside} of the {} equilibria have a prismatic coordinate beyond its searched \
+             range (the joint's limits, or the default range without limits): the closed loop \
+             models no joint stops, so they are equilibria all the same, but a robot with \
+             stops cannot rest there",
+            analysis.equilibria.len()
         ));
     }
     report.equilibria = analysis
@@ -527,6 +556,7 @@ pub(crate) fn analyze_equilibria<M: ScenarioPlant, const D: usize>(
             kind: e.kind,
             // (a pose or pointing task's equilibrium is spurious by its orientation too)
             spurious: e.spurious,
+            outside_range: e.outside_range.clone(),
         })
         .collect();
     report.hypotheses = analysis

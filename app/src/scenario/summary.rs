@@ -22,6 +22,10 @@ pub struct EquilibriumRow {
     pub kind: Kind,
     /// Whether the tool is not at the target there.
     pub spurious: bool,
+    /// The prismatic coordinates (indices into `q`) beyond their searched range: the joint's
+    /// limits where the URDF gives them (a robot with stops cannot rest there), else the
+    /// default range (empty inside).
+    pub outside_range: Vec<usize>,
 }
 
 /// A connected set of equilibria (one point, or samples of one critical manifold such as a
@@ -216,8 +220,8 @@ pub struct RunReport {
     pub final_orientation_error: Option<f64>,
     /// For a target outside the workspace `x(M)`: its distance to the workspace, the smallest
     /// `|x(q) − x_d|` the preimage search found before the run (a lower bound on any final
-    /// error). `None` for a reachable target, or where the search does not apply (prismatic
-    /// joints).
+    /// error). `None` for a reachable target (or one the search could not decide within its
+    /// budget).
     pub target_distance: Option<f64>,
     /// First time after which `|x − x_d|` stays below the settling tolerance.
     pub settling_time: Option<f64>,
@@ -333,7 +337,8 @@ impl RunReport {
     /// `final_orientation_error` (rad; null without an orientation target),
     /// `target_distance` (null for a reachable target),
     /// `settling_time`, `max_constraint_drift` (null if unconstrained), `energy_monotone`,
-    /// `equilibria` (each with `q`, `tool`, `morse_index`, `kind`, `spurious`; every one found),
+    /// `equilibria` (each with `q`, `tool`, `morse_index`, `kind`, `spurious`, `outside_range`:
+    /// the prismatic coordinates beyond their searched range; every one found),
     /// `equilibrium_counts` (per kind), `components` (each with `dimension`, `morse_index`,
     /// `value`, `spurious` and its `members`, indices into `equilibria`), `hypotheses` (each failure with its sentence and all its
     /// points), `liftoff_times`, `touchdown_times` and `impact_energy_lost` (s, s and J per
@@ -349,6 +354,7 @@ impl RunReport {
                 serde_json::json!({
                     "q": e.q, "tool": e.tool, "morse_index": e.morse_index,
                     "kind": e.kind.to_string(), "spurious": e.spurious,
+                    "outside_range": e.outside_range,
                 })
             })
             .collect();

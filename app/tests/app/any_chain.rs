@@ -41,6 +41,12 @@ fn scratch(name: &str) -> PathBuf {
 
 /// Runs `covariant simulate` on a scenario text and returns its summary row.
 fn simulate_file(dir: &Path, scenario: &str) -> Value {
+    simulate_printed(dir, scenario).0
+}
+
+/// Runs `covariant simulate` on a scenario text and returns its summary row and what it
+/// printed.
+fn simulate_printed(dir: &Path, scenario: &str) -> (Value, String) {
     let file = dir.join("scenario.toml");
     std::fs::write(&file, scenario).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_covariant"))
@@ -60,7 +66,10 @@ fn simulate_file(dir: &Path, scenario: &str) -> Value {
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap())
             .unwrap();
-    summary[0].clone()
+    (
+        summary[0].clone(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+    )
 }
 
 fn list(x: &[f64]) -> String {
@@ -158,15 +167,27 @@ fn a_32_joint_chain_with_prismatic_joints_runs_both_regulators() {
         format!(
             "name = \"mixed32\"\n[robot]\nkind = \"urdf\"\nurdf = {u:?}\ntool_link = \"link{n}\"\n\
              [controller]\nkind = \"{controller}\"\nk1 = 100.0\nk = 10.0\n[target]\nx = {t}\n\
-             {extra}[initial]\nq = {q}\n[simulation]\nhorizon = 4.0\n",
+             {extra}[initial]\nq = {q}\n[simulation]\nhorizon = 4.0\n\
+             [analysis]\ngrid = 4\nbudget_seconds = 600.0\nbudget_evaluations = 30000\n",
             u = urdf.to_str().unwrap(),
             t = list(target.as_slice()),
             q = list(q0.as_slice()),
         )
     };
-    let free = simulate_file(&dir, &scenario("regulator", ""));
+    let (free, printed) = simulate_printed(&dir, &scenario("regulator", ""));
     assert!(free["error"].is_null(), "{free}");
     assert_eq!(free["energy_monotone"], Value::Bool(true));
+    // `covariant simulate` prints the analysis (what it searched and the equilibria found)
+    // where it used to print that the analysis failed on a prismatic joint
+    assert!(!printed.contains("analysis failed"), "{printed}");
+    assert!(
+        printed.contains("mixed32: equilibrium analysis of this 32-joint chain"),
+        "{printed}"
+    );
+    assert!(
+        printed.contains("mixed32: ") && printed.contains(" equilibria ("),
+        "{printed}"
+    );
     // the same run through the library directly: the command line is the library
     let reg = DynToolRegulator::new(tool, target, 100.0, 10.0).unwrap();
     let sim = simulate(
@@ -206,13 +227,73 @@ fn a_32_joint_chain_with_prismatic_joints_runs_both_regulators() {
         held["final_error"].as_f64().unwrap() < 0.05 * (target - x0).norm(),
         "{held}"
     );
-    // the report says what it could not do at this size
-    let notes = held["notes"].as_array().unwrap();
-    assert!(
-        notes
+    // the equilibrium analysis ran on T^21 × [−3, 3]^11 (the URDF's limits of the 11 slides)
+    // for both runs, within the scenario's budget, and says what it searched
+    for (run, what) in [
+        (&free, "critical points of V"),
+        (&held, "critical points of V on N"),
+    ] {
+        let notes: Vec<&str> = run["notes"]
+            .as_array()
+            .unwrap()
             .iter()
-            .any(|n| n.as_str().unwrap().contains("equilibrium analysis")),
-        "{held}"
+            .map(|n| n.as_str().unwrap())
+            .collect();
+        assert!(
+            !notes.iter().any(|n| n.contains("failed")),
+            "{what}: {notes:?}"
+        );
+        assert!(
+            notes.iter().any(|n| n.contains("32-joint chain")
+                && n.contains("T^21 × [-3, 3]^11 (limits)")
+                && n.contains("of 16 starts tried")),
+            "{what}: {notes:?}"
+        );
+        let equilibria = run["equilibria"].as_array().unwrap();
+        assert!(!equilibria.is_empty(), "{what}: {run}");
+        for e in equilibria {
+            // each one's tool position is the tool's at its configuration, and it is spurious
+            // exactly when the tool is off the target
+            let q: Vec<f64> = e["q"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            let x = tool
+                .position(&plant, &DVector::from_vec(q.clone()))
+                .unwrap();
+            let reported: Vec<f64> = e["tool"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            assert!(
+                (x - Vector3::from_column_slice(&reported)).norm() < 1e-9,
+                "{e}"
+            );
+            assert_eq!(
+                e["spurious"],
+                Value::Bool((x - target).norm() > 1e-6),
+                "{e}"
+            );
+            // the slides (every third joint from the second) are the only coordinates that can
+            // be outside the searched range, and it says which
+            for i in e["outside_range"].as_array().unwrap() {
+                let i = i.as_u64().unwrap() as usize;
+                assert!(i % 3 == 1 && q[i].abs() > 3.0, "{e}");
+            }
+        }
+    }
+    // the regulator's target is reached: one of its equilibria is at x_d
+    assert!(
+        free["equilibria"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|e| e["spurious"] == Value::Bool(false)),
+        "{free}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

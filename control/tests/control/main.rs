@@ -7,6 +7,7 @@ mod equilibria_codim;
 mod fast_paths;
 mod hybrid;
 mod pose;
+mod prismatic;
 mod real_loop;
 mod regulator;
 mod runtime;

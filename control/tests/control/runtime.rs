@@ -35,7 +35,7 @@ fn assert_close(a: &[f64], b: &[f64], tol: f64) {
 }
 
 /// A reproducible chain of `n` joints, every third one prismatic, with general axes.
-fn mixed_chain(n: usize) -> Chain {
+pub(crate) fn mixed_chain(n: usize) -> Chain {
     let mut state = 0x9e37_79b9_7f4a_7c15u64;
     let mut u = move |lo: f64, hi: f64| {
         state = state

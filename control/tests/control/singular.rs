@@ -216,7 +216,8 @@ fn redundant_preimage_is_sampled() {
     }
 }
 
-/// Bad inputs are typed errors: lengths, non-finite targets, empty start sets, prismatic joints.
+/// Bad inputs are typed errors: lengths, non-finite targets, empty start sets, bad prismatic
+/// ranges.
 #[test]
 fn invalid_inputs_are_errors() {
     assert!(two_link_preimage(0.0, 0.5, &Vector2::new(0.3, 0.0)).is_err());
@@ -248,9 +249,22 @@ fn invalid_inputs_are_errors() {
     let arm = KineticMetric::<3>::new(chain.clone()).unwrap();
     let frame = Tool::<3, 2>::end_of_planar_arm(arm.chain()).unwrap();
     let tool = frame.on(&arm);
-    let e = preimage(tool, &Vector2::new(0.3, 0.2), &PreimageOptions::default()).unwrap_err();
+    // a chain with a prismatic joint is searched on T² × R (prismatic.rs has the closed-form
+    // cases); a default range without interior is a typed error
+    let bad_range = PreimageOptions {
+        prismatic_range: Some((0.5, -0.5)),
+        ..Default::default()
+    };
+    let e = preimage(tool, &Vector2::new(0.3, 0.2), &bad_range).unwrap_err();
     assert!(matches!(
         e,
-        ControlError::InvalidParameter { name: "chain", .. }
+        ControlError::InvalidParameter {
+            name: "prismatic_range",
+            ..
+        }
     ));
+    let found = preimage(tool, &Vector2::new(0.3, 0.2), &PreimageOptions::default()).unwrap();
+    for q in &found.points {
+        assert!((tool.value(q) - Vector2::new(0.3, 0.2)).norm() <= 1e-10);
+    }
 }

@@ -15,6 +15,7 @@ fn row(q: f64, kind: Kind, spurious: bool) -> EquilibriumRow {
         },
         kind,
         spurious,
+        outside_range: Vec::new(),
     }
 }
 
