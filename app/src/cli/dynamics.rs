@@ -192,7 +192,7 @@ pub fn run(args: &DynamicsArgs) -> Result<(), CliError> {
     } else {
         serde_json::to_string(&out)
     };
-    println!(
+    say!(
         "{}",
         text.map_err(|e| CliError::failure(format!("cannot write JSON: {e}")))?
     );

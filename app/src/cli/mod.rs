@@ -5,6 +5,18 @@
 //! module, a new variant and a new arm in [`run`]. Shared parsing helpers are in [`parse`],
 //! URDF loading and tool frames in [`model`].
 
+/// `println!` for the command line's report, except that a closed standard output does not end
+/// the run: `covariant sweep … | head` still computes and writes every file; only the printing
+/// stops (see [`say_line`]).
+macro_rules! say {
+    () => {
+        $crate::cli::say_line(format_args!(""))
+    };
+    ($($arg:tt)*) => {
+        $crate::cli::say_line(format_args!($($arg)*))
+    };
+}
+
 pub mod dynamics;
 pub mod model;
 pub mod parse;
@@ -90,6 +102,25 @@ pub fn one_line(message: &str) -> String {
         .filter(|l| !l.is_empty())
         .collect::<Vec<_>>()
         .join(" ")
+}
+
+/// Writes one line of the report to standard output.
+///
+/// A reader that has gone away (`covariant sweep … | head`: the write fails with
+/// `BrokenPipe`) is not an error of the computation, so the run goes on and its files are still
+/// written; the rest of the report is dropped. Any other write error is reported once on
+/// standard error, and the run goes on too: the files, not the terminal, are the results.
+pub fn say_line(args: fmt::Arguments<'_>) {
+    use std::io::Write;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    static WARNED: AtomicBool = AtomicBool::new(false);
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(args).and_then(|()| out.write_all(b"\n"))
+        && e.kind() != std::io::ErrorKind::BrokenPipe
+        && !WARNED.swap(true, Ordering::Relaxed)
+    {
+        eprintln!("covariant: cannot write the report to standard output: {e}");
+    }
 }
 
 /// Runs a parsed command line.

@@ -39,8 +39,8 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), CliError> {
 /// # Errors
 /// An unwritable output folder (a scenario that fails is a row with its error).
 pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
-    println!("covariant reproduce: the paper's two-link arm (Bousclet & Belhadjoudja)");
-    println!(
+    say!("covariant reproduce: the paper's two-link arm (Bousclet & Belhadjoudja)");
+    say!(
         "parameters (the paper gives none): l1 = l2 = 0.5 m, m1 = m2 = 1 kg, uniform rods \
          J = m l^2 / 12, gravity (0, -9.81, 0) m/s^2 compensated by the controller"
     );
@@ -57,7 +57,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         .iter()
         .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
         .collect();
-    println!(
+    say!(
         "wrote the geometry figures {} (SVG + PNG): the long-time energy of Dormand-Prince \
          against Gauss-Legendre, a chart switch on S², and light bending and perihelion \
          precession around a Schwarzschild black hole",
@@ -69,15 +69,15 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
 fn write_outputs(out: &Path, reports: &[RunReport]) -> Result<(), CliError> {
     let io = |e: std::io::Error, p: &Path| CliError::failure(format!("{}: {e}", p.display()));
     std::fs::create_dir_all(out).map_err(|e| io(e, out))?;
-    println!();
-    println!("{}", RunReport::table_header());
+    say!();
+    say!("{}", RunReport::table_header());
     for r in reports {
-        println!("{}", r.table_row());
+        say!("{}", r.table_row());
     }
-    println!("\nFindings (a summary; the full lists are in summary.json):");
+    say!("\nFindings (a summary; the full lists are in summary.json):");
     for r in reports {
         for line in r.findings() {
-            println!("- {line}");
+            say!("- {line}");
         }
     }
     for r in reports {
@@ -96,7 +96,7 @@ fn write_outputs(out: &Path, reports: &[RunReport]) -> Result<(), CliError> {
     let p = out.join("summary.json");
     let text = serde_json::to_string_pretty(&rows).map_err(|e| CliError::failure(e.to_string()))?;
     std::fs::write(&p, text).map_err(|e| io(e, &p))?;
-    println!(
+    say!(
         "\nwrote {} (summary.json, one CSV per run, {figures} figures as SVG + PNG, animations as GIF)",
         out.display()
     );
@@ -136,7 +136,7 @@ pub fn basins(args: &BasinsArgs) -> Result<(), CliError> {
     let text = serde_json::to_string_pretty(&map.json(&s.name))
         .map_err(|e| CliError::failure(e.to_string()))?;
     std::fs::write(&p, text).map_err(|e| CliError::failure(format!("{}: {e}", p.display())))?;
-    println!(
+    say!(
         "{}: {} x {} starts in {elapsed:.1} s on {} threads",
         s.name,
         args.grid,
@@ -144,10 +144,10 @@ pub fn basins(args: &BasinsArgs) -> Result<(), CliError> {
         rayon::current_num_threads()
     );
     for (o, c) in covariant_app::scenario::Outcome::ALL.iter().zip(map.counts) {
-        println!("  {:<11} {c}", o.name());
+        say!("  {:<11} {c}", o.name());
     }
     let fig = covariant_app::report::write_basin_figure(&map, &s.name, &args.out)
         .map_err(|e| CliError::failure(format!("basin figure: {e}")))?;
-    println!("wrote {} and {}.svg/.png", p.display(), fig.display());
+    say!("wrote {} and {}.svg/.png", p.display(), fig.display());
     Ok(())
 }

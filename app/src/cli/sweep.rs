@@ -91,7 +91,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     };
     let elapsed = start.elapsed().as_secs_f64();
     let header = sweep.header();
-    println!(
+    say!(
         "{}: {} of {} samples in {elapsed:.2} s on {threads} threads",
         sweep.name,
         rows.len(),
@@ -101,7 +101,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     if args.shard.is_some() {
         let dir = shard_dir(&args.out, part);
         let p = write_shard(&dir, &header, part, &rows).map_err(failure)?;
-        println!(
+        say!(
             "wrote {} (part {}/{}; join the parts with `covariant sweep merge {}/shard-*`)",
             p.display(),
             part.index,
@@ -117,12 +117,12 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
 
 fn print_counts(rows: &[SweepRow]) {
     for (o, c) in RunOutcome::ALL.iter().zip(counts(rows)) {
-        println!("  {:<10} {c}", o.name());
+        say!("  {:<10} {c}", o.name());
     }
 }
 
 fn print_written(out: &Path, files: &[PathBuf]) {
-    println!(
+    say!(
         "wrote {} (sweep.json, sweep.csv and {} figures as SVG + PNG)",
         out.display(),
         files.len().saturating_sub(2)
@@ -154,7 +154,7 @@ fn merge_shards(args: &MergeArgs) -> Result<(), CliError> {
         }
     };
     let (header, rows) = merge(&args.shards).map_err(failure)?;
-    println!(
+    say!(
         "{}: {} samples from {} parts",
         header.name,
         rows.len(),

@@ -488,3 +488,36 @@ fn every_shipped_sweep_reads() {
     }
     assert!(n >= 1);
 }
+
+/// `covariant sweep … | head`: a reader that has gone away ends the printing, not the run. The
+/// process exits successfully without a panic, and its files are byte for byte those of a run
+/// whose report was read.
+#[test]
+fn a_closed_standard_output_still_writes_every_file() {
+    let dir = temp("closed-stdout");
+    let file = sweep_file(&dir);
+    let f = file.to_str().unwrap();
+    let read_run = dir.join("read");
+    let closed_run = dir.join("closed");
+    covariant(&["sweep", f, "--out", read_run.to_str().unwrap(), "--quiet"]);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_covariant"))
+        .args(["sweep", f, "--out", closed_run.to_str().unwrap(), "--quiet"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    // close the read end before the run prints anything: every write meets a broken pipe
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("the run ends");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    for name in ["sweep.json", "sweep.csv"] {
+        assert_eq!(
+            read(&closed_run.join(name)),
+            read(&read_run.join(name)),
+            "{name}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
