@@ -290,10 +290,13 @@ fn raise_product(c: &mut Criterion) {
                 i += 1;
                 let a = faer::MatRef::from_column_major_slice(m.as_slice(), n, n);
                 let inv = a.llt(faer::Side::Lower).expect("SPD").inverse();
+                // a compact copy, as `dense::spd_inverse_times` makes: faer's `Mat` leaves its
+                // column padding uninitialized, and subnormal garbage there slows the product
+                let inv = nalgebra::DMatrix::from_fn(n, n, |i, j| inv[(i, j)]);
                 faer::linalg::matmul::matmul(
                     faer::MatMut::from_column_major_slice_mut(out.as_mut_slice(), n, cols),
                     faer::Accum::Replace,
-                    inv.as_ref(),
+                    faer::MatRef::from_column_major_slice(inv.as_slice(), n, n),
                     faer::MatRef::from_column_major_slice(rhs.as_slice(), n, cols),
                     1.0,
                     faer::Par::Seq,
@@ -305,9 +308,11 @@ fn raise_product(c: &mut Criterion) {
     group.finish();
 }
 
-/// The full Christoffel tensor (both kinds) of `spatial50` on the run-time path:
-/// `DynamicLagrangian::christoffel` (analytic `∂ₖM`, the first-kind assembly, the raise by one
-/// `dense::spd_solve` block), cycling over the fixture's states.
+/// The full Christoffel tensor (both kinds) of `spatial20` and `spatial50` on the run-time
+/// path: `DynamicLagrangian::christoffel` (the first kind straight from the spatial quantities,
+/// the raise by one product with `M⁻¹`) into a new output (`dynamic`) and
+/// `DynamicLagrangian::christoffel_into` into a reused one (`dynamic_into`), cycling over the
+/// fixture's states.
 fn christoffel(c: &mut Criterion) {
     let mut group = c.benchmark_group("christoffel_run_time");
     for name in ["spatial20", "spatial50"] {
@@ -320,6 +325,16 @@ fn christoffel(c: &mut Criterion) {
                 let q = &r.states[i % ns][0];
                 i += 1;
                 black_box(sys.christoffel(q).unwrap())
+            })
+        });
+        // into a reused output, as the fixed size's `fixture_christoffel` does
+        let mut out = covariant_mechanics::dynamic::DynamicChristoffel::zeros(sys.dof());
+        group.bench_function(BenchmarkId::new("dynamic_into", name), |b| {
+            b.iter(|| {
+                let q = &r.states[i % ns][0];
+                i += 1;
+                sys.christoffel_into(q, &mut out).unwrap();
+                black_box(&out);
             })
         });
     }

@@ -185,11 +185,20 @@ pub fn spd_inverse_times(
     if uses_faer(n, b.ncols()) {
         let cols = b.ncols();
         use faer::linalg::solvers::DenseSolveCore;
+        // faer's `Mat` pads each column to a multiple of the SIMD width and leaves the padding
+        // uninitialized; its matrix-multiply kernels load whole vectors of the left factor's
+        // columns, padding included, and discard the extra lanes. With the inverse used in
+        // place, the product ran 5-10x slower at random (the Christoffel tensor of spatial20 at
+        // 30 µs or 280 µs depending on the heap's history, all of it in faer's multiply
+        // kernel), most likely subnormal garbage in the padding: each multiply-add on one takes
+        // a microcode assist. A compact copy (`n²` doubles) has no padding, and the slowdown is
+        // gone.
         let inverse = faer_factor(m)?.inverse();
+        let inverse = DMatrix::from_fn(n, n, |i, j| inverse[(i, j)]);
         faer::linalg::matmul::matmul(
             faer::MatMut::from_column_major_slice_mut(out.as_mut_slice(), n, cols),
             faer::Accum::Replace,
-            inverse.as_ref(),
+            faer::MatRef::from_column_major_slice(inverse.as_slice(), n, n),
             faer::MatRef::from_column_major_slice(b.as_slice(), n, cols),
             1.0,
             faer::Par::Seq,

@@ -18,8 +18,37 @@
 //! tests check these against the automatic-differentiation path and the Pinocchio fixtures.
 
 use crate::chain::LinkState;
-use crate::spatial::{Force, SpatialInertia};
+use crate::spatial::{Force, Motion, SpatialInertia};
 use nalgebra::SMatrix;
+
+/// The composite inertias `Iᶜⱼ = Σ_{l ≥ j} I_l` into `composite`, `Fⱼ = Iᶜⱼ Sⱼ` into `forces`
+/// and the mass matrix `Mᵢⱼ = Sᵢ · Fⱼ` into `m` (both triangles): the first half of
+/// [`mass_matrix_partials_into`] and of [`christoffel_first_kind_packed_into`].
+#[inline(always)]
+fn composite_and_mass_matrix<Mat>(
+    links: &[LinkState<f64>],
+    composite: &mut [SpatialInertia<f64>],
+    forces: &mut [Force<f64>],
+    m: &mut Mat,
+) where
+    Mat: std::ops::IndexMut<(usize, usize), Output = f64>,
+{
+    let n = links.len();
+    let (composite, forces) = (&mut composite[..n], &mut forces[..n]);
+    let mut acc = SpatialInertia::zero();
+    for j in (0..n).rev() {
+        acc = acc.add(&links[j].inertia);
+        composite[j] = acc;
+    }
+    for j in 0..n {
+        forces[j] = composite[j].apply(&links[j].subspace);
+        for i in 0..=j {
+            let mij = links[i].subspace.dot(&forces[j]);
+            m[(i, j)] = mij;
+            m[(j, i)] = mij;
+        }
+    }
+}
 
 /// `M(q)` and its partials `∂ₖM(q)` from link states of [`Chain::forward_kinematics`]
 /// (`f64` only), for a size fixed at compile time: [`mass_matrix_partials_into`] on stack
@@ -60,19 +89,7 @@ pub fn mass_matrix_partials_into<Mat>(
     let n = links.len();
     debug_assert!(composite.len() == n && forces.len() == n && dm.len() == n);
     let (composite, forces, dm) = (&mut composite[..n], &mut forces[..n], &mut dm[..n]);
-    let mut acc = SpatialInertia::zero();
-    for j in (0..n).rev() {
-        acc = acc.add(&links[j].inertia);
-        composite[j] = acc;
-    }
-    for j in 0..n {
-        forces[j] = composite[j].apply(&links[j].subspace);
-        for i in 0..=j {
-            let mij = links[i].subspace.dot(&forces[j]);
-            m[(i, j)] = mij;
-            m[(j, i)] = mij;
-        }
-    }
+    composite_and_mass_matrix(links, composite, forces, m);
     for (k, dmk) in dm.iter_mut().enumerate() {
         let sk = &links[k].subspace;
         for j in 0..n {
@@ -103,6 +120,280 @@ pub fn mass_matrix_partials_into<Mat>(
                     dmk[(i, j)] = d;
                     dmk[(j, i)] = d;
                 }
+            }
+        }
+    }
+}
+
+/// The motion `(ω, v)` as the six numbers `[ωx, ωy, ωz, vx, vy, vz]`.
+#[inline(always)]
+fn motion6(m: &Motion<f64>) -> [f64; 6] {
+    [m.w.x, m.w.y, m.w.z, m.v.x, m.v.y, m.v.z]
+}
+
+/// The force `(n, f)` as the six numbers `[nx, ny, nz, fx, fy, fz]`, so that the pairing
+/// `⟨m, f⟩` is the plain dot product with [`motion6`].
+#[inline(always)]
+fn force6(f: &Force<f64>) -> [f64; 6] {
+    [f.n.x, f.n.y, f.n.z, f.f.x, f.f.y, f.f.z]
+}
+
+/// The unit motion with a one in component `e` of [`motion6`].
+#[inline(always)]
+fn unit_motion(e: usize) -> Motion<f64> {
+    let mut m = Motion::zero();
+    if e < 3 {
+        m.w[e] = 1.0;
+    } else {
+        m.v[e - 3] = 1.0;
+    }
+    m
+}
+
+/// The unit force with a one in component `e` of [`force6`].
+#[inline(always)]
+fn unit_force(e: usize) -> Force<f64> {
+    let mut f = Force::zero();
+    if e < 3 {
+        f.n[e] = 1.0;
+    } else {
+        f.f[e - 3] = 1.0;
+    }
+    f
+}
+
+/// `out[k] = Σ_d coef[d] planes[d][k]` for every `k` of `out`: the six-term dot products of the
+/// first-kind kernel, one plane per spatial component, laid out so that the loop over `k`
+/// runs over contiguous memory (and vectorizes).
+/// `FMA` selects fused multiply-adds (only where the CPU has them, else `mul_add` would be a slow
+/// library call).
+#[inline(always)]
+fn combine6<const FMA: bool>(out: &mut [f64], planes: [&[f64]; 6], coef: [f64; 6]) {
+    #[inline(always)]
+    fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+        if FMA { a.mul_add(b, c) } else { a * b + c }
+    }
+    let len = out.len();
+    let [p0, p1, p2, p3, p4, p5] = planes.map(|p| &p[..len]);
+    let [c0, c1, c2, c3, c4, c5] = coef;
+    for k in 0..len {
+        let x = madd::<FMA>(c1, p1[k], c0 * p0[k]);
+        let x = madd::<FMA>(c2, p2[k], x);
+        let x = madd::<FMA>(c3, p3[k], x);
+        let x = madd::<FMA>(c4, p4[k], x);
+        out[k] = madd::<FMA>(c5, p5[k], x);
+    }
+}
+
+/// Reusable scratch of [`christoffel_first_kind_packed_into`] (vectors, grown to the chain's
+/// size on first use and reused after: about `12 n²` doubles, 240 kB at `n = 50`).
+///
+/// # Example
+/// ```
+/// use covariant_mechanics::derivatives::FirstKindWork;
+/// let work = FirstKindWork::default(); // empty until the kernel sizes it
+/// # let _ = work;
+/// ```
+#[derive(Clone, Debug, Default)]
+pub struct FirstKindWork {
+    composite: Vec<SpatialInertia<f64>>,
+    forces: Vec<Force<f64>>,
+    /// The forces `F_b = Iᶜ_b S_b` as six planes of `n`: component `d` of `F_b` at `d n + b`.
+    f: Vec<f64>,
+    /// The subspaces `S_k` as six planes of `n`: component `d` of `S_k` at `d n + k`.
+    s: Vec<f64>,
+    /// `X(c, b)` (module documentation of the kernel) as six planes of `n²`: component `d` at
+    /// `d n² + c n + b`.
+    x: Vec<f64>,
+    /// The same, transposed: component `d` of `X(c, b)` at `d n² + b n + c`.
+    xt: Vec<f64>,
+    /// `X(j, k) − X(k, j)` for the current `j`, six planes of `n`.
+    w: Vec<f64>,
+}
+
+impl FirstKindWork {
+    fn size_for(&mut self, n: usize) {
+        self.composite.resize(n, SpatialInertia::zero());
+        self.forces.resize(n, Force::zero());
+        self.f.resize(6 * n, 0.0);
+        self.s.resize(6 * n, 0.0);
+        self.x.resize(6 * n * n, 0.0);
+        self.xt.resize(6 * n * n, 0.0);
+        self.w.resize(6 * n, 0.0);
+    }
+}
+
+/// `M(q)` and the Christoffel symbols of the first kind of the kinetic-energy metric, packed
+/// (`out`, `n × n(n+1)/2` column-major: column `p(i, j) = j (j + 1) / 2 + i` for `i ≤ j` holds
+/// `Γₖᵢⱼ = ½ (∂ᵢ Mⱼₖ + ∂ⱼ Mᵢₖ − ∂ₖ Mᵢⱼ)` over `k`, the layout of
+/// [`covariant_geom::connection::christoffel_first_kind_packed`]), straight from the spatial
+/// quantities of one kinematics pass, without forming the `n³` partials `∂ₖM`.
+///
+/// With the partials of the module documentation written as `∂_c M_ab = [c > a] S_a · X(c, b)`
+/// for `a ≤ b`, where `X(c, b) = S_c ×* F_b` for `c ≤ b` and
+/// `X(c, b) = S_c ×* (Iᶜ_c S_b) − Iᶜ_c (S_c × S_b)` for `c > b` (an `n × n` table of forces),
+/// the three partials of `Γₖᵢⱼ` (`i ≤ j`) collapse to one pairing each way:
+///
+/// ```text
+/// k < i:   Γₖᵢⱼ = S_k · ½ (X(i, j) + X(j, i))          (∂ₖ Mᵢⱼ = 0)
+/// k ≥ i:   Γₖᵢⱼ = ½ Sᵢ · ([j > i] X(j, k) − [k > i] X(k, j))   (∂ᵢ Mⱼₖ = 0)
+/// ```
+///
+/// (for `k < i ≤ j` the smaller index of both pairs `(j, k)` and `(i, k)` is `k`; for `k ≥ i`
+/// the derivative by `qᵢ` of `Mⱼₖ` vanishes because `i ≤ min(j, k)`). The cost is the table
+/// (`n²` spatial products) plus `n · n(n+1)/2` six-term dot products that run over contiguous
+/// memory, against `n³` stored partials and a strided gather for the assembly from `∂ₖM`. Every
+/// entry of `m` and `out` is written. The tests check it against that assembly
+/// ([`mass_matrix_partials_into`] and `christoffel_first_kind_packed`), the fixed size and the
+/// Pinocchio fixtures.
+///
+/// # Panics
+/// If `out` does not have `n · n(n+1)/2` entries.
+///
+/// On x86-64 CPUs with AVX2 and FMA (detected at run time) the kernel is compiled for them, as
+/// `covariant_geom::connection::raise_index` is; elsewhere it uses the baseline instruction set.
+pub fn christoffel_first_kind_packed_into<Mat>(
+    links: &[LinkState<f64>],
+    work: &mut FirstKindWork,
+    m: &mut Mat,
+    out: &mut [f64],
+) where
+    Mat: std::ops::IndexMut<(usize, usize), Output = f64>,
+{
+    let n = links.len();
+    assert_eq!(
+        out.len(),
+        n * n * (n + 1) / 2,
+        "christoffel_first_kind_packed_into: an n × n(n+1)/2 output"
+    );
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+        unsafe { first_kind_avx2_fma(links, work, m, out) };
+        return;
+    }
+    first_kind_kernel::<Mat, false>(links, work, m, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn first_kind_avx2_fma<Mat>(
+    links: &[LinkState<f64>],
+    work: &mut FirstKindWork,
+    m: &mut Mat,
+    out: &mut [f64],
+) where
+    Mat: std::ops::IndexMut<(usize, usize), Output = f64>,
+{
+    first_kind_kernel::<Mat, true>(links, work, m, out);
+}
+
+/// The kernel of [`christoffel_first_kind_packed_into`] (`out` has the right length).
+#[inline(always)]
+fn first_kind_kernel<Mat, const FMA: bool>(
+    links: &[LinkState<f64>],
+    work: &mut FirstKindWork,
+    m: &mut Mat,
+    out: &mut [f64],
+) where
+    Mat: std::ops::IndexMut<(usize, usize), Output = f64>,
+{
+    let n = links.len();
+    work.size_for(n);
+    let FirstKindWork {
+        composite,
+        forces,
+        f,
+        s,
+        x,
+        xt,
+        w,
+    } = work;
+    composite_and_mass_matrix(links, composite, forces, m);
+    let nn = n * n;
+    for (k, link) in links.iter().enumerate() {
+        for (d, sd) in motion6(&link.subspace).into_iter().enumerate() {
+            s[d * n + k] = sd;
+        }
+    }
+    for (b, fb) in forces.iter().enumerate() {
+        for (d, fd) in force6(fb).into_iter().enumerate() {
+            f[d * n + b] = fd;
+        }
+    }
+    // The table X(c, ·) is linear in the second argument's F_b (b ≥ c) or S_b (b < c): with
+    // the 6 × 6 matrices of `f ↦ S_c ×* f` and `x ↦ S_c ×* (Iᶜ_c x) − Iᶜ_c (S_c × x)` (their
+    // columns from the spatial products of unit vectors), each row of the table is six
+    // contiguous dot products with the planes of F or S.
+    for c in 0..n {
+        let sc = &links[c].subspace;
+        let ic = &composite[c];
+        let cross: [[f64; 6]; 6] = std::array::from_fn(|e| force6(&sc.cross_force(&unit_force(e))));
+        let lifted: [[f64; 6]; 6] = std::array::from_fn(|e| {
+            let u = unit_motion(e);
+            let a = sc.cross_force(&ic.apply(&u));
+            let b = ic.apply(&sc.cross(&u));
+            force6(&Force {
+                n: a.n - b.n,
+                f: a.f - b.f,
+            })
+        });
+        for d in 0..6 {
+            let row = &mut x[d * nn + c * n..][..n];
+            let (before, after) = row.split_at_mut(c);
+            combine6::<FMA>(
+                before,
+                std::array::from_fn(|e| &s[e * n..]),
+                std::array::from_fn(|e| lifted[e][d]),
+            );
+            combine6::<FMA>(
+                after,
+                std::array::from_fn(|e| &f[e * n + c..]),
+                std::array::from_fn(|e| cross[e][d]),
+            );
+        }
+    }
+    for d in 0..6 {
+        let (xd, xtd) = (&x[d * nn..][..nn], &mut xt[d * nn..][..nn]);
+        for c in 0..n {
+            for b in 0..n {
+                xtd[b * n + c] = xd[c * n + b];
+            }
+        }
+    }
+    for j in 0..n {
+        // w = X(j, ·) − X(·, j)
+        for d in 0..6 {
+            let (row, col) = (&x[d * nn + j * n..][..n], &xt[d * nn + j * n..][..n]);
+            for ((wk, &a), &b) in w[d * n..(d + 1) * n].iter_mut().zip(row).zip(col) {
+                *wk = a - b;
+            }
+        }
+        for i in 0..=j {
+            let p = j * (j + 1) / 2 + i;
+            let (below, rest) = out[p * n..(p + 1) * n].split_at_mut(i);
+            let (at, above) = rest.split_first_mut().expect("k = i is a row");
+            // k < i: S_k · ½ (X(i, j) + X(j, i))
+            let v: [f64; 6] =
+                std::array::from_fn(|d| 0.5 * (x[d * nn + i * n + j] + x[d * nn + j * n + i]));
+            combine6::<FMA>(below, std::array::from_fn(|d| &s[d * n..]), v);
+            let si: [f64; 6] = std::array::from_fn(|d| s[d * n + i]);
+            if j > i {
+                // k = i: ½ Sᵢ · X(j, i); k > i: ½ Sᵢ · (X(j, k) − X(k, j))
+                *at = 0.5 * (0..6).map(|d| si[d] * x[d * nn + j * n + i]).sum::<f64>();
+                combine6::<FMA>(
+                    above,
+                    std::array::from_fn(|d| &w[d * n + i + 1..]),
+                    si.map(|c| 0.5 * c),
+                );
+            } else {
+                // i = j: k = i gives 0; k > i: −½ Sᵢ · X(k, j)
+                *at = 0.0;
+                combine6::<FMA>(
+                    above,
+                    std::array::from_fn(|d| &xt[d * nn + j * n + i + 1..]),
+                    si.map(|c| -0.5 * c),
+                );
             }
         }
     }

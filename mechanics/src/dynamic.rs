@@ -6,11 +6,12 @@
 //! and `nalgebra` dynamic matrices: the one composite-rigid-body mass matrix and Newton-Euler
 //! bias kernel of [`Chain::mass_matrix_in`] and [`Chain::dynamics_in`] (planar for a planar
 //! chain, exactly as at a fixed size), the forward dynamics is the articulated-body
-//! algorithm ([`crate::aba`]), and the partial derivatives of the mass matrix (hence the
-//! Christoffel symbols) come from the analytic kernel of the fixed-size path
-//! ([`crate::derivatives::mass_matrix_partials_into`]) on a vector workspace, the first-kind
-//! assembly is geom's ([`covariant_geom::connection::christoffel_first_kind`]) and the raise is
-//! one block solve ([`crate::dense::spd_solve`], faer where it is faster).
+//! algorithm ([`crate::aba`]), the partial derivatives of the mass matrix come from the
+//! analytic kernel of the fixed-size path ([`crate::derivatives::mass_matrix_partials_into`]) on
+//! a vector workspace, and the Christoffel symbols of the first kind straight from the same
+//! spatial quantities without storing the `n³` partials
+//! ([`crate::derivatives::christoffel_first_kind_packed_into`]), raised by one product with
+//! `M⁻¹` ([`crate::dense::spd_inverse_times`], faer where it is faster).
 //!
 //! # Example
 //! ```
@@ -62,6 +63,22 @@ pub struct DynamicChristoffel {
     second: DMatrix<f64>,
 }
 
+/// The reusable workspace of [`DynamicLagrangian::christoffel_into`]: link states, the
+/// first-kind kernel's scratch and the mass matrix, sized on first use.
+#[derive(Default)]
+struct ChristoffelWork {
+    links: Vec<LinkState<f64>>,
+    first_kind: crate::derivatives::FirstKindWork,
+    m: DMatrix<f64>,
+}
+
+thread_local! {
+    /// The run-time path's reusable Christoffel workspace (see
+    /// [`DynamicLagrangian::christoffel_into`]).
+    static CHRISTOFFEL_WORK: std::cell::RefCell<ChristoffelWork> =
+        std::cell::RefCell::new(ChristoffelWork::default());
+}
+
 /// The column of the symmetric pair `(i, j)` (either order) in the packed storage.
 #[inline]
 fn pair(i: usize, j: usize) -> usize {
@@ -70,6 +87,16 @@ fn pair(i: usize, j: usize) -> usize {
 }
 
 impl DynamicChristoffel {
+    /// The zero tensor of `n` degrees of freedom (an output for
+    /// [`DynamicLagrangian::christoffel_into`]).
+    pub fn zeros(n: usize) -> Self {
+        let cols = n * (n + 1) / 2;
+        DynamicChristoffel {
+            first: DMatrix::zeros(n, cols),
+            second: DMatrix::zeros(n, cols),
+        }
+    }
+
     /// The number of degrees of freedom `n`.
     pub fn dim(&self) -> usize {
         self.first.nrows()
@@ -221,34 +248,74 @@ impl DynamicLagrangian {
         Ok((m, partials))
     }
 
-    /// The Christoffel symbols of both kinds at `q`, from the analytic `∂ₖM`
-    /// ([`DynamicLagrangian::mass_matrix_partials`]): the first kind
-    /// `Γₗᵢⱼ = ½ (∂ᵢ Mₗⱼ + ∂ⱼ Mₗᵢ − ∂ₗ Mᵢⱼ)`
-    /// ([`covariant_geom::connection::christoffel_first_kind_packed`]) assembled straight into the
-    /// right-hand-side block that the raise reads, one column per symmetric pair `i ≤ j`
-    /// (`Γᵏᵢⱼ = Γᵏⱼᵢ`, so `n(n+1)/2` columns instead of `n²`), then the second kind
-    /// `X = M⁻¹ [Γₗᵢⱼ]` for all columns at once ([`crate::dense::spd_inverse_times`]: one
-    /// factorization, the inverse and one matrix product; faer from `n = 6`, measured). Both
-    /// kinds are returned in that packed form ([`DynamicChristoffel`]).
+    /// The Christoffel symbols of both kinds at `q`: [`DynamicLagrangian::christoffel_into`]
+    /// into a new [`DynamicChristoffel`].
     ///
     /// # Errors
     /// If `q` does not have `dof` finite entries or `M(q)` is not positive definite.
     pub fn christoffel(&self, q: &[f64]) -> Result<DynamicChristoffel, MechanicsError> {
-        let (m, dm) = self.mass_matrix_partials(q)?;
+        let mut out = DynamicChristoffel::zeros(self.dof());
+        self.christoffel_into(q, &mut out)?;
+        Ok(out)
+    }
+
+    /// The Christoffel symbols of both kinds at `q` into `out` (resized to `dof` if it has
+    /// another size; no allocation when it already has this one): the first kind
+    /// `Γₗᵢⱼ = ½ (∂ᵢ Mₗⱼ + ∂ⱼ Mₗᵢ − ∂ₗ Mᵢⱼ)` straight from one kinematics pass, without forming
+    /// the `n³` partials `∂ₖM` ([`crate::derivatives::christoffel_first_kind_packed_into`]),
+    /// into the right-hand-side block that the raise reads, one column per symmetric pair
+    /// `i ≤ j` (`Γᵏᵢⱼ = Γᵏⱼᵢ`, so `n(n+1)/2` columns instead of `n²`), then the second kind
+    /// `X = M⁻¹ [Γₗᵢⱼ]` for all columns at once ([`crate::dense::spd_inverse_times`]: one
+    /// factorization, the inverse and one matrix product; faer from `n = 6`, measured). The
+    /// link states and the kernel's scratch live in a reusable thread-local workspace.
+    ///
+    /// # Errors
+    /// If `q` does not have `dof` finite entries or `M(q)` is not positive definite (then `out`
+    /// holds the first kind and an unspecified second kind).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_mechanics::{dynamic::DynamicChristoffel, sample_models::paper_arm, DynamicLagrangian};
+    /// use nalgebra::Vector3;
+    /// let arm = DynamicLagrangian::new(paper_arm(), Vector3::zeros()).unwrap();
+    /// let mut gamma = DynamicChristoffel::zeros(2);
+    /// for q in [[0.3, 1.2], [-0.4, 0.7]] {
+    ///     arm.christoffel_into(&q, &mut gamma).unwrap();
+    ///     assert_eq!(gamma, arm.christoffel(&q).unwrap());
+    /// }
+    /// assert!(arm.christoffel_into(&[f64::NAN, 0.0], &mut gamma).is_err());
+    /// ```
+    pub fn christoffel_into(
+        &self,
+        q: &[f64],
+        out: &mut DynamicChristoffel,
+    ) -> Result<(), MechanicsError> {
+        self.chain.check_state("q", q)?;
         let n = self.dof();
-        let cols = n * (n + 1) / 2;
-        let d: Vec<&[f64]> = dm.iter().map(|x| x.as_slice()).collect();
-        let mut rhs = DMatrix::<f64>::zeros(n, cols);
-        covariant_geom::connection::christoffel_first_kind_packed(&d, rhs.as_mut_slice());
-        let mut second = DMatrix::<f64>::zeros(n, cols);
-        spd_inverse_times(&m, &rhs, &mut second).map_err(|e| match e {
-            DenseError::NotPositiveDefinite { pivot } => GeomError::NotPositiveDefinite {
-                q: q.to_vec(),
-                pivot: Some(pivot),
-            },
-            DenseError::Shape { .. } => unreachable!("M is n × n and the block has n rows"),
-        })?;
-        Ok(DynamicChristoffel { first: rhs, second })
+        if out.dim() != n {
+            *out = DynamicChristoffel::zeros(n);
+        }
+        CHRISTOFFEL_WORK.with_borrow_mut(|work| {
+            work.links.resize(n, LinkState::zero());
+            self.chain.forward_kinematics(q, &mut work.links);
+            if work.m.shape() != (n, n) {
+                work.m = DMatrix::zeros(n, n);
+            }
+            crate::derivatives::christoffel_first_kind_packed_into(
+                &work.links,
+                &mut work.first_kind,
+                &mut work.m,
+                out.first.as_mut_slice(),
+            );
+            spd_inverse_times(&work.m, &out.first, &mut out.second).map_err(|e| match e {
+                DenseError::NotPositiveDefinite { pivot } => GeomError::NotPositiveDefinite {
+                    q: q.to_vec(),
+                    pivot: Some(pivot),
+                }
+                .into(),
+                DenseError::Shape { .. } => unreachable!("M is n × n and the block has n rows"),
+            })
+        })
     }
 
     /// The generalized gravity `g(q) = dU(q)`: the joint torque that holds the chain still.

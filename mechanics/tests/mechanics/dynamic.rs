@@ -217,3 +217,79 @@ fn both_sizes_give_the_same_numbers_on_every_fixture() {
     both_sizes_agree::<6>("spatial6");
     both_sizes_agree::<20>("spatial20");
 }
+
+/// The run-time Christoffel tensor (first kind straight from the spatial quantities,
+/// `derivatives::christoffel_first_kind_packed_into`) against an independent assembly: the
+/// stored partials `∂ₖM` of the analytic kernel, geom's packed first-kind formula, and
+/// nalgebra's Cholesky solve for the raise; on every fixture up to spatial50 (spatial4p has a
+/// prismatic joint) and on random chains of 1 to 9 joints. Also: `christoffel_into` reuses
+/// (and resizes) its output and gives the same numbers as `christoffel`.
+#[test]
+fn run_time_first_kind_matches_the_assembly_from_dm() {
+    use covariant_geom::connection::christoffel_first_kind_packed;
+    use covariant_mechanics::dynamic::DynamicChristoffel;
+    use covariant_mechanics::sample_models::random_spatial;
+    let mut systems: Vec<(String, DynamicLagrangian, Vec<Vec<f64>>)> = Vec::new();
+    for name in [
+        "planar2",
+        "planar3",
+        "spatial4p",
+        "spatial6",
+        "spatial20",
+        "spatial50",
+    ] {
+        let model = UrdfModel::from_urdf_str(&read(&format!("{name}.urdf"))).unwrap();
+        let data = json(&format!("{name}.json"));
+        let states = data["states"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .take(3)
+            .map(|s| vec1(&s["q"]))
+            .collect();
+        let sys = DynamicLagrangian::new(model.chain, Vector3::new(0.0, 0.0, -9.81)).unwrap();
+        systems.push((name.to_string(), sys, states));
+    }
+    for n in 1..10 {
+        let sys = DynamicLagrangian::new(random_spatial(n, n as u64), Vector3::zeros()).unwrap();
+        let states = (0..3)
+            .map(|s| {
+                (0..n)
+                    .map(|k| ((k * 7 + s * 3) as f64 * 0.37).sin() * 2.0)
+                    .collect()
+            })
+            .collect();
+        systems.push((format!("random_spatial({n})"), sys, states));
+    }
+    let mut worst = Worst::default();
+    let mut reused = DynamicChristoffel::zeros(0);
+    for (name, sys, states) in &systems {
+        let n = sys.dof();
+        for q in states {
+            let gamma = sys.christoffel(q).unwrap();
+            let (m, dm) = sys.mass_matrix_partials(q).unwrap();
+            let d: Vec<&[f64]> = dm.iter().map(|x| x.as_slice()).collect();
+            let mut first = DMatrix::<f64>::zeros(n, n * (n + 1) / 2);
+            christoffel_first_kind_packed(&d, first.as_mut_slice());
+            let second = m.cholesky().unwrap().solve(&first);
+            worst.check(
+                "Gamma1 (kernel vs dM assembly)",
+                name,
+                rel_err(gamma.packed_first().as_slice(), first.as_slice()),
+                1e-13,
+            );
+            worst.check(
+                "Gamma2 (kernel vs dM assembly)",
+                name,
+                rel_err(gamma.packed_second().as_slice(), second.as_slice()),
+                1e-11,
+            );
+            sys.christoffel_into(q, &mut reused).unwrap();
+            assert_eq!(
+                reused, gamma,
+                "{name}: christoffel_into differs from christoffel"
+            );
+        }
+    }
+    worst.report("run-time first kind vs the dM assembly");
+}
