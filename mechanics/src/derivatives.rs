@@ -19,7 +19,7 @@
 
 use crate::chain::LinkState;
 use crate::spatial::{Force, Motion, SpatialInertia};
-use nalgebra::SMatrix;
+use nalgebra::{SMatrix, Vector3};
 
 /// The composite inertias `Iᶜⱼ = Σ_{l ≥ j} I_l` into `composite`, `Fⱼ = Iᶜⱼ Sⱼ` into `forces`
 /// and the mass matrix `Mᵢⱼ = Sᵢ · Fⱼ` into `m` (both triangles): the first half of
@@ -138,28 +138,17 @@ fn force6(f: &Force<f64>) -> [f64; 6] {
     [f.n.x, f.n.y, f.n.z, f.f.x, f.f.y, f.f.z]
 }
 
-/// The unit motion with a one in component `e` of [`motion6`].
+/// The two 3-vector halves of the unit 6-vector with a one in component `e` (`e < 6`), in the
+/// order of [`motion6`] and [`force6`].
 #[inline(always)]
-fn unit_motion(e: usize) -> Motion<f64> {
-    let mut m = Motion::zero();
+fn unit_halves(e: usize) -> (Vector3<f64>, Vector3<f64>) {
+    let (mut top, mut bottom) = (Vector3::zeros(), Vector3::zeros());
     if e < 3 {
-        m.w[e] = 1.0;
+        top[e] = 1.0;
     } else {
-        m.v[e - 3] = 1.0;
+        bottom[e - 3] = 1.0;
     }
-    m
-}
-
-/// The unit force with a one in component `e` of [`force6`].
-#[inline(always)]
-fn unit_force(e: usize) -> Force<f64> {
-    let mut f = Force::zero();
-    if e < 3 {
-        f.n[e] = 1.0;
-    } else {
-        f.f[e - 3] = 1.0;
-    }
-    f
+    (top, bottom)
 }
 
 /// `out[k] = Σ_d coef[d] planes[d][k]` for every `k` of `out`: the six-term dot products of the
@@ -247,11 +236,11 @@ impl FirstKindWork {
 /// ([`mass_matrix_partials_into`] and `christoffel_first_kind_packed`), the fixed size and the
 /// Pinocchio fixtures.
 ///
-/// # Panics
-/// If `out` does not have `n · n(n+1)/2` entries.
-///
 /// On x86-64 CPUs with AVX2 and FMA (detected at run time) the kernel is compiled for them, as
 /// `covariant_geom::connection::raise_index` is; elsewhere it uses the baseline instruction set.
+///
+/// # Panics
+/// If `out` does not have `n · n(n+1)/2` entries.
 pub fn christoffel_first_kind_packed_into<Mat>(
     links: &[LinkState<f64>],
     work: &mut FirstKindWork,
@@ -328,9 +317,13 @@ fn first_kind_kernel<Mat, const FMA: bool>(
     for c in 0..n {
         let sc = &links[c].subspace;
         let ic = &composite[c];
-        let cross: [[f64; 6]; 6] = std::array::from_fn(|e| force6(&sc.cross_force(&unit_force(e))));
+        let cross: [[f64; 6]; 6] = std::array::from_fn(|e| {
+            let (n, f) = unit_halves(e);
+            force6(&sc.cross_force(&Force { n, f }))
+        });
         let lifted: [[f64; 6]; 6] = std::array::from_fn(|e| {
-            let u = unit_motion(e);
+            let (w, v) = unit_halves(e);
+            let u = Motion { w, v };
             let a = sc.cross_force(&ic.apply(&u));
             let b = ic.apply(&sc.cross(&u));
             force6(&Force {
