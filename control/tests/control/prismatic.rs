@@ -16,7 +16,7 @@ use covariant_control::{
 use covariant_mechanics::{
     Chain, DynamicLagrangian, Joint, JointKind, JointLimits, KineticMetric, RigidBody,
 };
-use nalgebra::{DVector, Matrix2, Matrix3, Vector2, Vector3};
+use nalgebra::{DVector, Matrix2, Matrix3, Matrix4, Vector2, Vector3, Vector4};
 use std::f64::consts::PI;
 
 /// The RP arm's slide sits `D0` along the arm's x axis.
@@ -437,4 +437,72 @@ fn a_32_joint_chain_with_prismatic_joints_is_analysed_within_a_budget() {
     assert!(a.search.starts_tried < 24, "{a}");
     assert!(!a.hypotheses.holds());
     assert!(a.to_string().contains("the budget ran out"), "{a}");
+}
+
+/// The coordinate Hessian of the regulator's potential by central differences of its value.
+fn numeric_hessian(reg: &ToolRegulator<4, 3>, arm: &KineticMetric<4>, q: &[f64]) -> Matrix4<f64> {
+    let h = 1e-4;
+    let v = |dq: &[(usize, f64)]| {
+        let mut x = Vector4::from_column_slice(q);
+        for &(i, d) in dq {
+            x[i] += d;
+        }
+        reg.potential(arm, &x).unwrap()
+    };
+    let mut m = Matrix4::zeros();
+    for i in 0..4 {
+        for j in 0..4 {
+            m[(i, j)] = (v(&[(i, h), (j, h)]) - v(&[(i, h), (j, -h)]) - v(&[(i, -h), (j, h)])
+                + v(&[(i, -h), (j, -h)]))
+                / (4.0 * h * h);
+        }
+    }
+    0.5 * (m + m.transpose())
+}
+
+#[test]
+fn the_spatial4p_fixture_is_analysed_on_its_limits() {
+    // Pinocchio's 4-joint fixture, joint2 prismatic with URDF limits [−100, 100] m; a fixed-size
+    // model (the same code as the run-time size)
+    let chain = covariant_mechanics::urdf::chain_from_urdf_str(include_str!(
+        "../../../mechanics/tests/data/pinocchio/spatial4p.urdf"
+    ))
+    .unwrap();
+    let arm = KineticMetric::<4>::new(chain.clone()).unwrap();
+    let tool = Tool::<4, 3>::new(&chain, 3, Vector3::new(-0.0391, 0.0312, 0.1598)).unwrap();
+    let q0 = Vector4::new(0.3, 0.05, -0.4, 0.7);
+    let target = tool.position(&arm, &q0).unwrap() + Vector3::new(0.03, -0.02, 0.04);
+    let reg = ToolRegulator::new(tool, target, 50.0, 5.0).unwrap();
+    let a = analyze_regulator(&reg, &arm, &EquilibriumOptions::default()).unwrap();
+    assert!(!a.search.is_exhausted(), "{a}");
+    assert_eq!(
+        a.domain.coordinates()[1],
+        Coordinate::Interval {
+            lower: -100.0,
+            upper: 100.0,
+            from_limits: true
+        }
+    );
+    assert_eq!((a.domain.angles(), a.domain.translations()), (3, 1));
+    assert!(a.hypotheses.target_reachable, "{a}");
+    assert!(a.equilibria.iter().any(|e| !e.spurious), "{a}");
+    for e in &a.equilibria {
+        assert!(e.outside_range.is_empty(), "{a}");
+        // the Morse index (and a zero eigenvalue where degenerate) from the Hessian by central
+        // differences, whose inertia is the covariant Hessian's at a critical point (Sylvester)
+        let h = numeric_hessian(&reg, &arm, e.q.as_slice());
+        let eig = h.symmetric_eigen().eigenvalues;
+        let scale = eig.amax();
+        if e.kind == Kind::Degenerate {
+            assert!(
+                eig.iter().any(|x| x.abs() <= 1e-4 * scale),
+                "{eig} at {}",
+                e.q
+            );
+        } else {
+            let negative = eig.iter().filter(|&&x| x < -1e-4 * scale).count();
+            assert_eq!(negative, e.morse_index, "{eig} at {}", e.q);
+            assert!(eig.iter().all(|x| x.abs() > 1e-4 * scale), "{eig}");
+        }
+    }
 }
