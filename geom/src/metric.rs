@@ -559,7 +559,8 @@ pub fn check_spd_factor<const N: usize>(
 ///
 /// The checks run inside the factorization (issue 11): the pivots are tested for sign (a NaN
 /// pivot fails `d > 0`), and one comparison tests the finiteness of every pivot and of every
-/// derivative at once (see [`spd_fast`]). Only when it fails are the exact tests run, out of
+/// derivative at once (the sum of the positive pivots plus `0 · Σ ∂G`, which is finite only if
+/// every term is, up to overflow). Only when it fails are the exact tests run, out of
 /// line, to name what was wrong: [`GeomError::NonFinite`] for the metric matrix,
 /// [`GeomError::NotPositiveDefinite`] (asymmetric: pivot `None`; not positive definite: the
 /// failing pivot), or [`GeomError::NonFinite`] for a derivative, in that order.

@@ -220,7 +220,7 @@ impl<const N: usize> SpdFactor<N> {
     #[inline(always)]
     fn factor<const FINITE: bool>(a: &SMatrix<f64, N, N>) -> Result<(Self, f64), usize> {
         // positive (NaN fails), and finite if asked
-        let bad = |d: f64| !(d > 0.0) | (FINITE & !(d < f64::INFINITY));
+        let good = |d: f64| (d > 0.0) & (!FINITE | (d < f64::INFINITY));
         let mut l = SMatrix::<f64, N, N>::zeros();
         let mut inv_d = SVector::<f64, N>::zeros();
         // the 2 × 2 shortcut on the fast path only: `det A` can overflow or underflow where
@@ -228,8 +228,8 @@ impl<const N: usize> SpdFactor<N> {
         if N == 2 && !FINITE {
             let (a00, a10, a11) = (a[(0, 0)], a[(1, 0)], a[(1, 1)]);
             let det = a00 * a11 - a10 * a10;
-            if bad(a00) | bad(det) {
-                return Err(if bad(a00) { 0 } else { 1 });
+            if !(good(a00) & good(det)) {
+                return Err(if good(a00) { 1 } else { 0 });
             }
             // independent divisions
             let (r0, r1) = (1.0 / a00, a00 / det);
@@ -246,7 +246,7 @@ impl<const N: usize> SpdFactor<N> {
             for k in 0..j {
                 d -= l[(j, k)] * w[(j, k)];
             }
-            if bad(d) {
+            if !good(d) {
                 return Err(j);
             }
             evidence += d;
