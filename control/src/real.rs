@@ -906,8 +906,10 @@ where
                 .real
                 .effort
                 .is_some_and(|e| e.iter().any(|x| x.is_finite())),
-            saturated_fraction: books.saturated / t_end,
-            joint_saturated_fraction: books.joint_saturated / t_end,
+            // sums of step lengths: at most the time run, but their round-off can pass it by
+            // an ulp (1 + 2e-16 for a run saturated throughout), so the fraction is clamped to 1
+            saturated_fraction: (books.saturated / t_end).min(1.0),
+            joint_saturated_fraction: (books.joint_saturated / t_end).map(|f| f.min(1.0)),
             crossings: books.crossings,
             energy,
             control_samples,
