@@ -293,3 +293,32 @@ fn run_time_first_kind_matches_the_assembly_from_dm() {
     }
     worst.report("run-time first kind vs the dM assembly");
 }
+
+/// `christoffel_into` rejects a state of the wrong length or with a non-finite entry with a
+/// typed error, before it touches its output.
+#[test]
+fn christoffel_into_rejects_bad_states() {
+    use covariant_mechanics::MechanicsError;
+    use covariant_mechanics::dynamic::DynamicChristoffel;
+    use covariant_mechanics::sample_models::random_spatial;
+    let sys = DynamicLagrangian::new(random_spatial(5, 3), Vector3::zeros()).unwrap();
+    let mut out = DynamicChristoffel::zeros(2);
+    match sys.christoffel_into(&[0.1; 4], &mut out) {
+        Err(MechanicsError::Dimension {
+            what: "q",
+            expected: 5,
+            found: 4,
+        }) => {}
+        other => panic!("{other:?}"),
+    }
+    let mut bad = [0.1; 5];
+    bad[3] = f64::INFINITY;
+    assert_eq!(
+        sys.christoffel_into(&bad, &mut out),
+        Err(MechanicsError::NonFinite { what: "q" })
+    );
+    assert_eq!(out, DynamicChristoffel::zeros(2), "the output is untouched");
+    sys.christoffel_into(&[0.1; 5], &mut out).unwrap();
+    assert_eq!(out.dim(), 5);
+    assert!(out.packed_second().iter().all(|x| x.is_finite()));
+}
