@@ -163,7 +163,15 @@ fn combine6<const FMA: bool>(out: &mut [f64], planes: [&[f64]; 6], coef: [f64; 6
         if FMA { a.mul_add(b, c) } else { a * b + c }
     }
     let len = out.len();
-    let [p0, p1, p2, p3, p4, p5] = planes.map(|p| &p[..len]);
+    let [p0, p1, p2, p3, p4, p5] = planes;
+    let (p0, p1, p2, p3, p4, p5) = (
+        &p0[..len],
+        &p1[..len],
+        &p2[..len],
+        &p3[..len],
+        &p4[..len],
+        &p5[..len],
+    );
     let [c0, c1, c2, c3, c4, c5] = coef;
     for k in 0..len {
         let x = madd::<FMA>(c1, p1[k], c0 * p0[k]);
@@ -172,6 +180,33 @@ fn combine6<const FMA: bool>(out: &mut [f64], planes: [&[f64]; 6], coef: [f64; 6
         let x = madd::<FMA>(c4, p4[k], x);
         out[k] = madd::<FMA>(c5, p5[k], x);
     }
+}
+
+/// The six planes `v[d · stride + offset..]` (written out: `std::array::from_fn` is not
+/// always inlined into the AVX2 kernel, and it runs per symmetric pair).
+#[inline(always)]
+fn planes6(v: &[f64], stride: usize, offset: usize) -> [&[f64]; 6] {
+    [
+        &v[offset..],
+        &v[stride + offset..],
+        &v[2 * stride + offset..],
+        &v[3 * stride + offset..],
+        &v[4 * stride + offset..],
+        &v[5 * stride + offset..],
+    ]
+}
+
+/// The six numbers `scale · v[d · stride + index]`.
+#[inline(always)]
+fn gather6(v: &[f64], stride: usize, index: usize, scale: f64) -> [f64; 6] {
+    [
+        scale * v[index],
+        scale * v[stride + index],
+        scale * v[2 * stride + index],
+        scale * v[3 * stride + index],
+        scale * v[4 * stride + index],
+        scale * v[5 * stride + index],
+    ]
 }
 
 /// Reusable scratch of [`christoffel_first_kind_packed_into`] (vectors, grown to the chain's
@@ -336,13 +371,27 @@ fn first_kind_kernel<Mat, const FMA: bool>(
             let (before, after) = row.split_at_mut(c);
             combine6::<FMA>(
                 before,
-                std::array::from_fn(|e| &s[e * n..]),
-                std::array::from_fn(|e| lifted[e][d]),
+                planes6(s, n, 0),
+                [
+                    lifted[0][d],
+                    lifted[1][d],
+                    lifted[2][d],
+                    lifted[3][d],
+                    lifted[4][d],
+                    lifted[5][d],
+                ],
             );
             combine6::<FMA>(
                 after,
-                std::array::from_fn(|e| &f[e * n + c..]),
-                std::array::from_fn(|e| cross[e][d]),
+                planes6(f, n, c),
+                [
+                    cross[0][d],
+                    cross[1][d],
+                    cross[2][d],
+                    cross[3][d],
+                    cross[4][d],
+                    cross[5][d],
+                ],
             );
         }
     }
@@ -367,25 +416,38 @@ fn first_kind_kernel<Mat, const FMA: bool>(
             let (below, rest) = out[p * n..(p + 1) * n].split_at_mut(i);
             let (at, above) = rest.split_first_mut().expect("k = i is a row");
             // k < i: S_k · ½ (X(i, j) + X(j, i))
-            let v: [f64; 6] =
-                std::array::from_fn(|d| 0.5 * (x[d * nn + i * n + j] + x[d * nn + j * n + i]));
-            combine6::<FMA>(below, std::array::from_fn(|d| &s[d * n..]), v);
-            let si: [f64; 6] = std::array::from_fn(|d| s[d * n + i]);
+            let (xij, xji) = (
+                gather6(x, nn, i * n + j, 0.5),
+                gather6(x, nn, j * n + i, 0.5),
+            );
+            let v = [
+                xij[0] + xji[0],
+                xij[1] + xji[1],
+                xij[2] + xji[2],
+                xij[3] + xji[3],
+                xij[4] + xji[4],
+                xij[5] + xji[5],
+            ];
+            combine6::<FMA>(below, planes6(s, n, 0), v);
             if j > i {
                 // k = i: ½ Sᵢ · X(j, i); k > i: ½ Sᵢ · (X(j, k) − X(k, j))
-                *at = 0.5 * (0..6).map(|d| si[d] * x[d * nn + j * n + i]).sum::<f64>();
-                combine6::<FMA>(
-                    above,
-                    std::array::from_fn(|d| &w[d * n + i + 1..]),
-                    si.map(|c| 0.5 * c),
-                );
+                let si = gather6(s, n, i, 0.5);
+                // ½ Sᵢ · X(j, i) = 2 (½ Sᵢ) · (½ X(j, i)), exactly
+                *at = 2.0
+                    * (si[0] * xji[0]
+                        + si[1] * xji[1]
+                        + si[2] * xji[2]
+                        + si[3] * xji[3]
+                        + si[4] * xji[4]
+                        + si[5] * xji[5]);
+                combine6::<FMA>(above, planes6(w, n, i + 1), si);
             } else {
                 // i = j: k = i gives 0; k > i: −½ Sᵢ · X(k, j)
                 *at = 0.0;
                 combine6::<FMA>(
                     above,
-                    std::array::from_fn(|d| &xt[d * nn + j * n + i + 1..]),
-                    si.map(|c| -0.5 * c),
+                    planes6(xt, nn, j * n + i + 1),
+                    gather6(s, n, i, -0.5),
                 );
             }
         }
