@@ -214,9 +214,18 @@ fn gather6(v: &[f64], stride: usize, index: usize, scale: f64) -> [f64; 6] {
 ///
 /// # Example
 /// ```
-/// use covariant_mechanics::derivatives::FirstKindWork;
-/// let work = FirstKindWork::default(); // empty until the kernel sizes it
-/// # let _ = work;
+/// use covariant_mechanics::derivatives::{christoffel_first_kind_packed_into, FirstKindWork};
+/// use covariant_mechanics::{sample_models::random_spatial, DynamicLagrangian, LinkState};
+/// use nalgebra::{DMatrix, Vector3};
+/// let (chain, q) = (random_spatial(4, 7), [0.3, -0.5, 1.1, 0.2]);
+/// let mut links = vec![LinkState::zero(); 4];
+/// chain.forward_kinematics(&q, &mut links);
+/// let mut work = FirstKindWork::default(); // empty until the kernel sizes it
+/// let (mut m, mut first) = (DMatrix::zeros(4, 4), vec![0.0; 4 * 10]);
+/// christoffel_first_kind_packed_into(&links, &mut work, &mut m, &mut first);
+/// let system = DynamicLagrangian::new(chain, Vector3::zeros()).unwrap();
+/// assert!((m - system.mass_matrix(&q).unwrap()).amax() < 1e-12);
+/// assert_eq!(first.as_slice(), system.christoffel(&q).unwrap().packed_first().as_slice());
 /// ```
 #[derive(Clone, Debug, Default)]
 pub struct FirstKindWork {
