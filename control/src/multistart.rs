@@ -22,6 +22,7 @@
 
 use crate::error::ControlError;
 use covariant_geom::chart::wrap_angle;
+use covariant_mechanics::dense::spd_solve;
 use covariant_mechanics::{Chain, JointKind};
 use nalgebra::allocator::Allocator;
 use nalgebra::{Const, DMatrix, DVector, DefaultAllocator, Dim, OVector};
@@ -728,7 +729,8 @@ pub(crate) struct LmOutcome {
 }
 
 /// Levenberg–Marquardt for `r(z) = 0` (least squares when overdetermined, minimum-norm steps
-/// when underdetermined): steps `(JᵀJ + λI) δ = −Jᵀ r`, accepted when they decrease `|r|²`, with
+/// when underdetermined): steps `(JᵀJ + λI) δ = −Jᵀ r` (solved by
+/// [`covariant_mechanics::dense::spd_solve`], which picks nalgebra or faer by size), accepted when they decrease `|r|²`, with
 /// `λ` divided by 3 on success and multiplied by 4 on failure. As `λ → 0` near a root with
 /// invertible Jacobian this is Newton's method. Once `done(r)` holds, iterations continue while
 /// they still shrink the residual fast (polishing), then stop. `eval` returns `None` (or
@@ -773,11 +775,15 @@ where
             for i in 0..a.nrows() {
                 a[(i, i)] += *lam;
             }
-            let Some(chol) = a.cholesky() else {
+            // the one run-time SPD solve (`dense::spd_solve`: nalgebra's Cholesky below 75
+            // unknowns, faer's from there, as measured in BENCHMARKS.md); not positive
+            // definite in floating point: more damping
+            let mut delta = DMatrix::from_iterator(g.len(), 1, g.iter().map(|x| -x));
+            if spd_solve(&a, &mut delta).is_err() {
                 *lam *= 4.0;
                 continue;
-            };
-            let delta = -chol.solve(&g);
+            }
+            let delta = DVector::from_column_slice(delta.as_slice());
             if delta.norm() <= 1e-15 * (1.0 + z.norm()) {
                 break;
             }

@@ -395,3 +395,31 @@ fn run_time_inputs_of_the_wrong_size_are_errors() {
     assert!(bad.potential(&arm, &ok).is_err());
     assert!(DynPosture::new(DVector::zeros(2), DVector::zeros(3)).is_err());
 }
+
+/// The preimage search on a 100-joint chain: Levenberg–Marquardt's `100 × 100` damped normal
+/// equations go through `dense::spd_solve`, which takes faer at this size (with the default
+/// feature). Truth: the forward kinematics of every point found is the target.
+#[test]
+fn a_hundred_joint_preimage_search_finds_points_on_the_target() {
+    use covariant_control::{Budget, PreimageOptions, Starts, singular::preimage_on};
+    let n = 100;
+    let chain = random_spatial(n, 7);
+    let arm = DynamicLagrangian::new(chain.clone(), GRAVITY).unwrap();
+    let tool = DynTool::<3>::new(&chain, n - 1, Vector3::zeros()).unwrap();
+    let q0 = DVector::from_fn(n, |i, _| 0.3 * ((i % 7) as f64 - 3.0));
+    let target = tool.position(&arm, &q0).unwrap();
+    let options = PreimageOptions {
+        starts: Starts::Kronecker { count: 4 },
+        budget: Budget {
+            evaluations: Some(4_000),
+            time: None,
+        },
+        ..PreimageOptions::default()
+    };
+    let p = preimage_on(&tool, &arm, &target, &options).unwrap();
+    assert!(!p.points.is_empty(), "{}", p.search);
+    for q in &p.points {
+        let x = tool.position(&arm, q).unwrap();
+        assert!((x - target).norm() <= 1e-10, "{}", (x - target).norm());
+    }
+}
