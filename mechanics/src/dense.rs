@@ -3,9 +3,11 @@
 //! against one or many right-hand sides, which picks the faster of nalgebra and faer for the
 //! size (measured, see `BENCHMARKS.md`, section "Long chains (mechanics)").
 //!
-//! Callers: the forward dynamics solve `M q̈ = τ − C v − g` (one right-hand side) and the raise
-//! of a Christoffel tensor `Γᵏᵢⱼ = (G⁻¹)ᵏˡ Γₗᵢⱼ` (an `n × n(n+1)/2` block of right-hand sides, one
-//! per symmetric pair `i ≤ j`). faer does not take dual-number scalars, so this is for `f64`
+//! Callers: the run-time model's solves against `M` (`M⁻¹ C v` and the contact force's blocks,
+//! a few right-hand sides), the raise of a Christoffel tensor `Γᵏᵢⱼ = (G⁻¹)ᵏˡ Γₗᵢⱼ` (an
+//! `n × n(n+1)/2` block of right-hand sides, one per symmetric pair `i ≤ j`), and the damped normal equations `(JᵀJ + λI) δ = −Jᵀ r` of the
+//! Levenberg–Marquardt steps in control's equilibrium and preimage searches (one right-hand side,
+//! `N` or `N + c` unknowns). faer does not take dual-number scalars, so this is for `f64`
 //! only; dual-number code keeps nalgebra's generic factorizations.
 
 use nalgebra::DMatrix;
