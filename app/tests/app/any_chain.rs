@@ -297,3 +297,84 @@ fn a_32_joint_chain_with_prismatic_joints_runs_both_regulators() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `covariant simulate` on every Pinocchio fixture chain (2 to 200 joints, one with a prismatic
+/// joint), a regulator and a constrained regulator each, through the run-time path above seven
+/// joints. Truths: Theorem 3.2's energy decays along the run, the tool closes most of its
+/// distance to the target, and the constrained tool stays on its plane (Theorem 3.4).
+#[test]
+fn simulate_runs_both_regulators_on_every_fixture_chain() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../mechanics/tests/data/pinocchio");
+    for name in [
+        "planar2",
+        "spatial4p",
+        "spatial6",
+        "spatial20",
+        "spatial50",
+        "spatial100",
+        "spatial200",
+    ] {
+        // the fixture's tool point: a frame and an offset in it
+        let params: Value = serde_json::from_str(
+            &std::fs::read_to_string(data.join(format!("{name}.params.json"))).unwrap(),
+        )
+        .unwrap();
+        let tip = params["tip"]["parent"].as_str().unwrap().to_string();
+        let xyz: Vec<f64> = params["tip"]["xyz"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let urdf = data.join(format!("{name}.urdf"));
+        let model = UrdfModel::from_urdf_file(&urdf).unwrap();
+        let n = model.chain.dof();
+        let tool = DynTool::<3>::at_frame(&model, &tip, Vector3::from_column_slice(&xyz)).unwrap();
+        let plant =
+            DynamicLagrangian::new(model.chain.clone(), Vector3::new(0.0, 0.0, -9.81)).unwrap();
+        // bent at every joint, away from the stretched-out singular set
+        let q0 = DVector::<f64>::from_fn(n, |i, _| 0.3 + 0.4 * (i % 3) as f64);
+        let x0 = tool.position(&plant, &q0).unwrap();
+        // along x: in the plane of the planar arm, and on the constraint plane below
+        let offset = Vector3::new(0.03, 0.0, 0.0);
+        let target = x0 + offset;
+        let dir = scratch(name);
+        let scenario = |controller: &str, extra: &str| {
+            format!(
+                "name = \"{name}\"\n[robot]\nkind = \"urdf\"\nurdf = {u:?}\ntool_link = \"{tip}\"\n\
+                 tool_offset = {o}\n\
+                 [controller]\nkind = \"{controller}\"\nk1 = 100.0\nk = 10.0\n[target]\nx = {t}\n\
+                 {extra}[initial]\nq = {q}\n[simulation]\nhorizon = 2.0\n\
+                 [analysis]\nbudget_evaluations = 2000\n",
+                u = urdf.to_str().unwrap(),
+                t = list(target.as_slice()),
+                q = list(q0.as_slice()),
+                o = list(&xyz),
+            )
+        };
+        let free = simulate_file(&dir, &scenario("regulator", ""));
+        assert!(free["error"].is_null(), "{name}: {free}");
+        assert_eq!(free["energy_monotone"], Value::Bool(true), "{name}: {free}");
+        assert!(
+            free["final_error"].as_f64().unwrap() < 0.5 * offset.norm(),
+            "{name}: {free}"
+        );
+        // the vertical plane `y = y₀` through the start (for the planar arm, in the x-y plane,
+        // a horizontal line)
+        let plane = format!(
+            "[surface]\nkind = \"plane\"\nnormal = [0.0, 1.0, 0.0]\noffset = {:?}\n",
+            x0[1]
+        );
+        let held = simulate_file(&dir, &scenario("constrained", &plane));
+        assert!(held["error"].is_null(), "{name}: {held}");
+        assert!(
+            held["max_constraint_drift"].as_f64().unwrap() < 1e-6,
+            "{name}: {held}"
+        );
+        assert!(
+            held["final_error"].as_f64().unwrap() < 0.5 * offset.norm(),
+            "{name}: {held}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
