@@ -3,6 +3,7 @@
 //! energy decays (Theorem 3.2's Lyapunov function), the tool reaches its target, and the
 //! constrained tool stays on its surface; the run-time result equals a direct library run.
 
+use crate::fixture_io::{data_dir, json, vec1};
 use covariant_control::{DynTool, DynToolRegulator, SimOptions, simulate};
 use covariant_mechanics::DynamicLagrangian;
 use covariant_mechanics::urdf::UrdfModel;
@@ -304,7 +305,6 @@ fn a_32_joint_chain_with_prismatic_joints_runs_both_regulators() {
 /// distance to the target, and the constrained tool stays on its plane (Theorem 3.4).
 #[test]
 fn simulate_runs_both_regulators_on_every_fixture_chain() {
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../mechanics/tests/data/pinocchio");
     for name in [
         "planar2",
         "spatial4p",
@@ -315,18 +315,10 @@ fn simulate_runs_both_regulators_on_every_fixture_chain() {
         "spatial200",
     ] {
         // the fixture's tool point: a frame and an offset in it
-        let params: Value = serde_json::from_str(
-            &std::fs::read_to_string(data.join(format!("{name}.params.json"))).unwrap(),
-        )
-        .unwrap();
+        let params = json(&format!("{name}.params.json"));
         let tip = params["tip"]["parent"].as_str().unwrap().to_string();
-        let xyz: Vec<f64> = params["tip"]["xyz"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect();
-        let urdf = data.join(format!("{name}.urdf"));
+        let xyz = vec1(&params["tip"]["xyz"]);
+        let urdf = data_dir().join(format!("{name}.urdf"));
         let model = UrdfModel::from_urdf_file(&urdf).unwrap();
         let n = model.chain.dof();
         let tool = DynTool::<3>::at_frame(&model, &tip, Vector3::from_column_slice(&xyz)).unwrap();
