@@ -783,7 +783,7 @@ where
                 *lam *= 4.0;
                 continue;
             }
-            let delta = DVector::from_column_slice(delta.as_slice());
+            let delta: DVector<f64> = delta.reshape_generic(nalgebra::Dyn(g.len()), nalgebra::U1);
             if delta.norm() <= 1e-15 * (1.0 + z.norm()) {
                 break;
             }
