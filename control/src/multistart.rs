@@ -373,17 +373,16 @@ impl SearchDomain {
     }
 
     /// `q` with each angle wrapped to `(−π, π]` (translations unchanged).
-    pub(crate) fn wrap<Q: Dim>(&self, q: &OVector<f64, Q>) -> OVector<f64, Q>
+    pub(crate) fn wrap<Q: Dim>(&self, mut q: OVector<f64, Q>) -> OVector<f64, Q>
     where
         DefaultAllocator: Allocator<Q>,
     {
-        let mut out = q.clone();
-        for (x, c) in out.iter_mut().zip(&self.coordinates) {
+        for (x, c) in q.iter_mut().zip(&self.coordinates) {
             if let Coordinate::Angle = c {
                 *x = wrap_angle(*x);
             }
         }
-        out
+        q
     }
 
     /// The chord `a − b`: each angle difference taken the short way round, translations
@@ -392,13 +391,7 @@ impl SearchDomain {
     where
         DefaultAllocator: Allocator<Q>,
     {
-        let mut d = a - b;
-        for (x, c) in d.iter_mut().zip(&self.coordinates) {
-            if let Coordinate::Angle = c {
-                *x = wrap_angle(*x);
-            }
-        }
-        d
+        self.wrap(a - b)
     }
 
     /// The max-norm of [`SearchDomain::chord`] (radians and metres alike).
@@ -423,7 +416,7 @@ impl SearchDomain {
         found.sort_by(|a, b| a.1.total_cmp(&b.1));
         let mut kept: Vec<(OVector<f64, Q>, f64, P)> = Vec::new();
         for (q, r, p) in found {
-            let q = self.wrap(&q);
+            let q = self.wrap(q);
             if !kept.iter().any(|(k, _, _)| self.distance(&q, k) <= tol) {
                 kept.push((q, r, p));
             }
@@ -851,7 +844,7 @@ where
     let out = run(problem, q, max_iterations, meter)?;
     problem.done(&out.residual).then(|| {
         let (r, p) = problem.measure(&out);
-        (domain.wrap(&head(&out, q)), r, p)
+        (domain.wrap(head(&out, q)), r, p)
     })
 }
 

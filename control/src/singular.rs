@@ -330,7 +330,7 @@ where
             });
         }
         let (res, q) = match search.best {
-            Some((r, q)) => (r, domain.wrap(&q)),
+            Some((r, q)) => (r, domain.wrap(q)),
             None => (
                 f64::INFINITY,
                 OVector::<f64, Q>::zeros_generic(model.dim(), Const::<1>),
