@@ -356,3 +356,39 @@ fn other_signatures_keep_their_typed_errors() {
         Want::NotPd(Some(0))
     );
 }
+
+/// The two first-jet strategies of `metric_partials` (one pass of vector duals up to
+/// `VECTOR_JET_MAX_N`, `N` directional passes above) agree with each other and with the closed
+/// form of Schwarzschild's `∂_r g`: `∂_r g_tt = −2M/r²`, `∂_r g_rr = −2M/(r − 2M)²`,
+/// `∂_r g_θθ = 2r`, `∂_r g_φφ = 2r sin²θ`, `∂_θ g_φφ = r² sin 2θ`, every other partial 0.
+/// Its constant entries (no dependence on `q`) must come out with zero partials on both paths.
+#[test]
+fn both_first_jet_strategies_agree_with_the_closed_form() {
+    use covariant_geom::metric::{metric_partials_directional, metric_partials_vector};
+    use covariant_geom::spaces::Schwarzschild;
+    use nalgebra::Vector4;
+    let m = 1.0;
+    let s = Schwarzschild::new(m);
+    for q in [
+        Vector4::new(0.0, 6.0, 1.0, 0.0),
+        Vector4::new(2.5, 3.1, 0.4, 1.7),
+    ] {
+        let (r, th) = (q[1], q[2]);
+        let mut want = [SMatrix::<f64, 4, 4>::zeros(); 4];
+        want[1][(0, 0)] = -2.0 * m / (r * r);
+        want[1][(1, 1)] = -2.0 * m / ((r - 2.0 * m) * (r - 2.0 * m));
+        want[1][(2, 2)] = 2.0 * r;
+        want[1][(3, 3)] = 2.0 * r * th.sin().powi(2);
+        want[2][(3, 3)] = r * r * (2.0 * th).sin();
+        let (g_v, dg_v) = metric_partials_vector(&s, &q);
+        let (g_d, dg_d) = metric_partials_directional(&s, &q);
+        assert_eq!(g_v, s.matrix(&q));
+        assert_eq!(g_d, s.matrix(&q));
+        for l in 0..4 {
+            for (got, name) in [(&dg_v[l], "vector"), (&dg_d[l], "directional")] {
+                let err = (got - want[l]).amax();
+                assert!(err <= 1e-13 * (1.0 + want[l].amax()), "{name} ∂{l}: {err}");
+            }
+        }
+    }
+}
