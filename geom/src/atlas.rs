@@ -370,7 +370,8 @@ where
     }
     if matches!(opts.method, Method::Rattle { .. }) || opts.constraint.is_some() {
         return Err(IntegrateError::InvalidArgument(
-            "RATTLE cannot cross a chart switch: its constraint Φ is written in the              coordinates of one chart and cannot follow the state into another"
+            "RATTLE cannot cross a chart switch: its constraint Φ is written in the \
+             coordinates of one chart and cannot follow the state into another"
                 .into(),
         ));
     }
@@ -468,7 +469,8 @@ where
 
 /// The exponential map on an atlas: `exp_q(v) = c(1)` for the geodesic with `c(0) = q`,
 /// `c'(0) = v` (`q`, `v` in chart `chart`), integrated at relative tolerance `rtol` by the
-/// method [`integrate::Method::adaptive`] picks, with chart switching. Returns the chart of the end point and the point.
+/// method [`integrate::Method::adaptive`] picks, with chart switching. Returns the chart of the
+/// end, the end point `c(1)` and the final velocity `c′(1)`, both in that chart.
 ///
 /// # Example
 /// ```
@@ -477,27 +479,29 @@ where
 /// use nalgebra::Vector2;
 /// use std::f64::consts::{FRAC_PI_2, PI};
 /// // From the equator heading north with speed 3: over the pole, to colatitude 3 − π/2 on the
-/// // far side (longitude π).
+/// // far side (longitude π), still heading away from the pole: θ′ = +3.
 /// let s2 = TwoChartAtlas::sphere_spherical(1.0);
-/// let (chart, p) = exp_on_atlas(&s2, 0, &Vector2::new(FRAC_PI_2, 0.0), &Vector2::new(-3.0, 0.0), 1e-11).unwrap();
+/// let (chart, p, v) = exp_on_atlas(&s2, 0, &Vector2::new(FRAC_PI_2, 0.0), &Vector2::new(-3.0, 0.0), 1e-11).unwrap();
 /// assert_eq!(chart, 0);
 /// assert!((p[0] - (3.0 - FRAC_PI_2)).abs() < 1e-8);
 /// assert!((p[1].abs() - PI).abs() < 1e-8);
+/// assert!((v - Vector2::new(3.0, 0.0)).norm() < 1e-8);
 /// ```
 ///
 /// # Errors
 /// As [`integrate_on_atlas_with`].
+#[allow(clippy::type_complexity)]
 pub fn exp_on_atlas<const N: usize>(
     atlas: &dyn Atlas<N>,
     chart: usize,
     q: &SVector<f64, N>,
     v: &SVector<f64, N>,
     rtol: f64,
-) -> Result<(usize, SVector<f64, N>), IntegrateError<GeomError>> {
+) -> Result<(usize, SVector<f64, N>, SVector<f64, N>), IntegrateError<GeomError>> {
     let opts = IntegrateOptions::new(integrate::Method::adaptive(rtol), 1.0);
-    let (_, (c, p, _)) =
+    let (_, end) =
         integrate_on_atlas_with(&AtlasGeodesic(atlas), chart, q, v, &opts, &mut |_, _| {})?;
-    Ok((c, p))
+    Ok(end)
 }
 
 /// Parallel transport on an atlas of `w0` (in chart `chart`) along a curve from `t0` to `t1`:

@@ -104,6 +104,17 @@ pub enum GeomError {
         /// The parameter of the conjugate point (`t = 1` is the end of the shot).
         t: f64,
     },
+    /// An integration stopped early for a reason of the integrator's own (a step size that
+    /// collapsed, too many steps, a non-finite state, invalid settings): its message, with the
+    /// time reached where it has one. An error of the integrated system itself (the metric, a
+    /// chart's domain) converts to that error instead
+    /// (`From<IntegrateError<GeomError>> for GeomError`, in [`crate::integrate`]).
+    Integration {
+        /// The time reached, if the error has one.
+        t: Option<f64>,
+        /// The integrator's message.
+        reason: String,
+    },
 }
 
 fn fmt_point(q: &[f64]) -> String {
@@ -182,6 +193,7 @@ impl fmt::Display for GeomError {
                 fmt_point(q),
                 fmt_point(v)
             ),
+            GeomError::Integration { reason, .. } => write!(f, "integration failed: {reason}"),
         }
     }
 }

@@ -455,6 +455,57 @@ impl<E: std::error::Error + 'static> std::error::Error for IntegrateError<E> {
     }
 }
 
+impl<E> IntegrateError<E> {
+    /// The time the integration reached when it stopped, if the error has one (all but
+    /// [`IntegrateError::InvalidArgument`]).
+    pub fn time(&self) -> Option<f64> {
+        match self {
+            IntegrateError::NonFinite { t }
+            | IntegrateError::StepSizeCollapsed { t, .. }
+            | IntegrateError::TooManySteps { t, .. }
+            | IntegrateError::System { t, .. }
+            | IntegrateError::Projection { t, .. }
+            | IntegrateError::OutsideDomain { t, .. }
+            | IntegrateError::NotConverged { t, .. }
+            | IntegrateError::ChartSwitch { t, .. }
+            | IntegrateError::DimensionMismatch { t, .. } => Some(*t),
+            IntegrateError::InvalidArgument(_) => None,
+        }
+    }
+}
+
+/// An integration of a geometric system (a geodesic, a transport) as a [`GeomError`], so that
+/// `?` works in closures that return `Result<_, GeomError>` (the `exp` and `log` of a Fréchet
+/// mean, a shooting residual): the system's, projection's, chart's or transition's own error
+/// where there is one (its time dropped), else [`GeomError::Integration`] with the message and
+/// the time.
+///
+/// # Example
+/// ```
+/// use covariant_geom::{GeomError, connection::exp, spaces::SphereSpherical};
+/// use nalgebra::Vector2;
+/// fn end(v: f64) -> Result<Vector2<f64>, GeomError> {
+///     Ok(exp(&SphereSpherical::unit(), &Vector2::new(1.0, 0.0), &Vector2::new(v, 0.0), 1e-10)?)
+/// }
+/// assert!(end(0.5).is_ok());
+/// // heading for the pole θ = 0: the chart's domain error, converted
+/// assert!(matches!(end(-2.0), Err(GeomError::OutsideDomain { .. })));
+/// ```
+impl From<IntegrateError<GeomError>> for GeomError {
+    fn from(e: IntegrateError<GeomError>) -> GeomError {
+        match e {
+            IntegrateError::System { source, .. }
+            | IntegrateError::Projection { source, .. }
+            | IntegrateError::OutsideDomain { source, .. }
+            | IntegrateError::ChartSwitch { source, .. } => source,
+            other => GeomError::Integration {
+                t: other.time(),
+                reason: other.to_string(),
+            },
+        }
+    }
+}
+
 /// Settings of the adaptive methods, Dormand-Prince 5(4) and 8(5,3).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Adaptive {

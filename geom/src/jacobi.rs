@@ -333,27 +333,14 @@ fn propagate<G: Metric<N> + ?Sized, const N: usize, const K: usize>(
     result.map(|_| ()).map_err(|e| integration_error(e, q))
 }
 
-/// A geodesic integration error as a [`GeomError`] (the system's own error where there is
-/// one).
+/// A geodesic integration error as a [`GeomError`]: the system's own error where there is
+/// one (the metric's, or the chart's domain), else [`GeomError::Integration`] (see the
+/// conversion `From<IntegrateError<GeomError>>`).
 pub(crate) fn integration_error<const N: usize>(
     e: IntegrateError<GeomError>,
-    q: &SVector<f64, N>,
+    _q: &SVector<f64, N>,
 ) -> GeomError {
-    match e {
-        IntegrateError::System { source, .. } | IntegrateError::Projection { source, .. } => source,
-        IntegrateError::InvalidArgument(reason) => GeomError::InvalidArgument {
-            name: "geodesic",
-            reason,
-        },
-        other => GeomError::NonFinite {
-            what: match other {
-                IntegrateError::StepSizeCollapsed { .. } => "geodesic (step size collapsed)",
-                IntegrateError::TooManySteps { .. } => "geodesic (too many steps)",
-                _ => "geodesic",
-            },
-            q: q.iter().copied().collect(),
-        },
-    }
+    GeomError::from(e)
 }
 
 /// `K` Jacobi fields along the geodesic `c` with `c(0) = q`, `c′(0) = v`, over `[0, t1]`, with

@@ -178,6 +178,23 @@ pub trait Metric<const N: usize> {
         Ok(())
     }
 
+    /// The Riemannian logarithm `log_q(p)` in closed form, where the space has one: `Some` of
+    /// the initial velocity of the minimizing geodesic from `q` to the point `p` (any
+    /// representative of it in angle coordinates), or of the error where it is not unique or
+    /// `q` or `p` lies outside the chart. [`crate::log::log`] and [`crate::log::distance`] take
+    /// it when it is `Some`; the default `None` sends them to the shooting solver
+    /// ([`crate::log::shooting_log`]). The built-in spaces with a closed form
+    /// (`Euclidean`, `FlatTorus`, `Circle`, `PoincareHalfPlane`, `SphereSpherical`) override it;
+    /// see the notation page for the domain of each.
+    fn closed_form_log(
+        &self,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Option<Result<SVector<f64, N>, GeomError>> {
+        let _ = (q, p);
+        None
+    }
+
     /// `G(q)` and its factorization, checked as [`Metric::at`]: [`MetricFactor::Spd`] for a
     /// Riemannian metric, the pivoted symmetric indefinite [`MetricFactor::Sym`] for any other
     /// declared signature. Solve with [`MetricFactor::solve`]; the Cholesky factor of a

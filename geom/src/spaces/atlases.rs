@@ -1,9 +1,10 @@
 //! Atlases of two charts with one transition map, and the built-in atlases of the sphere S².
 
 use crate::atlas::{Atlas, bad_chart};
-use crate::chart::{SmoothMap, Transition};
+use crate::chart::{Chart, SmoothMap, Transition};
 use crate::connection::LeviCivita;
 use crate::error::GeomError;
+use crate::log::{LogOptions, shooting_log};
 use crate::metric::Metric;
 use crate::scalar::Real;
 use crate::spaces::{SphereSpherical, SphereStereographic};
@@ -105,6 +106,81 @@ impl<M: Metric<N>, F: Transition<N>, const N: usize> Atlas<N> for TwoChartAtlas<
     fn connection(&self, chart: usize, q: &SVector<f64, N>) -> Result<LeviCivita<N>, GeomError> {
         self.check_chart(chart)?;
         LeviCivita::at(&self.metric, q)
+    }
+}
+
+impl<M: Metric<N> + Chart<N>, F: Transition<N>, const N: usize> TwoChartAtlas<M, F, N> {
+    /// The logarithm on the atlas by shooting: `q` in chart `chart_q`, `p` in chart `chart_p`;
+    /// returns `(c, q_c, v)`, the chart `c` the geodesic was found in, `q` there and the
+    /// initial velocity `v` there, with `exp_{q_c}(v)` the point `p`
+    /// ([`crate::atlas::exp_on_atlas`] from `(c, q_c, v)` reaches it).
+    ///
+    /// Both points are carried into each chart; the charts are tried in the order of how well
+    /// they serve the pair (the smaller of the two points' [`Atlas::quality`]), and in each the
+    /// globalized shooting solver ([`shooting_log`]) aims at the representative of `p` the short
+    /// way round from `q` (`q_c + difference(p_c, q_c)`). The first chart whose solve succeeds
+    /// answers. A geodesic that leaves a chart is found in the other one: on the sphere, the
+    /// minimizing arc between two points misses the poles of at least one of the two spherical
+    /// charts unless it runs through a pole of each.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_geom::{Metric, log::LogOptions, spaces::TwoChartAtlas};
+    /// use nalgebra::Vector2;
+    /// let s2 = TwoChartAtlas::sphere_spherical(1.0);
+    /// // across the north pole: (θ, φ) = (0.3, 0) to (0.3, π) are 0.6 apart
+    /// let (q, p) = (Vector2::new(0.3, 0.0), Vector2::new(0.3, std::f64::consts::PI));
+    /// let (c, qc, v) = s2.shooting_log(0, &q, 0, &p, &LogOptions::default()).unwrap();
+    /// assert_eq!(c, 1); // in the chart about the x axis, where the arc is off the poles
+    /// assert!((s2.metric.norm(&qc, &v) - 0.6).abs() < 1e-10);
+    /// ```
+    ///
+    /// # Errors
+    /// A chart index out of range or a point outside its chart; otherwise, if no chart's solve
+    /// succeeds, the error of the best-rated chart (see [`shooting_log`]).
+    #[allow(clippy::type_complexity)]
+    pub fn shooting_log(
+        &self,
+        chart_q: usize,
+        q: &SVector<f64, N>,
+        chart_p: usize,
+        p: &SVector<f64, N>,
+        options: &LogOptions,
+    ) -> Result<(usize, SVector<f64, N>, SVector<f64, N>), GeomError> {
+        self.check_chart(chart_q)?;
+        self.check_chart(chart_p)?;
+        self.metric.check_domain(q)?;
+        self.metric.check_domain(p)?;
+        let zero = SVector::<f64, N>::zeros();
+        let mut candidates = [None, None];
+        for (c, slot) in candidates.iter_mut().enumerate() {
+            let qc = self.transition(chart_q, c, q, &zero).map(|x| x.0);
+            let pc = self.transition(chart_p, c, p, &zero).map(|x| x.0);
+            if let (Ok(qc), Ok(pc)) = (qc, pc) {
+                let rating = self.quality(c, &qc).min(self.quality(c, &pc));
+                *slot = Some((rating, c, qc, pc));
+            }
+        }
+        let mut order: [_; 2] = candidates;
+        if let [Some(a), Some(b)] = &order
+            && b.0 > a.0
+        {
+            order.swap(0, 1);
+        }
+        let mut first_error = None;
+        for (_, c, qc, pc) in order.into_iter().flatten() {
+            let target = qc + self.metric.difference(&pc, &qc);
+            match shooting_log(&self.metric, &qc, &target, options) {
+                Ok(v) => return Ok((c, qc, v)),
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        Err(first_error.unwrap_or_else(|| GeomError::InvalidArgument {
+            name: "p",
+            reason: "no chart of the atlas holds both points".into(),
+        }))
     }
 }
 

@@ -17,6 +17,14 @@ impl<const N: usize> Chart<N> for Euclidean<N> {
 }
 
 impl<const N: usize> Metric<N> for Euclidean<N> {
+    /// `p − q`.
+    fn closed_form_log(
+        &self,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Option<Result<SVector<f64, N>, crate::GeomError>> {
+        Some(super::torus::finite_pair(q, p).map(|()| p - q))
+    }
     #[inline]
     fn matrix<T: Real>(&self, _q: &SVector<T, N>) -> SMatrix<T, N, N> {
         SMatrix::identity()

@@ -21,6 +21,19 @@ impl Metric<2> for PoincareHalfPlane {
     fn check_domain(&self, q: &SVector<f64, 2>) -> Result<(), crate::GeomError> {
         self.check_point(q)
     }
+    /// [`PoincareHalfPlane::log`], for `q` and `p` in the half-plane (the plane is complete and
+    /// uniquely geodesic: every pair has one).
+    fn closed_form_log(
+        &self,
+        q: &SVector<f64, 2>,
+        p: &SVector<f64, 2>,
+    ) -> Option<Result<SVector<f64, 2>, crate::GeomError>> {
+        Some(
+            self.check_point(q)
+                .and_then(|()| self.check_point(p))
+                .map(|()| self.log(q, p)),
+        )
+    }
     fn matrix<T: Real>(&self, q: &SVector<T, 2>) -> SMatrix<T, 2, 2> {
         let w = (q[1] * q[1]).recip();
         Matrix2::new(w, T::zero(), T::zero(), w)

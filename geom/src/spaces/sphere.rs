@@ -43,6 +43,19 @@ impl Metric<2> for SphereSpherical {
     fn check_domain(&self, q: &SVector<f64, 2>) -> Result<(), crate::GeomError> {
         self.check_point(q)
     }
+    /// [`SphereSpherical::log`], for `q` and `p` in the chart (off the poles) and not
+    /// antipodal.
+    fn closed_form_log(
+        &self,
+        q: &SVector<f64, 2>,
+        p: &SVector<f64, 2>,
+    ) -> Option<Result<SVector<f64, 2>, crate::GeomError>> {
+        Some(
+            self.check_point(q)
+                .and_then(|()| self.check_point(p))
+                .and_then(|()| self.log(q, p)),
+        )
+    }
     fn matrix<T: Real>(&self, q: &SVector<T, 2>) -> SMatrix<T, 2, 2> {
         let r2 = T::from(self.radius * self.radius);
         let s = q[0].sin();

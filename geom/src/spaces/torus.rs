@@ -17,6 +17,14 @@ impl Chart<1> for Circle {
 }
 
 impl Metric<1> for Circle {
+    /// The angle difference the short way round, in `(−π, π]`.
+    fn closed_form_log(
+        &self,
+        q: &SVector<f64, 1>,
+        p: &SVector<f64, 1>,
+    ) -> Option<Result<SVector<f64, 1>, crate::GeomError>> {
+        Some(finite_pair(q, p).map(|()| self.difference(p, q)))
+    }
     fn matrix<T: Real>(&self, _q: &SVector<T, 1>) -> SMatrix<T, 1, 1> {
         SMatrix::identity()
     }
@@ -38,6 +46,14 @@ impl<const N: usize> Chart<N> for FlatTorus<N> {
 }
 
 impl<const N: usize> Metric<N> for FlatTorus<N> {
+    /// [`FlatTorus::log`].
+    fn closed_form_log(
+        &self,
+        q: &SVector<f64, N>,
+        p: &SVector<f64, N>,
+    ) -> Option<Result<SVector<f64, N>, crate::GeomError>> {
+        Some(finite_pair(q, p).map(|()| self.log(q, p)))
+    }
     fn matrix<T: Real>(&self, _q: &SVector<T, N>) -> SMatrix<T, N, N> {
         SMatrix::identity()
     }
@@ -109,5 +125,20 @@ impl<const N: usize> FlatTorus<N> {
     /// The distance `|log_q(p)|` on the flat torus.
     pub fn distance(&self, q: &SVector<f64, N>, p: &SVector<f64, N>) -> f64 {
         self.log(q, p).norm()
+    }
+}
+
+/// `Ok` if both points are finite.
+pub(crate) fn finite_pair<const N: usize>(
+    q: &SVector<f64, N>,
+    p: &SVector<f64, N>,
+) -> Result<(), crate::GeomError> {
+    if q.iter().chain(p.iter()).all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(crate::GeomError::NonFinite {
+            what: "logarithm arguments",
+            q: q.iter().copied().collect(),
+        })
     }
 }

@@ -98,11 +98,13 @@ fn exp_that_leaves_the_spherical_chart_is_an_outside_domain_error() {
 #[test]
 fn exp_on_the_atlas_goes_over_the_pole() {
     let s2 = TwoChartAtlas::sphere_spherical(1.0);
-    let (chart, p) =
+    let (chart, p, v) =
         exp_on_atlas(&s2, 0, &V2::new(FRAC_PI_2, 0.0), &V2::new(-3.0, 0.0), 1e-11).unwrap();
     assert_eq!(chart, 0);
     assert_relative_eq!(p[0], 3.0 - FRAC_PI_2, epsilon = 1e-8);
     assert_relative_eq!(p[1].abs(), PI, epsilon = 1e-8);
+    // the final velocity, in the end's chart: past the pole the meridian heads south, θ′ = +3
+    assert_relative_eq!(v, V2::new(3.0, 0.0), epsilon = 1e-8);
 }
 
 /// A great circle through both poles, followed for ten turns on each built-in atlas, stays on

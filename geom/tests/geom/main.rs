@@ -7,6 +7,7 @@ mod conjugate;
 mod connection;
 mod curvature;
 mod dynamic_state;
+mod globalized_log;
 mod indefinite;
 mod integrate;
 mod jet_checks;

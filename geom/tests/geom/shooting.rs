@@ -4,7 +4,7 @@
 use approx::{assert_abs_diff_eq, assert_relative_eq};
 use covariant_geom::connection::exp;
 use covariant_geom::jacobi::{exp_with_differential, first_conjugate_point, jacobi_fields};
-use covariant_geom::log::{LogOptions, distance, log, log_from};
+use covariant_geom::log::{LogOptions, distance, log, log_from, shooting_log};
 use covariant_geom::mean::{MeanOptions, frechet_mean};
 use covariant_geom::spaces::{
     EmbeddedTorus, FlatTorus, Minkowski, PoincareHalfPlane, S2, Schwarzschild, SphereSpherical,
@@ -149,10 +149,10 @@ fn closed_form_logs_agree_with_the_shooting_solver() {
         (Vector2::new(0.4, 1.0), Vector2::new(2.0, 2.5)),
     ] {
         let closed = s.log(&q, &p).unwrap();
-        let shot = log(&s, &q, &p, &opts).unwrap();
+        let shot = shooting_log(&s, &q, &p, &opts).unwrap();
         assert_abs_diff_eq!(shot, closed, epsilon = 1e-9);
         assert_relative_eq!(
-            distance(&s, &q, &p, &opts).unwrap(),
+            s.norm(&q, &shooting_log(&s, &q, &p, &opts).unwrap()),
             s.distance(&q, &p),
             max_relative = 1e-9
         );
@@ -165,7 +165,7 @@ fn closed_form_logs_agree_with_the_shooting_solver() {
         (Vector2::new(0.2, 1.0), Vector2::new(0.2, 4.0)),
     ] {
         let closed = h.log(&q, &p);
-        let shot = log(&h, &q, &p, &opts).unwrap();
+        let shot = shooting_log(&h, &q, &p, &opts).unwrap();
         assert_abs_diff_eq!(shot, closed, epsilon = 1e-9);
         assert_relative_eq!(
             h.norm(&q, &closed),
@@ -173,7 +173,7 @@ fn closed_form_logs_agree_with_the_shooting_solver() {
             max_relative = 1e-12
         );
         assert_relative_eq!(
-            distance(&h, &q, &p, &opts).unwrap(),
+            h.norm(&q, &shooting_log(&h, &q, &p, &opts).unwrap()),
             h.distance(&q, &p),
             max_relative = 1e-9
         );
@@ -184,7 +184,7 @@ fn closed_form_logs_agree_with_the_shooting_solver() {
     let (q, p) = (Vector2::new(3.0, 0.5), Vector2::new(-3.0, 1.0));
     let closed = t.log(&q, &p);
     assert_abs_diff_eq!(
-        log(&t, &q, &(q + closed), &opts).unwrap(),
+        shooting_log(&t, &q, &(q + closed), &opts).unwrap(),
         closed,
         epsilon = 1e-12
     );
@@ -199,15 +199,11 @@ fn closed_form_logs_agree_with_the_shooting_solver() {
 fn log_reports_conjugate_points_and_non_convergence() {
     let s = SphereSpherical::unit();
     let q = Vector2::new(FRAC_PI_2, 0.0);
-    // from the guess v = (0, π), exp's differential is singular: the antipode is conjugate
+    // from the guess v = (0, π), exp's differential is singular (the antipode is conjugate):
+    // Newton cannot start there, and the continuation from q finds the minimizing geodesic
     let p = Vector2::new(FRAC_PI_2 + 0.2, PI - 0.1);
-    match log_from(&s, &q, &p, &Vector2::new(0.0, PI), &LogOptions::default()) {
-        Err(GeomError::ConjugatePoint { t, v, .. }) => {
-            assert_relative_eq!(t, 1.0, max_relative = 1e-6);
-            assert_eq!(v, vec![0.0, PI]);
-        }
-        other => panic!("expected a conjugate point, got {other:?}"),
-    }
+    let v = log_from(&s, &q, &p, &Vector2::new(0.0, PI), &LogOptions::default()).unwrap();
+    assert_abs_diff_eq!(v, s.log(&q, &p).unwrap(), epsilon = 1e-9);
     let opts = LogOptions {
         max_iterations: 1,
         ..LogOptions::default()
