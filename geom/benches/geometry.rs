@@ -5,6 +5,11 @@
 //!   of the torus of revolution
 //!   G = diag((2 + cos v)², 1) as a user metric, at b = (0.3, 0.2), v = (0.6, 0.9);
 //! - the closed-form log on S², single point;
+//! - the log of the hyperbolic half-plane `G = I / y²` written as a user metric (no closed
+//!   form: the globalized shooting solver), on a moderate pair (0.3, 1.0) → (−0.5, 1.8), where
+//!   Newton from the first guess converges, and on issue 23's pair (0, 0.2) → (1.5, 2.5),
+//!   where it needs the continuation; and the closed form (`PoincareHalfPlane::log`) on the
+//!   moderate pair;
 //! - EinsteinPy's Schwarzschild timelike orbit: r₀ = 40, p_r = 0, L = 3.83405, proper time
 //!   5000 × 0.5 = 2500 (r between about 4.5 and 40, about 7 turns), by DOP853 at rtol 1e-12
 //!   with the projection onto g(u, u) = −1.
@@ -14,7 +19,7 @@
 use covariant_geom::connection::{ConstantSpeed, Geodesic, exp};
 use covariant_geom::integrate::{IntegrateOptions, Method, integrate_with};
 use covariant_geom::log::{LogOptions, log};
-use covariant_geom::spaces::{S2, Schwarzschild};
+use covariant_geom::spaces::{PoincareHalfPlane, S2, Schwarzschild};
 use covariant_geom::{LeviCivita, Metric, metric_fn};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Matrix2, Vector2, Vector3, Vector4};
@@ -79,6 +84,37 @@ fn exp_log(c: &mut Criterion) {
     );
     c.bench_function("log/torus_shooting_rtol_1e-10", |b| {
         b.iter(|| log(&torus, black_box(&b1), black_box(&reference), &target).unwrap())
+    });
+    // the hyperbolic half-plane as a user would write it: no closed form, so `log` shoots
+    let half_plane = metric_fn!(<T, 2> [] |q| {
+        let w = (q[1] * q[1]).recip();
+        Matrix2::new(w, T::zero(), T::zero(), w)
+    });
+    for (name, hq, hp) in [
+        (
+            "log/half_plane_shooting_moderate",
+            Vector2::new(0.3, 1.0),
+            Vector2::new(-0.5, 1.8),
+        ),
+        (
+            "log/half_plane_shooting_issue23",
+            Vector2::new(0.0, 0.2),
+            Vector2::new(1.5, 2.5),
+        ),
+    ] {
+        let w = log(&half_plane, &hq, &hp, &opts).unwrap();
+        eprintln!(
+            "{name}: max |log - closed form| = {:.1e}, |d - arccosh| = {:.1e}",
+            (w - PoincareHalfPlane.log(&hq, &hp)).amax(),
+            (half_plane.norm(&hq, &w) - PoincareHalfPlane.distance(&hq, &hp)).abs()
+        );
+        c.bench_function(name, |b| {
+            b.iter(|| log(&half_plane, black_box(&hq), black_box(&hp), &opts).unwrap())
+        });
+    }
+    let (hq, hp) = (Vector2::new(0.3, 1.0), Vector2::new(-0.5, 1.8));
+    c.bench_function("log/half_plane_closed_form", |b| {
+        b.iter(|| PoincareHalfPlane.log(black_box(&hq), black_box(&hp)))
     });
     let p = Vector3::new(0.48, -0.6, 0.64);
     let q = Vector3::new(-0.36, 0.8, 0.48);
