@@ -789,6 +789,36 @@ where
 // ---------------------------------------------------------------------------------------------
 // Validation
 
+/// The range of an axis over data in `[lo, hi]`: padded by 5 % of the span, or by a unit
+/// (a tenth of the value) when the span is degenerate. plotters computes an axis's ticks by
+/// scaling its span until they are few enough, which never ends for a span that is not a
+/// finite number (`[1e308, -1e308]` spans more than `f64::MAX`), so such a range is refused
+/// here, where every axis range of the figures is made.
+///
+/// # Errors
+/// [`FigureError::InvalidParameter`] for a padded range whose ends or span are not finite.
+pub(crate) fn axis_range(what: &'static str, lo: f64, hi: f64) -> Result<(f64, f64), FigureError> {
+    // half-values first, so that a wide span is computed without overflow
+    let span = 2.0 * (0.5 * hi - 0.5 * lo);
+    let (a, b) = if span > 1e-300 * lo.abs().max(hi.abs()).max(1.0) {
+        (lo - 0.05 * span, hi + 0.05 * span)
+    } else {
+        let d = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
+        (lo - d, hi + d)
+    };
+    if a.is_finite() && b.is_finite() && (b - a).is_finite() && b > a {
+        Ok((a, b))
+    } else {
+        Err(FigureError::InvalidParameter {
+            what,
+            reason: format!(
+                "the values span [{lo:e}, {hi:e}], wider than an axis can be drawn (its span \
+                 must be a finite number)"
+            ),
+        })
+    }
+}
+
 fn check_points(what: &'static str, points: &[[f64; 2]]) -> Result<(), FigureError> {
     match points
         .iter()
@@ -824,6 +854,19 @@ fn check_at_least<T>(what: &'static str, items: &[T], min: usize) -> Result<(), 
         })
     } else {
         Ok(())
+    }
+}
+
+/// A half-width `extent` of a square view `[-extent, extent]²`: positive, with a finite span.
+fn check_extent(extent: f64) -> Result<(), FigureError> {
+    check_positive("extent", extent)?;
+    if (2.0 * extent).is_finite() {
+        Ok(())
+    } else {
+        Err(FigureError::InvalidParameter {
+            what: "extent",
+            reason: format!("{extent:e} makes a view wider than an axis can be drawn"),
+        })
     }
 }
 

@@ -12,6 +12,10 @@ pub mod figures;
 
 pub mod geometry;
 
+pub mod input;
+
+pub mod output;
+
 pub mod scenario;
 
 pub mod sweep;

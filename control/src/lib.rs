@@ -87,7 +87,7 @@ pub use regulator::{
 };
 pub use simulation::{
     Controller, DynSample, DynSimulation, Record, Sample, SampleOf, SimOptions, Simulation,
-    SimulationOf, simulate,
+    SimulationOf, check_start, simulate,
 };
 pub use singular::{
     Coordinate, DynPreimage, Preimage, PreimageOf, PreimageOptions, SearchDomain, Starts,

@@ -617,9 +617,15 @@ where
 }
 
 /// Checks an initial state for `system` and, for a constrained controller, that it starts on
-/// the constraint (`|Ψ(q₀)|, |dΨ(v₀)| ≤ start_tol`); returns the constraint's jet there. The one
-/// start check of [`simulate`] and [`crate::simulate_real`].
-pub(crate) fn check_start<M, C, const D: usize>(
+/// the constraint (`|Ψ(q₀)|, |dΨ(v₀)| ≤ start_tol`); returns the constraint's jet there
+/// (`(Ψ(q₀), dΨ(v₀))`, `None` without a constraint). The one start check of [`simulate`] and
+/// [`crate::simulate_real`], public so that an application can refuse a start before it runs
+/// anything.
+///
+/// # Errors
+/// [`ControlError::InvalidParameter`] (`initial state`) for a non-finite state or one that does
+/// not fit the plant, or a start off the constraint or with a non-tangent velocity.
+pub fn check_start<M, C, const D: usize>(
     system: &M,
     controller: &C,
     q0: &OVector<f64, M::Dim>,

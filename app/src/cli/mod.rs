@@ -55,6 +55,52 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
 }
 
+/// The limits a run is checked against before it starts (see [`covariant_app::input`]), for
+/// the subcommands that run scenarios.
+#[derive(Clone, Copy, Debug, clap::Args)]
+pub struct BudgetArgs {
+    /// The most samples a run may store: a trajectory's `horizon / sample_dt + 1`, a sweep's
+    /// samples, a basin map's cells. A run beyond it is refused before it starts, with an
+    /// estimate of its memory.
+    #[arg(long, default_value_t = covariant_app::input::Budget::DEFAULT.samples)]
+    pub max_samples: u64,
+    /// The most steps of one run: a fixed-step integrator's `horizon / step`, a real loop's
+    /// control periods `horizon · rate`.
+    #[arg(long, default_value_t = covariant_app::input::Budget::DEFAULT.steps)]
+    pub max_steps: u64,
+}
+
+impl BudgetArgs {
+    /// The budget.
+    pub fn budget(&self) -> covariant_app::input::Budget {
+        covariant_app::input::Budget {
+            samples: self.max_samples,
+            steps: self.max_steps,
+        }
+    }
+}
+
+/// Puts a staged output folder in place ([`covariant_app::output::Staging::commit`]).
+///
+/// # Errors
+/// A [`CliError::failure`] naming the folder.
+pub fn commit(stage: covariant_app::output::Staging) -> Result<(), CliError> {
+    let out = stage.out().to_path_buf();
+    stage
+        .commit()
+        .map(|_| ())
+        .map_err(|e| CliError::failure(format!("{}: {e}", out.display())))
+}
+
+/// Starts a staged output folder for `out` ([`covariant_app::output::Staging::new`]).
+///
+/// # Errors
+/// A [`CliError::failure`] naming the folder.
+pub fn stage(out: &std::path::Path) -> Result<covariant_app::output::Staging, CliError> {
+    covariant_app::output::Staging::new(out)
+        .map_err(|e| CliError::failure(format!("{}: {e}", out.display())))
+}
+
 /// A command-line failure: a one-line message for stderr and the process exit code.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct CliError {
@@ -94,14 +140,14 @@ impl From<covariant_mechanics::MechanicsError> for CliError {
     }
 }
 
-/// Joins the non-empty lines of a message into one line.
+/// The longest message printed on stderr, in characters: the errors are written to stay well
+/// below it (values from input are clipped where they are quoted), and this cut is the last
+/// guard of the rule that an error is one short line whatever the input held.
+pub const MAX_MESSAGE_CHARS: usize = 400;
+
+/// Joins the non-empty lines of a message into one line, clipped to [`MAX_MESSAGE_CHARS`].
 pub fn one_line(message: &str) -> String {
-    message
-        .lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty())
-        .collect::<Vec<_>>()
-        .join(" ")
+    covariant_app::input::clip(&covariant_app::input::one_line(message), MAX_MESSAGE_CHARS)
 }
 
 /// Writes one line of the report to standard output.

@@ -8,12 +8,13 @@ use covariant_mechanics::urdf::UrdfModel;
 use nalgebra::{DMatrix, Vector3};
 use std::path::Path;
 
-/// Reads a URDF file into a model.
+/// Reads a URDF file into a model (a regular file of at most
+/// [`MAX_INPUT_BYTES`](covariant_app::input::MAX_INPUT_BYTES)).
 ///
 /// # Errors
 /// A one-line [`CliError`] if the file cannot be read or is not a supported serial chain.
 pub fn load(path: &Path) -> Result<UrdfModel, CliError> {
-    UrdfModel::from_urdf_file(path).map_err(CliError::from)
+    covariant_app::input::read_urdf(path).map_err(CliError::from)
 }
 
 /// Resolves a tool specification with [`tool_point`]; `None` means the origin of the last

@@ -1,8 +1,8 @@
 //! `covariant simulate FILE.toml [--out DIR]` and `covariant reproduce [--out DIR]`: closed-loop
 //! runs from scenario files, with a printed table, `summary.json` and per-run CSV files.
 
-use super::CliError;
-use covariant_app::scenario::{PAPER_SCENARIOS, RunReport, Scenario, run};
+use super::{BudgetArgs, CliError, commit, stage};
+use covariant_app::scenario::{PAPER_SCENARIOS, RunOptions, RunReport, Scenario, run, run_with};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `covariant simulate`.
@@ -13,6 +13,9 @@ pub struct SimulateArgs {
     /// Output folder.
     #[arg(long, default_value = "target/simulate")]
     pub out: PathBuf,
+    /// Limits on the run.
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 /// Arguments of `covariant reproduce`.
@@ -23,14 +26,33 @@ pub struct ReproduceArgs {
     pub out: PathBuf,
 }
 
-/// Runs one scenario file.
+/// Runs one scenario file. Its results are whole or absent: they are written only when the
+/// run ran to its horizon (an existing `--out` is replaced as
+/// [`covariant_app::output`] says).
 ///
 /// # Errors
-/// A scenario that cannot be read or built, or an unwritable output folder.
+/// A scenario that cannot be read, built or started, one beyond its budget, a run that failed
+/// (its reason; nothing is written), or an unwritable output folder.
 pub fn simulate(args: &SimulateArgs) -> Result<(), CliError> {
     let s = Scenario::from_file(&args.file).map_err(|e| CliError::failure(e.to_string()))?;
-    let report = run(&s).map_err(|e| CliError::failure(format!("{}: {e}", args.file.display())))?;
-    write_outputs(&args.out, &[report])
+    let options = RunOptions {
+        budget: args.budget.budget(),
+        ..RunOptions::FULL
+    };
+    // everything that can be known before the run, its start included, is checked first
+    covariant_app::scenario::validate::check(&s, options.budget)
+        .map_err(|e| CliError::failure(format!("{}: {e}", args.file.display())))?;
+    let report = run_with(&s, options)
+        .map_err(|e| CliError::failure(format!("{}: {e}", args.file.display())))?;
+    if let Some(e) = &report.error {
+        return Err(CliError::failure(format!(
+            "{}: the run failed, so nothing was written: {e}",
+            args.file.display()
+        )));
+    }
+    let staged = stage(&args.out)?;
+    write_outputs(staged.dir(), &args.out, &[report])?;
+    commit(staged)
 }
 
 /// Runs the paper's scenarios, then draws the geometry figures
@@ -50,9 +72,11 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         let report = run(&s).map_err(|e| CliError::failure(format!("{file}: {e}")))?;
         reports.push(report);
     }
-    write_outputs(&args.out, &reports)?;
-    let written = covariant_app::geometry::write_geometry_figures(&args.out)
+    let staged = stage(&args.out)?;
+    write_outputs(staged.dir(), &args.out, &reports)?;
+    let written = covariant_app::geometry::write_geometry_figures(staged.dir())
         .map_err(|e| CliError::failure(format!("geometry figures: {e}")))?;
+    commit(staged)?;
     let names: Vec<String> = written
         .iter()
         .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
@@ -66,9 +90,10 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-fn write_outputs(out: &Path, reports: &[RunReport]) -> Result<(), CliError> {
+/// Writes the table, the CSV files, the figures and `summary.json` of `reports` into `out` (a
+/// staging folder; `shown` is the output folder named in the report).
+fn write_outputs(out: &Path, shown: &Path, reports: &[RunReport]) -> Result<(), CliError> {
     let io = |e: std::io::Error, p: &Path| CliError::failure(format!("{}: {e}", p.display()));
-    std::fs::create_dir_all(out).map_err(|e| io(e, out))?;
     say!();
     say!("{}", RunReport::table_header());
     for r in reports {
@@ -98,7 +123,7 @@ fn write_outputs(out: &Path, reports: &[RunReport]) -> Result<(), CliError> {
     std::fs::write(&p, text).map_err(|e| io(e, &p))?;
     say!(
         "\nwrote {} (summary.json, one CSV per run, {figures} figures as SVG + PNG, animations as GIF)",
-        out.display()
+        shown.display()
     );
     Ok(())
 }
@@ -118,6 +143,9 @@ pub struct BasinsArgs {
     /// Output folder.
     #[arg(long, default_value = "target/basins")]
     pub out: PathBuf,
+    /// Limits on the map.
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 /// Draws the basin-of-attraction map of a scenario.
@@ -127,12 +155,11 @@ pub struct BasinsArgs {
 pub fn basins(args: &BasinsArgs) -> Result<(), CliError> {
     let s = Scenario::from_file(&args.file).map_err(|e| CliError::failure(e.to_string()))?;
     let start = std::time::Instant::now();
-    let map = covariant_app::scenario::basins(&s, args.grid, Some(args.rtol))
+    let map = covariant_app::scenario::basins(&s, args.grid, Some(args.rtol), args.budget.budget())
         .map_err(|e| CliError::failure(format!("{}: {e}", args.file.display())))?;
     let elapsed = start.elapsed().as_secs_f64();
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| CliError::failure(format!("{}: {e}", args.out.display())))?;
-    let p = args.out.join("basins.json");
+    let staged = stage(&args.out)?;
+    let p = staged.dir().join("basins.json");
     let text = serde_json::to_string_pretty(&map.json(&s.name))
         .map_err(|e| CliError::failure(e.to_string()))?;
     std::fs::write(&p, text).map_err(|e| CliError::failure(format!("{}: {e}", p.display())))?;
@@ -146,8 +173,13 @@ pub fn basins(args: &BasinsArgs) -> Result<(), CliError> {
     for (o, c) in covariant_app::scenario::Outcome::ALL.iter().zip(map.counts) {
         say!("  {:<11} {c}", o.name());
     }
-    let fig = covariant_app::report::write_basin_figure(&map, &s.name, &args.out)
+    covariant_app::report::write_basin_figure(&map, &s.name, staged.dir())
         .map_err(|e| CliError::failure(format!("basin figure: {e}")))?;
-    say!("wrote {} and {}.svg/.png", p.display(), fig.display());
+    commit(staged)?;
+    say!(
+        "wrote {} and {}.svg/.png",
+        args.out.join("basins.json").display(),
+        args.out.join("basins").display()
+    );
     Ok(())
 }

@@ -1,10 +1,10 @@
 //! `covariant sweep FILE.toml [--out DIR] [--threads N] [--shard K/N]` and
 //! `covariant sweep merge OUT/shard-* [--out DIR]`.
 
-use super::CliError;
+use super::{BudgetArgs, CliError, commit, stage};
 use covariant_app::scenario::RunOutcome;
 use covariant_app::sweep::{
-    Shard, Sweep, SweepError, SweepRow, counts, merge, shard_dir, write_shard, write_sweep,
+    Shard, Sweep, SweepError, SweepRow, counts, merge_with, shard_dir, write_shard, write_sweep,
 };
 use std::path::{Path, PathBuf};
 
@@ -30,6 +30,9 @@ pub struct SweepArgs {
     /// No progress line on stderr.
     #[arg(long)]
     pub quiet: bool,
+    /// Limits on the sweep and on each of its runs.
+    #[command(flatten)]
+    pub budget: BudgetArgs,
 }
 
 /// The subcommands of `covariant sweep`.
@@ -48,6 +51,12 @@ pub struct MergeArgs {
     /// Output folder (default: the folder holding the shard folders).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The sweep file the shards were run from: each shard's header must be its header.
+    #[arg(long)]
+    pub sweep: Option<PathBuf>,
+    /// The most samples the merged sweep may have.
+    #[arg(long, default_value_t = covariant_app::input::Budget::DEFAULT.samples)]
+    pub max_samples: u64,
 }
 
 fn shard(s: &str) -> Result<Shard, String> {
@@ -74,7 +83,9 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         .file
         .as_ref()
         .ok_or_else(|| CliError::usage("a sweep file is required"))?;
-    let sweep = Sweep::from_file(file).map_err(failure)?;
+    let sweep = Sweep::from_file_with(file, args.budget.budget()).map_err(failure)?;
+    // what is not swept is checked once, before the first sample
+    sweep.check_unswept().map_err(failure)?;
     let part = args.shard.unwrap_or(Shard::ALL);
     let start = std::time::Instant::now();
     let run = || sweep.run_shard(part, !args.quiet);
@@ -100,16 +111,20 @@ pub fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     print_counts(&rows);
     if args.shard.is_some() {
         let dir = shard_dir(&args.out, part);
-        let p = write_shard(&dir, &header, part, &rows).map_err(failure)?;
+        let staged = stage(&dir)?;
+        write_shard(staged.dir(), &header, part, &rows).map_err(failure)?;
+        commit(staged)?;
         say!(
             "wrote {} (part {}/{}; join the parts with `covariant sweep merge {}/shard-*`)",
-            p.display(),
+            dir.join("shard.json").display(),
             part.index,
             part.count,
             args.out.display()
         );
     } else {
-        let files = write_sweep(&args.out, &header, &rows).map_err(failure)?;
+        let staged = stage(&args.out)?;
+        let files = write_sweep(staged.dir(), &header, &rows).map_err(failure)?;
+        commit(staged)?;
         print_written(&args.out, &files);
     }
     Ok(())
@@ -153,7 +168,25 @@ fn merge_shards(args: &MergeArgs) -> Result<(), CliError> {
             first
         }
     };
-    let (header, rows) = merge(&args.shards).map_err(failure)?;
+    let expected = match &args.sweep {
+        Some(file) => Some(
+            Sweep::from_file_with(
+                file,
+                covariant_app::input::Budget {
+                    samples: args.max_samples,
+                    ..covariant_app::input::Budget::DEFAULT
+                },
+            )
+            .map_err(failure)?
+            .header(),
+        ),
+        None => None,
+    };
+    let budget = covariant_app::input::Budget {
+        samples: args.max_samples,
+        ..covariant_app::input::Budget::DEFAULT
+    };
+    let (header, rows) = merge_with(&args.shards, expected.as_ref(), budget).map_err(failure)?;
     say!(
         "{}: {} samples from {} parts",
         header.name,
@@ -161,7 +194,9 @@ fn merge_shards(args: &MergeArgs) -> Result<(), CliError> {
         args.shards.len()
     );
     print_counts(&rows);
-    let files = write_sweep(&out, &header, &rows).map_err(failure)?;
+    let staged = stage(&out)?;
+    let files = write_sweep(staged.dir(), &header, &rows).map_err(failure)?;
+    commit(staged)?;
     print_written(&out, &files);
     Ok(())
 }

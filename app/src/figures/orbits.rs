@@ -3,8 +3,8 @@
 
 use super::{
     AXIS_DESC_SIZE, Entry, FigureError, GRID_BOLD, GRID_LIGHT, Key, NOTE_SIZE, Plot, TICK_SIZE,
-    check_at_least, check_nonempty, check_points, check_positive, draw_legend, font, palette,
-    square_chart, tick_label, tick_step, titled,
+    check_at_least, check_extent, check_nonempty, check_points, check_positive, draw_legend, font,
+    palette, square_chart, tick_label, tick_step, titled,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -153,7 +153,7 @@ pub fn orbit_plane(
         check_at_least("path", points, 2)?;
         check_points("path", points)?;
     }
-    check_positive("extent", extent)?;
+    check_extent(extent)?;
     for c in circles {
         check_positive("circle radius", c.radius)?;
     }

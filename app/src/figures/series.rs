@@ -39,17 +39,6 @@ fn power_of_ten(e: i32) -> String {
     s
 }
 
-/// `(lo, hi)` padded by 5 % (or by a unit when the range is degenerate).
-fn padded(lo: f64, hi: f64) -> (f64, f64) {
-    let span = hi - lo;
-    if span > 1e-300 * lo.abs().max(hi.abs()).max(1.0) {
-        (lo - 0.05 * span, hi + 0.05 * span)
-    } else {
-        let d = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
-        (lo - d, hi + d)
-    }
-}
-
 impl Plot for TimeSeries<'_> {
     fn size(&self) -> (u32, u32) {
         (960, 600)
@@ -69,7 +58,11 @@ impl Plot for TimeSeries<'_> {
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
                 (a.min(v), b.max(v))
             });
-        let (t0, t1) = if t1 > t0 { (t0, t1) } else { padded(t0, t1) };
+        let (t0, t1) = if t1 > t0 {
+            (t0, t1)
+        } else {
+            super::axis_range("t", t0, t1)?
+        };
 
         // On a log axis, plot log10 of the values clipped at the floor.
         let floor = if self.log_y {
@@ -104,7 +97,7 @@ impl Plot for TimeSeries<'_> {
                 (lo - 1.0, hi + 1.0)
             }
         } else {
-            padded(y0, y1)
+            super::axis_range("series", y0, y1)?
         };
 
         let log_y = self.log_y;

@@ -33,12 +33,7 @@ impl Plot for Rate<'_> {
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
                 (a.min(map(p.0)), b.max(map(p.0)))
             });
-        let pad = if hi > lo {
-            0.05 * (hi - lo)
-        } else {
-            0.5_f64.max(0.1 * lo.abs())
-        };
-        let (x0, x1) = (lo - pad, hi + pad);
+        let (x0, x1) = super::axis_range("points", lo, hi)?;
         let mut chart = ChartBuilder::on(&body)
             .margin(16)
             .x_label_area_size(56)
@@ -228,6 +223,12 @@ pub fn histogram(
         (lo - 0.5, hi + 0.5)
     };
     let width = (hi - lo) / bins as f64;
+    if !(width.is_finite() && width > 0.0) {
+        return Err(FigureError::InvalidParameter {
+            what: "values",
+            reason: format!("their range [{lo:e}, {hi:e}] is too wide or too narrow to bin"),
+        });
+    }
     let edges: Vec<f64> = (0..=bins).map(|i| lo + width * i as f64).collect();
     let mut counts = vec![0; bins];
     for &v in values {

@@ -2,7 +2,7 @@
 
 use super::{
     AXIS_DESC_SIZE, Chart2d, Entry, FigureError, GRID_BOLD, GRID_LIGHT, Key, Marker, NOTE_SIZE,
-    Plot, TICK_SIZE, check_at_least, check_nonempty, check_points, check_positive, check_values,
+    Plot, TICK_SIZE, check_at_least, check_extent, check_nonempty, check_points, check_values,
     create_parent, draw_legend, draw_marker, ensure_font, font, mix, square_chart, tick_label,
     tick_step, titled, with_ext,
 };
@@ -54,7 +54,7 @@ impl Scene<'_> {
             check_at_least("surface", surface, 2)?;
             check_points("surface", surface)?;
         }
-        check_positive("extent", self.extent)
+        check_extent(self.extent)
     }
 
     /// The workspace chart: `[-extent, extent]²`, equal aspect, axes in metres.

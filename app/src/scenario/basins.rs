@@ -6,6 +6,7 @@ use super::build::{ScenarioPlant, Setup, WithSetup, reported, to_relative, with_
 use super::error::{ScenarioError, invalid};
 use super::format::{AngleKind, RobotSpec, Scenario};
 use super::run::RunOutcome;
+use crate::input::Budget;
 use covariant_mechanics::model::JointAllocator;
 use nalgebra::{Const, DefaultAllocator, OVector};
 
@@ -130,8 +131,14 @@ impl BasinMap {
 /// built once; each cell keeps only its final state.
 ///
 /// # Errors
-/// A scenario that is not a two-link planar arm, or cannot be built.
-pub fn basins(s: &Scenario, grid: usize, rtol: Option<f64>) -> Result<BasinMap, ScenarioError> {
+/// A scenario that is not a two-link planar arm, or cannot be built; a grid whose `grid²`
+/// cells exceed `budget`'s samples.
+pub fn basins(
+    s: &Scenario,
+    grid: usize,
+    rtol: Option<f64>,
+    budget: Budget,
+) -> Result<BasinMap, ScenarioError> {
     let RobotSpec::Planar { masses, .. } = &s.robot else {
         return Err(invalid(
             "robot.kind",
@@ -147,6 +154,9 @@ pub fn basins(s: &Scenario, grid: usize, rtol: Option<f64>) -> Result<BasinMap, 
     if grid == 0 {
         return Err(invalid("grid", "must be positive"));
     }
+    let cells = grid as f64 * grid as f64;
+    // a cell's outcome is one byte, its run's final state some hundred
+    budget.check_samples("basin cells (grid²)", cells, 120.0)?;
     let mut probe = s.clone();
     probe.analysis.equilibria = false;
     probe.simulation.sample_dt = probe.simulation.horizon;
@@ -154,7 +164,7 @@ pub fn basins(s: &Scenario, grid: usize, rtol: Option<f64>) -> Result<BasinMap, 
         probe.simulation.rtol = rtol;
         probe.simulation.atol = None;
     }
-    with_setup(&probe, BasinJob { grid })
+    with_setup(&probe, budget, BasinJob { grid })
 }
 
 struct BasinJob {

@@ -21,7 +21,6 @@ use covariant_geom::integrate::{Adaptive, Method};
 use covariant_mechanics::charts::{absolute_from_relative, relative_from_absolute};
 use covariant_mechanics::model::JointAllocator;
 use covariant_mechanics::sample_models::planar_rods;
-use covariant_mechanics::urdf::UrdfModel;
 use covariant_mechanics::{
     Chain, ChainScale, DynamicLagrangian, JointLosses, Lagrangian, MechanicsError, Model,
 };
@@ -157,8 +156,7 @@ impl Robot {
                 tool_offset,
                 ..
             } => {
-                let model =
-                    UrdfModel::from_urdf_file(urdf).map_err(|e| rejected("robot.urdf", e))?;
+                let model = crate::input::read_urdf(urdf).map_err(|e| rejected("robot.urdf", e))?;
                 let offset = Vector3::from_column_slice(tool_offset);
                 let point = tool_point(&model, tool_link.as_deref(), &offset)
                     .map_err(|e| rejected("robot.tool_link", e))?;
@@ -711,15 +709,6 @@ impl<const N: usize, const D: usize> RealSetup<N, D> {
         surface: Option<AnySurface<D>>,
         options: SimOptions,
     ) -> Result<Self, ScenarioError> {
-        if r.max_speed.is_nan() || r.max_speed <= 0.0 {
-            return Err(invalid(
-                "real.max_speed",
-                format!("must be positive, got {}", r.max_speed),
-            ));
-        }
-        if r.max_steps == 0 {
-            return Err(invalid("real.max_steps", "must be at least 1"));
-        }
         let plant = Lagrangian::<N>::new(plant_chain(&robot.chain, r)?, gravity(s))
             .map_err(|e| rejected("robot.gravity", e))?
             .with_losses(r.losses);
@@ -731,9 +720,16 @@ impl<const N: usize, const D: usize> RealSetup<N, D> {
             },
             tool: r.model_tool,
         };
-        let model = error
-            .model(&plant)
-            .map_err(|e| rejected("real.model_mass", e))?;
+        let model = error.model(&plant).map_err(|e| {
+            // the factor the library refused names the field
+            let field = match &e {
+                ControlError::Mechanics(MechanicsError::InvalidScale { what, .. }) => {
+                    format!("real.model_{what}")
+                }
+                _ => "real.model_mass".to_string(),
+            };
+            rejected(&field, e)
+        })?;
         let model_reg = ToolRegulator {
             tool: error
                 .tool(&reg.tool)
@@ -840,12 +836,6 @@ where
         // velocities transform like the angles (the chart change is linear)
         let v0 = to_relative(s, s.initial.angles, v0_given);
         let spec = &s.simulation;
-        if !(spec.horizon.is_finite() && spec.horizon > 0.0) {
-            return Err(invalid("simulation.horizon", "must be positive"));
-        }
-        if !(spec.sample_dt.is_finite() && spec.sample_dt > 0.0) {
-            return Err(invalid("simulation.sample_dt", "must be positive"));
-        }
         check_integrator(s)?;
         let options = SimOptions {
             method: method(spec)?,
@@ -937,7 +927,7 @@ where
             None => None,
             Some(r) => Some(M::real_loop(s, r, robot, &reg, surface, options)?),
         };
-        Ok(Setup {
+        let setup = Setup {
             system,
             reg,
             pose,
@@ -950,7 +940,8 @@ where
             horizon: spec.horizon,
             options,
             real,
-        })
+        };
+        Ok(setup)
     }
 
     /// Integrates the closed loop from `(q0, v0)` (the library's chart): the ideal loop, or
@@ -1073,13 +1064,21 @@ pub(crate) trait WithSetup {
         OVector<f64, M::Dim>: Send + Sync;
 }
 
-/// Builds the robot once and hands the [`Setup`] to `job`: with a plant of size fixed at
-/// compile time for planar arms of 1 to 4 links and chains of 1 to 7 joints (the fastest
-/// kernels), and sized at run time for any other chain. Both run the same library code,
-/// equilibrium analysis included.
-pub(crate) fn with_setup<J: WithSetup>(s: &Scenario, job: J) -> Result<J::Output, ScenarioError> {
+/// Checks the scenario's fields ([`check_fields`](super::validate::check_fields)), builds the
+/// robot once, checks the run's size against `budget`
+/// ([`check_size`](super::validate::check_size)) and hands the [`Setup`] (whose start is
+/// checked) to `job`: with a plant of size fixed at compile time for planar arms of 1 to 4
+/// links and chains of 1 to 7 joints (the fastest kernels), and sized at run time for any
+/// other chain. Both run the same library code, equilibrium analysis included.
+pub(crate) fn with_setup<J: WithSetup>(
+    s: &Scenario,
+    budget: crate::input::Budget,
+    job: J,
+) -> Result<J::Output, ScenarioError> {
+    super::validate::check_fields(s)?;
     let robot = Robot::from_spec(&s.robot)?;
     let n = robot.chain.dof();
+    super::validate::check_size(s, n, if is_planar(s) { 2 } else { 3 }, budget)?;
     macro_rules! go {
         ($n:literal, $d:literal) => {
             job.call::<Lagrangian<$n>, $d>(s, Setup::new(s, &robot)?)

@@ -1,7 +1,7 @@
 //! The file format: the serde types of a scenario file, parsing, and the checks that need no
 //! model (the run's name).
 
-use super::error::{NameProblem, ScenarioError};
+use super::error::{NameProblem, ScenarioError, toml_position};
 use serde::{Deserialize, Deserializer};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -115,7 +115,7 @@ pub enum RobotSpec {
         /// Rod lengths, m.
         lengths: Vec<f64>,
         /// Gravity, m/s² (default `(0, -9.81, 0)`).
-        #[serde(default = "planar_gravity")]
+        #[serde(default = "planar_gravity", deserialize_with = "three")]
         gravity: [f64; 3],
     },
     /// A serial chain from a URDF file (the tool a point on a link, in 3-D).
@@ -127,12 +127,33 @@ pub enum RobotSpec {
         #[serde(default)]
         tool_link: Option<String>,
         /// The tool point in that link's frame, m.
-        #[serde(default)]
+        #[serde(default, deserialize_with = "three")]
         tool_offset: [f64; 3],
         /// Gravity, m/s² (default `(0, 0, -9.81)`).
-        #[serde(default = "spatial_gravity")]
+        #[serde(default = "spatial_gravity", deserialize_with = "three")]
         gravity: [f64; 3],
     },
+}
+
+/// A list of exactly `N` numbers (serde's arrays ignore entries past the `N`-th: a quaternion
+/// of five numbers must be an error, not four of them).
+fn exactly<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; N]>::try_from(v.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!("expected exactly {N} numbers, got {}", v.len()))
+    })
+}
+
+fn two_or_none<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
+    exactly::<D, 2>(d).map(Some)
+}
+
+fn three<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    exactly::<D, 3>(d)
+}
+
+fn four<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 4], D::Error> {
+    exactly::<D, 4>(d)
 }
 
 fn planar_gravity() -> [f64; 3] {
@@ -166,7 +187,7 @@ pub struct ControllerSpec {
     #[serde(default)]
     pub elbow: Option<Elbow>,
     /// Baumgarte stabilization `[α, β]` of the constraint (constrained only).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "two_or_none")]
     pub baumgarte: Option<[f64; 2]>,
     /// The orientation stiffness `k_r` of `V_R` (required with an orientation target in
     /// `[target]`).
@@ -225,8 +246,10 @@ pub struct TargetSpec {
 #[serde(deny_unknown_fields, rename_all = "snake_case")]
 pub enum RotationSpec {
     /// A unit axis and an angle, rad.
+    #[serde(deserialize_with = "four")]
     AxisAngle([f64; 4]),
     /// A unit quaternion `(w, x, y, z)`.
+    #[serde(deserialize_with = "four")]
     Quaternion([f64; 4]),
 }
 
@@ -473,8 +496,21 @@ impl Default for AnalysisSpec {
     }
 }
 
+/// The names a run may not take: the files a run writes besides its own are named so
+/// (`summary.json`, `sweep.json`, `sweep.csv`, `manifest.json`, `basins.json`, `shard.json`).
+pub const RESERVED_NAMES: [&str; 6] = [
+    "summary",
+    "sweep",
+    "manifest",
+    "basins",
+    "shard",
+    "settling-times",
+];
+
 /// Checks that a run's name is a plain file stem, so that the files named after it stay in the
-/// output folder: not empty, no path separator (`/` or `\`), not `.` or `..`, no NUL.
+/// output folder and print as they are: ASCII letters, digits, `-` and `_` only, at most
+/// [`MAX_NAME_CHARS`](crate::input::MAX_NAME_CHARS) of them, and none of the names of the
+/// run's own files ([`RESERVED_NAMES`]).
 ///
 /// # Errors
 /// [`ScenarioError::Name`] with the name and what is wrong with it.
@@ -486,16 +522,26 @@ impl Default for AnalysisSpec {
 /// let err = check_name("../../x").unwrap_err();
 /// assert!(matches!(err, ScenarioError::Name { problem: NameProblem::PathSeparator, .. }));
 /// assert!(err.to_string().contains("field `name`"));
+/// assert!(matches!(check_name("a\nb"), Err(ScenarioError::Name { problem: NameProblem::Character, .. })));
+/// assert!(matches!(check_name("sweep"), Err(ScenarioError::Name { problem: NameProblem::Reserved, .. })));
 /// ```
 pub fn check_name(name: &str) -> Result<(), ScenarioError> {
+    let plain = |c: char| c.is_ascii_alphanumeric() || c == '-' || c == '_';
     let problem = if name.is_empty() {
         Some(NameProblem::Empty)
     } else if name.contains(['/', '\\']) {
         Some(NameProblem::PathSeparator)
     } else if name == "." || name == ".." {
         Some(NameProblem::Dots)
-    } else if name.contains('\0') {
-        Some(NameProblem::Nul)
+    } else if !name.chars().all(plain) {
+        Some(NameProblem::Character)
+    } else if name.len() > crate::input::MAX_NAME_CHARS {
+        Some(NameProblem::TooLong)
+    } else if RESERVED_NAMES.contains(&name)
+        || name.starts_with("shard-")
+        || name.starts_with("success-")
+    {
+        Some(NameProblem::Reserved)
     } else {
         None
     };
@@ -522,13 +568,18 @@ impl Scenario {
     /// assert!(matches!(s.surface.as_slice(), [SurfaceSpec::Ellipsoid { .. }]));
     /// ```
     pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
-        let s: Scenario =
-            toml::from_str(text).map_err(|source| ScenarioError::Parse { path: None, source })?;
+        let s: Scenario = toml::from_str(text).map_err(|source| ScenarioError::Parse {
+            path: None,
+            at: toml_position(text, &source),
+            source: Box::new(source),
+        })?;
         check_name(&s.name)?;
         Ok(s)
     }
 
-    /// Reads a scenario file; a relative URDF path is resolved against the file's folder.
+    /// Reads a scenario file (a regular file of at most
+    /// [`MAX_INPUT_BYTES`](crate::input::MAX_INPUT_BYTES)); a relative URDF path is resolved
+    /// against the file's folder.
     ///
     /// # Errors
     /// I/O and parse errors, and the errors of [`Scenario::from_toml`].
@@ -541,14 +592,18 @@ impl Scenario {
     /// assert_eq!(s.target.x, vec![-0.6, 0.0]);
     /// ```
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-            path: path.into(),
-            source,
-        })?;
+        let text =
+            crate::input::read_input(path, crate::input::MAX_INPUT_BYTES).map_err(|source| {
+                ScenarioError::Io {
+                    path: path.into(),
+                    source,
+                }
+            })?;
         let s = Scenario::from_toml(&text).map_err(|e| match e {
-            ScenarioError::Parse { source, .. } => ScenarioError::Parse {
+            ScenarioError::Parse { source, at, .. } => ScenarioError::Parse {
                 path: Some(path.into()),
                 source,
+                at,
             },
             other => other,
         })?;
@@ -575,7 +630,8 @@ impl Scenario {
     pub fn from_document(doc: toml::Table, file: Option<&Path>) -> Result<Self, ScenarioError> {
         let s: Scenario = doc.try_into().map_err(|source| ScenarioError::Parse {
             path: file.map(Path::to_path_buf),
-            source,
+            source: Box::new(source),
+            at: None,
         })?;
         check_name(&s.name)?;
         Ok(s.located(file))

@@ -60,7 +60,9 @@
 //!
 //! The modules follow the jobs: [`format`](mod@format) (the file format), [`build`] (the robot, tool,
 //! surface, controller and integrator), [`run`](mod@run) (integrating and analysing),
-//! [`summary`] (the table, the findings and `summary.json`) and [`basins`](mod@basins).
+//! [`summary`] (the table, the findings and `summary.json`), [`basins`](mod@basins), and
+//! [`validate`] (the checks of every field, of the run's size and of its start, before
+//! anything runs).
 
 pub mod basins;
 pub mod build;
@@ -68,14 +70,15 @@ pub mod error;
 pub mod format;
 pub mod run;
 pub mod summary;
+pub mod validate;
 
 pub use basins::{BasinMap, Outcome, basins};
 pub use build::{AnySurface, ContactEvents};
 pub use error::{NameProblem, ScenarioError};
 pub use format::{
     AnalysisSpec, AngleKind, ControllerKind, ControllerSpec, Elbow, InitialSpec, Integrator,
-    PAPER_SCENARIOS, RealSpec, RobotSpec, RotationSpec, Scenario, SimulationSpec, SurfaceSpec,
-    TargetSpec, check_name,
+    PAPER_SCENARIOS, RESERVED_NAMES, RealSpec, RobotSpec, RotationSpec, Scenario, SimulationSpec,
+    SurfaceSpec, TargetSpec, check_name,
 };
 pub use run::{REST_SPEED, RunOptions, RunOutcome, run, run_with};
 pub use summary::{

@@ -3,8 +3,9 @@
 
 use super::build::{AnySurface, ScenarioPlant, Setup, WithSetup, is_planar, reported, with_setup};
 use super::error::ScenarioError;
-use super::format::{ControllerKind, Scenario, check_name};
+use super::format::{ControllerKind, Scenario};
 use super::summary::{ComponentRow, EquilibriumRow, Finding, RunReport, Trajectory, parameters};
+use crate::input::Budget;
 use covariant_control::{Record, SimulationOf, Surface};
 use covariant_geom::chart::wrap_angle;
 use covariant_mechanics::model::JointAllocator;
@@ -14,8 +15,9 @@ use nalgebra::{DefaultAllocator, OVector, SVector};
 /// the start, …) are reported in [`RunReport::error`], not as an `Err`.
 ///
 /// # Errors
-/// Only a scenario that cannot be built at all (bad field values or name, an unreadable URDF,
-/// an unsupported number of joints).
+/// A scenario that cannot be built or cannot start (bad field values or name, an unreadable
+/// URDF, a start off its constraint), or one beyond its budget
+/// ([`RunOptions::budget`]): everything that can be known before the run is checked before it.
 ///
 /// # Example
 /// ```
@@ -41,6 +43,8 @@ pub struct RunOptions {
     /// Check the target against the workspace (a preimage search) and the surface, and run the
     /// equilibrium analysis when the scenario's `[analysis]` asks for it.
     pub analysis: bool,
+    /// The limits on the run's size, checked before it starts.
+    pub budget: Budget,
 }
 
 impl RunOptions {
@@ -48,11 +52,13 @@ impl RunOptions {
     pub const FULL: RunOptions = RunOptions {
         trajectory: true,
         analysis: true,
+        budget: Budget::DEFAULT,
     };
     /// The final state, error and settling time only: what one sample of a sweep needs.
     pub const SUMMARY: RunOptions = RunOptions {
         trajectory: false,
         analysis: false,
+        budget: Budget::DEFAULT,
     };
 }
 
@@ -72,8 +78,7 @@ impl RunOptions {
 /// assert_eq!(report.outcome(s.simulation.settle_tol), RunOutcome::Converged);
 /// ```
 pub fn run_with(s: &Scenario, options: RunOptions) -> Result<RunReport, ScenarioError> {
-    check_name(&s.name)?;
-    with_setup(s, RunJob { options })
+    with_setup(s, options.budget, RunJob { options })
 }
 
 /// Speed (the Euclidean norm of the reported velocity) below which a final state is at rest.

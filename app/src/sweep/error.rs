@@ -20,7 +20,9 @@ pub enum SweepError {
         /// The file, if the text came from one.
         path: Option<PathBuf>,
         /// toml's error.
-        source: toml::de::Error,
+        source: Box<toml::de::Error>,
+        /// Where the error is in the text, when it points into it.
+        at: Option<Box<crate::scenario::error::TextPosition>>,
     },
     /// The file has no `[sweep]` table, or it lists no parameter.
     NoParameters,
@@ -82,6 +84,11 @@ pub enum SweepError {
         /// What is wrong.
         reason: String,
     },
+    /// The sweep would exceed its budget (see [`crate::input`]); refused before it starts.
+    Budget(crate::input::BudgetError),
+    /// An input the sweep does not sweep is invalid, so every sample would fail the same way:
+    /// refused before the first sample.
+    Unswept(ScenarioError),
     /// Shards that do not make up one sweep: another sweep's part, a missing or repeated
     /// part, a damaged file.
     Merge {
@@ -96,11 +103,11 @@ impl fmt::Display for SweepError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SweepError::Io { path, source } => write!(f, "{}: {source}", path.display()),
-            SweepError::Toml { path, source } => {
-                let message = source.to_string();
+            SweepError::Toml { path, source, at } => {
+                let message = crate::scenario::error::toml_message(source, at.as_deref());
                 match path {
-                    Some(p) => write!(f, "{}: {}", p.display(), message.trim()),
-                    None => write!(f, "{}", message.trim()),
+                    Some(p) => write!(f, "{}{message}", p.display()),
+                    None => write!(f, "{}", message.trim_start_matches(": ")),
                 }
             }
             SweepError::NoParameters => write!(
@@ -128,10 +135,16 @@ impl fmt::Display for SweepError {
             }
             SweepError::BadSetting { key, reason } => write!(f, "`{key}`: {reason}"),
             SweepError::Scenario(e) => write!(f, "{e}"),
+            SweepError::Budget(e) => write!(f, "{e}"),
+            SweepError::Unswept(e) => write!(
+                f,
+                "{e} (not a swept value: every sample would fail, so the sweep does not start)"
+            ),
             SweepError::BadShard { spec, reason } => {
                 write!(
                     f,
-                    "--shard {spec:?}: {reason} (expected K/N with 0 <= K < N)"
+                    "--shard {:?}: {reason} (expected K/N with 0 <= K < N)",
+                    crate::input::clip(spec, 40)
                 )
             }
             SweepError::Merge { path, reason } => write!(f, "{}: {reason}", path.display()),
@@ -143,8 +156,9 @@ impl std::error::Error for SweepError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             SweepError::Io { source, .. } => Some(source),
-            SweepError::Toml { source, .. } => Some(source),
-            SweepError::Scenario(e) => Some(e),
+            SweepError::Toml { source, .. } => Some(source.as_ref()),
+            SweepError::Scenario(e) | SweepError::Unswept(e) => Some(e),
+            SweepError::Budget(e) => Some(e),
             _ => None,
         }
     }

@@ -39,6 +39,7 @@ pub use error::SweepError;
 pub use path::{KeyPath, PathProblem, Segment};
 pub use progress::Progress;
 pub use rows::{
-    Header, ParameterInfo, SweepRow, counts, csv, json, merge, shard_dir, write_shard, write_sweep,
+    Header, ParameterInfo, SweepRow, counts, csv, json, merge, merge_with, shard_dir, write_shard,
+    write_sweep,
 };
 pub use spec::{Parameter, Shard, Sweep, Values};

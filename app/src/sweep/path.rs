@@ -109,9 +109,15 @@ impl KeyPath {
     /// ```
     pub fn parse(text: &str) -> Result<KeyPath, SweepError> {
         let bad = |reason: String| SweepError::BadPath {
-            path: text.to_string(),
+            path: crate::input::clip(text, 60),
             reason,
         };
+        if text.len() > crate::input::MAX_NAME_CHARS {
+            return Err(bad(format!(
+                "longer than {} characters (its figure's file is named after it)",
+                crate::input::MAX_NAME_CHARS
+            )));
+        }
         let mut segments = Vec::new();
         for part in text.split('.') {
             let (key, mut rest) = match part.find('[') {
@@ -120,8 +126,9 @@ impl KeyPath {
             };
             if !valid_key(key) {
                 return Err(bad(format!(
-                    "`{key}` is not a key (keys are ASCII letters, digits, `_` and `-`, \
-                     separated by `.`)"
+                    "`{}` is not a key (keys are ASCII letters, digits, `_` and `-`, \
+                     separated by `.`)",
+                    crate::input::clip(key, 40)
                 )));
             }
             segments.push(Segment::Key(key.to_string()));
@@ -129,9 +136,17 @@ impl KeyPath {
                 let close = rest
                     .find(']')
                     .filter(|_| rest.starts_with('['))
-                    .ok_or_else(|| bad(format!("`{rest}` is not an index like `[0]`")))?;
+                    .ok_or_else(|| {
+                        bad(format!(
+                            "`{}` is not an index like `[0]`",
+                            crate::input::clip(rest, 40)
+                        ))
+                    })?;
                 let index = rest[1..close].parse::<usize>().map_err(|_| {
-                    bad(format!("`{}` is not an index like `[0]`", &rest[..=close]))
+                    bad(format!(
+                        "`{}` is not an index like `[0]`",
+                        crate::input::clip(&rest[..=close], 40)
+                    ))
                 })?;
                 segments.push(Segment::Index(index));
                 rest = &rest[close + 1..];

@@ -4,6 +4,7 @@
 use super::error::SweepError;
 use super::progress::Progress;
 use super::spec::{Shard, Sweep, Values};
+use crate::input::{Budget, MAX_SHARD_BYTES, MAX_SHARDS};
 use crate::scenario::{RunOptions, RunOutcome, run_with};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -51,9 +52,13 @@ impl Sweep {
     /// ```
     pub fn run_sample(&self, index: usize) -> SweepRow {
         let values = self.values(index);
-        let report = self
-            .scenario(index)
-            .and_then(|s| run_with(&s, RunOptions::SUMMARY).map(|r| (r, s.simulation.settle_tol)));
+        let report = self.scenario(index).and_then(|s| {
+            let options = RunOptions {
+                budget: self.budget(),
+                ..RunOptions::SUMMARY
+            };
+            run_with(&s, options).map(|r| (r, s.simulation.settle_tol))
+        });
         match report {
             Ok((r, settle_tol)) => SweepRow {
                 index,
@@ -310,18 +315,56 @@ pub fn write_shard(
 
 /// Reads the `shard.json` of each folder (or file) in `parts` and joins the rows of all `N`
 /// parts of one sweep in index order, checking that they belong to the same sweep, that
-/// each part is there once and that each holds exactly its samples.
+/// each part is there once and that each holds exactly its samples, with the values its
+/// indices stand for ([`merge_with`] with the default budget and no sweep file).
 ///
 /// # Errors
-/// [`SweepError::Merge`] naming the part at fault, [`SweepError::Io`] for an unreadable file.
+/// As [`merge_with`].
 pub fn merge(parts: &[PathBuf]) -> Result<(Header, Vec<SweepRow>), SweepError> {
+    merge_with(parts, None, Budget::DEFAULT)
+}
+
+fn finite_or_null(x: Option<f64>) -> bool {
+    x.is_none_or(f64::is_finite)
+}
+
+/// Reads the `shard.json` of each folder (or file) in `parts` and joins the rows of all `N`
+/// parts of one sweep in index order. Nothing in a shard file is trusted:
+///
+/// - each file is a regular file of at most [`MAX_SHARD_BYTES`], in the shard format;
+/// - its header is the header of `expected` (the sweep file's, when given) and of the other
+///   parts, and describes a sweep ([`Sweep::from_header`]: its size is what its parameters and
+///   draws make, at most `budget.samples`); `N` is at most [`MAX_SHARDS`];
+/// - each part is there once, and holds exactly the samples `K, K + N, …`;
+/// - each row has one value per parameter, and they are the values that the sweep's seed and
+///   the row's index give (recomputed, compared bit for bit); its numbers are finite or null.
+///
+/// Nothing is allocated from a count that has not been bounded, and nothing panics.
+///
+/// # Errors
+/// [`SweepError::Merge`] naming the part at fault and the rule, [`SweepError::Io`] for an
+/// unreadable file.
+pub fn merge_with(
+    parts: &[PathBuf],
+    expected: Option<&Header>,
+    budget: Budget,
+) -> Result<(Header, Vec<SweepRow>), SweepError> {
     let Some(first_part) = parts.first() else {
         return Err(SweepError::Merge {
             path: PathBuf::from("."),
             reason: "no shard folder given".into(),
         });
     };
-    let mut header: Option<Header> = None;
+    if parts.len() > MAX_SHARDS {
+        return Err(SweepError::Merge {
+            path: first_part.clone(),
+            reason: format!(
+                "{} parts given, more than the limit of {MAX_SHARDS}",
+                parts.len()
+            ),
+        });
+    }
+    let mut sweep: Option<(Header, Sweep)> = None;
     let mut shards = 0;
     let mut seen: Vec<Option<PathBuf>> = Vec::new();
     let mut rows: Vec<Option<SweepRow>> = Vec::new();
@@ -335,29 +378,47 @@ pub fn merge(parts: &[PathBuf]) -> Result<(Header, Vec<SweepRow>), SweepError> {
             path: path.clone(),
             reason,
         };
-        let text = std::fs::read_to_string(&path).map_err(io(&path))?;
-        let file: ShardFile =
-            serde_json::from_str(&text).map_err(|e| bad(format!("not a sweep shard file: {e}")))?;
+        let text = crate::input::read_input(&path, MAX_SHARD_BYTES).map_err(io(&path))?;
+        let file: ShardFile = serde_json::from_str(&text).map_err(|e| {
+            bad(format!(
+                "not a sweep shard file: {}",
+                crate::input::clip(&e.to_string(), 120)
+            ))
+        })?;
+        drop(text);
         if file.format != SHARD_FORMAT {
             return Err(bad(format!(
                 "format {:?}, expected {SHARD_FORMAT:?}",
-                file.format
+                crate::input::clip(&file.format, 60)
             )));
         }
-        match &header {
+        match &sweep {
             None => {
-                shards = file.shards;
-                if file.shards == 0 || file.shard >= file.shards {
+                if let Some(h) = expected
+                    && *h != file.header
+                {
+                    return Err(bad(
+                        "a part of another sweep than the sweep file (its name, parameters, \
+                         seed, size or scenario differ)"
+                            .into(),
+                    ));
+                }
+                crate::scenario::check_name(&file.header.name)
+                    .map_err(|e| bad(format!("its header's name: {e}")))?;
+                let s = Sweep::from_header(&file.header, budget)
+                    .map_err(|e| bad(format!("its header is not a sweep's: {e}")))?;
+                if file.shards == 0 || file.shards > MAX_SHARDS || file.shard >= file.shards {
                     return Err(bad(format!(
-                        "shard {}/{} is not a part",
+                        "shard {}/{} is not a part (0 <= K < N <= {MAX_SHARDS})",
                         file.shard, file.shards
                     )));
                 }
-                rows = vec![None; file.header.samples];
+                shards = file.shards;
+                rows = vec![None; s.len()];
                 seen = vec![None; file.shards];
-                header = Some(file.header.clone());
+                sweep = Some((file.header.clone(), s));
             }
-            Some(h) => {
+            Some((h, _)) => {
                 if *h != file.header {
                     return Err(bad(format!(
                         "a part of another sweep than {} (its name, parameters, seed, size or \
@@ -373,6 +434,9 @@ pub fn merge(parts: &[PathBuf]) -> Result<(Header, Vec<SweepRow>), SweepError> {
                 }
             }
         }
+        let Some((_, s)) = &sweep else {
+            return Err(bad("no header read".into()));
+        };
         if file.shard >= shards {
             return Err(bad(format!(
                 "shard {} of {shards} is out of range",
@@ -387,22 +451,46 @@ pub fn merge(parts: &[PathBuf]) -> Result<(Header, Vec<SweepRow>), SweepError> {
             )));
         }
         seen[file.shard] = Some(path.clone());
-        let expected = Shard {
+        let part_of = Shard {
             index: file.shard,
             count: shards,
-        }
-        .indices(rows.len());
-        let got: Vec<usize> = file.rows.iter().map(|r| r.index).collect();
-        if got != expected {
+        };
+        let expected_rows = rows.len().saturating_sub(file.shard).div_ceil(shards);
+        let in_order = file.rows.len() == expected_rows
+            && file
+                .rows
+                .iter()
+                .enumerate()
+                .all(|(i, r)| Some(r.index) == i.checked_mul(shards).map(|x| x + file.shard));
+        if !in_order {
             return Err(bad(format!(
-                "holds {} rows, not the {} samples of shard {}/{shards}",
-                got.len(),
-                expected.len(),
-                file.shard
+                "holds {} rows, not the {expected_rows} samples of shard {}/{shards} in order",
+                file.rows.len(),
+                part_of.index
             )));
         }
         for r in file.rows {
             let i = r.index;
+            let want = s.values(i);
+            if r.values.len() != want.len() {
+                return Err(bad(format!(
+                    "row {i} has {} values, the sweep has {} parameters",
+                    r.values.len(),
+                    want.len()
+                )));
+            }
+            if let Some(j) = (0..want.len()).find(|&j| r.values[j].to_bits() != want[j].to_bits()) {
+                return Err(bad(format!(
+                    "row {i}: {} = {}, but the sweep's seed and the row's index give {}",
+                    s.parameters[j].path, r.values[j], want[j]
+                )));
+            }
+            if !(finite_or_null(r.final_error)
+                && finite_or_null(r.settling_time)
+                && finite_or_null(r.saturated_fraction))
+            {
+                return Err(bad(format!("row {i} has a number that is not finite")));
+            }
             rows[i] = Some(r);
         }
     }
@@ -412,7 +500,7 @@ pub fn merge(parts: &[PathBuf]) -> Result<(Header, Vec<SweepRow>), SweepError> {
             reason: format!("shard {missing}/{shards} is missing"),
         });
     }
-    let header = header.ok_or_else(|| SweepError::Merge {
+    let (header, _) = sweep.ok_or_else(|| SweepError::Merge {
         path: first_part.clone(),
         reason: "no shard read".into(),
     })?;

@@ -4,6 +4,7 @@
 use super::error::SweepError;
 use super::path::{KeyPath, describe};
 use super::random;
+use crate::input::Budget;
 use crate::scenario::{Scenario, ScenarioError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -56,6 +57,58 @@ impl Values {
             Values::LogUniform { low, high } => {
                 Some((low.ln() + (high.ln() - low.ln()) * u()).exp())
             }
+        }
+    }
+
+    /// Checks the values as [`Sweep::from_toml`] reads them: a list is not empty and holds
+    /// numbers of magnitude at most [`MAX_MAGNITUDE`](crate::input::MAX_MAGNITUDE); a
+    /// distribution's parameters are in that range too, with `low < high`, a positive `std`
+    /// and, for a log-uniform law, a positive `low`.
+    ///
+    /// # Errors
+    /// [`SweepError::BadValues`] or [`SweepError::BadDistribution`] naming `path`.
+    pub fn check(&self, path: &str) -> Result<(), SweepError> {
+        use crate::input::MAX_MAGNITUDE;
+        let in_range = |x: f64| x.is_finite() && x.abs() <= MAX_MAGNITUDE;
+        let dist = |reason: &str| {
+            Err(SweepError::BadDistribution {
+                path: path.to_string(),
+                reason: reason.to_string(),
+            })
+        };
+        match *self {
+            Values::List { ref values, .. } => {
+                if values.is_empty() {
+                    return Err(SweepError::BadValues {
+                        path: path.to_string(),
+                        reason: "the list of values is empty".into(),
+                    });
+                }
+                if let Some(i) = values.iter().position(|&x| !in_range(x)) {
+                    return Err(SweepError::BadValues {
+                        path: path.to_string(),
+                        reason: format!(
+                            "entry {i} is {:?}, beyond the limit of {MAX_MAGNITUDE:e} in magnitude",
+                            values[i]
+                        ),
+                    });
+                }
+                Ok(())
+            }
+            Values::Uniform { low, high } | Values::LogUniform { low, high }
+                if !(in_range(low) && in_range(high)) =>
+            {
+                dist("`low` and `high` must be finite, at most 1e300 in magnitude")
+            }
+            Values::Uniform { low, high } | Values::LogUniform { low, high } if low >= high => {
+                dist("`low` must be less than `high`")
+            }
+            Values::LogUniform { low, .. } if low <= 0.0 => dist("`low` must be positive"),
+            Values::Normal { mean, std } if !(in_range(mean) && in_range(std)) => {
+                dist("`mean` and `std` must be finite, at most 1e300 in magnitude")
+            }
+            Values::Normal { std, .. } if std <= 0.0 => dist("`std` must be positive"),
+            _ => Ok(()),
         }
     }
 
@@ -124,6 +177,9 @@ impl Shard {
         if k >= n {
             return Err(bad("K must be less than N (shards count from 0)"));
         }
+        if n > crate::input::MAX_SHARDS {
+            return Err(bad("N is more than the limit of 100000 parts"));
+        }
         Ok(Shard { index: k, count: n })
     }
 
@@ -160,6 +216,8 @@ pub struct Sweep {
     /// `sweep.seed` (default 0).
     pub seed: u64,
     len: usize,
+    /// The limits each sample's run is checked against.
+    budget: Budget,
 }
 
 fn number(v: &toml::Value) -> Option<f64> {
@@ -215,9 +273,15 @@ fn values_of(path: &str, v: &toml::Value) -> Result<Values, SweepError> {
                 })
                 .collect::<Result<Vec<f64>, _>>()?;
             let integer = a.iter().all(|x| matches!(x, toml::Value::Integer(_)));
-            Ok(Values::List { values, integer })
+            let v = Values::List { values, integer };
+            v.check(path)?;
+            Ok(v)
         }
-        toml::Value::Table(t) => distribution(path, t),
+        toml::Value::Table(t) => {
+            let v = distribution(path, t)?;
+            v.check(path)?;
+            Ok(v)
+        }
         other => Err(bad(format!(
             "{} is neither a list of values nor a distribution table",
             describe(other)
@@ -257,14 +321,12 @@ fn distribution(path: &str, t: &toml::Table) -> Result<Values, SweepError> {
             .and_then(|v| number(v).ok_or_else(|| bad(format!("`{k}` must be a finite number"))))
     };
     let (x, y) = (field(a)?, field(b)?);
-    match name {
-        "normal" if y <= 0.0 => Err(bad("`std` must be positive".into())),
-        "normal" => Ok(Values::Normal { mean: x, std: y }),
-        _ if x >= y => Err(bad("`low` must be less than `high`".into())),
-        "log-uniform" if x <= 0.0 => Err(bad("`low` must be positive".into())),
-        "log-uniform" => Ok(Values::LogUniform { low: x, high: y }),
-        _ => Ok(Values::Uniform { low: x, high: y }),
-    }
+    // the ranges are checked by `Values::check`
+    Ok(match name {
+        "normal" => Values::Normal { mean: x, std: y },
+        "log-uniform" => Values::LogUniform { low: x, high: y },
+        _ => Values::Uniform { low: x, high: y },
+    })
 }
 
 fn toml_number(v: f64, integer: bool) -> toml::Value {
@@ -282,11 +344,24 @@ impl Sweep {
     /// # Errors
     /// As [`Sweep::from_toml`], and [`SweepError::Io`].
     pub fn from_file(path: &Path) -> Result<Sweep, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SweepError::Io {
-            path: path.into(),
-            source,
-        })?;
-        Sweep::from_toml(&text, Some(path))
+        Sweep::from_file_with(path, Budget::DEFAULT)
+    }
+
+    /// [`Sweep::from_file`] with the given budget (see [`Sweep::from_toml_with`]). The file is
+    /// read only if it is a regular file of at most
+    /// [`MAX_INPUT_BYTES`](crate::input::MAX_INPUT_BYTES).
+    ///
+    /// # Errors
+    /// As [`Sweep::from_toml_with`], and [`SweepError::Io`].
+    pub fn from_file_with(path: &Path, budget: Budget) -> Result<Sweep, SweepError> {
+        let text =
+            crate::input::read_input(path, crate::input::MAX_INPUT_BYTES).map_err(|source| {
+                SweepError::Io {
+                    path: path.into(),
+                    source,
+                }
+            })?;
+        Sweep::from_toml_with(&text, Some(path), budget)
     }
 
     /// Parses a sweep from the text of a scenario file with a `[sweep]` table; `file`, if
@@ -312,9 +387,24 @@ impl Sweep {
     /// assert!(matches!(Sweep::from_toml(&bad, None), Err(SweepError::UnknownKey { .. })));
     /// ```
     pub fn from_toml(text: &str, file: Option<&Path>) -> Result<Sweep, SweepError> {
+        Sweep::from_toml_with(text, file, Budget::DEFAULT)
+    }
+
+    /// [`Sweep::from_toml`] with the given budget: a sweep of more samples than
+    /// `budget.samples` is refused with an estimate ([`SweepError::Budget`]), and each
+    /// sample's run is checked against `budget` before it starts.
+    ///
+    /// # Errors
+    /// As [`Sweep::from_toml`], and [`SweepError::Budget`].
+    pub fn from_toml_with(
+        text: &str,
+        file: Option<&Path>,
+        budget: Budget,
+    ) -> Result<Sweep, SweepError> {
         let mut doc: toml::Table = toml::from_str(text).map_err(|source| SweepError::Toml {
             path: file.map(Path::to_path_buf),
-            source,
+            at: crate::scenario::error::toml_position(text, &source),
+            source: Box::new(source),
         })?;
         let table = match doc.remove("sweep") {
             Some(toml::Value::Table(t)) => t,
@@ -336,7 +426,11 @@ impl Sweep {
                 }),
             }
         };
-        let seed = setting("sweep.seed", 0)? as u64;
+        let seed = setting("sweep.seed", 0)?;
+        let seed = u64::try_from(seed).map_err(|_| SweepError::BadSetting {
+            key: "sweep.seed",
+            reason: format!("must be a whole number from 0, got {seed}"),
+        })?;
         let draws_given = table.contains_key("samples");
         let draws = setting("sweep.samples", 1)?;
         if draws < 1 {
@@ -392,6 +486,11 @@ impl Sweep {
                     })?;
             }
         }
+        // a row is its index, its values, its outcome and its numbers and error text
+        let row_bytes = 120.0 + 24.0 * parameters.len() as f64;
+        budget
+            .check_samples("sweep samples", len as f64, row_bytes)
+            .map_err(SweepError::Budget)?;
         let sweep = Sweep {
             name: base.name,
             base: doc,
@@ -400,6 +499,7 @@ impl Sweep {
             draws,
             seed,
             len,
+            budget,
         };
         sweep.check_parameters()?;
         Ok(sweep)
@@ -444,6 +544,119 @@ impl Sweep {
             }
         }
         Ok(())
+    }
+
+    /// The sweep a [`Header`](super::Header) describes, rebuilt from the header alone (the
+    /// scenario document, the parameters, the draws and the seed), so that the rows of a shard
+    /// can be checked against the values their indices stand for. Its size must be the
+    /// header's, and at most `budget.samples`.
+    ///
+    /// # Errors
+    /// [`SweepError::Merge`]-style reasons as [`SweepError::BadValues`],
+    /// [`SweepError::BadPath`], [`SweepError::Toml`] or [`SweepError::BadSetting`] for a header
+    /// that no sweep file makes; [`SweepError::Budget`] beyond the budget.
+    pub fn from_header(header: &super::Header, budget: Budget) -> Result<Sweep, SweepError> {
+        let base: toml::Table =
+            toml::from_str(&header.scenario).map_err(|source| SweepError::Toml {
+                path: None,
+                at: crate::scenario::error::toml_position(&header.scenario, &source),
+                source: Box::new(source),
+            })?;
+        if header.draws == 0 {
+            return Err(SweepError::BadSetting {
+                key: "sweep.samples",
+                reason: "the header has 0 draws per grid point".into(),
+            });
+        }
+        let mut parameters = Vec::with_capacity(header.parameters.len());
+        let mut len = header.draws;
+        for p in &header.parameters {
+            let path = KeyPath::parse(&p.path)?;
+            p.values.check(&p.path)?;
+            if let Values::List { values, .. } = &p.values {
+                len = len
+                    .checked_mul(values.len())
+                    .ok_or_else(|| SweepError::BadSetting {
+                        key: "sweep.samples",
+                        reason: "the header's sample set has more than usize::MAX samples".into(),
+                    })?;
+            }
+            parameters.push(Parameter {
+                path,
+                values: p.values.clone(),
+            });
+        }
+        if parameters.is_empty() {
+            return Err(SweepError::NoParameters);
+        }
+        if !parameters
+            .windows(2)
+            .all(|w| w[0].path.as_str() < w[1].path.as_str())
+        {
+            return Err(SweepError::BadSetting {
+                key: "sweep.samples",
+                reason: "the header's parameters are not in the order of their paths, once each"
+                    .into(),
+            });
+        }
+        if len != header.samples {
+            return Err(SweepError::BadSetting {
+                key: "sweep.samples",
+                reason: format!(
+                    "the header says {} samples, its parameters and draws make {len}",
+                    header.samples
+                ),
+            });
+        }
+        budget
+            .check_samples("sweep samples", len as f64, 120.0)
+            .map_err(SweepError::Budget)?;
+        Ok(Sweep {
+            name: header.name.clone(),
+            base,
+            file: None,
+            parameters,
+            draws: header.draws,
+            seed: header.seed,
+            len,
+            budget,
+        })
+    }
+
+    /// The limits each sample's run is checked against.
+    pub fn budget(&self) -> Budget {
+        self.budget
+    }
+
+    /// Checks what the sweep does not sweep, before its first sample: the scenario of sample 0
+    /// is checked as a run checks it before starting
+    /// ([`check`](crate::scenario::validate::check): fields, size, robot, controller, start),
+    /// and an error that no swept key can change ([`depends_on`](crate::scenario::validate::depends_on))
+    /// refuses the sweep, since every sample would fail the same way. An error that a swept key
+    /// may cause is left to the samples: each one it breaks is a failed row with its reason.
+    ///
+    /// # Errors
+    /// [`SweepError::Unswept`] with the scenario's error.
+    pub fn check_unswept(&self) -> Result<(), SweepError> {
+        use crate::scenario::validate::{check, depends_on};
+        let error = match self.scenario(0) {
+            Ok(s) => match check(&s, self.budget) {
+                Ok(()) => return Ok(()),
+                Err(e) => e,
+            },
+            Err(e) => e,
+        };
+        let swept = |dep: &str| {
+            self.parameters.iter().any(|p| {
+                let key = p.path.as_str().split('[').next().unwrap_or_default();
+                key.starts_with(dep) || dep.starts_with(key)
+            })
+        };
+        if depends_on(&error).iter().any(|d| swept(d)) {
+            Ok(())
+        } else {
+            Err(SweepError::Unswept(error))
+        }
     }
 
     /// The number of samples.

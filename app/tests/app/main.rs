@@ -4,6 +4,8 @@
 mod any_chain;
 mod cli;
 mod figures;
+mod fuzz;
+mod hostile;
 mod scenario;
 mod sweep;
 

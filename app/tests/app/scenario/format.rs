@@ -153,7 +153,13 @@ fn names_must_be_plain_file_stems() {
         ("..", NameProblem::Dots),
         (".", NameProblem::Dots),
         ("", NameProblem::Empty),
-        ("a\\u0000b", NameProblem::Nul),
+        ("a\\u0000b", NameProblem::Character),
+        ("a\\nb", NameProblem::Character),
+        ("red\\u001b[31m", NameProblem::Character),
+        ("run_2.v3", NameProblem::Character),
+        ("sweep", NameProblem::Reserved),
+        ("summary", NameProblem::Reserved),
+        ("shard-0", NameProblem::Reserved),
     ];
     for (name, problem) in cases {
         let text = simulation_1().replace("name = \"simulation-1\"", &format!("name = \"{name}\""));
@@ -173,7 +179,22 @@ fn names_must_be_plain_file_stems() {
             ..
         })
     ));
-    for ok in ["simulation-1", "run_2.v3", "a..b"] {
+    let long = "x".repeat(101);
+    let text = simulation_1().replace("name = \"simulation-1\"", &format!("name = \"{long}\""));
+    let err = Scenario::from_toml(&text).unwrap_err();
+    assert!(matches!(
+        err,
+        ScenarioError::Name {
+            problem: NameProblem::TooLong,
+            ..
+        }
+    ));
+    // the message shows the name escaped and clipped, on one short line
+    assert!(err.to_string().len() < 250, "{err}");
+    let text = simulation_1().replace("name = \"simulation-1\"", "name = \"a\\nb\\u001b[31m\"");
+    let msg = Scenario::from_toml(&text).unwrap_err().to_string();
+    assert!(!msg.contains('\n') && !msg.contains('\u{1b}'), "{msg:?}");
+    for ok in ["simulation-1", "run_2-v3", "x".repeat(100).as_str()] {
         let text = simulation_1().replace("name = \"simulation-1\"", &format!("name = \"{ok}\""));
         assert_eq!(Scenario::from_toml(&text).unwrap().name, ok);
     }

@@ -7,6 +7,7 @@ mod pose;
 mod real;
 mod summary;
 
+use covariant_app::input::Budget;
 use covariant_app::scenario::{PAPER_SCENARIOS, Scenario, ScenarioError, basins, run};
 use covariant_control::{SimOptions, Tool, ToolRegulator, simulate};
 use covariant_mechanics::Lagrangian;
@@ -173,7 +174,7 @@ fn errors_name_the_field() {
 fn small_basin_map_is_mirror_symmetric() {
     use covariant_app::scenario::Outcome;
     let n = 8;
-    let map = basins(&paper("simulation-1"), n, Some(1e-7)).unwrap();
+    let map = basins(&paper("simulation-1"), n, Some(1e-7), Budget::DEFAULT).unwrap();
     assert_eq!(map.counts.iter().sum::<usize>(), n * n);
     assert!(map.counts[0] > 0 && map.counts[1] > 0);
     let swap = |o: Outcome| match o {
@@ -207,7 +208,7 @@ fn basin_cells_agree_with_full_runs() {
     use covariant_app::scenario::{AngleKind, InitialSpec, Outcome};
     let n = 4;
     let s = paper("simulation-1");
-    let map = basins(&s, n, Some(1e-7)).unwrap();
+    let map = basins(&s, n, Some(1e-7), Budget::DEFAULT).unwrap();
     for i in 0..n {
         for j in 0..n {
             let mut cell = s.clone();

@@ -153,7 +153,7 @@ fn bad_real_values_are_named() {
         }),
     );
     assert!(
-        matches!(run(&s), Err(ScenarioError::Rejected { field, .. }) if field == "real.friction")
+        matches!(run(&s), Err(ScenarioError::Invalid { field, .. }) if field == "real.friction[1]")
     );
     let s = short(
         paper("simulation-1"),
@@ -163,7 +163,7 @@ fn bad_real_values_are_named() {
         }),
     );
     assert!(
-        matches!(run(&s), Err(ScenarioError::Rejected { field, .. }) if field == "real.model_mass")
+        matches!(run(&s), Err(ScenarioError::Invalid { field, .. }) if field == "real.model_mass")
     );
     for (spec, field) in [
         (
@@ -193,7 +193,7 @@ fn bad_real_values_are_named() {
             other => panic!("expected {field} invalid, got {other:?}"),
         }
     }
-    // a bad rate is the run's error, naming it
+    // a bad rate is refused before the run (it was the run's error, found halfway), naming it
     let s = short(
         paper("simulation-1"),
         Some(RealSpec {
@@ -201,12 +201,10 @@ fn bad_real_values_are_named() {
             ..RealSpec::default()
         }),
     );
-    let r = run(&s).unwrap();
-    assert!(
-        r.error.as_deref().unwrap_or("").contains("rate"),
-        "{:?}",
-        r.error
-    );
+    match run(&s) {
+        Err(ScenarioError::Invalid { field, .. }) => assert_eq!(field, "real.rate"),
+        other => panic!("expected real.rate invalid, got {other:?}"),
+    }
 }
 
 /// A sweep's summary run of a real loop reports what the full run does (final error,
