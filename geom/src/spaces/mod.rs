@@ -11,8 +11,8 @@ mod sphere;
 mod torus;
 
 pub use atlases::{
-    SphereSphericalAtlas, SphereStereographicAtlas, SphericalAxisChange, StereographicInversion,
-    TwoChartAtlas,
+    ChartEmbedding, SphereSphericalAtlas, SphereStereographicAtlas, SphericalAxisChange,
+    StereographicInversion, TwoChartAtlas,
 };
 pub use euclidean::{Euclidean, Polar, PolarToCartesian};
 pub use hyperbolic::PoincareHalfPlane;

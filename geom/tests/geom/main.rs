@@ -15,6 +15,7 @@ mod lorentzian;
 mod rattle;
 mod rotations;
 mod shooting;
+mod stopping;
 mod strategies;
 mod submanifold;
 mod symplectic;
