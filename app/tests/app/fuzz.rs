@@ -6,9 +6,10 @@
 //! escape) in it. The property is that nothing panics, aborts or hangs: every input gives a
 //! value or a typed error, and the binary exits with 0, 1 or 2.
 //!
-//! The case count per parser is `COVARIANT_FUZZ_CASES` (default 24, a few seconds in the test
-//! suite). A long run, e.g. `COVARIANT_FUZZ_CASES=5000 cargo test --release -p covariant-app
-//! --test app fuzz`, is recorded in `docs/limits.md`.
+//! The case count per parser is `COVARIANT_FUZZ_CASES` (default 24: the five tests take 0.3 s
+//! in a debug build). A long run, e.g. `COVARIANT_FUZZ_CASES=50000 cargo test -p covariant-app
+//! --test app fuzz -- --nocapture`, prints what the cases reached; the one recorded is in
+//! `docs/limits.md`.
 
 use covariant_app::input::Budget;
 use covariant_app::scenario::{PAPER_SCENARIOS, Scenario, validate};
@@ -28,6 +29,35 @@ fn cases() -> u32 {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(24)
+}
+
+/// Counts of what the cases reached, printed at the end of each test (`--nocapture`): how many
+/// mutated inputs were accepted by the parser and by the checks after it.
+#[derive(Default)]
+struct Tally {
+    cases: std::sync::atomic::AtomicUsize,
+    parsed: std::sync::atomic::AtomicUsize,
+    checked: std::sync::atomic::AtomicUsize,
+}
+
+impl Tally {
+    fn add(&self, parsed: bool, checked: bool) {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.cases.fetch_add(1, Relaxed);
+        self.parsed.fetch_add(usize::from(parsed), Relaxed);
+        self.checked.fetch_add(usize::from(checked), Relaxed);
+    }
+
+    fn report(&self, what: &str, start: std::time::Instant) {
+        use std::sync::atomic::Ordering::Relaxed;
+        eprintln!(
+            "fuzz {what}: {} cases, {} parsed, {} passed the checks after parsing, {:.1} s, no panic",
+            self.cases.load(Relaxed),
+            self.parsed.load(Relaxed),
+            self.checked.load(Relaxed),
+            start.elapsed().as_secs_f64()
+        );
+    }
 }
 
 fn runner() -> TestRunner {
@@ -124,15 +154,18 @@ fn scenario_texts() -> Vec<String> {
 #[test]
 fn fuzz_scenario_files() {
     let texts = scenario_texts();
+    let (tally, start) = (Tally::default(), std::time::Instant::now());
     runner()
         .run(&(0..texts.len(), edits()), |(i, e)| {
             let text = mutate(&texts[i], &e);
-            if let Ok(s) = Scenario::from_toml(&text) {
-                let _ = validate::check(&s, SMALL);
+            match Scenario::from_toml(&text) {
+                Ok(s) => tally.add(true, validate::check(&s, SMALL).is_ok()),
+                Err(_) => tally.add(false, false),
             }
             Ok(())
         })
         .unwrap();
+    tally.report("scenario files", start);
 }
 
 /// Sweep files: read with a small budget, then their unswept input checked.
@@ -147,16 +180,21 @@ fn fuzz_sweep_files() {
             texts.push(t.replace("urdf = \"", &format!("urdf = \"{}/", dir.display())));
         }
     }
+    let (tally, start) = (Tally::default(), std::time::Instant::now());
     runner()
         .run(&(0..texts.len(), edits()), |(i, e)| {
             let text = mutate(&texts[i], &e);
-            if let Ok(s) = Sweep::from_toml_with(&text, None, SMALL) {
-                let _ = s.check_unswept();
-                let _ = s.values(s.len() - 1);
+            match Sweep::from_toml_with(&text, None, SMALL) {
+                Ok(s) => {
+                    let _ = s.values(s.len() - 1);
+                    tally.add(true, s.check_unswept().is_ok());
+                }
+                Err(_) => tally.add(false, false),
             }
             Ok(())
         })
         .unwrap();
+    tally.report("sweep files", start);
 }
 
 /// URDF files: imported from mutated fixtures.
@@ -167,13 +205,16 @@ fn fuzz_urdf_files() {
         .iter()
         .map(|f| std::fs::read_to_string(data.join(f)).unwrap())
         .collect();
+    let (tally, start) = (Tally::default(), std::time::Instant::now());
     runner()
         .run(&(0..texts.len(), edits()), |(i, e)| {
             let text = mutate(&texts[i], &e);
-            let _ = covariant_mechanics::urdf::UrdfModel::from_urdf_str(&text);
+            let ok = covariant_mechanics::urdf::UrdfModel::from_urdf_str(&text).is_ok();
+            tally.add(ok, ok);
             Ok(())
         })
         .unwrap();
+    tally.report("URDF files", start);
 }
 
 /// Shard files: two parts of a small sweep, one of them mutated, merged.
@@ -213,13 +254,16 @@ fn fuzz_shard_files() {
     assert!(merge_with(&parts, Some(&header), SMALL).is_ok());
     let good = std::fs::read_to_string(&parts[0]).unwrap();
     let bad = dir.join("bad.json");
+    let (tally, start) = (Tally::default(), std::time::Instant::now());
     runner()
         .run(&edits(), |e| {
             std::fs::write(&bad, mutate(&good, &e)).unwrap();
-            let _ = merge_with(&[bad.clone(), parts[1].clone()], None, SMALL);
+            let ok = merge_with(&[bad.clone(), parts[1].clone()], None, SMALL).is_ok();
+            tally.add(ok, ok);
             Ok(())
         })
         .unwrap();
+    tally.report("shard files", start);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -276,12 +320,8 @@ fn fuzz_command_lines() {
     let tokens = [
         "-1", "0", "1e308", "nan", "--out", "--shard", "3/3", "0/0", "", "\u{1b}", "--help",
     ];
-    let mut runner = TestRunner::new(Config {
-        cases: cases().min(64),
-        failure_persistence: None,
-        ..Config::default()
-    });
-    runner
+    let (tally, start) = (Tally::default(), std::time::Instant::now());
+    runner()
         .run(
             &(0..lines.len(), 0u8..4, 0.0..1.0f64, 0..tokens.len()),
             |(i, kind, pos, t)| {
@@ -325,8 +365,10 @@ fn fuzz_command_lines() {
                     err
                 );
                 prop_assert!(!err.contains("panicked"), "covariant {:?}: {}", args, err);
+                tally.add(status.success(), status.success());
                 Ok(())
             },
         )
         .unwrap();
+    tally.report("command lines", start);
 }
