@@ -114,6 +114,23 @@ fn sizes_from_input_are_bounded_before_allocation() {
     );
     let e = refused(&["sweep", &f, "--shard", "0/1000000000000"], 2);
     assert!(e.contains("limit of 100000 parts"), "{e}");
+    // a basin map's grid: 2000² cells refused, 3² drawn into a folder with its manifest
+    let f = write(&dir, "map.toml", &base());
+    let maps = dir.join("map");
+    let m = maps.to_str().unwrap();
+    let e = refused(&["basins", &f, "--grid", "2000", "--out", m], 1);
+    assert!(
+        e.contains("4e6 basin cells") && e.contains("the limit is 1e6"),
+        "{e}"
+    );
+    assert!(!maps.exists());
+    ok(&["basins", &f, "--grid", "3", "--out", m]);
+    let files = manifest(&maps);
+    assert_eq!(
+        files,
+        ["basins.json", "basins.png", "basins.svg"],
+        "{files:?}"
+    );
     // counts edited in a shard file: the number of parts, and the number of samples
     let sweep = write(
         &dir,
