@@ -4,7 +4,8 @@
 //!
 //! Like the chain's other recursions it works in the world frame with spatial vectors at the
 //! world origin, where no coordinate transforms between links are needed. With `Sₖ` the motion
-//! subspace of joint `k`, `Iₖ` the spatial inertia of link `k` and `λ(k) = k − 1` its parent:
+//! subspace of joint `k`, `Iₖ` the spatial inertia of link `k` and `λ(k)` its parent (`k − 1`
+//! in a serial chain, any earlier link in a tree, [`Chain::parent`]):
 //!
 //! ```text
 //! pass 1 (base to tip):  vₖ = v_λ + Sₖ q̇ₖ,  cₖ = vₖ × Sₖ q̇ₖ,  Iᴬₖ = Iₖ,  pᴬₖ = vₖ ×* Iₖ vₖ
@@ -94,6 +95,10 @@ impl<T: Real> Articulated<T> {
 /// [`AbaLink::pivot`] is meant to be read.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AbaLink<T: Real> {
+    /// The link's aligned frame and origin, which its children's kinematics start from.
+    frame: (Matrix3<T>, Vector3<T>),
+    /// The link's velocity `vₖ` in pass 1, its acceleration `aₖ` in pass 3.
+    motion: Motion<T>,
     /// Joint motion subspace `Sₖ` (world, at the origin).
     s: Motion<T>,
     /// Velocity-product acceleration `cₖ = vₖ × Sₖ q̇ₖ`.
@@ -122,6 +127,8 @@ impl<T: Real> AbaLink<T> {
     #[inline(always)]
     pub fn zero() -> Self {
         AbaLink {
+            frame: (Matrix3::zeros(), Vector3::zeros()),
+            motion: Motion::zero(),
             s: Motion::zero(),
             c: Motion::zero(),
             ia: Articulated::zero(),
@@ -188,36 +195,46 @@ impl Chain {
         debug_assert!(work.len() == n && qdd.len() == n);
         let (q, v, tau, work, qdd) = (&q[..n], &v[..n], &tau[..n], &mut work[..n], &mut qdd[..n]);
         // Pass 1: velocities, velocity-product accelerations and rigid-body bias forces.
-        let mut vel = Motion::<T>::zero();
-        self.visit_kinematics(q, |k, s, inertia| {
+        for k in 0..n {
+            let parent = self.parent(k);
+            let (done, rest) = work.split_at_mut(k);
+            let from = parent.map(|p| (&done[p].frame.0, &done[p].frame.1));
+            let (g, pos, s, inertia) = self.link_motion(k, from, q[k]);
             let vj = Motion {
                 w: s.w * v[k],
                 v: s.v * v[k],
             };
-            let w = &mut work[k];
-            if k == 0 {
-                // The base is at rest: v₀ × S₀ q̇₀ = 0 exactly.
-                vel = vj;
-                w.c = Motion::zero();
-            } else {
-                vel = Motion {
-                    w: vel.w + vj.w,
-                    v: vel.v + vj.v,
-                };
-                w.c = vel.cross(&vj);
-            }
-            w.s = *s;
-            w.ia = Articulated::rigid(inertia);
+            let w = &mut rest[0];
+            let vel = match parent {
+                // The base is at rest: v_λ × Sₖ q̇ₖ = 0 exactly.
+                None => {
+                    w.c = Motion::zero();
+                    vj
+                }
+                Some(p) => {
+                    let vp = &done[p].motion;
+                    let vel = Motion {
+                        w: vp.w + vj.w,
+                        v: vp.v + vj.v,
+                    };
+                    w.c = vel.cross(&vj);
+                    vel
+                }
+            };
+            w.frame = (g, pos);
+            w.motion = vel;
+            w.s = s;
+            w.ia = Articulated::rigid(&inertia);
             w.pa = vel.cross_force(&inertia.apply(&vel));
-        });
-        // Pass 2: articulated inertias and bias forces, from the tip.
+        }
+        // Pass 2: articulated inertias and bias forces, from the tips.
         for k in (0..n).rev() {
             let (head, tail) = work.split_at_mut(k);
             let w = &mut tail[0];
             w.u_force = w.ia.apply(&w.s);
             w.d = w.s.dot(&w.u_force);
             w.u = tau[k] - w.s.dot(&w.pa);
-            if let Some(parent) = head.last_mut() {
+            if let Some(parent) = self.parent(k).map(|p| &mut head[p]) {
                 let ia = w.ia.project(&w.u_force, w.d);
                 let ic = ia.apply(&w.c);
                 let r = w.u / w.d;
@@ -230,17 +247,20 @@ impl Chain {
         }
         // Pass 3: accelerations, from the base.
         let z = T::zero();
-        let mut acc = Motion {
+        let base = Motion {
             w: Vector3::new(z, z, z),
             v: -gravity.map(T::from),
         };
-        for (w, a) in work.iter().zip(qdd.iter_mut()) {
+        for (k, a) in qdd.iter_mut().enumerate() {
+            let (done, rest) = work.split_at_mut(k);
+            let w = &mut rest[0];
+            let acc = self.parent(k).map_or(base, |p| done[p].motion);
             let ap = Motion {
                 w: acc.w + w.c.w,
                 v: acc.v + w.c.v,
             };
             *a = (w.u - ap.dot(&w.u_force)) / w.d;
-            acc = ap.add_scaled(&w.s, *a);
+            w.motion = ap.add_scaled(&w.s, *a);
         }
     }
 

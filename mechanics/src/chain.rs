@@ -14,7 +14,7 @@ use crate::workspace::{Heap, Workspace};
 use covariant_geom::Real;
 use nalgebra::{Matrix3, Vector3};
 
-/// One link of a chain: the joint that moves it and its rigid body.
+/// One link of a kinematic tree: the joint that moves it and its rigid body.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Link {
     /// Link name.
@@ -25,7 +25,12 @@ pub struct Link {
     pub body: RigidBody,
 }
 
-/// A serial chain: links `1..n` from the base, each moved by one joint.
+/// A kinematic tree of rigid bodies on a fixed base, each link moved by one joint: Featherstone's
+/// parent array `λ(k)` ([`Chain::parent`]) says which link (or the base) joint `k` is mounted on,
+/// with `λ(k) < k`, so every recursion runs from the base in index order and back. A serial
+/// chain is the tree with `λ(k) = k − 1` ([`Chain::push`]); branches are added with
+/// [`Chain::push_child`] (two arms on a torso, the legs of a walking robot, the fingers of a
+/// hand). The joint coordinates `q` are indexed like the links.
 ///
 /// # Example
 /// ```
@@ -42,7 +47,13 @@ pub struct Chain {
     links: Vec<Link>,
     /// Per-link constants of the recursions, derived from `links` when a link is pushed.
     consts: Vec<LinkConst>,
-    /// The planar specialization, if the chain's motion is planar (derived from `links`).
+    /// The ancestry of every link: bit `a` of `ancestry[b]` is set when link `a` is `b` or one of
+    /// its ancestors (`a ⪯ b`; derived from the parents, `b + 1` bits per row).
+    ancestry: Vec<Vec<u64>>,
+    /// Whether every link is mounted on the one before it (`λ(k) = k − 1`): a serial chain.
+    serial: bool,
+    /// The planar specialization, if the chain is serial and its motion planar (derived from
+    /// `links`).
     planar: Option<Planar>,
     /// Name of the base (world) frame.
     pub base: String,
@@ -76,6 +87,8 @@ impl PartialEq for Chain {
 #[derive(Clone, Debug)]
 struct LinkConst {
     kind: JointKind,
+    /// The parent link `λ(k)` (`None`: the joint is mounted on the base).
+    parent: Option<usize>,
     /// `Cₖ = U₍ₖ₋₁₎ᵀ R_place Uₖ` (`U₋₁ = 1`).
     placement: Matrix3<f64>,
     /// Origin of the joint frame in the previous link's aligned axes, `U₍ₖ₋₁₎ᵀ translation`.
@@ -84,9 +97,9 @@ struct LinkConst {
     unalign: Matrix3<f64>,
     /// Body mass.
     mass: f64,
-    /// Total mass of this link and the ones after it: the composite mass (filled in as links
-    /// are pushed).
-    suffix_mass: f64,
+    /// Total mass of this link and its descendants: the composite mass of its subtree (filled in
+    /// as links are pushed).
+    subtree_mass: f64,
     /// Centre of mass in the link's aligned axes, `Uₖᵀ com`.
     com: Vector3<f64>,
     /// Inertia tensor about the centre of mass in the aligned axes, `Uₖᵀ I Uₖ`, whose x-y
@@ -140,9 +153,14 @@ struct Kinematics<T: Real> {
 }
 
 impl LinkConst {
-    /// The constants of a link pushed after a link whose aligning rotation is `prev_align`
-    /// (`U₍ₖ₋₁₎`, the identity at the base).
-    fn new(prev_align: &Matrix3<f64>, joint: &Joint, body: &RigidBody) -> Self {
+    /// The constants of a link mounted on `parent`, whose aligning rotation is `prev_align`
+    /// (`U_λ`, the identity at the base).
+    fn new(
+        parent: Option<usize>,
+        prev_align: &Matrix3<f64>,
+        joint: &Joint,
+        body: &RigidBody,
+    ) -> Self {
         // The aligning rotation is free up to a rotation about the axis: choose it so that the
         // inertia tensor's x-y block is diagonal, which makes its Cholesky factor sparser.
         let u0 = aligning_rotation(&joint.axis);
@@ -158,11 +176,12 @@ impl LinkConst {
         inertia[(1, 0)] = 0.0;
         LinkConst {
             kind: joint.kind,
+            parent,
             placement: prev_align.transpose() * joint.rotation * u,
             translation: prev_align.transpose() * joint.translation,
             unalign: ut,
             mass: body.mass,
-            suffix_mass: body.mass,
+            subtree_mass: body.mass,
             com: ut * body.com,
             inertia,
             inertia_factor: cholesky3(&inertia),
@@ -185,25 +204,21 @@ impl LinkConst {
     }
 
     /// The kinematics of this link from its parent's aligned frame and position `(g, pos)`
-    /// at joint value `q` with `sc = self.sin_cos(q)`;
-    /// `base` says the parent is the world frame itself (`g = 1`, `pos = 0`), which skips the
-    /// products with the identity.
+    /// at joint value `q` with `sc = self.sin_cos(q)`; `None` for a joint on the base (the
+    /// world frame itself, `g = 1`, `pos = 0`), which skips the products with the identity.
     #[inline(always)]
     fn kinematics<T: Real>(
         &self,
-        base: bool,
-        g: &Matrix3<T>,
-        pos: &Vector3<T>,
+        parent: Option<(&Matrix3<T>, &Vector3<T>)>,
         q: T,
         sc: (T, T),
     ) -> Kinematics<T> {
-        let (j, p_joint) = if base {
-            (self.placement.map(T::from), self.translation.map(T::from))
-        } else {
-            (
+        let (j, p_joint) = match parent {
+            None => (self.placement.map(T::from), self.translation.map(T::from)),
+            Some((g, pos)) => (
                 mul_mc(g, &self.placement),
                 pos + mul_vc(g, &self.translation),
-            )
+            ),
         };
         let z = Vector3::new(j[(0, 2)], j[(1, 2)], j[(2, 2)]);
         let (aligned, position, subspace) = match self.kind {
@@ -271,7 +286,7 @@ impl LinkConst {
 }
 
 /// A spatial inertia about the world origin without its mass, which the recursions take from
-/// the constants (a link's mass, or a composite's [`LinkConst::suffix_mass`]): first moment
+/// the constants (a link's mass, or a composite's [`LinkConst::subtree_mass`]): first moment
 /// `h = m c` and the upper triangle `(0,0), (0,1), (0,2), (1,1), (1,2), (2,2)` of the
 /// rotational inertia `I_O`.
 #[derive(Clone, Copy)]
@@ -333,10 +348,12 @@ impl<T: Real> Inertia<T> {
     }
 }
 
-/// Column (and row) `j` of the mass matrix from the composite inertia `composite` of links
-/// `j..n` (mass `mass`): `Mᵢⱼ = Mⱼᵢ = Sᵢ · (Iᶜⱼ Sⱼ)` for `i ≤ j`, with `n = sub.len()`.
+/// Column (and row) `j` of the mass matrix from the composite inertia `composite` of the subtree
+/// of link `j` (mass `mass`): `Mᵢⱼ = Mⱼᵢ = Sᵢ · (Iᶜⱼ Sⱼ)` for every `i ⪯ j` (`j` and its
+/// ancestors), with `n = sub.len()`. The other entries of the column are zero and not written.
 #[inline(always)]
 fn crba_column<T: Real>(
+    chain: &Chain,
     composite: &Inertia<T>,
     mass: f64,
     j: usize,
@@ -345,11 +362,11 @@ fn crba_column<T: Real>(
 ) {
     let n = sub.len();
     let f = composite.apply(mass, &sub[j]);
-    for (i, s) in sub.iter().enumerate().take(j + 1) {
-        let mij = s.dot(&f);
+    chain.each_support(j, |i| {
+        let mij = sub[i].dot(&f);
         m[i * n + j] = mij;
         m[j * n + i] = mij;
-    }
+    });
 }
 
 /// `sc[k] = consts[k].sin_cos(q[k])` for every link.
@@ -386,6 +403,9 @@ pub struct LinkState<T: Real> {
     pub inertia: SpatialInertia<T>,
     /// The link's centre of mass in the world.
     pub com: Vector3<T>,
+    /// The aligned frame `Gₖ = world_from_linkₖ Uₖ` (see `LinkConst`), which the link's children
+    /// start from.
+    aligned: Matrix3<T>,
 }
 
 impl<T: Real> LinkState<T> {
@@ -398,6 +418,7 @@ impl<T: Real> LinkState<T> {
             subspace: Motion::zero(),
             inertia: SpatialInertia::zero(),
             com: Vector3::zeros(),
+            aligned: Matrix3::zeros(),
         }
     }
 }
@@ -506,28 +527,150 @@ impl Chain {
         Chain {
             links: Vec::new(),
             consts: Vec::new(),
+            ancestry: Vec::new(),
+            serial: true,
             planar: None,
             base: base.into(),
         }
     }
 
-    /// Appends a link moved by `joint`.
+    /// Appends a link moved by `joint`, mounted on the last link (on the base for the first):
+    /// a serial chain.
     pub fn push(&mut self, name: &str, joint: Joint, body: RigidBody) -> &mut Self {
-        let prev_align = self
-            .consts
-            .last()
-            .map_or_else(Matrix3::identity, LinkConst::align);
-        for c in &mut self.consts {
-            c.suffix_mass += body.mass;
+        let parent = self.links.len().checked_sub(1);
+        self.attach(parent, name, joint, body)
+    }
+
+    /// Appends a link moved by `joint`, mounted on link `parent` (by index, `None` for the
+    /// base): a branch of a kinematic tree. The new link's index is the old [`Chain::dof`], so
+    /// every parent comes before its children, as the recursions need.
+    ///
+    /// # Errors
+    /// [`MechanicsError::LinkIndexOutOfRange`] if `parent` is not an existing link.
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_mechanics::{sample_models::paper_arm, Chain};
+    /// // two copies of the paper's arm on one base: a tree with two branches
+    /// let arm = paper_arm();
+    /// let mut tree = Chain::new("base");
+    /// for l in arm.links() {
+    ///     tree.push(&format!("a_{}", l.name), l.joint.clone(), l.body.clone());
+    /// }
+    /// tree.push_child(None, "b_1", arm.links()[0].joint.clone(), arm.links()[0].body.clone()).unwrap();
+    /// tree.push_child(Some(2), "b_2", arm.links()[1].joint.clone(), arm.links()[1].body.clone()).unwrap();
+    /// assert_eq!(tree.parents(), vec![None, Some(0), None, Some(2)]);
+    /// // the branches do not couple: M is block diagonal, each block the arm's own
+    /// let m = tree.mass_matrix_dyn(&[0.3, 0.5, 0.3, 0.5]).unwrap();
+    /// let a = arm.mass_matrix_dyn(&[0.3, 0.5]).unwrap();
+    /// assert_eq!(m[(0, 2)], 0.0);
+    /// assert!((m.view((2, 2), (2, 2)) - &a).amax() < 1e-15);
+    /// assert!(tree.push_child(Some(9), "c", arm.links()[0].joint.clone(), arm.links()[0].body.clone()).is_err());
+    /// ```
+    pub fn push_child(
+        &mut self,
+        parent: Option<usize>,
+        name: &str,
+        joint: Joint,
+        body: RigidBody,
+    ) -> Result<&mut Self, MechanicsError> {
+        if let Some(p) = parent
+            && p >= self.links.len()
+        {
+            return Err(MechanicsError::LinkIndexOutOfRange {
+                index: p,
+                links: self.links.len(),
+            });
         }
-        self.consts.push(LinkConst::new(&prev_align, &joint, &body));
+        Ok(self.attach(parent, name, joint, body))
+    }
+
+    /// Builder form of [`Chain::push_child`].
+    ///
+    /// # Errors
+    /// As [`Chain::push_child`].
+    pub fn with_child(
+        mut self,
+        parent: Option<usize>,
+        name: &str,
+        joint: Joint,
+        body: RigidBody,
+    ) -> Result<Self, MechanicsError> {
+        self.push_child(parent, name, joint, body)?;
+        Ok(self)
+    }
+
+    /// [`Chain::push_child`] with a checked parent.
+    fn attach(
+        &mut self,
+        parent: Option<usize>,
+        name: &str,
+        joint: Joint,
+        body: RigidBody,
+    ) -> &mut Self {
+        let k = self.links.len();
+        let prev_align = parent.map_or_else(Matrix3::identity, |p| self.consts[p].align());
+        let mut a = parent;
+        while let Some(p) = a {
+            self.consts[p].subtree_mass += body.mass;
+            a = self.consts[p].parent;
+        }
+        let mut row = parent.map_or_else(Vec::new, |p| self.ancestry[p].clone());
+        row.resize(k / 64 + 1, 0);
+        row[k / 64] |= 1 << (k % 64);
+        self.ancestry.push(row);
+        self.serial &= parent == k.checked_sub(1);
+        self.consts
+            .push(LinkConst::new(parent, &prev_align, &joint, &body));
         self.links.push(Link {
             name: name.into(),
             joint,
             body,
         });
-        self.planar = Planar::detect(self.links.iter().map(|l| (&l.joint, &l.body)));
+        self.planar = if self.serial {
+            Planar::detect(self.links.iter().map(|l| (&l.joint, &l.body)))
+        } else {
+            None
+        };
         self
+    }
+
+    /// The parent `λ(k)` of link `k` (`None` for a link mounted on the base, or an index past
+    /// the end).
+    pub fn parent(&self, k: usize) -> Option<usize> {
+        self.consts.get(k).and_then(|c| c.parent)
+    }
+
+    /// Featherstone's parent array: `λ(k)` for every link, `None` for the base.
+    pub fn parents(&self) -> Vec<Option<usize>> {
+        self.consts.iter().map(|c| c.parent).collect()
+    }
+
+    /// Whether link `a` is link `b` or one of its ancestors (`a ⪯ b`: joint `a` moves link
+    /// `b`). Out-of-range indices are never related.
+    #[inline]
+    pub fn supports(&self, a: usize, b: usize) -> bool {
+        a <= b && b < self.ancestry.len() && (self.ancestry[b][a / 64] >> (a % 64)) & 1 == 1
+    }
+
+    /// Whether every link is mounted on the one before it (`λ(k) = k − 1`): a serial chain.
+    pub fn is_serial(&self) -> bool {
+        self.serial
+    }
+
+    /// Calls `f(i)` for link `j` and each of its ancestors (every `i ⪯ j`): `0..=j` in a serial
+    /// chain, the path to the base in a tree.
+    #[inline(always)]
+    pub(crate) fn each_support(&self, j: usize, mut f: impl FnMut(usize)) {
+        if self.serial {
+            (0..=j).for_each(f);
+        } else {
+            let mut i = Some(j);
+            while let Some(a) = i {
+                f(a);
+                i = self.consts[a].parent;
+            }
+        }
     }
 
     /// The chain with its parameters scaled by `scale` (see [`ChainScale`]); joint kinds, axes,
@@ -560,7 +703,7 @@ impl Chain {
             }
         }
         let mut out = Chain::new(&self.base);
-        for link in &self.links {
+        for (link, c) in self.links.iter().zip(&self.consts) {
             let mut joint = link.joint.clone();
             joint.translation *= scale.length;
             let b = &link.body;
@@ -570,7 +713,7 @@ impl Chain {
                 b.com * scale.length,
                 b.inertia * scale.inertia,
             )?;
-            out.push(&link.name, joint, body);
+            out.attach(c.parent, &link.name, joint, body);
         }
         Ok(out)
     }
@@ -622,9 +765,10 @@ impl Chain {
         power
     }
 
-    /// Whether the chain's motion is planar (every revolute axis parallel to one world
-    /// direction, every prismatic axis perpendicular to it, at least one revolute joint): its
-    /// fixed-size mass matrix and forward dynamics then run the cheaper planar recursions.
+    /// Whether the chain is serial and its motion planar (every revolute axis parallel to one
+    /// world direction, every prismatic axis perpendicular to it, at least one revolute joint):
+    /// its mass matrix and bias forces then run the cheaper planar recursions. (A planar tree
+    /// runs the 3-D ones.)
     pub fn is_planar(&self) -> bool {
         self.planar.is_some()
     }
@@ -680,19 +824,17 @@ impl Chain {
         debug_assert_eq!(q.len(), self.dof());
         debug_assert_eq!(out.len(), self.dof());
         let n = self.consts.len().min(q.len()).min(out.len());
-        let mut g = Matrix3::<T>::identity();
-        let mut pos = Vector3::<T>::zeros();
-        for k in 0..n {
-            let c = &self.consts[k];
-            let kin = c.kinematics(k == 0, &g, &pos, q[k], c.sin_cos(q[k]));
-            g = kin.aligned;
-            pos = kin.position;
-            out[k] = LinkState {
+        for (k, (c, &qk)) in self.consts[..n].iter().zip(q).enumerate() {
+            let (done, rest) = out.split_at_mut(k);
+            let parent = c.parent.map(|p| (&done[p].aligned, &done[p].position));
+            let kin = c.kinematics(parent, qk, c.sin_cos(qk));
+            rest[0] = LinkState {
                 rotation: mul_mc(&kin.aligned, &c.unalign),
                 position: kin.position,
                 subspace: kin.subspace,
                 inertia: kin.inertia.spatial(c.mass),
                 com: kin.com,
+                aligned: kin.aligned,
             };
         }
     }
@@ -731,10 +873,17 @@ impl Chain {
         let (mut sub, mut inertia) = (W::buf(n, Motion::zero()), W::buf(n, Inertia::zero()));
         let (sub, inertia) = (&mut sub.as_mut()[..n], &mut inertia.as_mut()[..n]);
         self.kinematics_pass::<W, T>(q, sub, inertia, |_, _| {});
-        let mut acc = Inertia::zero();
+        if !self.serial {
+            m.fill(T::zero());
+        }
+        // `inertia[j]` becomes the composite inertia of the subtree of `j` (its children, of
+        // larger index, have been added to it) before it is added to its parent's.
         for j in (0..n).rev() {
-            acc = acc.add(&inertia[j]);
-            crba_column(&acc, self.consts[j].suffix_mass, j, sub, m);
+            let composite = inertia[j];
+            crba_column(self, &composite, self.consts[j].subtree_mass, j, sub, m);
+            if let Some(p) = self.consts[j].parent {
+                inertia[p] = inertia[p].add(&composite);
+            }
         }
     }
 
@@ -758,15 +907,28 @@ impl Chain {
         let mut sc = W::buf(n, (T::zero(), T::one()));
         let sc = &mut sc.as_mut()[..n];
         sines_cosines(consts, q, sc);
-        let mut g = Matrix3::<T>::identity();
-        let mut pos = Vector3::<T>::zeros();
-        for k in 0..n {
-            let state = consts[k].kinematics(k == 0, &g, &pos, q[k], sc[k]);
-            g = state.aligned;
-            pos = state.position;
-            each(k, &state);
-            sub[k] = state.subspace;
-            inertia[k] = state.inertia;
+        if self.serial {
+            // The parent is the link just done: keep its frame in registers.
+            let (mut g, mut pos) = (Matrix3::<T>::identity(), Vector3::<T>::zeros());
+            for k in 0..n {
+                let parent = (k > 0).then_some((&g, &pos));
+                let state = consts[k].kinematics(parent, q[k], sc[k]);
+                (g, pos) = (state.aligned, state.position);
+                each(k, &state);
+                sub[k] = state.subspace;
+                inertia[k] = state.inertia;
+            }
+        } else {
+            let mut frames = W::buf(n, (Matrix3::<T>::zeros(), Vector3::<T>::zeros()));
+            let frames = &mut frames.as_mut()[..n];
+            for k in 0..n {
+                let parent = consts[k].parent.map(|p| (&frames[p].0, &frames[p].1));
+                let state = consts[k].kinematics(parent, q[k], sc[k]);
+                frames[k] = (state.aligned, state.position);
+                each(k, &state);
+                sub[k] = state.subspace;
+                inertia[k] = state.inertia;
+            }
         }
     }
 
@@ -829,27 +991,43 @@ impl Chain {
         let m = m.map(|m| &mut m[..n * n]);
         let mut forces = W::buf(n, Force::<T>::zero());
         let forces = &mut forces.as_mut()[..n];
-        let mut vel = Motion::<T>::zero();
-        let mut acc = gravity_acceleration(gravity);
+        let base = gravity_acceleration(gravity);
+        // Each link's velocity and acceleration, which its children start from.
+        let mut motion = W::buf(n, (Motion::<T>::zero(), Motion::<T>::zero()));
+        let motion = &mut motion.as_mut()[..n];
         let (mut sub, mut inertia) = (W::buf(n, Motion::zero()), W::buf(n, Inertia::zero()));
         let (sub, inertia) = (&mut sub.as_mut()[..n], &mut inertia.as_mut()[..n]);
         self.kinematics_pass::<W, T>(q, sub, inertia, |k, state| {
             let qdd = a.map(|a| a[k]);
-            forces[k] = rnea_step(state, consts[k].mass, v[k], qdd, k == 0, &mut vel, &mut acc);
+            let parent = consts[k].parent;
+            let (mut vel, mut acc) = parent.map_or((Motion::zero(), base), |p| motion[p]);
+            let base = parent.is_none();
+            forces[k] = rnea_step(state, consts[k].mass, v[k], qdd, base, &mut vel, &mut acc);
+            motion[k] = (vel, acc);
         });
-        let mut composite = Inertia::zero();
-        let mut fc = Force::<T>::zero();
+        // Backwards, `forces[j]` becomes the force that link `j`'s joint transmits (its own net
+        // force and its children's, of larger index, added before) and `inertia[j]` the
+        // composite inertia of its subtree; each is then added to the parent's.
         let mut back = |j: usize| {
-            fc = fc.add(&forces[j]);
-            tau[j] = sub[j].dot(&fc);
+            let f = forces[j];
+            tau[j] = sub[j].dot(&f);
+            if let Some(p) = consts[j].parent {
+                forces[p] = forces[p].add(&f);
+            }
         };
         // the branch on `m` outside the loops
         match m {
             Some(m) => {
+                if !self.serial {
+                    m.fill(T::zero());
+                }
                 for j in (0..n).rev() {
                     back(j);
-                    composite = composite.add(&inertia[j]);
-                    crba_column(&composite, consts[j].suffix_mass, j, sub, m);
+                    let composite = inertia[j];
+                    crba_column(self, &composite, consts[j].subtree_mass, j, sub, m);
+                    if let Some(p) = consts[j].parent {
+                        inertia[p] = inertia[p].add(&composite);
+                    }
                 }
             }
             None => (0..n).rev().for_each(back),
@@ -877,8 +1055,9 @@ impl Chain {
     }
 
     /// The translational Jacobian (3 × n, row-major into `jac`) of the point `offset` fixed on
-    /// link `link`: column `i ≤ link` is `zᵢ × (x − pᵢ)` for a revolute joint, `zᵢ` for a
-    /// prismatic one; later columns are zero.
+    /// link `link`: column `i` of a joint that moves the link (`i ⪯ link`, [`Chain::supports`])
+    /// is `zᵢ × (x − pᵢ)` for a revolute joint, `zᵢ` for a prismatic one; the other columns are
+    /// zero.
     pub fn point_jacobian<T: Real>(
         &self,
         links: &[LinkState<T>],
@@ -890,7 +1069,7 @@ impl Chain {
         debug_assert_eq!(jac.len(), 3 * n);
         let x = self.point_position(links, link, offset);
         for i in 0..n {
-            let col = if i > link {
+            let col = if !self.supports(i, link) {
                 Vector3::zeros()
             } else {
                 // S = (z, p × z): the velocity of x is ω × x + v_O = z × x + p × z = z × (x − p).
@@ -903,7 +1082,7 @@ impl Chain {
         }
     }
 
-    /// The angular velocity of link `link` in world axes: `Σ_{i ≤ link} Sᵢ.ω vᵢ`.
+    /// The angular velocity of link `link` in world axes: `Σ_{i ⪯ link} Sᵢ.ω vᵢ`.
     pub fn angular_velocity<T: Real>(
         &self,
         links: &[LinkState<T>],
@@ -911,7 +1090,7 @@ impl Chain {
         v: &[T],
     ) -> Vector3<T> {
         let mut w = Vector3::zeros();
-        for i in 0..=link {
+        for i in (0..=link).filter(|&i| self.supports(i, link)) {
             w += links[i].subspace.w * v[i];
         }
         w
@@ -919,9 +1098,9 @@ impl Chain {
 
     /// The orientation Jacobian (3 × n, row-major into `jac`) of link `link`, in **world** axes:
     /// the link's angular velocity is `ω = J_ω q'` with `R'(q) Rᵀ(q) = hat(ω)`, `R` its
-    /// `world_from_link` rotation. Column `i ≤ link` is the joint axis `zᵢ` (world) of a revolute
+    /// `world_from_link` rotation. Column `i ⪯ link` is the joint axis `zᵢ` (world) of a revolute
     /// joint and zero for a prismatic one (the angular part `Sᵢ.ω` of the joint's motion
-    /// subspace); later columns are zero. The body-frame Jacobian is `Rᵀ J_ω`.
+    /// subspace); the columns of joints that do not move the link are zero. The body-frame Jacobian is `Rᵀ J_ω`.
     ///
     /// # Example
     /// ```
@@ -938,7 +1117,7 @@ impl Chain {
         let n = self.dof();
         debug_assert_eq!(jac.len(), 3 * n);
         for i in 0..n {
-            let col = if i > link {
+            let col = if !self.supports(i, link) {
                 Vector3::zeros()
             } else {
                 links[i].subspace.w
@@ -964,24 +1143,24 @@ impl Chain {
 }
 
 impl Chain {
-    /// Calls `f(k, subspace, inertia)` for every link `k` from the base, with joint `k`'s motion
-    /// subspace and link `k`'s spatial inertia about the world origin at configuration `q`: the
-    /// kinematics of [`Chain::forward_kinematics`] for recursions that need only these two
-    /// (the articulated-body algorithm), without storing link states.
+    /// The kinematics of link `k` at joint value `qk` from its parent's aligned frame and origin
+    /// (`None` for a joint on the base): the link's aligned frame and origin (what its children
+    /// start from), its joint's motion subspace and its spatial inertia about the world origin.
+    /// What the articulated-body algorithm needs, without link states.
     #[inline(always)]
-    pub(crate) fn visit_kinematics<T: Real>(
+    pub(crate) fn link_motion<T: Real>(
         &self,
-        q: &[T],
-        mut f: impl FnMut(usize, &Motion<T>, &SpatialInertia<T>),
-    ) {
-        debug_assert_eq!(q.len(), self.dof());
-        let mut g = Matrix3::<T>::identity();
-        let mut pos = Vector3::<T>::zeros();
-        for (k, (c, &qk)) in self.consts.iter().zip(q).enumerate() {
-            let kin = c.kinematics(k == 0, &g, &pos, qk, c.sin_cos(qk));
-            g = kin.aligned;
-            pos = kin.position;
-            f(k, &kin.subspace, &kin.inertia.spatial(c.mass));
-        }
+        k: usize,
+        parent: Option<(&Matrix3<T>, &Vector3<T>)>,
+        qk: T,
+    ) -> (Matrix3<T>, Vector3<T>, Motion<T>, SpatialInertia<T>) {
+        let c = &self.consts[k];
+        let kin = c.kinematics(parent, qk, c.sin_cos(qk));
+        (
+            kin.aligned,
+            kin.position,
+            kin.subspace,
+            kin.inertia.spatial(c.mass),
+        )
     }
 }

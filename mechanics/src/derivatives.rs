@@ -1,31 +1,38 @@
-//! Analytic partial derivatives of the mass matrix of a serial chain, `∂ₖM(q)`, in `O(n³)`
+//! Analytic partial derivatives of the mass matrix of a kinematic tree, `∂ₖM(q)`, in `O(n³)`
 //! six-dimensional operations, used by [`KineticMetric`](crate::KineticMetric) in place of `n`
 //! dual-number passes of the composite-rigid-body algorithm.
 //!
-//! With world-frame motion subspaces `Sᵢ`, composite inertias `Iᶜⱼ = Σ_{l ≥ j} I_l` and
-//! `Fⱼ = Iᶜⱼ Sⱼ`, the mass matrix is `Mᵢⱼ = Sᵢ · Fⱼ` (`i ≤ j`). Joint `k` moves bodies `k, k+1, …`
-//! rigidly, so a quantity attached to them changes by the spatial cross product with `S_k`
-//! (`∂ₖ m = S_k × m` for motions, `∂ₖ f = S_k ×* f` for forces, `∂ₖ I = S_k ×* I − I S_k×` for
-//! inertias), while quantities attached to earlier bodies do not change. Hence, for `i ≤ j`:
+//! Write `a ⪯ b` when link `a` is `b` or one of its ancestors ([`Chain::supports`]; in a serial
+//! chain `a ⪯ b` is `a ≤ b`). With world-frame motion subspaces `Sᵢ`, composite inertias
+//! `Iᶜⱼ = Σ_{j ⪯ l} I_l` of the subtrees and `Fⱼ = Iᶜⱼ Sⱼ`, the mass matrix is `Mᵢⱼ = Sᵢ · Fⱼ`
+//! for `i ⪯ j` and zero for links on different branches. Joint `k` moves the bodies of its
+//! subtree rigidly, so a quantity attached to them changes by the spatial cross product with
+//! `S_k` (`∂ₖ m = S_k × m` for motions, `∂ₖ f = S_k ×* f` for forces,
+//! `∂ₖ I = S_k ×* I − I S_k×` for inertias), while the others do not change. Hence, for `i ⪯ j`:
 //!
 //! ```text
-//! k ≤ i:       ∂ₖ Mᵢⱼ = 0                                   (the whole product moves rigidly)
-//! i < k ≤ j:   ∂ₖ Mᵢⱼ = Sᵢ · (S_k ×* Fⱼ)
-//! j < k:       ∂ₖ Mᵢⱼ = Sᵢ · (S_k ×* (Iᶜ_k Sⱼ) − Iᶜ_k (S_k × Sⱼ))
+//! k ⪯ i:       ∂ₖ Mᵢⱼ = 0                                   (the whole product moves rigidly)
+//! i ≺ k ⪯ j:   ∂ₖ Mᵢⱼ = Sᵢ · (S_k ×* Fⱼ)
+//! j ≺ k:       ∂ₖ Mᵢⱼ = Sᵢ · (S_k ×* (Iᶜ_k Sⱼ) − Iᶜ_k (S_k × Sⱼ))
+//! otherwise:   ∂ₖ Mᵢⱼ = 0                                   (k on another branch)
 //! ```
 //!
 //! and `∂ₖ Mⱼᵢ = ∂ₖ Mᵢⱼ`. One kernel ([`mass_matrix_partials_into`]) serves both sizes. The
-//! tests check these against the automatic-differentiation path and the Pinocchio fixtures.
+//! tests check these against the automatic-differentiation path and the Pinocchio fixtures
+//! (serial chains and trees).
+//!
+//! [`Chain::supports`]: crate::Chain::supports
 
-use crate::chain::LinkState;
+use crate::chain::{Chain, LinkState};
 use crate::spatial::{Force, Motion, SpatialInertia};
 use nalgebra::{SMatrix, Vector3};
 
-/// The composite inertias `Iᶜⱼ = Σ_{l ≥ j} I_l` into `composite`, `Fⱼ = Iᶜⱼ Sⱼ` into `forces`
-/// and the mass matrix `Mᵢⱼ = Sᵢ · Fⱼ` into `m` (both triangles): the first half of
-/// [`mass_matrix_partials_into`] and of [`christoffel_first_kind_packed_into`].
+/// The composite inertias `Iᶜⱼ = Σ_{j ⪯ l} I_l` into `composite`, `Fⱼ = Iᶜⱼ Sⱼ` into `forces`
+/// and the mass matrix `Mᵢⱼ = Sᵢ · Fⱼ` into `m` (both triangles, zeros between branches): the
+/// first half of [`mass_matrix_partials_into`] and of [`christoffel_first_kind_packed_into`].
 #[inline(always)]
 fn composite_and_mass_matrix<Mat>(
+    chain: &Chain,
     links: &[LinkState<f64>],
     composite: &mut [SpatialInertia<f64>],
     forces: &mut [Force<f64>],
@@ -35,17 +42,36 @@ fn composite_and_mass_matrix<Mat>(
 {
     let n = links.len();
     let (composite, forces) = (&mut composite[..n], &mut forces[..n]);
-    let mut acc = SpatialInertia::zero();
+    for (c, l) in composite.iter_mut().zip(links) {
+        *c = l.inertia;
+    }
+    // children (of larger index) are complete before they are added to their parent
     for j in (0..n).rev() {
-        acc = acc.add(&links[j].inertia);
-        composite[j] = acc;
+        if let Some(p) = chain.parent(j) {
+            composite[p] = composite[p].add(&composite[j]);
+        }
+    }
+    if !chain.is_serial() {
+        zero(m, n);
     }
     for j in 0..n {
         forces[j] = composite[j].apply(&links[j].subspace);
-        for i in 0..=j {
+        chain.each_support(j, |i| {
             let mij = links[i].subspace.dot(&forces[j]);
             m[(i, j)] = mij;
             m[(j, i)] = mij;
+        });
+    }
+}
+
+/// Every entry of the `n × n` matrix `m` set to zero.
+fn zero<Mat>(m: &mut Mat, n: usize)
+where
+    Mat: std::ops::IndexMut<(usize, usize), Output = f64>,
+{
+    for j in 0..n {
+        for i in 0..n {
+            m[(i, j)] = 0.0;
         }
     }
 }
@@ -57,13 +83,14 @@ fn composite_and_mass_matrix<Mat>(
 /// [`Chain::forward_kinematics`]: crate::Chain::forward_kinematics
 #[inline]
 pub fn mass_matrix_partials<const N: usize>(
+    chain: &Chain,
     links: &[LinkState<f64>; N],
 ) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
     let mut composite = [SpatialInertia::<f64>::zero(); N];
     let mut forces = [Force::<f64>::zero(); N];
     let mut m = SMatrix::<f64, N, N>::zeros();
     let mut dm = [SMatrix::<f64, N, N>::zeros(); N];
-    mass_matrix_partials_into(links, &mut composite, &mut forces, &mut m, &mut dm);
+    mass_matrix_partials_into(chain, links, &mut composite, &mut forces, &mut m, &mut dm);
     (m, dm)
 }
 
@@ -78,6 +105,7 @@ pub fn mass_matrix_partials<const N: usize>(
 /// [`Chain::forward_kinematics`]: crate::Chain::forward_kinematics
 #[inline(always)]
 pub fn mass_matrix_partials_into<Mat>(
+    chain: &Chain,
     links: &[LinkState<f64>],
     composite: &mut [SpatialInertia<f64>],
     forces: &mut [Force<f64>],
@@ -89,25 +117,29 @@ pub fn mass_matrix_partials_into<Mat>(
     let n = links.len();
     debug_assert!(composite.len() == n && forces.len() == n && dm.len() == n);
     let (composite, forces, dm) = (&mut composite[..n], &mut forces[..n], &mut dm[..n]);
-    composite_and_mass_matrix(links, composite, forces, m);
+    composite_and_mass_matrix(chain, links, composite, forces, m);
+    let serial = chain.is_serial();
     for (k, dmk) in dm.iter_mut().enumerate() {
         let sk = &links[k].subspace;
+        if !serial {
+            // the entries between branches, and those of joints on other branches
+            zero(dmk, n);
+        }
         for j in 0..n {
-            if k <= j {
-                // k ≤ i: zero
-                for i in k..=j {
-                    dmk[(i, j)] = 0.0;
-                    dmk[(j, i)] = 0.0;
-                }
-                // i < k ≤ j
+            if chain.supports(k, j) {
+                // i ⪯ j: zero for k ⪯ i, Sᵢ · (S_k ×* Fⱼ) for i ≺ k
                 let f = sk.cross_force(&forces[j]);
-                for i in 0..k {
-                    let d = links[i].subspace.dot(&f);
+                chain.each_support(j, |i| {
+                    let d = if chain.supports(k, i) {
+                        0.0
+                    } else {
+                        links[i].subspace.dot(&f)
+                    };
                     dmk[(i, j)] = d;
                     dmk[(j, i)] = d;
-                }
-            } else {
-                // j < k, all i ≤ j
+                });
+            } else if chain.supports(j, k) {
+                // j ≺ k, all i ⪯ j
                 let sj = &links[j].subspace;
                 let a = sk.cross_force(&composite[k].apply(sj));
                 let b = composite[k].apply(&sk.cross(sj));
@@ -115,11 +147,11 @@ pub fn mass_matrix_partials_into<Mat>(
                     n: a.n - b.n,
                     f: a.f - b.f,
                 };
-                for i in 0..=j {
+                chain.each_support(j, |i| {
                     let d = links[i].subspace.dot(&f);
                     dmk[(i, j)] = d;
                     dmk[(j, i)] = d;
-                }
+                });
             }
         }
     }
@@ -222,7 +254,7 @@ fn gather6(v: &[f64], stride: usize, index: usize, scale: f64) -> [f64; 6] {
 /// chain.forward_kinematics(&q, &mut links);
 /// let mut work = FirstKindWork::default(); // empty until the kernel sizes it
 /// let (mut m, mut first) = (DMatrix::zeros(4, 4), vec![0.0; 4 * 10]);
-/// christoffel_first_kind_packed_into(&links, &mut work, &mut m, &mut first);
+/// christoffel_first_kind_packed_into(&chain, &links, &mut work, &mut m, &mut first);
 /// let system = DynamicLagrangian::new(chain, Vector3::zeros()).unwrap();
 /// assert!((m - system.mass_matrix(&q).unwrap()).amax() < 1e-12);
 /// assert_eq!(first.as_slice(), system.christoffel(&q).unwrap().packed_first().as_slice());
@@ -273,7 +305,11 @@ impl FirstKindWork {
 /// ```
 ///
 /// (for `k < i ≤ j` the smaller index of both pairs `(j, k)` and `(i, k)` is `k`; for `k ≥ i`
-/// the derivative by `qᵢ` of `Mⱼₖ` vanishes because `i ≤ min(j, k)`). The cost is the table
+/// the derivative by `qᵢ` of `Mⱼₖ` vanishes because `i ≤ min(j, k)`). In a tree the same
+/// formulas hold with `<` read as "is an ancestor of" and `X(c, b) = 0` for links on different
+/// branches: `Γₖᵢⱼ = 0` unless `i ⪯ j` (else `Mᵢⱼ ≡ 0` and the other two partials vanish too),
+/// and, for `i ⪯ j`, unless `k ≺ i`, `k = i` or `i ≺ k`; the kernel computes the serial
+/// formulas and then writes these structural zeros. The cost is the table
 /// (`n²` spatial products) plus `n · n(n+1)/2` six-term dot products that run over contiguous
 /// memory, against `n³` stored partials and a strided gather for the assembly from `∂ₖM`. Every
 /// entry of `m` and `out` is written. The tests check it against that assembly
@@ -286,6 +322,7 @@ impl FirstKindWork {
 /// # Panics
 /// If `out` does not have `n · n(n+1)/2` entries.
 pub fn christoffel_first_kind_packed_into<Mat>(
+    chain: &Chain,
     links: &[LinkState<f64>],
     work: &mut FirstKindWork,
     m: &mut Mat,
@@ -302,15 +339,16 @@ pub fn christoffel_first_kind_packed_into<Mat>(
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
         // SAFETY: the CPU supports AVX2 and FMA, checked just above.
-        unsafe { first_kind_avx2_fma(links, work, m, out) };
+        unsafe { first_kind_avx2_fma(chain, links, work, m, out) };
         return;
     }
-    first_kind_kernel::<Mat, false>(links, work, m, out);
+    first_kind_kernel::<Mat, false>(chain, links, work, m, out);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn first_kind_avx2_fma<Mat>(
+    chain: &Chain,
     links: &[LinkState<f64>],
     work: &mut FirstKindWork,
     m: &mut Mat,
@@ -318,12 +356,13 @@ unsafe fn first_kind_avx2_fma<Mat>(
 ) where
     Mat: std::ops::IndexMut<(usize, usize), Output = f64>,
 {
-    first_kind_kernel::<Mat, true>(links, work, m, out);
+    first_kind_kernel::<Mat, true>(chain, links, work, m, out);
 }
 
 /// The kernel of [`christoffel_first_kind_packed_into`] (`out` has the right length).
 #[inline(always)]
 fn first_kind_kernel<Mat, const FMA: bool>(
+    chain: &Chain,
     links: &[LinkState<f64>],
     work: &mut FirstKindWork,
     m: &mut Mat,
@@ -342,7 +381,8 @@ fn first_kind_kernel<Mat, const FMA: bool>(
         xt,
         w,
     } = work;
-    composite_and_mass_matrix(links, composite, forces, m);
+    composite_and_mass_matrix(chain, links, composite, forces, m);
+    let serial = chain.is_serial();
     let nn = n * n;
     for (k, link) in links.iter().enumerate() {
         for (d, sd) in motion6(&link.subspace).into_iter().enumerate() {
@@ -404,6 +444,17 @@ fn first_kind_kernel<Mat, const FMA: bool>(
             );
         }
     }
+    if !serial {
+        // In a tree, X(c, b) is defined for related links only (c ⪯ b or b ≺ c); the partials
+        // it enters vanish for links on different branches.
+        for c in 0..n {
+            for b in (0..n).filter(|&b| !chain.supports(c, b) && !chain.supports(b, c)) {
+                for d in 0..6 {
+                    x[d * nn + c * n + b] = 0.0;
+                }
+            }
+        }
+    }
     for d in 0..6 {
         let (xd, xtd) = (&x[d * nn..][..nn], &mut xt[d * nn..][..nn]);
         for c in 0..n {
@@ -422,6 +473,11 @@ fn first_kind_kernel<Mat, const FMA: bool>(
         }
         for i in 0..=j {
             let p = j * (j + 1) / 2 + i;
+            if !serial && !chain.supports(i, j) {
+                // Mᵢⱼ ≡ 0 between branches, and so are its Christoffel symbols
+                out[p * n..(p + 1) * n].fill(0.0);
+                continue;
+            }
             let (below, rest) = out[p * n..(p + 1) * n].split_at_mut(i);
             let (at, above) = rest.split_first_mut().expect("k = i is a row");
             // k < i: S_k · ½ (X(i, j) + X(j, i))
@@ -458,6 +514,20 @@ fn first_kind_kernel<Mat, const FMA: bool>(
                     planes6(xt, nn, j * n + i + 1),
                     gather6(s, n, i, -0.5),
                 );
+            }
+            if !serial {
+                // In a tree only the ancestors k ≺ i and the descendants i ≺ k of i contribute
+                // (module documentation of the kernel).
+                for (k, g) in below.iter_mut().enumerate() {
+                    if !chain.supports(k, i) {
+                        *g = 0.0;
+                    }
+                }
+                for (k, g) in above.iter_mut().enumerate() {
+                    if !chain.supports(i, i + 1 + k) {
+                        *g = 0.0;
+                    }
+                }
             }
         }
     }

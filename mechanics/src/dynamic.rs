@@ -239,6 +239,7 @@ impl DynamicLagrangian {
         let mut m = DMatrix::zeros(n, n);
         let mut partials: Vec<DMatrix<f64>> = (0..n).map(|_| DMatrix::zeros(n, n)).collect();
         crate::derivatives::mass_matrix_partials_into(
+            &self.chain,
             &links,
             &mut composite,
             &mut forces,
@@ -302,6 +303,7 @@ impl DynamicLagrangian {
                 work.m = DMatrix::zeros(n, n);
             }
             crate::derivatives::christoffel_first_kind_packed_into(
+                &self.chain,
                 &work.links,
                 &mut work.first_kind,
                 &mut work.m,

@@ -109,7 +109,7 @@ impl<const N: usize> Metric<N> for KineticMetric<N> {
     /// start from it (curvature, which needs `∂²M`, still differentiates [`Metric::matrix`]).
     #[inline]
     fn partials(&self, q: &SVector<f64, N>) -> (SMatrix<f64, N, N>, [SMatrix<f64, N, N>; N]) {
-        crate::derivatives::mass_matrix_partials(&self.links(q))
+        crate::derivatives::mass_matrix_partials(&self.chain, &self.links(q))
     }
 
     /// `Γ(v, v) = M⁻¹ C(q, v) v`: the Newton-Euler recursion without gravity (one fused pass

@@ -1,6 +1,8 @@
 //! # covariant-mechanics
 //!
-//! Lagrangian mechanics of rigid-body serial chains. The configuration space of a robot is a
+//! Lagrangian mechanics of rigid-body kinematic trees on a fixed base (serial chains, two arms on
+//! a torso, legged robots: [`Chain`], with Featherstone's parent array), by hand or from URDF.
+//! The configuration space of a robot is a
 //! Riemannian manifold whose metric is the kinetic energy ([`KineticMetric`]); the equations of
 //! motion are the forced geodesic equation `D q'/dt = −grad_g U + u` ([`Lagrangian`]). Every
 //! algorithm (forward kinematics, composite-rigid-body mass matrix, recursive Newton-Euler) is

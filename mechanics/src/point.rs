@@ -3,8 +3,8 @@
 //!
 //! With world-frame motion subspaces at the origin `Sᵢ = (ωᵢ, vᵢ)`, the velocity of a point `x`
 //! is `Σᵢ (vᵢ + ωᵢ × x) q'ᵢ`, so column `i` of the point Jacobian is `Jᵢ = vᵢ + ωᵢ × x` (zero for
-//! joints after the link). Along a joint velocity `q'`, the subspace moves with its link:
-//! `Sᵢ' = Vᵢ × Sᵢ` (spatial motion cross product) with `Vᵢ = Σ_{j ≤ i} Sⱼ q'ⱼ` the spatial
+//! joints that do not move the link, `i ⋠ link`). Along a joint velocity `q'`, the subspace moves with its link:
+//! `Sᵢ' = Vᵢ × Sᵢ` (spatial motion cross product) with `Vᵢ = Σ_{j ⪯ i} Sⱼ q'ⱼ` the spatial
 //! velocity of link `i`, and the point moves with `x' = J q'`. Hence
 //!
 //! ```text
@@ -54,13 +54,13 @@ impl Chain {
         let x = self.point_position(links, link, offset);
         // x' = Σ_{i ≤ link} Jᵢ vᵢ
         let mut x_dot = Vector3::zeros();
-        for i in 0..=link.min(n.saturating_sub(1)) {
+        for i in (0..=link.min(n.saturating_sub(1))).filter(|&i| self.supports(i, link)) {
             let s = &links[i].subspace;
             x_dot += (s.v + s.w.cross(&x)) * v[i];
         }
         let mut vel = Motion::<f64>::zero();
         for i in 0..n {
-            let (col, col_dot) = if i > link {
+            let (col, col_dot) = if !self.supports(i, link) {
                 (Vector3::zeros(), Vector3::zeros())
             } else {
                 let s = &links[i].subspace;

@@ -1,7 +1,11 @@
-//! Serial chains from URDF robot descriptions (parsed by the `urdf-rs` crate).
+//! Kinematic trees from URDF robot descriptions (parsed by the `urdf-rs` crate).
 //!
-//! Supported: a kinematic chain (every link has at most one child joint) with `revolute`,
-//! `continuous` (treated as revolute), `prismatic` and `fixed` joints. Joint `<origin xyz rpy>`
+//! Supported: a kinematic tree on a fixed base (one root link; a link may have several child
+//! joints: two arms on a torso, four legs on a body) with `revolute`, `continuous` (treated as
+//! revolute), `prismatic` and `fixed` joints. The moving joints are numbered depth first from
+//! the root, the child joints of each link in the order of their names: Pinocchio's (urdfdom's)
+//! order, so `q` means the same here as there. A serial chain is the case of one child joint
+//! per link. Joint `<origin xyz rpy>`
 //! follows URDF (`R = Rz(yaw) Ry(pitch) Rx(roll)`, see [`crate::spatial::rpy`]), and so does each
 //! link's `<inertial>` with its own `<origin>`: the centre of mass is the origin's `xyz` and the
 //! inertia tensor about it, given in the rotated inertial frame, is turned into link axes as
@@ -27,8 +31,8 @@
 //! and their mass is irrelevant to the dynamics and is dropped.
 //!
 //! Every URDF link stays addressable by name through [`UrdfModel::frame`], which says on which
-//! chain link (or on the base) it sits and where: that is how a tool frame such as `tool0` or
-//! `tip`, merged away by a fixed joint, is found again.
+//! link of the tree (or on the base) it sits and where, rotation and translation: that is how a
+//! tool frame such as `tool0` or `tip`, merged away by a fixed joint, is found again.
 //!
 //! # Example
 //! ```
@@ -97,20 +101,21 @@ impl UrdfFrame {
 /// A chain imported from URDF, with every URDF link's frame (see the [module docs](self)).
 #[derive(Clone, Debug, PartialEq)]
 pub struct UrdfModel {
-    /// The serial chain of the moving joints. [`Chain::base`] is the root link's name and the
-    /// chain's links carry the names of the URDF links moved by the joints.
+    /// The kinematic tree of the moving joints. [`Chain::base`] is the root link's name and the
+    /// tree's links carry the names of the URDF links moved by the joints.
     pub chain: Chain,
-    /// Every URDF link's frame, in chain order from the root: moving links at the identity of
-    /// their own chain link, merged links (children of fixed joints) at their composed placement.
+    /// Every URDF link's frame, depth first from the root: moving links at the identity of
+    /// their own link of the tree, merged links (children of fixed joints) at their composed
+    /// placement.
     pub frames: Vec<UrdfFrame>,
 }
 
 impl UrdfModel {
-    /// Imports a chain from URDF text.
+    /// Imports a kinematic tree (or chain) from URDF text.
     ///
     /// # Errors
     /// [`MechanicsError::Urdf`], naming the offending element, for malformed XML, a link with
-    /// two child joints (a branching tree), a link with two parent joints or a loop, more than
+    /// two parent joints or a loop, more than
     /// one root link, a joint referring to an undefined link, an unsupported joint type
     /// (`floating`, `planar`, `spherical`), or a moving link without mass (no `<inertial>` on it
     /// or on links fixed to it). [`MechanicsError::InvalidJoint`] or
@@ -122,7 +127,7 @@ impl UrdfModel {
         build(&robot)
     }
 
-    /// Imports a chain from a URDF file.
+    /// Imports a kinematic tree (or chain) from a URDF file.
     ///
     /// # Errors
     /// [`MechanicsError::Urdf`] naming the file if it cannot be read; otherwise as
@@ -205,6 +210,13 @@ struct MassProps {
 }
 
 impl MassProps {
+    /// No mass at all.
+    const EMPTY: MassProps = MassProps {
+        mass: 0.0,
+        com: Vector3::new(0.0, 0.0, 0.0),
+        inertia: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
+
     /// The link's own `<inertial>` in its link frame.
     fn of_link(link: &urdf_rs::Link) -> MassProps {
         let i = &link.inertial;
@@ -274,9 +286,9 @@ fn build(robot: &urdf_rs::Robot) -> Result<UrdfModel, MechanicsError> {
         return Err(err(format!("robot `{}` has no <link>", robot.name)));
     }
     let mut joint_names = HashMap::new();
-    // parent_joint[link] and child_joint[link]: indices into robot.joints.
+    // parent_joint[link]: index into robot.joints; children[link]: its child joints.
     let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
-    let mut child_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
     for (j, joint) in robot.joints.iter().enumerate() {
         if joint_names.insert(joint.name.as_str(), j).is_some() {
             return Err(err(format!("joint `{}` is defined twice", joint.name)));
@@ -304,14 +316,11 @@ fn build(robot: &urdf_rs::Robot) -> Result<UrdfModel, MechanicsError> {
             )));
         }
         parent_joint[child] = Some(j);
-        if let Some(other) = child_joint[parent] {
-            return Err(err(format!(
-                "link `{}` has two child joints, `{}` and `{}`: the tree branches, only serial \
-                 chains are supported",
-                joint.parent.link, robot.joints[other].name, joint.name
-            )));
-        }
-        child_joint[parent] = Some(j);
+        children[parent].push(j);
+    }
+    // Pinocchio's (urdfdom's) order: the child joints of a link by name.
+    for c in &mut children {
+        c.sort_by(|&a, &b| robot.joints[a].name.cmp(&robot.joints[b].name));
     }
     let roots: Vec<usize> = (0..robot.links.len())
         .filter(|&l| parent_joint[l].is_none())
@@ -337,114 +346,87 @@ fn build(robot: &urdf_rs::Robot) -> Result<UrdfModel, MechanicsError> {
         }
     };
 
-    // Walk the chain from the root. `attached` is the chain link the current URDF link is rigidly
-    // fixed to (None: the base), `(rot, trans)` the current link's placement in it.
-    let mut chain = Chain::new(&robot.links[root].name);
+    // Depth first from the root (an explicit stack: no recursion depth from the input), each
+    // link's child joints in name order. A link reached through a moving joint becomes the next
+    // body of the tree, in the order it is reached; a link reached through a fixed joint is
+    // merged into the body it hangs from, at its placement there.
+    struct Body {
+        name: String,
+        joint_name: String,
+        joint: Joint,
+        parent: Option<usize>,
+        props: MassProps,
+    }
+    let mut bodies: Vec<Body> = Vec::new();
     let mut frames = Vec::with_capacity(robot.links.len());
     let mut visited = vec![false; robot.links.len()];
-    let mut pending: Option<(String, String, Joint, MassProps)> = None; // (link, joint, joint, mass)
-    let mut attached: Option<usize> = None;
-    let (mut rot, mut trans) = (Matrix3::identity(), Vector3::zeros());
-    let mut current = root;
-    visited[root] = true;
-    frames.push(UrdfFrame {
-        name: robot.links[root].name.clone(),
-        link: None,
-        rotation: rot,
-        translation: trans,
-    });
-    let finish = |chain: &mut Chain,
-                  p: (String, String, Joint, MassProps)|
-     -> Result<(), MechanicsError> {
-        let (name, joint_name, joint, props) = p;
-        if props.mass == 0.0 {
-            return Err(err(format!(
-                "link `{name}` (moved by joint `{joint_name}`) has no mass: it has no <inertial> and \
-                 no link fixed to it supplies one"
-            )));
-        }
-        let body = RigidBody::new(&name, props.mass, props.com, props.inertia)?;
-        chain.push(&name, joint, body);
-        Ok(())
-    };
-    while let Some(j) = child_joint[current] {
-        let joint = &robot.joints[j];
-        let child = link_index[joint.child.link.as_str()];
-        if visited[child] {
-            return Err(err(format!(
-                "joint `{}` closes a loop at link `{}`",
-                joint.name, joint.child.link
-            )));
-        }
-        visited[child] = true;
-        let (x, r) = (&joint.origin.xyz, &joint.origin.rpy);
-        let origin_rot = rpy(r[0], r[1], r[2]);
-        let origin_trans = Vector3::new(x[0], x[1], x[2]);
-        let kind = match joint.joint_type {
-            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
-                Some(JointKind::Revolute)
-            }
-            urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
-            urdf_rs::JointType::Fixed => None,
-            ref other => {
-                return Err(err(format!(
-                    "joint `{}` has unsupported type `{}` (supported: revolute, continuous, \
-                     prismatic, fixed)",
-                    joint.name,
-                    format!("{other:?}").to_lowercase()
-                )));
+    // (URDF link, the joint it hangs from, the body that joint's parent link is on and the
+    // parent link's placement in that body)
+    type Visit = (
+        usize,
+        Option<usize>,
+        Option<usize>,
+        Matrix3<f64>,
+        Vector3<f64>,
+    );
+    let mut stack: Vec<Visit> = vec![(root, None, None, Matrix3::identity(), Vector3::zeros())];
+    while let Some((current, via, on, rot, trans)) = stack.pop() {
+        visited[current] = true;
+        let link = &robot.links[current];
+        // the placement of this link's frame (for a moving joint: of the joint frame) in `on`
+        let (attached, rot, trans) = match via {
+            None => (None, rot, trans),
+            Some(j) => {
+                let joint = &robot.joints[j];
+                let (x, r) = (&joint.origin.xyz, &joint.origin.rpy);
+                let new_rot = rot * rpy(r[0], r[1], r[2]);
+                let new_trans = trans + rot * Vector3::new(x[0], x[1], x[2]);
+                match joint_kind(joint)? {
+                    None => (on, new_rot, new_trans),
+                    Some(kind) => {
+                        let a = &joint.axis.xyz;
+                        let mut jt = Joint::new(
+                            &joint.name,
+                            kind,
+                            new_rot,
+                            new_trans,
+                            Vector3::new(a[0], a[1], a[2]),
+                        )?;
+                        jt.limits = limits_of(joint)?;
+                        if let Some(d) = &joint.dynamics {
+                            jt.losses = JointLosses::new(&joint.name, d.damping, d.friction)?;
+                        }
+                        bodies.push(Body {
+                            name: link.name.clone(),
+                            joint_name: joint.name.clone(),
+                            joint: jt,
+                            parent: on,
+                            props: MassProps::EMPTY,
+                        });
+                        (
+                            Some(bodies.len() - 1),
+                            Matrix3::identity(),
+                            Vector3::zeros(),
+                        )
+                    }
+                }
             }
         };
-        let child_link = &robot.links[child];
-        // placement of the child's frame (for a moving joint: of the joint frame) in `attached`
-        let new_rot = rot * origin_rot;
-        let new_trans = trans + rot * origin_trans;
-        match kind {
-            None => {
-                rot = new_rot;
-                trans = new_trans;
-                if let Some(p) = pending.as_mut() {
-                    p.3 =
-                        p.3.merged(&MassProps::of_link(child_link).transformed(&rot, &trans));
-                }
-            }
-            Some(kind) => {
-                let a = &joint.axis.xyz;
-                let mut jt = Joint::new(
-                    &joint.name,
-                    kind,
-                    new_rot,
-                    new_trans,
-                    Vector3::new(a[0], a[1], a[2]),
-                )?;
-                jt.limits = limits_of(joint)?;
-                if let Some(d) = &joint.dynamics {
-                    jt.losses = JointLosses::new(&joint.name, d.damping, d.friction)?;
-                }
-                if let Some(p) = pending.take() {
-                    finish(&mut chain, p)?;
-                }
-                attached = Some(attached.map_or(0, |k| k + 1));
-                pending = Some((
-                    child_link.name.clone(),
-                    joint.name.clone(),
-                    jt,
-                    MassProps::of_link(child_link),
-                ));
-                rot = Matrix3::identity();
-                trans = Vector3::zeros();
-            }
+        // the links fixed to the base are part of the world: their mass is irrelevant
+        if let Some(b) = attached {
+            let props = MassProps::of_link(link).transformed(&rot, &trans);
+            bodies[b].props = bodies[b].props.merged(&props);
         }
         frames.push(UrdfFrame {
-            name: child_link.name.clone(),
+            name: link.name.clone(),
             link: attached,
             rotation: rot,
             translation: trans,
         });
-        current = child;
-    }
-    if let Some(p) = pending.take() {
-        finish(&mut chain, p)?;
+        for &j in children[current].iter().rev() {
+            let child = link_index[robot.joints[j].child.link.as_str()];
+            stack.push((child, Some(j), attached, rot, trans));
+        }
     }
     if let Some(l) = visited.iter().position(|v| !v) {
         return Err(err(format!(
@@ -452,7 +434,39 @@ fn build(robot: &urdf_rs::Robot) -> Result<UrdfModel, MechanicsError> {
             robot.links[l].name, robot.links[root].name
         )));
     }
+    let mut chain = Chain::new(&robot.links[root].name);
+    for b in bodies {
+        if b.props.mass == 0.0 {
+            return Err(err(format!(
+                "link `{}` (moved by joint `{}`) has no mass: it has no <inertial> and no link \
+                 fixed to it supplies one",
+                b.name, b.joint_name
+            )));
+        }
+        let body = RigidBody::new(&b.name, b.props.mass, b.props.com, b.props.inertia)?;
+        chain.push_child(b.parent, &b.name, b.joint, body)?;
+    }
     Ok(UrdfModel { chain, frames })
+}
+
+/// The kind of a URDF joint: `Some` for a moving joint, `None` for a fixed one.
+///
+/// # Errors
+/// [`MechanicsError::Urdf`] for an unsupported joint type.
+fn joint_kind(joint: &urdf_rs::Joint) -> Result<Option<JointKind>, MechanicsError> {
+    match joint.joint_type {
+        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+            Ok(Some(JointKind::Revolute))
+        }
+        urdf_rs::JointType::Prismatic => Ok(Some(JointKind::Prismatic)),
+        urdf_rs::JointType::Fixed => Ok(None),
+        ref other => Err(err(format!(
+            "joint `{}` has unsupported type `{}` (supported: revolute, continuous, prismatic, \
+             fixed)",
+            joint.name,
+            format!("{other:?}").to_lowercase()
+        ))),
+    }
 }
 
 #[cfg(test)]

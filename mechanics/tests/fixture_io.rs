@@ -19,6 +19,23 @@ pub fn data_dir() -> PathBuf {
     }
 }
 
+/// The directory of the Pinocchio tree fixtures, `mechanics/tests/data/pinocchio-trees` (see its
+/// README), beside [`data_dir`].
+pub fn tree_dir() -> PathBuf {
+    data_dir().join("../pinocchio-trees")
+}
+
+/// The text of a tree fixture file.
+pub fn read_tree(name: &str) -> String {
+    let path = tree_dir().join(name);
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()))
+}
+
+/// A parsed tree fixture JSON file.
+pub fn json_tree(name: &str) -> Value {
+    serde_json::from_str(&read_tree(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
 /// The text of a fixture file.
 pub fn read(name: &str) -> String {
     let path = data_dir().join(name);

@@ -191,7 +191,7 @@ fn both_sizes_agree<const N: usize>(name: &str) {
             dynamic.forward_dynamics(&q, &v, &tau).unwrap().as_slice(),
             fixed.forward_dynamics(&qs, &vs, &ts).unwrap().as_slice(),
         );
-        let (_, dm_fixed) = mass_matrix_partials(&fixed.metric().links(&qs));
+        let (_, dm_fixed) = mass_matrix_partials(fixed.chain(), &fixed.metric().links(&qs));
         let (_, dm) = dynamic.mass_matrix_partials(&q).unwrap();
         let gamma = dynamic.christoffel(&q).unwrap();
         let (first, second) = (gamma.first_matrices(), gamma.second_matrices());

@@ -9,6 +9,7 @@ mod fixtures;
 mod paper_arm;
 mod point;
 mod real_joints;
+mod trees;
 mod urdf;
 
 #[path = "../fixture_io.rs"]

@@ -53,30 +53,67 @@ fn urdf_error(xml: &str) -> String {
     }
 }
 
+/// A branching URDF is a tree: its moving joints are numbered depth first, the child joints of
+/// a link by name (Pinocchio's order), whatever their order in the file, and a branch's fixed
+/// links merge into that branch. Checked against the same robot with the branch `right` frozen
+/// at `q = 0`, written as a fixed joint: at `q_right = 0` the other joints see the same masses.
 #[test]
-fn branching_tree_is_rejected_naming_the_link() {
-    let xml = robot(
-        &[
-            link("base", ""),
-            link("arm", &body()),
-            link("left", &body()),
-            link("right", &body()),
-            joint("j1", "revolute", "base", "arm", "0 0 0", "0 0 0", "0 0 1"),
-            joint(
-                "j_left", "revolute", "arm", "left", "0 0 0", "0 0 0", "0 0 1",
-            ),
-            joint(
-                "j_right", "revolute", "arm", "right", "0 0 0", "0 0 0", "0 0 1",
-            ),
-        ]
-        .concat(),
-    );
-    let msg = urdf_error(&xml);
-    assert!(
-        msg.contains("`arm`") && msg.contains("two child joints"),
-        "{msg}"
-    );
-    assert!(msg.contains("j_left") && msg.contains("j_right"), "{msg}");
+fn branching_tree_is_numbered_depth_first_by_joint_name() {
+    let links = [
+        link("base", ""),
+        link("arm", &body()),
+        link("left", &body()),
+        link(
+            "right",
+            &inertial(2.0, "0 0.3 0", "0.1 0 0", [0.04, 0.03, 0.05]),
+        ),
+        link(
+            "left_tip",
+            &inertial(0.5, "0 0 0.1", "0 0 0", [0.01, 0.01, 0.01]),
+        ),
+    ]
+    .concat();
+    let tree = |right_kind: &str| {
+        robot(
+            &[
+                links.clone(),
+                joint("j1", "revolute", "base", "arm", "0 0 0.2", "0 0 0", "0 0 1"),
+                // listed first, numbered last: `j_right` > `j_left`
+                joint(
+                    "j_right", right_kind, "arm", "right", "0 -0.2 0", "0 0.4 0", "1 0 0",
+                ),
+                joint(
+                    "j_left", "revolute", "arm", "left", "0 0.2 0", "0.3 0 0", "0 1 0",
+                ),
+                joint(
+                    "j_tip", "fixed", "left", "left_tip", "0 0 0.25", "0 0 0.5", "0 0 1",
+                ),
+            ]
+            .concat(),
+        )
+    };
+    let model = UrdfModel::from_urdf_str(&tree("revolute")).unwrap();
+    let chain = &model.chain;
+    let names: Vec<&str> = chain
+        .links()
+        .iter()
+        .map(|l| l.joint.name.as_str())
+        .collect();
+    assert_eq!(names, ["j1", "j_left", "j_right"]);
+    assert_eq!(chain.parents(), vec![None, Some(0), Some(0)]);
+    assert!(!chain.is_serial());
+    let tip = model.frame("left_tip").unwrap();
+    assert_eq!(tip.link, Some(1));
+    assert_abs_diff_eq!(tip.rotation, rpy(0.0, 0.0, 0.5), epsilon = 1e-15);
+    let frozen = UrdfModel::from_urdf_str(&tree("fixed")).unwrap().chain;
+    assert_eq!(frozen.dof(), 2);
+    let q = [0.4, -0.7, 0.0];
+    let m = chain.mass_matrix_dyn(&q).unwrap();
+    let want = frozen.mass_matrix_dyn(&q[..2]).unwrap();
+    assert_abs_diff_eq!(m.view((0, 0), (2, 2)).into_owned(), want, epsilon = 1e-14);
+    // the branches do not couple
+    assert_eq!(m[(1, 2)], 0.0);
+    assert!(m[(0, 2)] != 0.0);
 }
 
 #[test]
