@@ -1,48 +1,31 @@
 //! The tool point of a URDF robot, resolved once for every caller of the application: the
 //! scenario files' `tool_link`/`tool_offset` and the command line's `--tool LINK[@X,Y,Z]`.
 
+use covariant_mechanics::MechanicsError;
 use covariant_mechanics::urdf::UrdfModel;
-use nalgebra::Vector3;
-use std::fmt;
+use nalgebra::{Matrix3, Vector3};
 
-/// A tool point resolved against a model: the chain link carrying it (`None`: the fixed base)
-/// and its coordinates in that link's frame.
+/// A tool frame resolved against a model: the link carrying it (`None`: the fixed base), the
+/// tool point's coordinates in that link's frame, and the frame's orientation there.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ToolPoint {
-    /// The chain link index from the base, or `None` for a point on the base.
+    /// The link index (depth first from the base), or `None` for a point on the base.
     pub link: Option<usize>,
     /// The point in the frame of `link` (or of the base).
     pub offset: Vector3<f64>,
+    /// The tool frame's orientation in the frame of `link` (a flange turned on its fixed joint);
+    /// the identity for the default tool.
+    pub link_from_tool: Matrix3<f64>,
 }
 
-/// A tool frame that the URDF does not have.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct UnknownLink {
-    /// The name asked for.
-    pub name: String,
-    /// The URDF's link names (moving links and links merged into them by fixed joints).
-    pub known: Vec<String>,
-}
-
-impl fmt::Display for UnknownLink {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "unknown link `{}` (the URDF has: {})",
-            self.name,
-            self.known.join(", ")
-        )
-    }
-}
-
-impl std::error::Error for UnknownLink {}
-
-/// Resolves a tool point: `offset` in the frame of the URDF link `link` (a moving link, a link
-/// merged into one by fixed joints, or the base), or, for `link = None`, `offset` in the frame of
-/// the last moving link (of the base for a chain without joints).
+/// Resolves a tool frame: `offset` in the frame of the URDF link `link` (a moving link, a link
+/// merged into one by fixed joints, or the base), with that frame's orientation, or, for
+/// `link = None`, `offset` in the frame of the last moving link (of the base for a chain without
+/// joints).
 ///
 /// # Errors
-/// [`UnknownLink`] naming the link and listing the known ones.
+/// [`MechanicsError::UnknownLink`] naming the link and listing the known ones (the library's
+/// list: every URDF link).
 ///
 /// # Example
 /// ```
@@ -61,22 +44,28 @@ impl std::error::Error for UnknownLink {}
 /// let p = tool_point(&model, Some("flange"), &Vector3::new(0.0, 0.0, 0.1)).unwrap();
 /// assert_eq!(p.link, Some(0));
 /// assert_eq!(p.offset, Vector3::new(0.5, 0.0, 0.1));
-/// assert!(tool_point(&model, Some("gripper"), &Vector3::zeros()).is_err());
+/// let err = tool_point(&model, Some("gripper"), &Vector3::zeros()).unwrap_err();
+/// assert!(err.to_string().contains("`flange`"));
 /// ```
 pub fn tool_point(
     model: &UrdfModel,
     link: Option<&str>,
     offset: &Vector3<f64>,
-) -> Result<ToolPoint, UnknownLink> {
+) -> Result<ToolPoint, MechanicsError> {
     let Some(name) = link else {
         return Ok(ToolPoint {
             link: model.chain.dof().checked_sub(1),
             offset: *offset,
+            link_from_tool: Matrix3::identity(),
         });
     };
-    let (link, offset) = model.locate(name, offset).map_err(|_| UnknownLink {
-        name: name.into(),
-        known: model.frames.iter().map(|f| f.name.clone()).collect(),
-    })?;
-    Ok(ToolPoint { link, offset })
+    let (link, offset) = model.locate(name, offset)?;
+    let link_from_tool = model
+        .frame(name)
+        .map_or(Matrix3::identity(), |f| f.rotation);
+    Ok(ToolPoint {
+        link,
+        offset,
+        link_from_tool,
+    })
 }

@@ -550,7 +550,8 @@ impl<const N: usize, const D: usize> ScalarField<N> for PosePotential<'_, N, D> 
     fn eval<T: Real>(&self, q: &SVector<T, N>) -> T {
         let reg = self.regulator;
         let point = reg.point.potential_on(self.model).eval(q);
-        let r = self.model.links(q)[reg.point.tool.link()].rotation;
+        let r = self.model.links(q)[reg.point.tool.link()].rotation
+            * reg.point.tool.link_from_tool().map(T::from);
         point + reg.orientation.value(&r)
     }
 }

@@ -90,7 +90,8 @@ where
 {
     /// The tool point `x(q)` in the world.
     pub position: Vector3<f64>,
-    /// The tool's orientation `R(q)` (`world_from_link`).
+    /// The tool's orientation `R(q) = world_from_link(q) · link_from_tool`
+    /// ([`ToolOf::link_from_tool`]).
     pub rotation: Matrix3<f64>,
     /// The translational Jacobian `J_v` of the tool point (3 × N, world axes).
     pub jacobian: OMatrix<f64, U3, Q>,
@@ -172,6 +173,9 @@ where
 pub struct ToolOf<Q: Dim, const D: usize> {
     link: usize,
     offset: Vector3<f64>,
+    /// The tool frame's orientation in its link's frame (a flange or `tool0` turned on its
+    /// fixed joint); the identity for a point given by link and offset.
+    link_from_tool: Matrix3<f64>,
     dim: PhantomData<Q>,
 }
 
@@ -188,7 +192,9 @@ impl<Q: Dim, const D: usize> Clone for ToolOf<Q, D> {
 impl<Q: Dim, const D: usize> Copy for ToolOf<Q, D> {}
 impl<Q: Dim, const D: usize> PartialEq for ToolOf<Q, D> {
     fn eq(&self, other: &Self) -> bool {
-        self.link == other.link && self.offset == other.offset
+        self.link == other.link
+            && self.offset == other.offset
+            && self.link_from_tool == other.link_from_tool
     }
 }
 impl<Q: Dim, const D: usize> std::fmt::Debug for ToolOf<Q, D> {
@@ -196,6 +202,7 @@ impl<Q: Dim, const D: usize> std::fmt::Debug for ToolOf<Q, D> {
         f.debug_struct("Tool")
             .field("link", &self.link)
             .field("offset", &self.offset)
+            .field("link_from_tool", &self.link_from_tool)
             .finish()
     }
 }
@@ -243,8 +250,54 @@ where
         Ok(ToolOf {
             link,
             offset,
+            link_from_tool: Matrix3::identity(),
             dim: PhantomData,
         })
+    }
+
+    /// The same point with the tool frame turned by `link_from_tool` in its link's frame: the
+    /// orientation a pose regulator aims and [`ToolOf::rotation`] reports is then
+    /// `world_from_link(q) · link_from_tool`.
+    ///
+    /// # Errors
+    /// [`ControlError::InvalidParameter`] unless `link_from_tool` is a rotation (finite,
+    /// orthonormal to 1e-9, determinant +1).
+    ///
+    /// # Example
+    /// ```
+    /// use covariant_control::Tool;
+    /// use covariant_mechanics::{KineticMetric, sample_models::paper_arm};
+    /// use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
+    /// let arm = KineticMetric::<2>::new(paper_arm()).unwrap();
+    /// let turn = *Rotation3::from_axis_angle(&Vector3::x_axis(), 0.5).matrix();
+    /// let tool = Tool::<2, 3>::end_of_planar_arm(arm.chain()).unwrap().with_rotation(turn).unwrap();
+    /// let q = Vector2::new(0.4, 0.7);
+    /// let link = *Rotation3::from_axis_angle(&Vector3::z_axis(), 1.1).matrix();
+    /// assert!((tool.rotation(&arm, &q).unwrap() - link * turn).norm() < 1e-15);
+    /// assert!(tool.with_rotation(Matrix3::identity() * 2.0).is_err());
+    /// ```
+    pub fn with_rotation(&self, link_from_tool: Matrix3<f64>) -> Result<Self, ControlError> {
+        let orthonormal =
+            (link_from_tool.transpose() * link_from_tool - Matrix3::identity()).amax() <= 1e-9;
+        if !(link_from_tool.iter().all(|x| x.is_finite())
+            && orthonormal
+            && link_from_tool.determinant() > 0.0)
+        {
+            return Err(ControlError::InvalidParameter {
+                name: "link_from_tool",
+                reason: format!("not a rotation matrix: {link_from_tool}"),
+            });
+        }
+        Ok(ToolOf {
+            link_from_tool,
+            ..*self
+        })
+    }
+
+    /// The tool frame's orientation in its link's frame (the identity unless set by
+    /// [`ToolOf::with_rotation`] or [`ToolOf::at_frame`]).
+    pub fn link_from_tool(&self) -> Matrix3<f64> {
+        self.link_from_tool
     }
 
     /// The point `offset` in the frame of the chain link called `name`.
@@ -255,9 +308,10 @@ where
         Self::new(chain, chain.link_index(name)?, offset)
     }
 
-    /// The point `offset` in the frame of the URDF link `name` of an imported model, in one call:
-    /// a moving link, or a link merged into one by fixed joints (a tool flange, an end effector),
-    /// at its composed placement.
+    /// The frame of the URDF link `name` of an imported model, in one call: a moving link, or a
+    /// link merged into one by fixed joints (a tool flange, an end effector), at its composed
+    /// placement, rotation included. The tool point is `offset` in that frame, and the tool's
+    /// orientation is the frame's (Pinocchio's frame placement `oMf`).
     ///
     /// # Errors
     /// [`MechanicsError::UnknownLink`] if the URDF has no such link,
@@ -274,11 +328,13 @@ where
     ///   <link name="flange"/>
     ///   <joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
     ///     <limit effort="1" velocity="1" lower="-3" upper="3"/></joint>
-    ///   <joint name="f" type="fixed"><parent link="arm"/><child link="flange"/><origin xyz="0.5 0 0"/></joint>
+    ///   <joint name="f" type="fixed"><parent link="arm"/><child link="flange"/><origin xyz="0.5 0 0" rpy="0 0 1.5707963267948966"/></joint>
     /// </robot>"#;
     /// let model = UrdfModel::from_urdf_str(urdf).unwrap();
-    /// let tool = Tool::<1, 3>::at_frame(&model, "flange", Vector3::zeros()).unwrap();
-    /// assert_eq!(tool.offset(), Vector3::new(0.5, 0.0, 0.0));
+    /// let tool = Tool::<1, 3>::at_frame(&model, "flange", Vector3::new(0.1, 0.0, 0.0)).unwrap();
+    /// // the flange is turned a quarter turn about z: its x axis is the arm's y axis
+    /// assert!((tool.offset() - Vector3::new(0.5, 0.1, 0.0)).norm() < 1e-15);
+    /// assert!((tool.link_from_tool() * Vector3::x() - Vector3::y()).norm() < 1e-15);
     /// assert!(Tool::<1, 3>::at_frame(&model, "base", Vector3::zeros()).is_err());
     /// assert!(Tool::<1, 3>::at_frame(&model, "nowhere", Vector3::zeros()).is_err());
     /// ```
@@ -293,7 +349,10 @@ where
             name: "tool frame",
             reason: format!("URDF link `{name}` is fixed to the base, so it does not move"),
         })?;
-        Self::new(&model.chain, link, point)
+        let rotation = model
+            .frame(name)
+            .map_or(Matrix3::identity(), |f| f.rotation);
+        Self::new(&model.chain, link, point)?.with_rotation(rotation)
     }
 
     /// The far end of the last rod of a planar arm built by
@@ -347,9 +406,8 @@ where
             });
         }
         Ok(ToolOf {
-            link: self.link,
             offset: self.offset * factor,
-            dim: PhantomData,
+            ..*self
         })
     }
 
@@ -529,14 +587,14 @@ where
         chain.angular_jacobian(links, self.link, ang.as_mut_slice());
         ToolFrameOf {
             position: chain.point_position(links, self.link, &self.offset),
-            rotation: links[self.link].rotation,
+            rotation: links[self.link].rotation * self.link_from_tool,
             jacobian: jac.transpose(),
             angular_jacobian: ang.transpose(),
         }
     }
 
     /// The tool's orientation `R(q)` on `model` (any size): the `world_from_link` rotation of
-    /// its link.
+    /// its link times [`ToolOf::link_from_tool`].
     ///
     /// # Errors
     /// As [`ToolOf::position`].
@@ -546,7 +604,7 @@ where
         q: &OVector<f64, Q>,
     ) -> Result<Matrix3<f64>, ControlError> {
         self.check_on(model, q)?;
-        Ok(model.with_links(q, |links| links[self.link].rotation))
+        Ok(model.with_links(q, |links| links[self.link].rotation * self.link_from_tool))
     }
 
     /// The tool's frame on `model` (any size): origin `x(q)`, orientation `R(q)`, and the

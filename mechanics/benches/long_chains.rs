@@ -1,5 +1,6 @@
 //! Long chains on the run-time-sized path: forward dynamics by the articulated-body algorithm
 //! against the composite-rigid-body solve at n = 6, 20, 50, 100, 200, the mass matrix at 200,
+//! the kinematic trees `tree12` and `tree15` (forward dynamics and mass matrix, group `tree`),
 //! and the dense linear algebra of the mass matrix (SPD factorization + solve, and the `G⁻¹`
 //! raise of a Christoffel tensor) by nalgebra and by faer at n = 20, 50, 100, 200.
 //!
@@ -28,8 +29,13 @@ struct Robot {
 }
 
 fn fixture(name: &str) -> PathBuf {
+    let dir = if name.starts_with("tree") {
+        "tests/data/pinocchio-trees"
+    } else {
+        "tests/data/pinocchio"
+    };
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/pinocchio")
+        .join(dir)
         .join(name)
 }
 
@@ -176,6 +182,38 @@ fn mass_matrix(c: &mut Criterion) {
             r.chain.mass_matrix_in::<Heap, f64>(q, black_box(&mut m));
         })
     });
+    group.finish();
+}
+
+/// The kinematic trees of the Pinocchio fixtures, against Pinocchio's `aba` and `crba` rows
+/// for `tree12` and `tree15`: forward dynamics by the articulated-body algorithm (the run-time
+/// path, a reused workspace) and the mass matrix by the composite-rigid-body algorithm.
+fn trees(c: &mut Criterion) {
+    let mut group = c.benchmark_group("tree");
+    for name in ["tree12", "tree15"] {
+        let r = robot(name);
+        let (n, ns) = (r.chain.dof(), r.states.len());
+        let mut work = vec![AbaLink::zero(); n];
+        let mut qdd = vec![0.0; n];
+        let mut i = 0;
+        group.bench_function(BenchmarkId::new("aba", name), |b| {
+            b.iter(|| {
+                let [q, v, tau] = &r.states[i % ns];
+                i += 1;
+                r.chain
+                    .aba(q, v, tau, &r.gravity, &mut work, black_box(&mut qdd));
+            })
+        });
+        let mut m = vec![0.0; n * n];
+        let mut i = 0;
+        group.bench_function(BenchmarkId::new("crba", name), |b| {
+            b.iter(|| {
+                let q = &r.states[i % ns][0];
+                i += 1;
+                r.chain.mass_matrix_in::<Heap, f64>(q, black_box(&mut m));
+            })
+        });
+    }
     group.finish();
 }
 
@@ -346,6 +384,7 @@ criterion_group!(
     forward_dynamics,
     fixed_size,
     mass_matrix,
+    trees,
     dense,
     raise_product,
     christoffel

@@ -650,7 +650,11 @@ impl Chain {
     /// `b`). Out-of-range indices are never related.
     #[inline]
     pub fn supports(&self, a: usize, b: usize) -> bool {
-        a <= b && b < self.ancestry.len() && (self.ancestry[b][a / 64] >> (a % 64)) & 1 == 1
+        let n = self.ancestry.len();
+        if self.serial {
+            return a <= b && b < n;
+        }
+        a <= b && b < n && (self.ancestry[b][a / 64] >> (a % 64)) & 1 == 1
     }
 
     /// Whether every link is mounted on the one before it (`λ(k) = k − 1`): a serial chain.
@@ -797,7 +801,10 @@ impl Chain {
         self.links
             .iter()
             .position(|l| l.name == name)
-            .ok_or_else(|| MechanicsError::UnknownLink(name.into()))
+            .ok_or_else(|| MechanicsError::UnknownLink {
+                name: name.into(),
+                known: self.links.iter().map(|l| l.name.clone()).collect(),
+            })
     }
 
     /// Checks that a slice has `dof` finite entries.
@@ -992,19 +999,28 @@ impl Chain {
         let mut forces = W::buf(n, Force::<T>::zero());
         let forces = &mut forces.as_mut()[..n];
         let base = gravity_acceleration(gravity);
-        // Each link's velocity and acceleration, which its children start from.
-        let mut motion = W::buf(n, (Motion::<T>::zero(), Motion::<T>::zero()));
-        let motion = &mut motion.as_mut()[..n];
         let (mut sub, mut inertia) = (W::buf(n, Motion::zero()), W::buf(n, Inertia::zero()));
         let (sub, inertia) = (&mut sub.as_mut()[..n], &mut inertia.as_mut()[..n]);
-        self.kinematics_pass::<W, T>(q, sub, inertia, |k, state| {
-            let qdd = a.map(|a| a[k]);
-            let parent = consts[k].parent;
-            let (mut vel, mut acc) = parent.map_or((Motion::zero(), base), |p| motion[p]);
-            let base = parent.is_none();
-            forces[k] = rnea_step(state, consts[k].mass, v[k], qdd, base, &mut vel, &mut acc);
-            motion[k] = (vel, acc);
-        });
+        let qdd = |k: usize| a.map(|a| a[k]);
+        if self.serial {
+            // The parent is the link just done: carry its velocity and acceleration.
+            let (mut vel, mut acc) = (Motion::<T>::zero(), base);
+            self.kinematics_pass::<W, T>(q, sub, inertia, |k, state| {
+                let m = consts[k].mass;
+                forces[k] = rnea_step(state, m, v[k], qdd(k), k == 0, &mut vel, &mut acc);
+            });
+        } else {
+            // Each link's velocity and acceleration, which its children start from.
+            let mut motion = W::buf(n, (Motion::<T>::zero(), Motion::<T>::zero()));
+            let motion = &mut motion.as_mut()[..n];
+            self.kinematics_pass::<W, T>(q, sub, inertia, |k, state| {
+                let parent = consts[k].parent;
+                let (mut vel, mut acc) = parent.map_or((Motion::zero(), base), |p| motion[p]);
+                let (m, root) = (consts[k].mass, parent.is_none());
+                forces[k] = rnea_step(state, m, v[k], qdd(k), root, &mut vel, &mut acc);
+                motion[k] = (vel, acc);
+            });
+        }
         // Backwards, `forces[j]` becomes the force that link `j`'s joint transmits (its own net
         // force and its children's, of larger index, added before) and `inertia[j]` the
         // composite inertia of its subtree; each is then added to the parent's.

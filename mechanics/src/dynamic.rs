@@ -398,7 +398,7 @@ impl DynamicLagrangian {
     /// `link`.
     ///
     /// # Errors
-    /// If `q` does not have `dof` finite entries; [`MechanicsError::UnknownLink`] if
+    /// If `q` does not have `dof` finite entries; [`MechanicsError::LinkIndexOutOfRange`] if
     /// `link >= dof`.
     pub fn point_position(
         &self,
@@ -435,10 +435,10 @@ impl DynamicLagrangian {
     fn check_link(&self, q: &[f64], link: usize) -> Result<(), MechanicsError> {
         self.chain.check_state("q", q)?;
         if link >= self.dof() {
-            return Err(MechanicsError::UnknownLink(format!(
-                "#{link} (the chain has {} links)",
-                self.dof()
-            )));
+            return Err(MechanicsError::LinkIndexOutOfRange {
+                index: link,
+                links: self.dof(),
+            });
         }
         Ok(())
     }

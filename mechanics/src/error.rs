@@ -60,8 +60,14 @@ pub enum MechanicsError {
         /// What was being passed.
         what: &'static str,
     },
-    /// A link name does not exist in the chain.
-    UnknownLink(String),
+    /// A link or frame name does not exist in the model.
+    UnknownLink {
+        /// The name asked for.
+        name: String,
+        /// The names the model has (its links; for a URDF import every URDF link, moving or
+        /// merged), in model order.
+        known: Vec<String>,
+    },
     /// A link index past the end of the chain.
     LinkIndexOutOfRange {
         /// The index given.
@@ -108,7 +114,23 @@ impl fmt::Display for MechanicsError {
                 write!(f, "{what}: expected {expected} entries, got {found}")
             }
             MechanicsError::NonFinite { what } => write!(f, "{what} contains a non-finite value"),
-            MechanicsError::UnknownLink(name) => write!(f, "no link named `{name}` in the chain"),
+            MechanicsError::UnknownLink { name, known } => {
+                // at most 20 names, so that a message stays one readable line
+                const SHOWN: usize = 20;
+                let mut list = known
+                    .iter()
+                    .take(SHOWN)
+                    .map(|k| format!("`{k}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                if known.len() > SHOWN {
+                    list += &format!(" and {} more", known.len() - SHOWN);
+                }
+                if known.is_empty() {
+                    list = "none".into();
+                }
+                write!(f, "no link named `{name}` (the model has: {list})")
+            }
             MechanicsError::LinkIndexOutOfRange { index, links } => write!(
                 f,
                 "link index {index} is out of range: the chain has {links} links (indices 0 to {})",

@@ -21,6 +21,9 @@
 //! let cv = lc.metric() * lc.gamma_vv(&v);
 //! assert!((arm.coriolis_torque(&q, &v) - cv).norm() < 1e-12);
 //! ```
+//!
+//! See [`notation`] for the tree's conventions: the parent array, the order of `q`, frames and
+//! spatial vectors.
 
 #![warn(missing_docs)]
 
@@ -36,6 +39,8 @@ pub mod joint;
 pub mod kinetic;
 pub mod lagrangian;
 pub mod model;
+#[doc = include_str!("notation.md")]
+pub mod notation {}
 mod planar;
 pub mod point;
 pub mod potential;
@@ -56,4 +61,6 @@ pub use joint::{Bound, Joint, JointKind, JointLimits, JointLosses};
 pub use kinetic::KineticMetric;
 pub use lagrangian::{Driven, Lagrangian};
 pub use model::{JointAllocator, Kinematics, Model};
+/// The nalgebra this crate's vectors and matrices come from.
+pub use nalgebra;
 pub use potential::{GravityPotential, NoPotential};

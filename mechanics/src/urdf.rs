@@ -161,7 +161,10 @@ impl UrdfModel {
     ) -> Result<(Option<usize>, Vector3<f64>), MechanicsError> {
         let frame = self
             .frame(name)
-            .ok_or_else(|| MechanicsError::UnknownLink(name.into()))?;
+            .ok_or_else(|| MechanicsError::UnknownLink {
+                name: name.into(),
+                known: self.frames.iter().map(|f| f.name.clone()).collect(),
+            })?;
         Ok((frame.link, frame.point_in_link(offset)))
     }
 }

@@ -1,4 +1,5 @@
-//! `covariant dynamics`: the dynamics of a URDF chain at one state, as one JSON object.
+//! `covariant dynamics`: the dynamics of a URDF robot (a chain or a kinematic tree) at one state,
+//! as one JSON object.
 
 use super::parse::{self, Numbers, ToolSpec};
 use super::{CliError, model};
@@ -11,10 +12,12 @@ use std::path::PathBuf;
 /// Arguments of `covariant dynamics`.
 #[derive(Debug, Args)]
 pub struct DynamicsArgs {
-    /// The robot: a URDF serial chain (revolute, continuous, prismatic and fixed joints).
+    /// The robot: a URDF serial chain or kinematic tree on a fixed base (revolute, continuous,
+    /// prismatic and fixed joints).
     #[arg(long, value_name = "FILE")]
     pub urdf: PathBuf,
-    /// Joint positions, one per moving joint from the base, comma-separated (rad or m).
+    /// Joint positions, one per moving joint, depth first from the base (Pinocchio's order),
+    /// comma-separated (rad or m).
     #[arg(long, value_name = "Q", value_parser = parse::number_list, allow_hyphen_values = true)]
     pub q: Numbers,
     /// Joint velocities, comma-separated [default: zero].

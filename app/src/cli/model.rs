@@ -11,7 +11,7 @@ use std::path::Path;
 /// Reads a URDF file into a model.
 ///
 /// # Errors
-/// A one-line [`CliError`] if the file cannot be read or is not a supported serial chain.
+/// A one-line [`CliError`] if the file cannot be read or is not a supported robot.
 pub fn load(path: &Path) -> Result<UrdfModel, CliError> {
     UrdfModel::from_urdf_file(path).map_err(CliError::from)
 }

@@ -129,9 +129,9 @@ impl SurfaceSpec {
 #[derive(Clone, Debug)]
 pub(crate) struct Robot {
     pub chain: Chain,
-    /// The link carrying the tool and the point in its frame (URDF chains; planar arms use
-    /// the far end of the last rod).
-    pub tool: Option<(usize, Vector3<f64>)>,
+    /// The link carrying the tool, the point in its frame and the tool frame's orientation
+    /// there (URDF robots; planar arms use the far end of the last rod).
+    pub tool: Option<(usize, Vector3<f64>, Matrix3<f64>)>,
 }
 
 impl Robot {
@@ -173,7 +173,7 @@ impl Robot {
                 })?;
                 Ok(Robot {
                     chain: model.chain,
-                    tool: Some((link, point.offset)),
+                    tool: Some((link, point.offset, point.link_from_tool)),
                 })
             }
         }
@@ -185,9 +185,9 @@ impl Robot {
     {
         match &self.tool {
             None => ToolOf::end_of_planar_arm(&self.chain).map_err(|e| rejected("robot", e)),
-            Some((link, offset)) => {
-                ToolOf::new(&self.chain, *link, *offset).map_err(|e| rejected("robot.tool_link", e))
-            }
+            Some((link, offset, link_from_tool)) => ToolOf::new(&self.chain, *link, *offset)
+                .and_then(|t| t.with_rotation(*link_from_tool))
+                .map_err(|e| rejected("robot.tool_link", e)),
         }
     }
 }

@@ -1,7 +1,7 @@
 //! The `covariant dynamics` command line against the Pinocchio fixture of spatial6, and its
 //! error handling (non-zero exit, one line on stderr).
 
-use crate::fixture_io::{Worst, data_dir, json, rel_err, vec1, vec2, vec3};
+use crate::fixture_io::{Worst, data_dir, json, json_tree, rel_err, tree_dir, vec1, vec2, vec3};
 use crate::long_chain::long_chain_urdf;
 use serde_json::Value;
 use std::process::{Command, Output};
@@ -130,6 +130,47 @@ fn dynamics_defaults_and_merged_tool_frames() {
     // zero gravity
     let free = run(&["--gravity", "0,0,0"]);
     assert_eq!(vec1(&free["gravity_torque"]), vec![0.0; 6]);
+}
+
+/// `covariant dynamics` on a kinematic tree: Pinocchio's `tree15` (two arms on a torso) at every
+/// fixture state, with the tool at each rotated tip frame.
+#[test]
+fn dynamics_of_a_tree_matches_pinocchio() {
+    let data = json_tree("tree15.json");
+    let urdf = tree_dir().join("tree15.urdf");
+    for s in data["states"].as_array().unwrap() {
+        for tip in ["left_tip", "right_tip"] {
+            let (q, v, tau) = (
+                csv(&vec1(&s["q"])),
+                csv(&vec1(&s["v"])),
+                csv(&vec1(&s["tau"])),
+            );
+            let args = [
+                "dynamics",
+                "--urdf",
+                urdf.to_str().unwrap(),
+                &format!("--q={q}"),
+                &format!("--v={v}"),
+                &format!("--tau={tau}"),
+                "--tool",
+                tip,
+            ];
+            let out = covariant(&args);
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            let got: Value = serde_json::from_slice(&out.stdout).unwrap();
+            let t = &s["tips"][tip];
+            assert!(rel_err(&flat2(&got["mass_matrix"]), &flat2(&s["M"])) < TOL);
+            assert!(rel_err(&vec1(&got["gravity_torque"]), &vec1(&s["g"])) < TOL);
+            assert!(rel_err(&vec1(&got["coriolis_torque"]), &vec1(&s["Cv"])) < TOL);
+            assert!(rel_err(&vec1(&got["forward_dynamics"]), &vec1(&s["qdd"])) < TOL);
+            assert!(rel_err(&vec1(&got["tool_position"]), &vec1(&t["pos"])) < TOL);
+            assert!(rel_err(&flat2(&got["tool_jacobian"]), &flat2(&t["Jv"])) < TOL);
+        }
+    }
 }
 
 #[test]

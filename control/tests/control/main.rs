@@ -13,3 +13,4 @@ mod regulator;
 mod runtime;
 mod singular;
 mod structure;
+mod trees;

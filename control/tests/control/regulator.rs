@@ -227,6 +227,6 @@ fn tool_frames_are_checked_against_the_chain() {
     assert_eq!(at, Tool::<2, 2>::end_of_planar_arm(&chain).unwrap());
     assert!(matches!(
         Tool::<2, 2>::at_link(&chain, "nowhere", Vector3::zeros()),
-        Err(ControlError::Mechanics(MechanicsError::UnknownLink(_)))
+        Err(ControlError::Mechanics(MechanicsError::UnknownLink { .. }))
     ));
 }
