@@ -14,7 +14,8 @@ use covariant_mechanics::sample_models::random_spatial;
 use covariant_mechanics::urdf::UrdfModel;
 use covariant_mechanics::workspace::Heap;
 use covariant_mechanics::{Chain, Lagrangian};
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, BenchmarkId, Criterion, criterion_group, criterion_main};
 use faer::linalg::solvers::Solve;
 use nalgebra::{DMatrix, DVector, SVector, Vector3};
 use serde_json::Value;
@@ -83,17 +84,7 @@ fn forward_dynamics(c: &mut Criterion) {
     for (name, n) in ROBOTS {
         let r = robot(name);
         let ns = r.states.len();
-        let mut work = vec![AbaLink::zero(); n];
-        let mut qdd = vec![0.0; n];
-        let mut i = 0;
-        group.bench_function(BenchmarkId::new("aba", n), |b| {
-            b.iter(|| {
-                let [q, v, tau] = &r.states[i % ns];
-                i += 1;
-                r.chain
-                    .aba(q, v, tau, &r.gravity, &mut work, black_box(&mut qdd));
-            })
-        });
+        aba_row(&mut group, BenchmarkId::new("aba", n), &r);
         // the composite-rigid-body solve: the fused CRBA and Newton-Euler bias kernel on a
         // vector workspace, then nalgebra's dynamic Cholesky factorization and solve
         let mut m = DMatrix::zeros(n, n);
@@ -172,16 +163,7 @@ fn fixed_size(c: &mut Criterion) {
 fn mass_matrix(c: &mut Criterion) {
     let mut group = c.benchmark_group("mass_matrix");
     let r = robot("spatial200");
-    let (n, ns) = (r.chain.dof(), r.states.len());
-    let mut m = vec![0.0; n * n];
-    let mut i = 0;
-    group.bench_function(BenchmarkId::new("crba", n), |b| {
-        b.iter(|| {
-            let q = &r.states[i % ns][0];
-            i += 1;
-            r.chain.mass_matrix_in::<Heap, f64>(q, black_box(&mut m));
-        })
-    });
+    crba_row(&mut group, BenchmarkId::new("crba", r.chain.dof()), &r);
     group.finish();
 }
 
@@ -192,29 +174,41 @@ fn trees(c: &mut Criterion) {
     let mut group = c.benchmark_group("tree");
     for name in ["tree12", "tree15"] {
         let r = robot(name);
-        let (n, ns) = (r.chain.dof(), r.states.len());
-        let mut work = vec![AbaLink::zero(); n];
-        let mut qdd = vec![0.0; n];
-        let mut i = 0;
-        group.bench_function(BenchmarkId::new("aba", name), |b| {
-            b.iter(|| {
-                let [q, v, tau] = &r.states[i % ns];
-                i += 1;
-                r.chain
-                    .aba(q, v, tau, &r.gravity, &mut work, black_box(&mut qdd));
-            })
-        });
-        let mut m = vec![0.0; n * n];
-        let mut i = 0;
-        group.bench_function(BenchmarkId::new("crba", name), |b| {
-            b.iter(|| {
-                let q = &r.states[i % ns][0];
-                i += 1;
-                r.chain.mass_matrix_in::<Heap, f64>(q, black_box(&mut m));
-            })
-        });
+        aba_row(&mut group, BenchmarkId::new("aba", name), &r);
+        crba_row(&mut group, BenchmarkId::new("crba", name), &r);
     }
     group.finish();
+}
+
+/// Forward dynamics of `r` by the articulated-body algorithm on a reused workspace, its states
+/// cycled call after call.
+fn aba_row(group: &mut BenchmarkGroup<'_, WallTime>, id: BenchmarkId, r: &Robot) {
+    let (n, ns) = (r.chain.dof(), r.states.len());
+    let mut work = vec![AbaLink::zero(); n];
+    let mut qdd = vec![0.0; n];
+    let mut i = 0;
+    group.bench_function(id, |b| {
+        b.iter(|| {
+            let [q, v, tau] = &r.states[i % ns];
+            i += 1;
+            r.chain
+                .aba(q, v, tau, &r.gravity, &mut work, black_box(&mut qdd));
+        })
+    });
+}
+
+/// The mass matrix of `r` by the composite-rigid-body algorithm, its states cycled.
+fn crba_row(group: &mut BenchmarkGroup<'_, WallTime>, id: BenchmarkId, r: &Robot) {
+    let (n, ns) = (r.chain.dof(), r.states.len());
+    let mut m = vec![0.0; n * n];
+    let mut i = 0;
+    group.bench_function(id, |b| {
+        b.iter(|| {
+            let q = &r.states[i % ns][0];
+            i += 1;
+            r.chain.mass_matrix_in::<Heap, f64>(q, black_box(&mut m));
+        })
+    });
 }
 
 /// The mass matrices of the fixture robot with `n` joints at its states (of

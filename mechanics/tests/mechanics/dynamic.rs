@@ -8,6 +8,7 @@ use covariant_mechanics::Lagrangian;
 use covariant_mechanics::dynamic::DynamicLagrangian;
 use covariant_mechanics::urdf::UrdfModel;
 use nalgebra::{DMatrix, SVector, Vector3};
+use serde_json::Value;
 
 const TOL: f64 = 1e-9;
 
@@ -15,6 +16,48 @@ fn rows(m: &DMatrix<f64>) -> Vec<f64> {
     (0..m.nrows())
         .flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)]))
         .collect()
+}
+
+/// The joint-space quantities of one fixture state (serial or tree fixture: the same keys) on
+/// the run-time path: `M`, `g`, `C v`, forward and inverse dynamics, both energies.
+pub(super) fn check_dynamics(
+    sys: &DynamicLagrangian,
+    s: &Value,
+    check: &mut impl FnMut(&str, &[f64], &[f64]),
+) {
+    let (q, v, tau) = (vec1(&s["q"]), vec1(&s["v"]), vec1(&s["tau"]));
+    check(
+        "M",
+        &rows(&sys.mass_matrix(&q).unwrap()),
+        &vec2(&s["M"]).concat(),
+    );
+    check(
+        "g",
+        sys.gravity_torque(&q).unwrap().as_slice(),
+        &vec1(&s["g"]),
+    );
+    check(
+        "Cv",
+        sys.coriolis_torque(&q, &v).unwrap().as_slice(),
+        &vec1(&s["Cv"]),
+    );
+    check(
+        "qdd",
+        sys.forward_dynamics(&q, &v, &tau).unwrap().as_slice(),
+        &vec1(&s["qdd"]),
+    );
+    let id = sys.inverse_dynamics(&q, &v, &vec1(&s["qdd"])).unwrap();
+    check("tau (inverse dynamics)", id.as_slice(), &tau);
+    check(
+        "kinetic",
+        &[sys.kinetic_energy(&q, &v).unwrap()],
+        &[num(&s["kinetic"])],
+    );
+    check(
+        "potential",
+        &[sys.potential(&q).unwrap()],
+        &[num(&s["potential"])],
+    );
 }
 
 pub(super) fn check_robot(name: &str) {
@@ -30,42 +73,11 @@ pub(super) fn check_robot(name: &str) {
     let mut worst = Worst::default();
     for s in data["states"].as_array().unwrap() {
         let ctx = format!("{name} state `{}` (dynamic)", s["label"].as_str().unwrap());
-        let (q, v, tau) = (vec1(&s["q"]), vec1(&s["v"]), vec1(&s["tau"]));
+        let q = vec1(&s["q"]);
         let mut check = |what: &str, got: &[f64], want: &[f64]| {
             worst.check(what, &ctx, rel_err(got, want), TOL)
         };
-        check(
-            "M",
-            &rows(&sys.mass_matrix(&q).unwrap()),
-            &vec2(&s["M"]).concat(),
-        );
-        check(
-            "g",
-            sys.gravity_torque(&q).unwrap().as_slice(),
-            &vec1(&s["g"]),
-        );
-        check(
-            "Cv",
-            sys.coriolis_torque(&q, &v).unwrap().as_slice(),
-            &vec1(&s["Cv"]),
-        );
-        check(
-            "qdd",
-            sys.forward_dynamics(&q, &v, &tau).unwrap().as_slice(),
-            &vec1(&s["qdd"]),
-        );
-        let id = sys.inverse_dynamics(&q, &v, &vec1(&s["qdd"])).unwrap();
-        check("tau (inverse dynamics)", id.as_slice(), &tau);
-        check(
-            "kinetic",
-            &[sys.kinetic_energy(&q, &v).unwrap()],
-            &[num(&s["kinetic"])],
-        );
-        check(
-            "potential",
-            &[sys.potential(&q).unwrap()],
-            &[num(&s["potential"])],
-        );
+        check_dynamics(&sys, s, &mut check);
         let (pos, jac) = sys.point_jacobian(&q, tip_link, &tip).unwrap();
         check("tip_pos", pos.as_slice(), &vec1(&s["tip_pos"]));
         check("tip_Jv", &rows(&jac), &vec2(&s["tip_Jv"]).concat());

@@ -10,7 +10,7 @@
 //! Tolerance: 1e-9 relative to the largest entry of each reference quantity, as for the serial
 //! chains; `qdd` too, since the README asks for a tolerance relative to max |qdd|.
 
-use super::{Worst, json_tree, num, read_tree, rel_err, vec1, vec2, vec3};
+use super::{Worst, json_tree, read_tree, rel_err, vec1, vec2, vec3};
 use covariant_geom::LeviCivita;
 use covariant_mechanics::urdf::UrdfModel;
 use covariant_mechanics::{DynamicLagrangian, Lagrangian, LinkState};
@@ -86,39 +86,11 @@ fn check_tree(name: &str) -> Worst {
         let mut check = |what: &str, got: &[f64], want: &[f64]| {
             worst.check(what, &ctx, rel_err(got, want), TOL)
         };
+        super::dynamic::check_dynamics(&sys, s, &mut check);
         let m = sys.mass_matrix(&q).unwrap();
-        check("M", &rows(&m), &flat2(&s["M"]));
-        check(
-            "Minv",
-            &rows(&m.clone().try_inverse().unwrap()),
-            &flat2(&s["Minv"]),
-        );
-        check(
-            "g",
-            sys.gravity_torque(&q).unwrap().as_slice(),
-            &vec1(&s["g"]),
-        );
-        check(
-            "Cv",
-            sys.coriolis_torque(&q, &v).unwrap().as_slice(),
-            &vec1(&s["Cv"]),
-        );
-        let qdd = sys.forward_dynamics(&q, &v, &tau).unwrap();
-        check("qdd", qdd.as_slice(), &vec1(&s["qdd"]));
+        check("Minv", &rows(&m.try_inverse().unwrap()), &flat2(&s["Minv"]));
         let aba = chain.forward_dynamics_aba(&q, &v, &tau, &gravity).unwrap();
         check("qdd (ABA)", aba.as_slice(), &vec1(&s["qdd"]));
-        let tau_id = sys.inverse_dynamics(&q, &v, &vec1(&s["qdd"])).unwrap();
-        check("tau (inverse dynamics)", tau_id.as_slice(), &tau);
-        check(
-            "kinetic",
-            &[sys.kinetic_energy(&q, &v).unwrap()],
-            &[num(&s["kinetic"])],
-        );
-        check(
-            "potential",
-            &[sys.potential(&q).unwrap()],
-            &[num(&s["potential"])],
-        );
         let mut links = vec![LinkState::zero(); n];
         chain.forward_kinematics(&q, &mut links);
         for tip in &tips {
