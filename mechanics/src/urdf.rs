@@ -73,6 +73,10 @@ use nalgebra::{Matrix3, Vector3};
 use std::collections::HashMap;
 use std::path::Path;
 
+/// The largest URDF file [`UrdfModel::from_urdf_file`] reads: 64 MiB (a robot of 10⁵ links takes
+/// a few MB).
+pub const MAX_URDF_BYTES: u64 = 64 << 20;
+
 /// Where a URDF link's frame sits after fixed joints are merged: on which body, and its
 /// placement (`body_from_frame`) in that body's frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -130,11 +134,23 @@ impl UrdfModel {
     /// Imports a kinematic tree (or chain) from a URDF file.
     ///
     /// # Errors
-    /// [`MechanicsError::Urdf`] naming the file if it cannot be read; otherwise as
+    /// [`MechanicsError::Urdf`] naming the file if it cannot be read, is not a regular file (a
+    /// device such as `/dev/zero`, a folder) or is larger than [`MAX_URDF_BYTES`]; otherwise as
     /// [`UrdfModel::from_urdf_str`], with the file named in URDF errors.
     pub fn from_urdf_file(path: &Path) -> Result<Self, MechanicsError> {
-        let xml = std::fs::read_to_string(path)
-            .map_err(|e| MechanicsError::Urdf(format!("cannot read `{}`: {e}", path.display())))?;
+        let cannot =
+            |why: String| MechanicsError::Urdf(format!("cannot read `{}`: {why}", path.display()));
+        let meta = std::fs::metadata(path).map_err(|e| cannot(e.to_string()))?;
+        if !meta.is_file() {
+            return Err(cannot("not a regular file".into()));
+        }
+        if meta.len() > MAX_URDF_BYTES {
+            return Err(cannot(format!(
+                "{} bytes, more than the {MAX_URDF_BYTES}-byte limit of a URDF file",
+                meta.len()
+            )));
+        }
+        let xml = std::fs::read_to_string(path).map_err(|e| cannot(e.to_string()))?;
         UrdfModel::from_urdf_str(&xml).map_err(|e| match e {
             MechanicsError::Urdf(msg) => {
                 MechanicsError::Urdf(format!("`{}`: {msg}", path.display()))

@@ -585,3 +585,17 @@ fn urdf_files_are_read_and_missing_files_named() {
         other => panic!("expected a URDF error, got {other:?}"),
     }
 }
+
+/// A URDF path that is not a regular file (a device that never ends, a folder) is refused
+/// before anything is read.
+#[test]
+fn urdf_files_must_be_regular_files() {
+    for path in ["/dev/zero", "/"] {
+        match UrdfModel::from_urdf_file(path.as_ref()) {
+            Err(MechanicsError::Urdf(msg)) => {
+                assert!(msg.contains("not a regular file") && msg.contains(path), "{msg}")
+            }
+            other => panic!("{path}: expected a URDF error, got {other:?}"),
+        }
+    }
+}
