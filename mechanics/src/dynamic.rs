@@ -239,6 +239,7 @@ impl DynamicLagrangian {
         let mut m = DMatrix::zeros(n, n);
         let mut partials: Vec<DMatrix<f64>> = (0..n).map(|_| DMatrix::zeros(n, n)).collect();
         crate::derivatives::mass_matrix_partials_into(
+            &self.chain,
             &links,
             &mut composite,
             &mut forces,
@@ -302,6 +303,7 @@ impl DynamicLagrangian {
                 work.m = DMatrix::zeros(n, n);
             }
             crate::derivatives::christoffel_first_kind_packed_into(
+                &self.chain,
                 &work.links,
                 &mut work.first_kind,
                 &mut work.m,
@@ -396,7 +398,7 @@ impl DynamicLagrangian {
     /// `link`.
     ///
     /// # Errors
-    /// If `q` does not have `dof` finite entries; [`MechanicsError::UnknownLink`] if
+    /// If `q` does not have `dof` finite entries; [`MechanicsError::LinkIndexOutOfRange`] if
     /// `link >= dof`.
     pub fn point_position(
         &self,
@@ -433,10 +435,10 @@ impl DynamicLagrangian {
     fn check_link(&self, q: &[f64], link: usize) -> Result<(), MechanicsError> {
         self.chain.check_state("q", q)?;
         if link >= self.dof() {
-            return Err(MechanicsError::UnknownLink(format!(
-                "#{link} (the chain has {} links)",
-                self.dof()
-            )));
+            return Err(MechanicsError::LinkIndexOutOfRange {
+                index: link,
+                links: self.dof(),
+            });
         }
         Ok(())
     }

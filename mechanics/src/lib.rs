@@ -1,6 +1,8 @@
 //! # covariant-mechanics
 //!
-//! Lagrangian mechanics of rigid-body serial chains. The configuration space of a robot is a
+//! Lagrangian mechanics of rigid-body kinematic trees on a fixed base (serial chains, two arms on
+//! a torso, legged robots: [`Chain`], with Featherstone's parent array), by hand or from URDF.
+//! The configuration space of a robot is a
 //! Riemannian manifold whose metric is the kinetic energy ([`KineticMetric`]); the equations of
 //! motion are the forced geodesic equation `D q'/dt = −grad_g U + u` ([`Lagrangian`]). Every
 //! algorithm (forward kinematics, composite-rigid-body mass matrix, recursive Newton-Euler) is
@@ -19,6 +21,9 @@
 //! let cv = lc.metric() * lc.gamma_vv(&v);
 //! assert!((arm.coriolis_torque(&q, &v) - cv).norm() < 1e-12);
 //! ```
+//!
+//! See [`notation`] for the tree's conventions: the parent array, the order of `q`, frames and
+//! spatial vectors.
 
 #![warn(missing_docs)]
 
@@ -34,6 +39,8 @@ pub mod joint;
 pub mod kinetic;
 pub mod lagrangian;
 pub mod model;
+#[doc = include_str!("notation.md")]
+pub mod notation {}
 mod planar;
 pub mod point;
 pub mod potential;
@@ -54,4 +61,6 @@ pub use joint::{Bound, Joint, JointKind, JointLimits, JointLosses};
 pub use kinetic::KineticMetric;
 pub use lagrangian::{Driven, Lagrangian};
 pub use model::{JointAllocator, Kinematics, Model};
+/// The nalgebra this crate's vectors and matrices come from.
+pub use nalgebra;
 pub use potential::{GravityPotential, NoPotential};

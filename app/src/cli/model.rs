@@ -12,7 +12,7 @@ use std::path::Path;
 /// [`MAX_INPUT_BYTES`](covariant_app::input::MAX_INPUT_BYTES)).
 ///
 /// # Errors
-/// A one-line [`CliError`] if the file cannot be read or is not a supported serial chain.
+/// A one-line [`CliError`] if the file cannot be read or is not a supported robot.
 pub fn load(path: &Path) -> Result<UrdfModel, CliError> {
     covariant_app::input::read_urdf(path).map_err(CliError::from)
 }
