@@ -593,7 +593,10 @@ fn urdf_files_must_be_regular_files() {
     for path in ["/dev/zero", "/"] {
         match UrdfModel::from_urdf_file(path.as_ref()) {
             Err(MechanicsError::Urdf(msg)) => {
-                assert!(msg.contains("not a regular file") && msg.contains(path), "{msg}")
+                assert!(
+                    msg.contains("not a regular file") && msg.contains(path),
+                    "{msg}"
+                )
             }
             other => panic!("{path}: expected a URDF error, got {other:?}"),
         }
