@@ -37,7 +37,7 @@ use crate::hamiltonian::{HamiltonianSystem, free_phase_velocity};
 use crate::integrate::{
     self, IntegrateError, IntegrateOptions, Method, SecondOrderSystem, Stats, Step, Trajectory,
 };
-use nalgebra::{SVector, Vector3};
+use nalgebra::SVector;
 use std::ops::ControlFlow;
 
 /// A Riemannian manifold given by several charts with transition maps (see the module docs).
@@ -88,16 +88,6 @@ pub trait Atlas<const N: usize> {
     /// # Errors
     /// If the metric is invalid at `q`, or the chart index is out of range.
     fn connection(&self, chart: usize, q: &SVector<f64, N>) -> Result<LeviCivita<N>, GeomError>;
-
-    /// The manifold's embedding in R³ seen from chart `chart`, where it has one: `Some` of the
-    /// embedded point of `q` (every chart's embedding is the same map of the manifold, so a
-    /// point and its image under a transition embed to the same point of R³). `None` by
-    /// default; the built-in sphere atlases carry theirs
-    /// ([`crate::spaces::TwoChartAtlas::embedding`]).
-    fn embedding(&self, chart: usize, q: &SVector<f64, N>) -> Option<Vector3<f64>> {
-        let _ = (chart, q);
-        None
-    }
 
     /// The chart to use at the point `q` of chart `chart`: `chart` itself while its quality is
     /// at least the threshold, otherwise the chart that rates the point best.

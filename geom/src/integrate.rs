@@ -1467,57 +1467,14 @@ fn finite<V: StateVector>(x: &V) -> bool {
     x.all_finite()
 }
 
-/// The update of an implicit iteration from `old` to `new`, per component and relative to the
-/// change the iterate makes from `base` (the rates themselves if `None`):
-/// `maxᵢ |newᵢ − oldᵢ| / (|newᵢ − baseᵢ| + f)`, with the floor `f = 10⁻³ maxⱼ |newⱼ − baseⱼ|`
-/// (a component that barely moves is measured against a thousandth of the one that moves most,
-/// not against its own round-off) and `0` for an iterate that does not move at all. It involves
-/// no coordinate's size, so an offset of a cyclic coordinate does not change it.
-#[inline]
-fn relative_change<V: StateVector>(new: &V, old: &V, base: Option<&V>) -> f64 {
-    let moved = |i: usize, x: f64| match base {
-        Some(b) => (x - b.components()[i]).abs(),
-        None => x.abs(),
-    };
-    let n = new.components();
-    let largest = n
+/// `maxᵢ |xᵢ − yᵢ|`.
+#[inline(always)]
+fn max_abs_diff<V: StateVector>(x: &V, y: &V) -> f64 {
+    x.components()
         .iter()
-        .enumerate()
-        .fold(0.0f64, |m, (i, &x)| m.max(moved(i, x)));
-    let floor = 1e-3 * largest + f64::MIN_POSITIVE;
-    n.iter()
-        .zip(old.components())
-        .enumerate()
-        .fold(0.0f64, |m, (i, (&x, &y))| {
-            m.max((x - y).abs() / (moved(i, x) + floor))
-        })
+        .zip(y.components())
+        .fold(0.0, |m, (a, b)| m.max((a - b).abs()))
 }
-
-/// `maxₐ Σⱼ |Jₐⱼ| |xⱼ − bⱼ|` over the first `c` rows of `j` (`b = 0` if `None`): how much the
-/// constraints with differential `J` can change between `b` and `x`, to first order.
-fn weighted_rows<V: StateVector>(j: &V::Square, x: &V, base: Option<&V>, c: usize) -> f64 {
-    (0..c).fold(0.0f64, |m, a| {
-        let row = V::square_row(j, a);
-        let sum = row
-            .components()
-            .iter()
-            .zip(x.components())
-            .enumerate()
-            .map(|(i, (r, xi))| {
-                let b = base.map_or(0.0, |b| b.components()[i]);
-                r.abs() * (xi - b).abs()
-            })
-            .sum::<f64>();
-        m.max(sum)
-    })
-}
-
-/// The relative update of [`relative_change`] below which an implicit iteration has converged
-/// to round-off.
-const ROUND_OFF: f64 = 4.0 * f64::EPSILON;
-
-/// The relative update at which an implicit iteration that stopped improving is accepted.
-const IMPLICIT_ACCEPT: f64 = 1e-10;
 
 /// `Ok` if a vector of `found` components has the state's length `expected`, else the typed
 /// error naming it `what`.
@@ -1593,21 +1550,18 @@ where
 /// Where an event function changed sign during an integration: see [`integrate_until`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Crossing<V> {
-    /// The located time: the first `t` at which the event function is `≤ 0` (`≥ 0` for a
-    /// rising crossing of [`integrate_with_events`]), to within `10⁻¹⁵` of the step (or the
-    /// round-off of `t`) on the step's dense output.
+    /// The located time: the first `t` at which the event function is `≤ 0`, to within
+    /// `1e-12 (1 + |t|)` on the step's dense output.
     pub t: f64,
     /// Position at `t` (interpolated).
     pub q: V,
     /// Velocity at `t` (interpolated).
     pub v: V,
-    /// The event function at `t` (`≤ 0` for a falling crossing, `≥ 0` for a rising one, and
-    /// `0` up to the location tolerance).
+    /// The event function at `t` (`≤ 0`, and `0` up to the location tolerance).
     pub value: f64,
 }
 
-/// [`integrate_with`] until the event function `g(t, q, v)` falls from positive to `≤ 0` (to
-/// record every crossing and go on, see [`integrate_with_events`]): each
+/// [`integrate_with`] until the event function `g(t, q, v)` falls from positive to `≤ 0`: each
 /// accepted step is handed to `observer` (the step that contains the event too, in full), then
 /// `g` is evaluated at the step's end; when it is no longer positive while it was positive at
 /// the step's start, the crossing is located by the Illinois variant of regula falsi on the
@@ -1671,103 +1625,6 @@ where
     outcome.map(|c| (stats, c))
 }
 
-/// The direction of a sign change of an event function: see [`integrate_with_events`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Direction {
-    /// From positive to `≤ 0`.
-    Falling,
-    /// From negative to `≥ 0`.
-    Rising,
-}
-
-/// [`integrate_with`] over the whole span, recording **every** crossing of the event function
-/// `g(t, q, v)` (both directions), as scipy's `solve_ivp` does for events with
-/// `terminal=False`: after each accepted step (handed to `observer` first) `g` is evaluated at
-/// the step's end, and where its sign differs from the last nonzero sign seen, the crossing is
-/// located on the step's dense output by the Illinois iteration of [`integrate_until`], to the
-/// same resolution. A start with `g = 0` arms the first nonzero sign. Returns the counters and
-/// the crossings in time order, each with its [`Direction`].
-///
-/// As for [`integrate_until`], only sign changes visible at step ends are found (two crossings
-/// inside one step cancel).
-///
-/// # Example
-/// ```
-/// use covariant_geom::integrate::{Direction, FnSystem, IntegrateOptions, Method, integrate_with_events};
-/// use nalgebra::Vector1;
-/// // q'' = −q from (1, 0): q = cos t crosses zero at π/2 (falling) and 3π/2 (rising), …
-/// let sys = FnSystem(|_t: f64, q: &Vector1<f64>, _v: &Vector1<f64>| -q);
-/// let opts = IntegrateOptions::new(Method::dop853(1e-12), 10.0);
-/// let (_, crossings) = integrate_with_events(&sys, &Vector1::new(1.0), &Vector1::new(0.0), &opts,
-///     &mut |_t, q, _v| Ok(q[0]), &mut |_step| {}).unwrap();
-/// assert_eq!(crossings.len(), 3); // π/2, 3π/2, 5π/2 < 10
-/// for (k, (c, d)) in crossings.iter().enumerate() {
-///     let t = std::f64::consts::FRAC_PI_2 * (2 * k + 1) as f64;
-///     assert!((c.t - t).abs() < 1e-10);
-///     assert_eq!(*d, if k % 2 == 0 { Direction::Falling } else { Direction::Rising });
-/// }
-/// ```
-///
-/// # Errors
-/// As [`integrate_until`].
-#[allow(clippy::type_complexity)]
-pub fn integrate_with_events<S, V: StateVector>(
-    system: &S,
-    q0: &V,
-    v0: &V,
-    opts: &IntegrateOptions<'_, V>,
-    event: &mut dyn FnMut(f64, &V, &V) -> Result<f64, S::Error>,
-    observer: &mut dyn FnMut(Step<'_, V>),
-) -> Result<(Stats, Vec<(Crossing<V>, Direction)>), IntegrateError<S::Error>>
-where
-    S: SecondOrderSystem<V> + ?Sized,
-{
-    let mut prev =
-        event(opts.t0, q0, v0).map_err(|source| IntegrateError::System { t: opts.t0, source })?;
-    let mut crossings = Vec::new();
-    let mut failure = None;
-    let (stats, _) = drive(system, q0, v0, opts, false, &mut |step| {
-        observer(step);
-        let g1 = match event(step.t1, step.q1, step.v1) {
-            Ok(g) => g,
-            Err(source) => {
-                failure = Some(IntegrateError::System { t: step.t1, source });
-                return ControlFlow::Break(());
-            }
-        };
-        let found = if prev > 0.0 && g1 <= 0.0 {
-            Some((Direction::Falling, locate(&step, prev, g1, event)))
-        } else if prev < 0.0 && g1 >= 0.0 {
-            // the rising crossing of g is the falling one of −g
-            let mut negated = |t: f64, q: &V, v: &V| event(t, q, v).map(|g| -g);
-            Some((Direction::Rising, locate(&step, -prev, -g1, &mut negated)))
-        } else {
-            None
-        };
-        match found {
-            Some((direction, Ok(mut c))) => {
-                if direction == Direction::Rising {
-                    c.value = -c.value;
-                }
-                crossings.push((c, direction));
-            }
-            Some((_, Err(e))) => {
-                failure = Some(e);
-                return ControlFlow::Break(());
-            }
-            None => {}
-        }
-        if g1 != 0.0 && !g1.is_nan() {
-            prev = g1;
-        }
-        ControlFlow::Continue(())
-    })?;
-    match failure {
-        Some(e) => Err(e),
-        None => Ok((stats, crossings)),
-    }
-}
-
 /// The Illinois iteration on a step whose event function goes from `ga > 0` at `t0` to
 /// `gb ≤ 0` at `t1`; keeps the bracket's non-positive end.
 fn locate<V: StateVector, E>(
@@ -1779,11 +1636,8 @@ fn locate<V: StateVector, E>(
     let (mut a, mut b) = (step.t0, step.t1);
     let (mut qb, mut vb) = (step.q1.clone(), step.v1.clone());
     let mut side = 0i8;
-    // to the round-off of t itself, or 1e-15 of the step: relative to the step, not to the
-    // size of t (a late start time must not loosen it)
-    let resolution = 1e-15 * (b - a);
     for _ in 0..200 {
-        if b - a <= resolution + 2.0 * f64::EPSILON * a.abs().max(b.abs()) || gb == 0.0 {
+        if b - a <= 1e-12 * (1.0 + b.abs()) {
             break;
         }
         // regula falsi, falling back to bisection where the secant leaves the bracket (a NaN
@@ -2995,13 +2849,8 @@ fn gauss_step<E: std::error::Error + 'static, V: StateVector>(
             )
         }
     };
-    // the stopping rule is per component and relative to the stage rates themselves, so that
-    // it does not depend on the size of the coordinates (an offset of a cyclic angle leaves it
-    // unchanged): see `relative_change`
-    // the updates of the last two sweeps: measured relatively, the position and momentum
-    // parts contract in turn (a sweep moves one by the factor the other moved by the sweep
-    // before), so stagnation is judged against the update two sweeps back
-    let (mut prev, mut prev2) = (f64::INFINITY, f64::INFINITY);
+    let scale = 1.0 + q.max_abs().max(p.max_abs());
+    let mut prev = f64::INFINITY;
     let mut converged = false;
     let mut delta = f64::INFINITY;
     for sweep in 0..GL_MAX_SWEEPS {
@@ -3019,9 +2868,7 @@ fn gauss_step<E: std::error::Error + 'static, V: StateVector>(
             );
             let (nq, np) = f(t + c[i] * h, &qi, &pi)?;
             *evaluations += 1;
-            delta = delta
-                .max(relative_change(&nq, &kq[i], None))
-                .max(relative_change(&np, &kp[i], None));
+            delta = delta.max(max_abs_diff(&nq, &kq[i]).max(max_abs_diff(&np, &kp[i])) * h.abs());
             kq[i] = nq;
             kp[i] = np;
         }
@@ -3029,11 +2876,11 @@ fn gauss_step<E: std::error::Error + 'static, V: StateVector>(
             return Ok(Err(delta));
         }
         // converged to round-off: the update no longer shrinks, or is below it
-        if delta <= ROUND_OFF || (sweep > 3 && delta >= prev2) {
-            converged = delta <= IMPLICIT_ACCEPT;
+        if delta <= 1e-16 * scale || (sweep > 2 && delta >= prev) {
+            converged = delta <= 1e-10 * scale;
             break;
         }
-        (prev2, prev) = (prev, delta);
+        prev = delta;
     }
     if !converged {
         return Ok(Err(delta));
@@ -3258,11 +3105,7 @@ fn rattle<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
         let (q0, p0) = (&s.q, &p);
         let (_, j0) = constraint_jet(phi, t, q0, n)?;
         let (_, m0) = sharp_rows(q0, &j0, t)?;
-        // the constraint's round-off at q₀ (`8 ε Σⱼ |DΦₐⱼ| |q₀ⱼ|`, the one place a
-        // coordinate's size enters: Φ cannot be evaluated more finely than its argument) and
-        // the change the step makes in it, `Σⱼ |DΦₐⱼ| |q₁ⱼ − q₀ⱼ|` (set after the first shot)
-        let round = 8.0 * f64::EPSILON * weighted_rows(&j0, q0, None, c);
-        let mut motion = 0.0;
+        let scale = 1.0 + q0.max_abs();
         let mut lambda = q0.zeros_like();
         let mut best = f64::INFINITY;
         let mut solved = None;
@@ -3274,9 +3117,9 @@ fn rattle<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
             for it in 0..RATTLE_MAX_ITERATIONS {
                 let (_, dp) = flow(t, q0, &half)?;
                 let next = combine(p0, 0.5 * h, [(1.0, &dp), (-1.0, &force)]);
-                let d = relative_change(&next, &half, Some(p0));
+                let d = max_abs_diff(&next, &half);
                 half = next;
-                if d <= ROUND_OFF || (it > 2 && d >= prev) {
+                if d <= 1e-16 * (1.0 + half.max_abs()) || (it > 2 && d >= prev) {
                     break;
                 }
                 prev = d;
@@ -3288,9 +3131,9 @@ fn rattle<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
             for it in 0..RATTLE_MAX_ITERATIONS {
                 let (v1h, _) = flow(tn, &q1, &half)?;
                 let next = combine(q0, 0.5 * h, [(1.0, &v0h), (1.0, &v1h)]);
-                let d = relative_change(&next, &q1, Some(q0));
+                let d = max_abs_diff(&next, &q1);
                 q1 = next;
-                if d <= ROUND_OFF || (it > 2 && d >= prev) {
+                if d <= 1e-16 * scale || (it > 2 && d >= prev) {
                     break;
                 }
                 prev = d;
@@ -3302,10 +3145,7 @@ fn rattle<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
             if !res.is_finite() || !r.components()[..c].iter().all(|x| x.is_finite()) {
                 return Err(IntegrateError::NonFinite { t });
             }
-            if motion == 0.0 {
-                motion = weighted_rows(&j0, &q1, Some(q0), c);
-            }
-            if res >= best && res <= round + 1e-12 * motion {
+            if res >= best && res <= 1e-12 * scale {
                 // no further progress at round-off
                 break;
             }
@@ -3313,7 +3153,7 @@ fn rattle<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
                 best = res;
                 solved = Some((half, q1));
             }
-            if res <= round + ROUND_OFF * motion {
+            if res <= 4.0 * f64::EPSILON * scale {
                 break;
             }
             // Φ(q₁(λ)) ≈ Φ − h²/2 J G⁻¹ Jᵀ δλ
@@ -3322,7 +3162,7 @@ fn rattle<S: SecondOrderSystem<V> + ?Sized, V: StateVector>(
             };
             lambda.add_scaled(1.0, &delta);
         }
-        let Some((half, q1)) = solved.filter(|_| best <= round + IMPLICIT_ACCEPT * motion) else {
+        let Some((half, q1)) = solved.filter(|_| best <= 1e-10 * scale) else {
             return Err(not_converged(t, best));
         };
         // p₁ and μ: linear

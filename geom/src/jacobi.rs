@@ -345,9 +345,7 @@ pub(crate) fn integration_error<const N: usize>(
 
 /// `K` Jacobi fields along the geodesic `c` with `c(0) = q`, `c′(0) = v`, over `[0, t1]`, with
 /// `J(0) = j0` and covariant derivative `DJ/dt(0) = dj0` (columns), integrated at relative
-/// tolerance `rtol`. The number of fields `K` is that of the columns of `j0` and `dj0` (give
-/// at least one of them a type, e.g. `Matrix2x1`); for the Jacobi map (`J(0) = 0`,
-/// `DJ/dt(0) = I`) call [`jacobi_map`].
+/// tolerance `rtol`.
 ///
 /// # Example
 /// ```
@@ -497,43 +495,14 @@ pub fn conjugate_points<G: Metric<N> + ?Sized, const N: usize>(
     t1: f64,
     rtol: f64,
 ) -> Result<Vec<ConjugatePoint>, GeomError> {
-    Ok(jacobi_map(metric, q, v, t1, rtol)?.conjugate_points(CONJUGATE_TOL))
-}
-
-/// The Jacobi map along the geodesic with `c(0) = q`, `c′(0) = v` over `[0, t1]`: the `N`
-/// fields with `J(0) = 0` and `DJ/dt(0) = eᵢ` ([`jacobi_fields`] with those initial values,
-/// and no type to annotate), whose value at `t = 1` is `d(exp_q)_v` and whose rank losses are
-/// the conjugate points ([`JacobiFields::conjugate_points`]).
-///
-/// # Example
-/// ```
-/// use covariant_geom::{jacobi::jacobi_map, spaces::SphereSpherical};
-/// use nalgebra::Vector2;
-/// use std::f64::consts::FRAC_PI_2;
-/// // along the equator of the unit sphere the field from DJ/dt(0) = ∂θ is sin t ∂θ
-/// let f = jacobi_map(&SphereSpherical::unit(), &Vector2::new(FRAC_PI_2, 0.0),
-///     &Vector2::new(0.0, 1.0), 2.0, 1e-10).unwrap();
-/// let (t, j) = (*f.t.last().unwrap(), f.j.last().unwrap());
-/// assert!((j[(0, 0)] - t.sin()).abs() < 1e-8);
-/// assert!((f.conjugate_points(1e-6).len()) == 0); // the first is at t = π
-/// ```
-///
-/// # Errors
-/// As [`jacobi_fields`].
-pub fn jacobi_map<G: Metric<N> + ?Sized, const N: usize>(
-    metric: &G,
-    q: &SVector<f64, N>,
-    v: &SVector<f64, N>,
-    t1: f64,
-    rtol: f64,
-) -> Result<JacobiFields<N, N>, GeomError> {
-    jacobi_fields(
+    let fields = jacobi_fields::<G, N, N>(
         metric,
         q,
         v,
-        &SMatrix::<f64, N, N>::zeros(),
-        &SMatrix::<f64, N, N>::identity(),
+        &SMatrix::zeros(),
+        &SMatrix::identity(),
         t1,
         rtol,
-    )
+    )?;
+    Ok(fields.conjugate_points(CONJUGATE_TOL))
 }

@@ -8,7 +8,7 @@ use crate::log::{LogOptions, shooting_log};
 use crate::metric::Metric;
 use crate::scalar::Real;
 use crate::spaces::{SphereSpherical, SphereStereographic};
-use nalgebra::{SVector, Vector2, Vector3};
+use nalgebra::{SVector, Vector2};
 
 /// A manifold covered by two charts whose metrics have the same form `M` (as the two
 /// stereographic charts of a sphere do, or spherical coordinates about two axes), with the
@@ -41,13 +41,7 @@ pub struct TwoChartAtlas<M, F, const N: usize> {
     pub quality: fn(&M, &SVector<f64, N>) -> f64,
     /// The quality below which a chart is left.
     pub threshold: f64,
-    /// The manifold's embedding in R³ from each chart, `embedding(metric, chart, q)`, where it
-    /// has one (`None` otherwise): [`Atlas::embedding`].
-    pub embedding: Option<ChartEmbedding<M, N>>,
 }
-
-/// The embedding of a [`TwoChartAtlas`] from each chart: `(metric, chart, q) ↦ x ∈ R³`.
-pub type ChartEmbedding<M, const N: usize> = fn(&M, usize, &SVector<f64, N>) -> Vector3<f64>;
 
 impl<M, F, const N: usize> TwoChartAtlas<M, F, N> {
     fn check_chart(&self, chart: usize) -> Result<(), GeomError> {
@@ -79,12 +73,6 @@ impl<M: Metric<N>, F: Transition<N>, const N: usize> Atlas<N> for TwoChartAtlas<
 
     fn threshold(&self) -> f64 {
         self.threshold
-    }
-
-    fn embedding(&self, chart: usize, q: &SVector<f64, N>) -> Option<Vector3<f64>> {
-        self.embedding
-            .filter(|_| chart < 2)
-            .map(|f| f(&self.metric, chart, q))
     }
 
     fn transition(
@@ -275,15 +263,6 @@ impl SphereSphericalAtlas {
             transition: SphericalAxisChange,
             quality: |_, q| q[0].sin(),
             threshold: 0.5,
-            // chart 0: r (sin θ cos φ, sin θ sin φ, cos θ); chart 1, about the x axis:
-            // r (cos θ′, sin θ′ cos φ′, sin θ′ sin φ′)
-            embedding: Some(|m, chart, q| {
-                let x = m.value(q);
-                match chart {
-                    0 => x,
-                    _ => Vector3::new(x[2], x[0], x[1]),
-                }
-            }),
         }
     }
 }
@@ -303,15 +282,6 @@ impl SphereStereographicAtlas {
                 r2 / (r2 + p.norm_squared())
             },
             threshold: 0.2,
-            // chart 0 from the north pole; chart 1 from the south pole, its mirror image in the
-            // equatorial plane
-            embedding: Some(|m, chart, p| {
-                let x = m.value(p);
-                match chart {
-                    0 => x,
-                    _ => Vector3::new(x[0], x[1], -x[2]),
-                }
-            }),
         }
     }
 }

@@ -7,7 +7,7 @@ use crate::connection::{ConstantSpeed, Geodesic};
 use crate::error::GeomError;
 use crate::integrate::{IntegrateOptions, Method, Sampler, Step, Trajectory, integrate_with};
 use crate::jacobi::integration_error;
-use crate::metric::{CausalCharacter, Metric, Signature};
+use crate::metric::{Metric, Signature};
 use crate::scalar::Real;
 use nalgebra::{Matrix4, SMatrix, SVector, Vector4};
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -217,110 +217,40 @@ impl Schwarzschild {
         let q0 = Vector4::new(0.0, ra, FRAC_PI_2, 0.0);
         let v0 = Vector4::new(energy / (1.0 - 2.0 * m / ra), 0.0, 0.0, l / (ra * ra));
         let period = 2.0 * PI * (p / (1.0 - e * e)).powf(1.5) / m.sqrt();
-        self.orbit(&q0, &v0, radial_periods * period, rtol, sample_dt)
-    }
-
-    /// Any timelike or null geodesic from `(q0, v0)` (Schwarzschild coordinates, outside the
-    /// horizon), followed over `[0, span]` of its parameter (proper time if `g(v0, v0) = −1`,
-    /// an affine parameter for a light ray) as a geodesic kept at `g(u, u) = g(v0, v0)` by
-    /// projection (exactly null for a null `v0`), by DOP853 at `rtol`, sampled every
-    /// `sample_dt` (every step if `None`), with the periapses and apoapses it passes: the
-    /// minima and maxima of `r`, located where `ṙ` changes sign on each step's dense output
-    /// (by bisection to round-off).
-    ///
-    /// # Example
-    /// ```
-    /// use covariant_geom::spaces::Schwarzschild;
-    /// use nalgebra::Vector4;
-    /// // a particle released at rest at r = 20 with a little angular momentum, in the plane
-    /// // θ = π/2: it falls in to a periapsis and climbs back to r = 20
-    /// let bh = Schwarzschild::new(1.0);
-    /// let r0: f64 = 20.0;
-    /// let l = 4.0; // L = r² φ̇
-    /// let ut = ((1.0 + l * l / (r0 * r0)) / (1.0 - 2.0 / r0)).sqrt();
-    /// let v0 = Vector4::new(ut, 0.0, 0.0, l / (r0 * r0));
-    /// let orbit = bh.orbit(&Vector4::new(0.0, r0, std::f64::consts::FRAC_PI_2, 0.0), &v0,
-    ///     600.0, 1e-12, None).unwrap();
-    /// assert!(!orbit.periapses.is_empty() && !orbit.apoapses.is_empty());
-    /// // the apoapsis is back at the start radius (energy and L conserved)
-    /// assert!((orbit.apoapsis_radii[0] - r0).abs() < 1e-8);
-    /// ```
-    ///
-    /// # Errors
-    /// [`GeomError::InvalidArgument`] for a spacelike `v0`, a start at or inside the horizon, a
-    /// non-positive `span` or `rtol`, or non-finite values; an error of the integration
-    /// otherwise.
-    pub fn orbit(
-        &self,
-        q0: &SVector<f64, 4>,
-        v0: &SVector<f64, 4>,
-        span: f64,
-        rtol: f64,
-        sample_dt: Option<f64>,
-    ) -> Result<BoundOrbit, GeomError> {
-        let m = self.mass;
-        if !(m.is_finite() && m > 0.0) {
-            return Err(invalid("mass", format!("must be positive, got {m}")));
-        }
-        if !(q0.iter().chain(v0.iter()).all(|x| x.is_finite())) {
-            return Err(invalid("q0", "the initial state must be finite".into()));
-        }
-        self.check_point(q0)?;
-        if !(span.is_finite() && span > 0.0) {
-            return Err(invalid("span", format!("must be positive, got {span}")));
-        }
-        check_rtol(rtol)?;
-        let gvv = self.inner(q0, v0, v0);
-        let speed = match CausalCharacter::of(gvv, v0.norm_squared(), 1e-12) {
-            CausalCharacter::Timelike => gvv,
-            CausalCharacter::Null if v0.norm_squared() > 0.0 => 0.0,
-            _ => {
-                return Err(invalid(
-                    "v0",
-                    format!("must be timelike or null (a nonzero vector), g(v0, v0) = {gvv}"),
-                ));
-            }
-        };
-        let (mut periapses, mut apoapses) = (Vec::new(), Vec::new());
-        let (mut peri_r, mut apo_r) = (Vec::new(), Vec::new());
-        let trajectory = equatorial(self, q0, v0, speed, span, rtol, sample_dt, &mut |s| {
-            let (falling, rising) = (
-                s.v0[1] < 0.0 && s.v1[1] >= 0.0,
-                s.v0[1] > 0.0 && s.v1[1] <= 0.0,
-            );
-            if falling || rising {
-                // the turning point inside this step: ṙ = 0 by bisection on the dense output
-                let (mut lo, mut hi) = (s.t0, s.t1);
-                for _ in 0..80 {
-                    let mid = 0.5 * (lo + hi);
-                    if mid <= lo || mid >= hi {
-                        break;
+        let mut periapses = Vec::new();
+        let trajectory = equatorial(
+            self,
+            &q0,
+            &v0,
+            -1.0,
+            radial_periods * period,
+            rtol,
+            sample_dt,
+            &mut |s| {
+                if s.v0[1] < 0.0 && s.v1[1] >= 0.0 {
+                    // the periapsis inside this step: ṙ = 0 by bisection on the dense output
+                    let (mut lo, mut hi) = (s.t0, s.t1);
+                    for _ in 0..80 {
+                        let mid = 0.5 * (lo + hi);
+                        if mid <= lo || mid >= hi {
+                            break;
+                        }
+                        if s.interpolate(mid).1[1] < 0.0 {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
                     }
-                    if (s.interpolate(mid).1[1] < 0.0) == falling {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
+                    periapses.push(s.interpolate(0.5 * (lo + hi)).0[3]);
                 }
-                let (q, _) = s.interpolate(0.5 * (lo + hi));
-                if falling {
-                    periapses.push(q[3]);
-                    peri_r.push(q[1]);
-                } else {
-                    apoapses.push(q[3]);
-                    apo_r.push(q[1]);
-                }
-            }
-        })?;
+            },
+        )?;
         let advance = match periapses.len() {
             0 | 1 => f64::NAN,
             n => (periapses[n - 1] - periapses[0]) / (n - 1) as f64 - 2.0 * PI,
         };
         Ok(BoundOrbit {
             periapses,
-            apoapses,
-            periapsis_radii: peri_r,
-            apoapsis_radii: apo_r,
             advance,
             trajectory,
         })
@@ -365,19 +295,12 @@ pub struct LightRay {
     pub trajectory: Trajectory<SVector<f64, 4>>,
 }
 
-/// An orbit of [`Schwarzschild::orbit`] (or [`Schwarzschild::bound_orbit`]) with the turning
-/// points of `r` it passed.
+/// A bound orbit of [`Schwarzschild::bound_orbit`].
 #[derive(Clone, Debug)]
 pub struct BoundOrbit {
-    /// The angle `φ` of each periapsis (minimum of `r`) passed, in order (unwrapped: it grows
-    /// by `2π` and the advance each orbit).
+    /// The angle `φ` of each periapsis passed, in order (unwrapped: it grows by `2π` and the
+    /// advance each orbit).
     pub periapses: Vec<f64>,
-    /// The angle `φ` of each apoapsis (maximum of `r`) passed, in order (unwrapped).
-    pub apoapses: Vec<f64>,
-    /// The radius `r` at each periapsis.
-    pub periapsis_radii: Vec<f64>,
-    /// The radius `r` at each apoapsis.
-    pub apoapsis_radii: Vec<f64>,
     /// The mean periapsis advance per radial period, `(φₙ − φ₁)/(n − 1) − 2π`; `NaN` with fewer
     /// than two periapses.
     pub advance: f64,
@@ -404,8 +327,7 @@ fn heading(q: &SVector<f64, 4>, v: &SVector<f64, 4>) -> f64 {
     q[3] + (q[1] * v[3]).atan2(v[1])
 }
 
-/// A geodesic of `bh` from `(q0, v0)` (in the equatorial plane or not) over `[0, t1]` kept at
-/// `g(u, u) = speed` by projection,
+/// A geodesic of `bh` from `(q0, v0)` over `[0, t1]` kept at `g(u, u) = speed` by projection,
 /// by DOP853 at `rtol`, sampled every `sample_dt`, handing each step to `observe` as well.
 #[allow(clippy::too_many_arguments)]
 fn equatorial(

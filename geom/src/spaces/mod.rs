@@ -11,8 +11,8 @@ mod sphere;
 mod torus;
 
 pub use atlases::{
-    ChartEmbedding, SphereSphericalAtlas, SphereStereographicAtlas, SphericalAxisChange,
-    StereographicInversion, TwoChartAtlas,
+    SphereSphericalAtlas, SphereStereographicAtlas, SphericalAxisChange, StereographicInversion,
+    TwoChartAtlas,
 };
 pub use euclidean::{Euclidean, Polar, PolarToCartesian};
 pub use hyperbolic::PoincareHalfPlane;

@@ -59,12 +59,9 @@ impl<const N: usize> Metric<N> for FlatTorus<N> {
     }
 }
 
-/// The torus embedded in R³ as a surface of revolution ("donut"), in the coordinate order
-/// `q = (u, v)` used by every method, test and bench here: `q[0] = u` the angle around the
-/// axis of revolution (cyclic: the metric does not depend on it), `q[1] = v` the angle around
-/// the tube (`v = 0` on the outer equator, `v = π` on the inner one). Embedding
-/// `((R + r cos v) cos u, (R + r cos v) sin u, r sin v)` with `R > r > 0`; induced metric
-/// `diag((R + r cos v)², r²)`; Gaussian curvature `cos v / (r (R + r cos v))`.
+/// The torus embedded in R³ as a surface of revolution ("donut"): angles `(u, v)`,
+/// `((R + r cos v) cos u, (R + r cos v) sin u, r sin v)` with `R > r > 0`. Induced metric
+/// `diag((R + r cos v)², r²)`, Gaussian curvature `cos v / (r (R + r cos v))`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EmbeddedTorus {
     /// Distance `R` from the axis to the centre of the tube.

@@ -369,26 +369,3 @@ proptest! {
         prop_assert!((g0 - g1).abs() < 1e-9 * (1.0 + g0));
     }
 }
-
-/// Each built-in sphere atlas carries its embedding: a point and its image in the other chart
-/// embed to the same point of R³, on the sphere of the atlas's radius.
-#[test]
-fn sphere_atlases_carry_one_embedding_in_every_chart() {
-    let spherical = TwoChartAtlas::sphere_spherical(2.0);
-    let stereographic = TwoChartAtlas::sphere_stereographic(2.0);
-    let atlases: [&dyn Atlas<2>; 2] = [&spherical, &stereographic];
-    for atlas in atlases {
-        for q in [
-            Vector2::new(0.7, -1.2),
-            Vector2::new(1.3, 0.4),
-            Vector2::new(2.0, 2.5),
-        ] {
-            let x0 = atlas.embedding(0, &q).unwrap();
-            let (p, _) = atlas.transition(0, 1, &q, &Vector2::zeros()).unwrap();
-            let x1 = atlas.embedding(1, &p).unwrap();
-            assert_relative_eq!(x0, x1, epsilon = 1e-13);
-            assert_relative_eq!(x0.norm(), 2.0, epsilon = 1e-13);
-        }
-        assert!(atlas.embedding(2, &Vector2::new(1.0, 0.0)).is_none());
-    }
-}

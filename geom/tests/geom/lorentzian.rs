@@ -481,22 +481,6 @@ fn bound_orbits_precess_by_the_closed_form() {
     for (p, e) in [(12.0, 0.5), (20.0, 0.5), (100.0, 0.3)] {
         let orbit = bh.bound_orbit(p, e, 4.5, 1e-12, Some(1.0)).unwrap();
         assert_eq!(orbit.periapses.len(), 4, "p = {p}");
-        // the turning points passed, at the closed-form radii p / (1 ± e) (the start, an
-        // apoapsis itself, is not one passed; the radial period is longer than the Newtonian
-        // one, so the last apoapsis may lie past the end)
-        assert!((3..=4).contains(&orbit.apoapses.len()), "p = {p}");
-        for r in &orbit.periapsis_radii {
-            assert!(
-                (r / (p / (1.0 + e)) - 1.0).abs() < 1e-9,
-                "p = {p}: periapsis at {r}"
-            );
-        }
-        for r in &orbit.apoapsis_radii {
-            assert!(
-                (r / (p / (1.0 - e)) - 1.0).abs() < 1e-9,
-                "p = {p}: apoapsis at {r}"
-            );
-        }
         let exact = bh.periapsis_advance(p, e);
         assert!(
             (orbit.advance - exact).abs() < 1e-8 * exact.max(1.0),
@@ -548,35 +532,4 @@ fn bound_orbits_precess_by_the_closed_form() {
         "mass",
     );
     assert!(bh.periapsis_advance(7.0, 0.5).is_nan());
-}
-
-/// `Schwarzschild::orbit` from any timelike or null state: a light ray's periapsis is at the
-/// closed-form radius `r₀` of `b² = r₀³ / (r₀ − 2M)`; a spacelike start is refused.
-#[test]
-fn orbits_from_any_causal_state_pass_the_closed_form_turning_points() {
-    let bh = Schwarzschild::new(1.0);
-    // a light ray from r = 50 inwards with impact parameter b = 8 (E = 1, L = b)
-    let (r0, b) = (50.0f64, 8.0f64);
-    let f = 1.0 - 2.0 / r0;
-    let q0 = Vector4::new(0.0, r0, PI / 2.0, 0.0);
-    let v0 = Vector4::new(
-        1.0 / f,
-        -(1.0 - f * b * b / (r0 * r0)).sqrt(),
-        0.0,
-        b / (r0 * r0),
-    );
-    let ray = bh.orbit(&q0, &v0, 90.0, 1e-12, None).unwrap();
-    assert_eq!(ray.periapses.len(), 1);
-    assert!(ray.apoapses.is_empty());
-    let rp = ray.periapsis_radii[0];
-    // b² = r³ / (r − 2M) at the periapsis
-    assert!(
-        (rp.powi(3) / (rp - 2.0) / (b * b) - 1.0).abs() < 1e-9,
-        "periapsis at {rp}"
-    );
-    let spacelike = Vector4::new(0.0, 1.0, 0.0, 0.0);
-    assert!(matches!(
-        bh.orbit(&q0, &spacelike, 1.0, 1e-12, None),
-        Err(GeomError::InvalidArgument { name: "v0", .. })
-    ));
 }

@@ -15,7 +15,6 @@ mod lorentzian;
 mod rattle;
 mod rotations;
 mod shooting;
-mod stopping;
 mod strategies;
 mod submanifold;
 mod symplectic;
